@@ -1,0 +1,30 @@
+"""The companion's exceptions: one root; each carries a message a user can act on."""
+
+from __future__ import annotations
+
+__all__ = ["CompanionError", "ConfigError", "LinkError", "LinkTimeoutError", "MissionUploadError"]
+
+
+class CompanionError(Exception):
+    """Root of every error the companion raises."""
+
+
+class ConfigError(CompanionError, ValueError):
+    """A world file, vehicle profile or mission file is invalid or unreadable."""
+
+
+class LinkError(CompanionError):
+    """The MAVLink link failed (cannot open, lost)."""
+
+
+class LinkTimeoutError(LinkError, TimeoutError):
+    """Something awaited on the link did not arrive in time; the message says what."""
+
+
+class MissionUploadError(CompanionError):
+    """A mission transfer failed; carries the MAV_MISSION_RESULT (or None) and the step."""
+
+    def __init__(self, message: str, *, result: int | None = None, step: str = "") -> None:
+        super().__init__(message)
+        self.result = result
+        self.step = step

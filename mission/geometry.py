@@ -1,0 +1,324 @@
+"""Ellipse obstacles and the exact, analytic predicates the planners stand on.
+
+Every obstacle is an ellipse (paper eq. 1): centre ``(cx, cy)``, semi-axes ``a`` (along the
+inclination ``theta``) and ``b``. A point ``(x, y)`` is outside or on the obstacle when the
+left-hand side of eq. (2),
+
+    ((dx cos t + dy sin t) / a)^2 + ((dy cos t - dx sin t) / b)^2,
+
+is at least 1. All predicates map the ellipse onto the unit circle (an affine map, which keeps
+lines, tangency and segment parameters) and solve one quadratic there.
+
+Scalar values (:class:`Ellipse`) are the readable front; :class:`EllipseArray` holds a batch of
+ellipses as read-only numpy arrays for the vectorised hot predicates.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from mission.errors import InvalidGeometryError
+
+__all__ = [
+    "EPS_M",
+    "Ellipse",
+    "EllipseArray",
+    "FloatArray",
+    "Point",
+    "path_length_m",
+]
+
+FloatArray = NDArray[np.float64]
+Point = tuple[float, float]
+
+#: Length tolerance in metres used for "on the boundary" decisions.
+EPS_M = 1e-9
+
+
+@dataclass(frozen=True, slots=True)
+class Ellipse:
+    """An ellipse: centre, semi-axes and the inclination of ``a_m`` (radians, from +x, CCW).
+
+    >>> e = Ellipse(0.0, 0.0, 2.0, 1.0, 0.0)
+    >>> e.value(2.0, 0.0)
+    1.0
+    >>> e.inflated(1.0).a_m
+    3.0
+    """
+
+    cx_m: float
+    cy_m: float
+    a_m: float
+    b_m: float
+    theta_rad: float = 0.0
+
+    def __post_init__(self) -> None:
+        for name in ("cx_m", "cy_m", "a_m", "b_m", "theta_rad"):
+            value = getattr(self, name)
+            if not math.isfinite(value):
+                raise InvalidGeometryError(f"{name} must be a finite number, got {value!r}")
+        if self.a_m <= 0.0 or self.b_m <= 0.0:
+            raise InvalidGeometryError(
+                f"semi-axes must be > 0, got a_m={self.a_m!r}, b_m={self.b_m!r}"
+            )
+
+    @property
+    def center(self) -> Point:
+        """The centre ``(x, y)``."""
+        return (self.cx_m, self.cy_m)
+
+    def inflated(self, margin_m: float) -> Ellipse:
+        """Return the ellipse with ``margin_m`` added to both semi-axes (eq. 1)."""
+        return Ellipse(self.cx_m, self.cy_m, self.a_m + margin_m, self.b_m + margin_m,
+                       self.theta_rad)
+
+    def value(self, x_m: float, y_m: float) -> float:
+        """Left-hand side of eq. (2): < 1 inside, 1 on the boundary, > 1 outside."""
+        c, s = math.cos(self.theta_rad), math.sin(self.theta_rad)
+        dx, dy = x_m - self.cx_m, y_m - self.cy_m
+        u = (dx * c + dy * s) / self.a_m
+        v = (dy * c - dx * s) / self.b_m
+        return u * u + v * v
+
+    def contains(self, x_m: float, y_m: float) -> bool:
+        """True when the point is strictly inside (eq. 2 violated)."""
+        return self.value(x_m, y_m) < 1.0
+
+    def boundary(self, n: int = 64) -> FloatArray:
+        """``n`` points on the boundary, shape (n, 2), counter-clockwise."""
+        phi = np.linspace(0.0, 2.0 * np.pi, n, endpoint=False)
+        return self.points_at(phi)
+
+    def points_at(self, phi_rad: FloatArray) -> FloatArray:
+        """Boundary points at parametric angles ``phi_rad``, shape (len(phi), 2)."""
+        c, s = math.cos(self.theta_rad), math.sin(self.theta_rad)
+        u = self.a_m * np.cos(phi_rad)
+        v = self.b_m * np.sin(phi_rad)
+        return np.column_stack((self.cx_m + u * c - v * s, self.cy_m + u * s + v * c))
+
+    def bounding_radius_m(self) -> float:
+        """Radius of the smallest centred circle that contains the ellipse."""
+        return max(self.a_m, self.b_m)
+
+
+class EllipseArray:
+    """A read-only batch of K ellipses for vectorised predicates.
+
+    >>> arr = EllipseArray([Ellipse(0, 0, 1, 1), Ellipse(5, 0, 1, 1)])
+    >>> arr.segment_hits((-3.0, 0.0), (3.0, 0.0)).tolist()
+    [True, False]
+    """
+
+    __slots__ = ("_ellipses", "a", "b", "cos", "cx", "cy", "inv_a", "inv_b", "radius", "sin")
+
+    def __init__(self, ellipses: Sequence[Ellipse]) -> None:
+        self._ellipses = tuple(ellipses)
+        k = len(self._ellipses)
+        cx = np.fromiter((e.cx_m for e in self._ellipses), float, k)
+        cy = np.fromiter((e.cy_m for e in self._ellipses), float, k)
+        a = np.fromiter((e.a_m for e in self._ellipses), float, k)
+        b = np.fromiter((e.b_m for e in self._ellipses), float, k)
+        th = np.fromiter((e.theta_rad for e in self._ellipses), float, k)
+        self.cx, self.cy, self.a, self.b = cx, cy, a, b
+        self.cos, self.sin = np.cos(th), np.sin(th)
+        self.inv_a, self.inv_b = 1.0 / a if k else a, 1.0 / b if k else b
+        self.radius = np.maximum(a, b)
+        for arr in (self.cx, self.cy, self.a, self.b, self.cos, self.sin, self.inv_a,
+                    self.inv_b, self.radius):
+            arr.setflags(write=False)
+
+    def __len__(self) -> int:
+        return len(self._ellipses)
+
+    def __getitem__(self, k: int) -> Ellipse:
+        return self._ellipses[k]
+
+    @property
+    def ellipses(self) -> tuple[Ellipse, ...]:
+        """The ellipses, in order."""
+        return self._ellipses
+
+    def subset(self, indices: Sequence[int] | NDArray[np.intp]) -> EllipseArray:
+        """A new batch holding the ellipses at ``indices``, in that order."""
+        return EllipseArray([self._ellipses[int(i)] for i in indices])
+
+    # -- points ---------------------------------------------------------------------------
+    def _local(self, x: FloatArray, y: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """Unit-circle coordinates of points; x, y broadcast against the K ellipses."""
+        dx = x - self.cx
+        dy = y - self.cy
+        u = (dx * self.cos + dy * self.sin) * self.inv_a
+        v = (dy * self.cos - dx * self.sin) * self.inv_b
+        return u, v
+
+    def values(self, points: FloatArray) -> FloatArray:
+        """Eq. (2) left-hand side for each point and ellipse, shape (m, K)."""
+        pts = np.asarray(points, dtype=float).reshape(-1, 2)
+        u, v = self._local(pts[:, :1], pts[:, 1:2])
+        return np.asarray(u * u + v * v)
+
+    def containing(self, x_m: float, y_m: float) -> NDArray[np.bool_]:
+        """Mask of the ellipses that strictly contain the point."""
+        u, v = self._local(np.asarray(x_m), np.asarray(y_m))
+        return np.asarray(u * u + v * v < 1.0)
+
+    # -- segments ---------------------------------------------------------------------------
+    def segment_params(
+        self, p: Point, q: Point
+    ) -> tuple[FloatArray, FloatArray, NDArray[np.bool_]]:
+        """Entry/exit parameters of segment p->q through each ellipse's interior.
+
+        Returns ``(t_in, t_out, hit)``, each shape (K,): the segment ``p + t (q - p)`` is
+        strictly inside ellipse k for ``t`` in ``(t_in[k], t_out[k])`` and ``hit[k]`` says
+        that this open interval meets ``(0, 1)``. A segment that only touches the boundary
+        (a tangent) does not hit.
+        """
+        u0, v0 = self._local(np.asarray(p[0]), np.asarray(p[1]))
+        du = ((q[0] - p[0]) * self.cos + (q[1] - p[1]) * self.sin) * self.inv_a
+        dv = ((q[1] - p[1]) * self.cos - (q[0] - p[0]) * self.sin) * self.inv_b
+        aa = du * du + dv * dv
+        bb = u0 * du + v0 * dv
+        cc = u0 * u0 + v0 * v0 - 1.0
+        disc = bb * bb - aa * cc
+        with np.errstate(divide="ignore", invalid="ignore"):
+            root = np.sqrt(np.maximum(disc, 0.0))
+            t_in = (-bb - root) / aa
+            t_out = (-bb + root) / aa
+        # Degenerate segment (p == q): inside iff the point is inside.
+        deg = aa <= 0.0
+        t_in = np.where(deg, np.where(cc < 0.0, -np.inf, np.inf), t_in)
+        t_out = np.where(deg, np.where(cc < 0.0, np.inf, -np.inf), t_out)
+        hit = (disc > 0.0) & (t_in < 1.0) & (t_out > 0.0) & (t_out - t_in > 1e-12)
+        hit |= deg & (cc < 0.0)
+        return np.asarray(t_in), np.asarray(t_out), np.asarray(hit)
+
+    def segment_hits(self, p: Point, q: Point) -> NDArray[np.bool_]:
+        """Mask of the ellipses whose interior segment p->q enters."""
+        return self.segment_params(p, q)[2]
+
+    def first_hit(self, p: Point, q: Point) -> int:
+        """Index of the first ellipse segment p->q enters (smallest entry parameter), or -1."""
+        if len(self) == 0:
+            return -1
+        t_in, _t_out, hit = self.segment_params(p, q)
+        if not hit.any():
+            return -1
+        key = np.where(hit, np.maximum(t_in, 0.0), np.inf)
+        return int(np.argmin(key))
+
+    def segment_min_values(self, p: Point, q: Point) -> FloatArray:
+        """Minimum over the segment of eq. (2)'s left-hand side, per ellipse, shape (K,)."""
+        u0, v0 = self._local(np.asarray(p[0]), np.asarray(p[1]))
+        du = ((q[0] - p[0]) * self.cos + (q[1] - p[1]) * self.sin) * self.inv_a
+        dv = ((q[1] - p[1]) * self.cos - (q[0] - p[0]) * self.sin) * self.inv_b
+        aa = du * du + dv * dv
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = np.where(aa > 0.0, -(u0 * du + v0 * dv) / aa, 0.0)
+        t = np.clip(t, 0.0, 1.0)
+        u = u0 + t * du
+        v = v0 + t * dv
+        return np.asarray(u * u + v * v)
+
+    def segments_hit_counts(self, starts: FloatArray, ends: FloatArray) -> NDArray[np.intp]:
+        """For m segments (rows of ``starts``/``ends``, shape (m, 2)) the number of ellipses
+        each one enters, shape (m,)."""
+        return np.asarray(self.segments_hit_matrix(starts, ends).sum(axis=1), dtype=np.intp)
+
+    def segments_hit_matrix(self, starts: FloatArray, ends: FloatArray) -> NDArray[np.bool_]:
+        """Hit mask for m segments against K ellipses, shape (m, K)."""
+        s = np.asarray(starts, dtype=float).reshape(-1, 2)
+        e = np.asarray(ends, dtype=float).reshape(-1, 2)
+        if len(self) == 0:
+            return np.zeros((len(s), 0), dtype=bool)
+        u0, v0 = self._local(s[:, :1], s[:, 1:2])
+        ddx = (e[:, :1] - s[:, :1])
+        ddy = (e[:, 1:2] - s[:, 1:2])
+        du = (ddx * self.cos + ddy * self.sin) * self.inv_a
+        dv = (ddy * self.cos - ddx * self.sin) * self.inv_b
+        aa = du * du + dv * dv
+        bb = u0 * du + v0 * dv
+        cc = u0 * u0 + v0 * v0 - 1.0
+        disc = bb * bb - aa * cc
+        with np.errstate(divide="ignore", invalid="ignore"):
+            root = np.sqrt(np.maximum(disc, 0.0))
+            t_in = (-bb - root) / aa
+            t_out = (-bb + root) / aa
+        hit = (disc > 0.0) & (t_in < 1.0) & (t_out > 0.0) & (t_out - t_in > 1e-12)
+        return np.asarray(hit | ((aa <= 0.0) & (cc < 0.0)))
+
+    def polyline_min_value(self, points: FloatArray) -> float:
+        """Smallest eq. (2) value over every segment of a polyline and every ellipse.
+
+        A polyline is collision-free exactly when this is >= 1 (inf with no ellipses).
+        """
+        pts = np.asarray(points, dtype=float).reshape(-1, 2)
+        if len(self) == 0 or len(pts) == 0:
+            return math.inf
+        if len(pts) == 1:
+            return float(self.values(pts).min())
+        s, e = pts[:-1, None, :], pts[1:, None, :]
+        u0, v0 = self._local(s[..., 0], s[..., 1])
+        ddx, ddy = e[..., 0] - s[..., 0], e[..., 1] - s[..., 1]
+        du = (ddx * self.cos + ddy * self.sin) * self.inv_a
+        dv = (ddy * self.cos - ddx * self.sin) * self.inv_b
+        aa = du * du + dv * dv
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = np.where(aa > 0.0, -(u0 * du + v0 * dv) / aa, 0.0)
+        t = np.clip(t, 0.0, 1.0)
+        u = u0 + t * du
+        v = v0 + t * dv
+        return float((u * u + v * v).min())
+
+    # -- tangents ---------------------------------------------------------------------------
+    def tangent_points(self, k: int, p: Point) -> tuple[Point, Point] | tuple[()]:
+        """The two points where tangents from ``p`` touch ellipse ``k``.
+
+        Returned as ``(left, right)``: ``left`` lies to the left of the ray from ``p``
+        through the centre. ``()`` when ``p`` is inside or on the ellipse.
+        """
+        c, s = float(self.cos[k]), float(self.sin[k])
+        a, b = float(self.a[k]), float(self.b[k])
+        dx, dy = p[0] - float(self.cx[k]), p[1] - float(self.cy[k])
+        u = (dx * c + dy * s) / a
+        v = (dy * c - dx * s) / b
+        r2 = u * u + v * v
+        if r2 <= 1.0 + 1e-15:
+            return ()
+        phi0 = math.atan2(v, u)
+        delta = math.acos(1.0 / math.sqrt(r2))
+        out: list[Point] = []
+        # In the unit-circle frame the tangent point at phi0 - delta is to the left of the
+        # ray p -> centre (the ray points along phi0 + pi); the affine map keeps orientation
+        # because det(diag(a, b)) > 0 and rotations keep it.
+        for phi in (phi0 - delta, phi0 + delta):
+            uu, vv = a * math.cos(phi), b * math.sin(phi)
+            out.append((float(self.cx[k]) + uu * c - vv * s, float(self.cy[k]) + uu * s + vv * c))
+        return (out[0], out[1])
+
+    def support_point(self, k: int, nx: float, ny: float) -> Point:
+        """The boundary point of ellipse ``k`` farthest along the direction ``(nx, ny)``."""
+        c, s = float(self.cos[k]), float(self.sin[k])
+        a, b = float(self.a[k]), float(self.b[k])
+        # direction in the ellipse's own axes, scaled to the unit circle
+        nu = (nx * c + ny * s) * a
+        nv = (ny * c - nx * s) * b
+        norm = math.hypot(nu, nv)
+        uu, vv = a * nu / norm, b * nv / norm
+        return (float(self.cx[k]) + uu * c - vv * s, float(self.cy[k]) + uu * s + vv * c)
+
+
+def path_length_m(points: FloatArray) -> float:
+    """Length of a polyline given as rows of an (n, 2) array.
+
+    >>> path_length_m(np.array([[0.0, 0.0], [3.0, 4.0], [3.0, 5.0]]))
+    6.0
+    """
+    pts = np.asarray(points, dtype=float).reshape(-1, 2)
+    if len(pts) < 2:
+        return 0.0
+    return float(np.hypot(*np.diff(pts, axis=0).T).sum())
