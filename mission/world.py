@@ -201,7 +201,8 @@ def world_from_mapping(data: Any) -> World:
         raise InvalidWorldError("bounds", f"expected [xmin, ymin, xmax, ymax], got {raw_bounds!r}")
     x0, y0, x1, y1 = (_number(f"bounds[{i}]", v) * scale for i, v in enumerate(raw_bounds))
     if not (x0 < x1 and y0 < y1):
-        raise InvalidWorldError("bounds", f"expected xmin < xmax and ymin < ymax, got {raw_bounds!r}")
+        raise InvalidWorldError("bounds",
+                                f"expected xmin < xmax and ymin < ymax, got {raw_bounds!r}")
 
     r_safe = _number("r_safe", data.get("r_safe", 0.0)) * scale
     if r_safe < 0.0:

@@ -1,0 +1,491 @@
+"""The complete planner: the shortest collision-free path among ellipses.
+
+Among convex obstacles the shortest path is made of tangent segments (start/goal to an
+ellipse, and common tangents of two ellipses) and arcs of the ellipses' boundaries. This
+module builds exactly that tangent graph and searches it with Dijkstra:
+
+* **nodes**: start, goal, the tangent points from start and goal to every ellipse, and the
+  touching points of the outer and inner common tangents of every pair of ellipses (found
+  as the roots of the support-function difference ``h_i(n) -/+ h_j(+/-n)``, bracketed on a
+  grid of directions and refined by bisection);
+* **edges**: every tangent segment that enters no ellipse, and every boundary arc between
+  neighbouring nodes of one ellipse that no other ellipse covers, weighted by the exact
+  elliptic arc length (Gauss-Legendre).
+
+The graph's shortest path length is the converged optimum (an arc-exact path). The route
+returned is a polyline: each arc is replaced by the polygon of tangent lines at steps of at
+most ``arc_step_rad`` (in the ellipse's parametric angle), which lies outside the ellipse;
+its length exceeds the optimum by about ``arc_step_rad**2 / 12`` of the arc lengths (0.02%
+at the default), and the result reports both.
+
+**Only the obstacles that matter are used.** Any path of length at most ``L`` stays inside
+the ellipse with foci start and goal and major axis ``L``; obstacles, nodes and edges
+outside it are dropped. ``L`` starts a little above the straight-line distance and grows
+until a path no longer than ``L`` is found, which is then optimal for the full world. The
+graph lives on tangents to the obstacles grown by the same tiny planning pad SETG-TG uses,
+so the analytic check of eq. (2) holds strictly. No path at an unbounded ``L`` means none
+exists.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import dijkstra
+
+from mission.geometry import Ellipse, EllipseArray, FloatArray, Point, path_length_m
+from mission.result import PlanResult, PlanStatus
+from mission.setg_tg import Bounds, endpoint_problem, planning_pad_m, verify_route
+
+__all__ = ["DEFAULT_ARC_STEP_RAD", "OptimalPath", "as_fallback", "plan", "shortest_path"]
+
+DEFAULT_ARC_STEP_RAD = 0.05
+_GRID = 72
+_BISECT = 40
+_GL_X, _GL_W = np.polynomial.legendre.leggauss(8)
+
+
+@dataclass(frozen=True, eq=False)
+class OptimalPath:
+    """The optimum found: the flyable polyline and the arc-exact length it approximates."""
+
+    polyline_m: FloatArray
+    arc_length_m: float
+    nodes: int
+    edges: int
+    obstacles_used: int
+
+
+def _shape_terms(e: EllipseArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+    a2, b2 = e.a * e.a, e.b * e.b
+    mxx = a2 * e.cos**2 + b2 * e.sin**2
+    mxy = (a2 - b2) * e.cos * e.sin
+    myy = a2 * e.sin**2 + b2 * e.cos**2
+    return mxx, mxy, myy
+
+
+def _support(mxx: FloatArray, mxy: FloatArray, myy: FloatArray, nx: FloatArray,
+             ny: FloatArray) -> FloatArray:
+    return np.asarray(np.sqrt(np.maximum(mxx * nx * nx + 2 * mxy * nx * ny + myy * ny * ny, 0.0)))
+
+
+def _param_angle(e: EllipseArray, idx: NDArray[np.intp], x: FloatArray,
+                 y: FloatArray) -> FloatArray:
+    dx, dy = x - e.cx[idx], y - e.cy[idx]
+    u = (dx * e.cos[idx] + dy * e.sin[idx]) * e.inv_a[idx]
+    v = (dy * e.cos[idx] - dx * e.sin[idx]) * e.inv_b[idx]
+    return np.asarray(np.mod(np.arctan2(v, u), 2 * np.pi))
+
+
+def _bitangents(e: EllipseArray, pi: NDArray[np.intp], pj: NDArray[np.intp]
+                ) -> tuple[NDArray[np.intp], NDArray[np.intp], FloatArray, FloatArray]:
+    """Common tangents of ellipse pairs (pi[p], pj[p]).
+
+    Returns ``(ei, ej, pts_i, pts_j)``: for each tangent found, the two ellipses and the
+    touching points, shape (t, 2) each.
+    """
+    mxx, mxy, myy = _shape_terms(e)
+    alpha = np.linspace(0.0, 2 * np.pi, _GRID, endpoint=False)
+    nx, ny = np.cos(alpha), np.sin(alpha)
+    s_all = _support(mxx[:, None], mxy[:, None], myy[:, None], nx, ny)  # (m, G)
+    d_all = e.cx[:, None] * nx + e.cy[:, None] * ny
+    out_i: list[NDArray[np.intp]] = []
+    out_j: list[NDArray[np.intp]] = []
+    out_pi: list[FloatArray] = []
+    out_pj: list[FloatArray] = []
+    for inner in (False, True):
+        sgn = 1.0 if inner else -1.0
+        f = d_all[pi] - d_all[pj] + s_all[pi] + sgn * s_all[pj]
+        f_next = np.roll(f, -1, axis=1)
+        rows, cols = np.nonzero((f > 0) != (f_next > 0))
+        if rows.size == 0:
+            continue
+        lo = alpha[cols].copy()
+        hi = lo + 2 * np.pi / _GRID
+        ii, jj = pi[rows], pj[rows]
+        f_lo = f[rows, cols]
+
+        def fval(al: FloatArray, ii: NDArray[np.intp] = ii, jj: NDArray[np.intp] = jj,
+                 sgn: float = sgn) -> FloatArray:
+            cx, cy = np.cos(al), np.sin(al)
+            return np.asarray(
+                (e.cx[ii] - e.cx[jj]) * cx + (e.cy[ii] - e.cy[jj]) * cy
+                + _support(mxx[ii], mxy[ii], myy[ii], cx, cy)
+                + sgn * _support(mxx[jj], mxy[jj], myy[jj], cx, cy)
+            )
+
+        for _ in range(_BISECT):
+            mid = 0.5 * (lo + hi)
+            fm = fval(mid)
+            same = (fm > 0) == (f_lo > 0)
+            lo = np.where(same, mid, lo)
+            f_lo = np.where(same, fm, f_lo)
+            hi = np.where(same, hi, mid)
+        al = 0.5 * (lo + hi)
+        cx, cy = np.cos(al), np.sin(al)
+        si = _support(mxx[ii], mxy[ii], myy[ii], cx, cy)
+        sj = _support(mxx[jj], mxy[jj], myy[jj], cx, cy)
+        p_i = np.column_stack((e.cx[ii] + (mxx[ii] * cx + mxy[ii] * cy) / si,
+                               e.cy[ii] + (mxy[ii] * cx + myy[ii] * cy) / si))
+        side = -1.0 if inner else 1.0
+        p_j = np.column_stack((e.cx[jj] + side * (mxx[jj] * cx + mxy[jj] * cy) / sj,
+                               e.cy[jj] + side * (mxy[jj] * cx + myy[jj] * cy) / sj))
+        out_i.append(ii)
+        out_j.append(jj)
+        out_pi.append(p_i)
+        out_pj.append(p_j)
+    if not out_i:
+        empty = np.zeros((0, 2))
+        return np.zeros(0, np.intp), np.zeros(0, np.intp), empty, empty
+    return (np.concatenate(out_i), np.concatenate(out_j), np.vstack(out_pi), np.vstack(out_pj))
+
+
+def _arc_lengths(e: EllipseArray, idx: NDArray[np.intp], phi0: FloatArray,
+                 dphi: FloatArray) -> FloatArray:
+    half = 0.5 * dphi
+    t = phi0[:, None] + half[:, None] * (_GL_X[None, :] + 1.0)
+    speed = np.sqrt((e.a[idx, None] * np.sin(t)) ** 2 + (e.b[idx, None] * np.cos(t)) ** 2)
+    return np.asarray(half * (speed * _GL_W[None, :]).sum(axis=1))
+
+
+def _arc_points(e: EllipseArray, idx: NDArray[np.intp], phi: FloatArray,
+                radius: float | FloatArray = 1.0) -> FloatArray:
+    """Points at parametric angles ``phi`` (shape (r, s)) on ellipses idx (shape (r,))."""
+    u = e.a[idx, None] * np.cos(phi) * radius
+    v = e.b[idx, None] * np.sin(phi) * radius
+    c, s = e.cos[idx, None], e.sin[idx, None]
+    return np.stack((e.cx[idx, None] + u * c - v * s, e.cy[idx, None] + u * s + v * c), axis=-1)
+
+
+def _neighbours(e: EllipseArray) -> list[NDArray[np.intp]]:
+    """For each ellipse, the others whose bounding circles meet its bounding circle."""
+    d = np.hypot(e.cx[:, None] - e.cx[None, :], e.cy[:, None] - e.cy[None, :])
+    near = d < (e.radius[:, None] + e.radius[None, :])
+    np.fill_diagonal(near, False)
+    return [np.flatnonzero(row) for row in near]
+
+
+def _solve_bounded(start: Point, goal: Point, exact: EllipseArray, padded: EllipseArray,
+                   bounds_m: Bounds | None, limit_m: float, arc_step_rad: float
+                   ) -> OptimalPath | None:
+    """Shortest path no longer than ``limit_m`` (None when there is none)."""
+    sx, sy = start
+    gx, gy = goal
+    # Obstacles that can matter: their bounding circles meet the focal ellipse.
+    dist_c = (np.hypot(exact.cx - sx, exact.cy - sy) + np.hypot(exact.cx - gx, exact.cy - gy)
+              - 2 * padded.radius)
+    rel = np.flatnonzero(dist_c <= limit_m)
+    ex = exact.subset(rel)
+    pd = padded.subset(rel)
+    m = len(rel)
+
+    # ---- nodes ------------------------------------------------------------------------
+    node_xy: list[FloatArray] = [np.array([start, goal])]
+    node_ell: list[NDArray[np.intp]] = [np.array([-1, -1], dtype=np.intp)]
+    seg_u: list[NDArray[np.intp]] = []
+    seg_v: list[NDArray[np.intp]] = []
+    count = 2
+    # start/goal tangents
+    for which, p in ((0, start), (1, goal)):
+        pts: list[Point] = []
+        ells: list[int] = []
+        for k in range(m):
+            tp = pd.tangent_points(k, p)
+            if tp:
+                pts.extend(tp)
+                ells.extend((k, k))
+        if pts:
+            node_xy.append(np.array(pts))
+            node_ell.append(np.array(ells, dtype=np.intp))
+            ids = np.arange(count, count + len(pts), dtype=np.intp)
+            seg_u.append(np.full(len(pts), which, dtype=np.intp))
+            seg_v.append(ids)
+            count += len(pts)
+    seg_u.append(np.array([0], dtype=np.intp))
+    seg_v.append(np.array([1], dtype=np.intp))
+    if m >= 2:
+        pi, pj = np.triu_indices(m, k=1)
+        # Pairs whose bounding circles both meet the focal region: prune on the pair's
+        # best possible detour through both.
+        ei, ej, p_i, p_j = _bitangents(pd, pi.astype(np.intp), pj.astype(np.intp))
+        if len(ei):
+            lb = (np.hypot(p_i[:, 0] - sx, p_i[:, 1] - sy)
+                  + np.hypot(p_i[:, 0] - p_j[:, 0], p_i[:, 1] - p_j[:, 1])
+                  + np.hypot(p_j[:, 0] - gx, p_j[:, 1] - gy))
+            lb2 = (np.hypot(p_j[:, 0] - sx, p_j[:, 1] - sy)
+                   + np.hypot(p_i[:, 0] - p_j[:, 0], p_i[:, 1] - p_j[:, 1])
+                   + np.hypot(p_i[:, 0] - gx, p_i[:, 1] - gy))
+            keep = np.minimum(lb, lb2) <= limit_m
+            ei, ej, p_i, p_j = ei[keep], ej[keep], p_i[keep], p_j[keep]
+            t = len(ei)
+            node_xy.extend((p_i, p_j))
+            node_ell.extend((ei, ej))
+            seg_u.append(np.arange(count, count + t, dtype=np.intp))
+            seg_v.append(np.arange(count + t, count + 2 * t, dtype=np.intp))
+            count += 2 * t
+    xy = np.vstack(node_xy)
+    ell = np.concatenate(node_ell)
+    su = np.concatenate(seg_u)
+    sv = np.concatenate(seg_v)
+
+    # ---- node validity: focal bound, bounds, not inside another obstacle ----------------
+    focal = np.hypot(xy[:, 0] - sx, xy[:, 1] - sy) + np.hypot(xy[:, 0] - gx, xy[:, 1] - gy)
+    valid = focal <= limit_m * (1 + 1e-12) + 1e-9
+    valid[:2] = True
+    if bounds_m is not None:
+        valid &= ((xy[:, 0] >= bounds_m[0]) & (xy[:, 0] <= bounds_m[2])
+                  & (xy[:, 1] >= bounds_m[1]) & (xy[:, 1] <= bounds_m[3]))
+    neigh = _neighbours(ex) if m else []
+    on_ell = np.flatnonzero((ell >= 0) & valid)
+    if m:
+        order = on_ell[np.argsort(ell[on_ell], kind="stable")]
+        groups = np.split(order, np.flatnonzero(np.diff(ell[order])) + 1) if len(order) else []
+        for grp in groups:
+            k = int(ell[grp[0]])
+            nb = neigh[k]
+            if len(nb):
+                sub = ex.subset(nb)
+                inside = (sub.values(xy[grp]) < 1.0).any(axis=1)
+                valid[grp[inside]] = False
+
+    # ---- segment edges ----------------------------------------------------------------
+    good = valid[su] & valid[sv]
+    su, sv = su[good], sv[good]
+    seg_len = np.hypot(xy[sv, 0] - xy[su, 0], xy[sv, 1] - xy[su, 1])
+    to_s = np.hypot(xy[:, 0] - sx, xy[:, 1] - sy)
+    to_g = np.hypot(xy[:, 0] - gx, xy[:, 1] - gy)
+    lb = np.minimum(to_s[su] + to_g[sv], to_s[sv] + to_g[su]) + seg_len
+    good = lb <= limit_m * (1 + 1e-12) + 1e-9
+    su, sv, seg_len = su[good], sv[good], seg_len[good]
+    if m and len(su):
+        free = np.ones(len(su), dtype=bool)
+        chunk = max(1, 2_000_000 // max(m, 1))
+        for c0 in range(0, len(su), chunk):
+            sl = slice(c0, c0 + chunk)
+            free[sl] = ~ex.segments_hit_matrix(xy[su[sl]], xy[sv[sl]]).any(axis=1)
+        su, sv, seg_len = su[free], sv[free], seg_len[free]
+
+    # ---- arc edges ----------------------------------------------------------------------
+    arc_u: list[int] = []
+    arc_v: list[int] = []
+    arc_e: list[int] = []
+    arc_phi0: list[float] = []
+    arc_dphi: list[float] = []
+    used = np.zeros(len(xy), dtype=bool)
+    used[su] = True
+    used[sv] = True
+    on_ell = np.flatnonzero((ell >= 0) & valid & used)
+    if len(on_ell):
+        phi = _param_angle(pd, ell[on_ell], xy[on_ell, 0], xy[on_ell, 1])
+        order = np.lexsort((phi, ell[on_ell]))
+        nodes_sorted = on_ell[order]
+        phi_sorted = phi[order]
+        ell_sorted = ell[nodes_sorted]
+        breaks = np.flatnonzero(np.diff(ell_sorted)) + 1
+        for grp_idx in np.split(np.arange(len(nodes_sorted)), breaks):
+            if len(grp_idx) < 2:
+                continue
+            k = int(ell_sorted[grp_idx[0]])
+            ids = nodes_sorted[grp_idx]
+            ph = phi_sorted[grp_idx]
+            nxt = np.roll(np.arange(len(ids)), -1)
+            dph = np.mod(ph[nxt] - ph, 2 * np.pi)
+            for a_i in range(len(ids)):
+                arc_u.append(int(ids[a_i]))
+                arc_v.append(int(ids[nxt[a_i]]))
+                arc_e.append(k)
+                arc_phi0.append(float(ph[a_i]))
+                arc_dphi.append(float(dph[a_i]))
+    au = np.array(arc_u, dtype=np.intp)
+    av = np.array(arc_v, dtype=np.intp)
+    ae = np.array(arc_e, dtype=np.intp)
+    a0 = np.array(arc_phi0, dtype=float)
+    ad = np.array(arc_dphi, dtype=float)
+    if len(au):
+        ok = ad > 1e-12
+        # An arc covered by another obstacle (overlaps) or leaving the bounds is no edge.
+        samples = 12
+        frac = (np.arange(samples) + 0.5) / samples
+        arc_pts = _arc_points(pd, ae, a0[:, None] + ad[:, None] * frac[None, :])  # (r, s, 2)
+        if bounds_m is not None:
+            inb = ((arc_pts[..., 0] >= bounds_m[0]) & (arc_pts[..., 0] <= bounds_m[2])
+                   & (arc_pts[..., 1] >= bounds_m[1])
+                   & (arc_pts[..., 1] <= bounds_m[3])).all(axis=1)
+            ok &= inb
+        for k in np.unique(ae):
+            nb = neigh[int(k)]
+            if not len(nb):
+                continue
+            rows = np.flatnonzero(ae == k)
+            sub = ex.subset(nb)
+            vals = sub.values(arc_pts[rows].reshape(-1, 2)).reshape(len(rows), samples, -1)
+            ok[rows] &= ~(vals < 1.0).any(axis=(1, 2))
+        au, av, ae, a0, ad = au[ok], av[ok], ae[ok], a0[ok], ad[ok]
+        alen = _arc_lengths(pd, ae, a0, ad)
+    else:
+        alen = np.zeros(0)
+
+    # ---- search -------------------------------------------------------------------------
+    n = len(xy)
+    rows_all = np.concatenate((su, au))
+    cols_all = np.concatenate((sv, av))
+    w_all = np.concatenate((seg_len, alen))
+    w_all = np.maximum(w_all, 1e-12)
+    graph = coo_matrix((w_all, (rows_all, cols_all)), shape=(n, n)).tocsr()
+    dist, pred = dijkstra(graph, directed=False, indices=0, return_predecessors=True)
+    total = float(dist[1])
+    if not math.isfinite(total) or total > limit_m * (1 + 1e-9):
+        return None
+    path = [1]
+    while path[-1] != 0:
+        path.append(int(pred[path[-1]]))
+    path.reverse()
+
+    arcs = {}
+    for i in range(len(au)):
+        arcs[(int(au[i]), int(av[i]))] = (int(ae[i]), float(a0[i]), float(ad[i]))
+    polyline = _to_polyline(pd, xy, path, arcs, arc_step_rad)
+    return OptimalPath(polyline, total, int(valid.sum()), len(su) + len(au), m)
+
+
+def _to_polyline(pd: EllipseArray, xy: FloatArray, path: list[int],
+                 arcs: dict[tuple[int, int], tuple[int, float, float]],
+                 arc_step_rad: float) -> FloatArray:
+    pts: list[tuple[float, float]] = [(float(xy[path[0], 0]), float(xy[path[0], 1]))]
+    for u, v in itertools.pairwise(path):
+        arc = arcs.get((u, v))
+        reverse = False
+        if arc is None:
+            arc = arcs.get((v, u))
+            reverse = arc is not None
+        if arc is not None:
+            k, phi0, dphi = arc
+            steps = max(1, math.ceil(dphi / arc_step_rad))
+            delta = dphi / steps
+            phis = phi0 + (np.arange(steps) + 0.5) * delta
+            if reverse:
+                phis = phis[::-1]
+            verts = _arc_points(pd, np.array([k], dtype=np.intp),
+                                np.asarray(phis[None, :], dtype=float),
+                                1.0 / math.cos(delta / 2))[0]
+            pts.extend((float(x), float(y)) for x, y in verts)
+        pts.append((float(xy[v, 0]), float(xy[v, 1])))
+    return _drop_collinear(np.array(pts))
+
+
+def _drop_collinear(pts: FloatArray) -> FloatArray:
+    """Remove interior points that lie on the segment between their neighbours."""
+    keep = [0]
+    for i in range(1, len(pts) - 1):
+        a, b, c = pts[keep[-1]], pts[i], pts[i + 1]
+        ab, bc = b - a, c - b
+        lab, lbc = math.hypot(*ab), math.hypot(*bc)
+        if lab < 1e-9:
+            continue
+        if lbc < 1e-9:
+            continue
+        cross = (ab[0] * bc[1] - ab[1] * bc[0]) / (lab * lbc)
+        dot = ab[0] * bc[0] + ab[1] * bc[1]
+        if abs(cross) < 1e-9 and dot > 0:
+            continue
+        keep.append(i)
+    keep.append(len(pts) - 1)
+    return np.asarray(pts[keep], dtype=float)
+
+
+def shortest_path(
+    start_m: Point,
+    goal_m: Point,
+    obstacles: Sequence[Ellipse],
+    *,
+    bounds_m: Bounds | None = None,
+    arc_step_rad: float = DEFAULT_ARC_STEP_RAD,
+) -> OptimalPath | None:
+    """The optimal path, or None when start and goal are not connected.
+
+    Raises nothing for reachable inputs; start and goal must be outside the obstacles.
+    """
+    start = (float(start_m[0]), float(start_m[1]))
+    goal = (float(goal_m[0]), float(goal_m[1]))
+    exact = EllipseArray(obstacles)
+    pad = planning_pad_m(start, goal, obstacles, bounds_m)
+    padded = EllipseArray([e.inflated(pad) for e in obstacles])
+    direct = math.dist(start, goal)
+    # Past this limit every node and edge of the full tangent graph is in play, so a
+    # failure there means start and goal are not connected.
+    far = [direct]
+    if len(exact):
+        far.append(float((np.hypot(exact.cx - start[0], exact.cy - start[1])
+                          + np.hypot(exact.cx - goal[0], exact.cy - goal[1])
+                          + 2 * padded.radius).max()))
+    if bounds_m is not None:
+        far.extend(math.dist(start, (bounds_m[i], bounds_m[j])) + math.dist((bounds_m[i],
+                   bounds_m[j]), goal) for i in (0, 2) for j in (1, 3))
+    full = 3.0 * max(far)
+    limit = max(direct * 1.15, direct + 1e-6)
+    while True:
+        result = _solve_bounded(start, goal, exact, padded, bounds_m, limit, arc_step_rad)
+        if result is not None:
+            break
+        if limit >= full:
+            return None
+        limit = min(limit * 1.6, full)
+    # Make sure the polyline is valid; refine the arc steps if a bulge touched something.
+    step = arc_step_rad
+    for _ in range(6):
+        if verify_route(exact, result.polyline_m, bounds_m):
+            return result
+        step /= 2
+        refined = _solve_bounded(start, goal, exact, padded, bounds_m,
+                                 result.arc_length_m * (1 + 1e-9) + 1e-9, step)
+        if refined is None:
+            break
+        result = refined
+    return result if verify_route(exact, result.polyline_m, bounds_m) else None
+
+
+def _no_path(message: str) -> PlanResult:
+    return PlanResult(PlanStatus.NO_PATH, "optimal", np.zeros((0, 2)), math.nan, message=message)
+
+
+def plan(
+    start_m: Point,
+    goal_m: Point,
+    obstacles: Sequence[Ellipse],
+    *,
+    bounds_m: Bounds | None = None,
+    arc_step_rad: float = DEFAULT_ARC_STEP_RAD,
+) -> PlanResult:
+    """The shortest verified polyline as a :class:`PlanResult` (``planner="optimal"``).
+
+    >>> from mission.geometry import Ellipse
+    >>> r = plan((0.0, 0.0), (10.0, 0.0), [Ellipse(5.0, 0.0, 1.0, 1.0)])
+    >>> r.ok, round(r.length_m, 2)
+    (True, 10.2)
+    """
+    exact = EllipseArray(obstacles)
+    problem = endpoint_problem(exact, (float(start_m[0]), float(start_m[1])),
+                               (float(goal_m[0]), float(goal_m[1])), bounds_m)
+    if problem:
+        return _no_path(problem)
+    found = shortest_path(start_m, goal_m, obstacles, bounds_m=bounds_m,
+                          arc_step_rad=arc_step_rad)
+    if found is None:
+        return _no_path("no collision-free path exists between start and goal")
+    route = found.polyline_m
+    return PlanResult(PlanStatus.OK, "optimal", route, path_length_m(route),
+                      message=f"arc-exact optimum {found.arc_length_m:.6g} m",
+                      raw_waypoints_m=route.copy())
+
+
+def as_fallback(result: PlanResult, *, reason: str, iterations: int) -> PlanResult:
+    """Label a complete-planner result as the fallback after SETG-TG stopped."""
+    return PlanResult(result.status, f"optimal (fallback: {reason})", result.waypoints_m.copy(),
+                      result.raw_length_m, message=result.message or reason,
+                      iterations=iterations, raw_waypoints_m=result.raw_waypoints_m.copy())

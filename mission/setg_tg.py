@@ -1,0 +1,313 @@
+"""SETG-TG: the static elliptic tangent graph method with target guidance (Algorithm 1).
+
+The sets of the paper: ``Pa`` holds the determined waypoints (a collision-free polyline from
+S), ``Ca`` the candidate waypoints still to be reached (E at the bottom), ``Ba`` the
+obstacles avoided so far, in order. Each iteration takes ``O = Pa[-1]`` and ``D = Ca[-1]``;
+if ``OD`` is free, D moves to Pa; otherwise the two origin-tangents (from O) and the two
+destination-tangents (from D) of the first-collided obstacle give two sub-paths
+``O -> F -> D``, one per side of ``OD``, and the four priority rules pick one, in order:
+
+1. the sub-path whose origin-tangent does not hit the last obstacle in ``Ba``;
+2. the one whose origin-tangent ``OF`` hits fewer obstacles;
+3. the one whose destination-tangent ``FD`` hits fewer obstacles;
+4. the shorter one (``|OF| + |FD|``).
+
+A rule decides only when the two sub-paths differ in it; otherwise the next rule is asked.
+The chosen waypoint ``T = F`` goes to ``Pa`` if ``OT`` is free, else to ``Ca``; the
+first-collided obstacle is appended to ``Ba``.
+
+Cases the paper leaves open, decided here:
+
+* **Tangent geometry.** Tangents are drawn to the obstacle grown by a tiny planning pad
+  (:data:`PAD_FRACTION` of the world's extent, at least :data:`PAD_MIN_M`), while every
+  collision test uses the true inflated ellipse. A route built from tangents therefore
+  clears the inflated ellipses strictly, and the analytic verification (eq. 2) holds
+  without a tolerance.
+* **Parallel or diverging tangents** (the origin- and destination-tangent of a side do not
+  meet ahead of both points, which happens when the obstacle wraps more than half-way
+  round), or a meeting point farther than :data:`FAR_FACTOR` times ``|OD|`` + the
+  obstacle's size: the side's waypoint is where the origin-tangent meets the obstacle's
+  support line parallel to ``OD`` on that side. That point always exists ahead of O, lies
+  outside the obstacle, and ``OF`` stays tangent; the remaining wrap is done by later
+  iterations.
+* **A waypoint inside another obstacle or outside the bounds** makes that sub-path
+  infeasible; the other side is taken without consulting the rules. With both sides
+  infeasible SETG-TG stops (dead end) and the caller's complete planner takes over.
+* **Overlapping obstacles** need no special case: the tangent intersection of one ellipse
+  that falls inside its neighbour is infeasible (above), and rule 2/3 steer away from
+  clusters.
+* **Start or goal close to an obstacle** is fine as long as it is outside the padded
+  ellipse; a start or goal inside an inflated obstacle is reported (NO_PATH) with the
+  obstacle's index.
+* **Cycling.** A state ``(O, D, first-collided obstacle)`` seen before means the rules loop;
+  SETG-TG stops and reports it. So does the iteration cap
+  (:data:`MAX_ITER_BASE` + :data:`MAX_ITER_PER_OBSTACLE` per obstacle).
+
+Every route returned is verified against eq. (2) for every obstacle and against the bounds;
+an unverified route is never returned.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+from mission.geometry import Ellipse, EllipseArray, Point
+from mission.result import PlanResult, PlanStatus
+
+__all__ = [
+    "FAR_FACTOR",
+    "MAX_CLUSTER",
+    "MAX_ITER_BASE",
+    "MAX_ITER_PER_OBSTACLE",
+    "PAD_FRACTION",
+    "PAD_MIN_M",
+    "plan",
+    "planning_pad_m",
+]
+
+PAD_FRACTION = 1e-7
+PAD_MIN_M = 1e-3
+FAR_FACTOR = 50.0
+MAX_ITER_BASE = 100
+MAX_ITER_PER_OBSTACLE = 8
+MAX_CLUSTER = 12
+
+Bounds = tuple[float, float, float, float]
+
+
+def planning_pad_m(start: Point, goal: Point, obstacles: Sequence[Ellipse],
+                   bounds_m: Bounds | None) -> float:
+    """The tiny growth of each obstacle used to draw tangents (see the module notes)."""
+    extent = math.hypot(goal[0] - start[0], goal[1] - start[1])
+    if bounds_m is not None:
+        extent = max(extent, bounds_m[2] - bounds_m[0], bounds_m[3] - bounds_m[1])
+    if obstacles:
+        extent = max(extent, max(max(e.a_m, e.b_m) for e in obstacles))
+    return max(PAD_MIN_M, PAD_FRACTION * extent)
+
+
+def _no_path(message: str, iterations: int = 0) -> PlanResult:
+    return PlanResult(PlanStatus.NO_PATH, "setg-tg", np.zeros((0, 2)), math.nan,
+                      message=message, iterations=iterations)
+
+
+def endpoint_problem(exact: EllipseArray, start: Point, goal: Point,
+                     bounds_m: Bounds | None) -> str:
+    """Why start or goal cannot be planned from/to ('' when both are fine)."""
+    for name, (x, y) in (("start", start), ("goal", goal)):
+        if bounds_m is not None and not (
+            bounds_m[0] <= x <= bounds_m[2] and bounds_m[1] <= y <= bounds_m[3]
+        ):
+            return f"{name} ({x:g}, {y:g}) is outside the bounds"
+        inside = np.flatnonzero(exact.containing(x, y)) if len(exact) else np.zeros(0, np.intp)
+        if len(inside):
+            return f"{name} ({x:g}, {y:g}) is inside inflated obstacle {int(inside[0])}"
+    return ""
+
+
+def verify_route(exact: EllipseArray, route: np.ndarray, bounds_m: Bounds | None) -> bool:
+    """True when every segment satisfies eq. (2) for every obstacle and stays in bounds."""
+    if len(exact) and exact.polyline_min_value(route) < 1.0:
+        return False
+    if bounds_m is not None:
+        x0, y0, x1, y1 = bounds_m
+        if not ((route[:, 0] >= x0).all() and (route[:, 0] <= x1).all()
+                and (route[:, 1] >= y0).all() and (route[:, 1] <= y1).all()):
+            return False
+    return True
+
+
+def _intersect_rays(o: Point, u: Point, d: Point, w: Point) -> tuple[float, float] | None:
+    """Parameters (s, r) with o + s u = d + r w, or None when (nearly) parallel."""
+    det = u[0] * (-w[1]) - u[1] * (-w[0])
+    scale = math.hypot(*u) * math.hypot(*w)
+    if abs(det) <= 1e-12 * scale:
+        return None
+    rx, ry = d[0] - o[0], d[1] - o[1]
+    s = (rx * (-w[1]) - ry * (-w[0])) / det
+    r = (u[0] * ry - u[1] * rx) / det
+    return s, r
+
+
+def _tangent_toward(padded: EllipseArray, cluster: Sequence[int], p: Point, base: Point,
+                    sign: float) -> Point | None:
+    """The tangent point, over every ellipse of ``cluster``, whose ray from ``p`` turns
+    farthest from the direction ``p -> base`` to the side ``sign`` (+1 left, -1 right)."""
+    bx, by = base[0] - p[0], base[1] - p[1]
+    best: Point | None = None
+    best_angle = -math.inf
+    for j in cluster:
+        tp = padded.tangent_points(j, p)
+        if not tp:
+            return None
+        t = tp[0] if sign > 0 else tp[1]
+        ux, uy = t[0] - p[0], t[1] - p[1]
+        angle = sign * math.atan2(bx * uy - by * ux, bx * ux + by * uy)
+        if angle > best_angle:
+            best, best_angle = t, angle
+    return best
+
+
+def side_waypoint(padded: EllipseArray, cluster: Sequence[int], o: Point, d: Point,
+                  side: int) -> Point | None:
+    """The waypoint F of the sub-path round ``cluster`` on one side of OD.
+
+    ``side`` is 0 for left of ``O -> D`` and 1 for right. The origin-tangent is the one,
+    over the cluster's ellipses, that turns farthest to that side (the tangent to the
+    cluster's convex hull), likewise the destination-tangent. None where a tangent cannot
+    be drawn (O or D inside a padded obstacle).
+    """
+    sign = 1.0 if side == 0 else -1.0
+    # From D, the side "left of OD" is the right of the ray D -> O.
+    t_o = _tangent_toward(padded, cluster, o, d, sign)
+    t_d = _tangent_toward(padded, cluster, d, o, -sign)
+    if t_o is None or t_d is None:
+        return None
+    odx, ody = d[0] - o[0], d[1] - o[1]
+    od_len = math.hypot(odx, ody)
+    size = max(float(padded.radius[j]) for j in cluster)
+    u = (t_o[0] - o[0], t_o[1] - o[1])
+    w = (t_d[0] - d[0], t_d[1] - d[1])
+    sr = _intersect_rays(o, u, d, w)
+    far = FAR_FACTOR * (od_len + size)
+    if sr is not None and sr[0] > 0.0 and sr[1] > 0.0 and sr[0] * math.hypot(*u) < far:
+        return (o[0] + sr[0] * u[0], o[1] + sr[0] * u[1])
+    # Diverging/parallel tangents: meet the support line parallel to OD on this side.
+    nx, ny = -ody / od_len * sign, odx / od_len * sign
+    height = max(
+        nx * (sp[0] - o[0]) + ny * (sp[1] - o[1])
+        for sp in (padded.support_point(j, nx, ny) for j in cluster)
+    )
+    nu = nx * u[0] + ny * u[1]
+    if nu <= 0.0 or height <= 0.0:
+        return None
+    s = height / nu
+    return (o[0] + s * u[0], o[1] + s * u[1])
+
+
+def side_candidate(exact: EllipseArray, padded: EllipseArray, k: int, o: Point, d: Point,
+                   side: int, bounds_m: Bounds | None) -> Point | None:
+    """A feasible waypoint for one side, growing the cluster round ``k`` with each
+    obstacle the waypoint falls into (overlapping obstacles), or None."""
+    cluster = [k]
+    for _ in range(MAX_CLUSTER):
+        f = side_waypoint(padded, cluster, o, d, side)
+        if f is None or not (math.isfinite(f[0]) and math.isfinite(f[1])):
+            return None
+        if bounds_m is not None and not (
+            bounds_m[0] <= f[0] <= bounds_m[2] and bounds_m[1] <= f[1] <= bounds_m[3]
+        ):
+            return None
+        inside = [int(j) for j in np.flatnonzero(exact.containing(f[0], f[1]))]
+        if not inside:
+            return f
+        new = [j for j in inside if j not in cluster]
+        if not new:
+            return None
+        cluster.extend(new)
+    return None
+
+
+def choose_side(
+    exact: EllipseArray, o: Point, d: Point, cands: list[Point], last_avoided: int | None
+) -> tuple[int, bool]:
+    """Apply the four priority rules to two candidate waypoints.
+
+    Returns ``(index of the chosen candidate, whether O -> chosen is collision-free)``.
+    """
+    starts = np.array([o, o, cands[0], cands[1]])
+    ends = np.array([cands[0], cands[1], d, d])
+    hits = exact.segments_hit_matrix(starts, ends)
+    # Rule 1: the origin-tangent must not hit the last obstacle avoided.
+    choice = -1
+    if last_avoided is not None:
+        h0, h1 = bool(hits[0, last_avoided]), bool(hits[1, last_avoided])
+        if h0 != h1:
+            choice = 1 if h0 else 0
+    if choice < 0:
+        n0, n1 = int(hits[0].sum()), int(hits[1].sum())
+        if n0 != n1:  # Rule 2
+            choice = 0 if n0 < n1 else 1
+    if choice < 0:
+        m0, m1 = int(hits[2].sum()), int(hits[3].sum())
+        if m0 != m1:  # Rule 3
+            choice = 0 if m0 < m1 else 1
+    if choice < 0:  # Rule 4
+        lengths = [math.dist(o, c) + math.dist(c, d) for c in cands]
+        choice = 0 if lengths[0] <= lengths[1] else 1
+    return choice, not bool(hits[choice].any())
+
+
+def plan(
+    start_m: Point,
+    goal_m: Point,
+    obstacles: Sequence[Ellipse],
+    *,
+    bounds_m: Bounds | None = None,
+    max_iterations: int | None = None,
+) -> PlanResult:
+    """Run Algorithm 1 from ``start_m`` to ``goal_m`` around the inflated ``obstacles``.
+
+    >>> from mission.geometry import Ellipse
+    >>> r = plan((0.0, 0.0), (10.0, 0.0), [Ellipse(5.0, 0.0, 2.0, 1.0)])
+    >>> r.ok, len(r.waypoints_m), round(r.length_m, 3)
+    (True, 3, 10.236)
+    """
+    start = (float(start_m[0]), float(start_m[1]))
+    goal = (float(goal_m[0]), float(goal_m[1]))
+    exact = EllipseArray(obstacles)
+    problem = endpoint_problem(exact, start, goal, bounds_m)
+    if problem:
+        return _no_path(problem)
+    pad = planning_pad_m(start, goal, obstacles, bounds_m)
+    padded = EllipseArray([e.inflated(pad) for e in obstacles])
+    cap = max_iterations if max_iterations is not None else (
+        MAX_ITER_BASE + MAX_ITER_PER_OBSTACLE * len(obstacles))
+
+    pa: list[Point] = [start]
+    ca: list[Point] = [goal]
+    ba: list[int] = []
+    seen: set[tuple[Point, Point, int]] = set()
+    iterations = 0
+    while ca:
+        if iterations >= cap:
+            return _no_path(f"SETG-TG reached its iteration cap ({cap})", iterations)
+        iterations += 1
+        o, d = pa[-1], ca[-1]
+        k = exact.first_hit(o, d)
+        if k < 0:
+            pa.append(ca.pop())
+            continue
+        state = (o, d, k)
+        if state in seen:
+            return _no_path(f"SETG-TG cycles at obstacle {k}", iterations)
+        seen.add(state)
+        sides = [side_candidate(exact, padded, k, o, d, side, bounds_m) for side in (0, 1)]
+        ok = [p is not None for p in sides]
+        if not any(ok):
+            return _no_path(f"SETG-TG dead end at obstacle {k}: both sub-paths infeasible",
+                            iterations)
+        if all(ok):
+            cands = [p for p in sides if p is not None]
+            idx, free = choose_side(exact, o, d, cands, ba[-1] if ba else None)
+            t = cands[idx]
+        else:
+            t_opt = sides[0] if ok[0] else sides[1]
+            assert t_opt is not None
+            t = t_opt
+            free = exact.first_hit(o, t) < 0
+        if free:
+            pa.append(t)
+        else:
+            ca.append(t)
+        ba.append(k)
+
+    route = np.array(pa, dtype=float)
+    if not verify_route(exact, route, bounds_m):
+        return _no_path("SETG-TG route failed verification against eq. (2)", iterations)
+    length = float(np.hypot(*np.diff(route, axis=0).T).sum())
+    return PlanResult(PlanStatus.OK, "setg-tg", route, length, iterations=iterations,
+                      raw_waypoints_m=route.copy())
