@@ -251,6 +251,45 @@ class EllipseArray:
         hit = (disc > 0.0) & (t_in < 1.0) & (t_out > 0.0) & (t_out - t_in > 1e-12)
         return np.asarray(hit | ((aa <= 0.0) & (cc < 0.0)))
 
+    def segments_hit_any(self, starts: FloatArray, ends: FloatArray) -> NDArray[np.bool_]:
+        """For m segments, whether each enters any ellipse, shape (m,).
+
+        Same answer as ``segments_hit_matrix(...).any(axis=1)``; a bounding-box test first
+        leaves the exact test to the (segment, ellipse) pairs whose boxes overlap.
+        """
+        s = np.asarray(starts, dtype=float).reshape(-1, 2)
+        e = np.asarray(ends, dtype=float).reshape(-1, 2)
+        out = np.zeros(len(s), dtype=bool)
+        if len(self) == 0 or len(s) == 0:
+            return out
+        lo = np.minimum(s, e)
+        hi = np.maximum(s, e)
+        near = ((lo[:, :1] <= self.cx + self.radius) & (hi[:, :1] >= self.cx - self.radius)
+                & (lo[:, 1:2] <= self.cy + self.radius) & (hi[:, 1:2] >= self.cy - self.radius))
+        si, ki = np.nonzero(near)
+        if si.size == 0:
+            return out
+        cx, cy, cs, sn = self.cx[ki], self.cy[ki], self.cos[ki], self.sin[ki]
+        ia, ib = self.inv_a[ki], self.inv_b[ki]
+        px, py = s[si, 0] - cx, s[si, 1] - cy
+        dx, dy = e[si, 0] - s[si, 0], e[si, 1] - s[si, 1]
+        u0 = (px * cs + py * sn) * ia
+        v0 = (py * cs - px * sn) * ib
+        du = (dx * cs + dy * sn) * ia
+        dv = (dy * cs - dx * sn) * ib
+        aa = du * du + dv * dv
+        bb = u0 * du + v0 * dv
+        cc = u0 * u0 + v0 * v0 - 1.0
+        disc = bb * bb - aa * cc
+        with np.errstate(divide="ignore", invalid="ignore"):
+            root = np.sqrt(np.maximum(disc, 0.0))
+            t_in = (-bb - root) / aa
+            t_out = (-bb + root) / aa
+        hit = (disc > 0.0) & (t_in < 1.0) & (t_out > 0.0) & (t_out - t_in > 1e-12)
+        hit |= (aa <= 0.0) & (cc < 0.0)
+        out[si[hit]] = True
+        return out
+
     def polyline_min_value(self, points: FloatArray) -> float:
         """Smallest eq. (2) value over every segment of a polyline and every ellipse.
 

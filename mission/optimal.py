@@ -47,7 +47,11 @@ __all__ = ["DEFAULT_ARC_STEP_RAD", "OptimalPath", "as_fallback", "plan", "shorte
 
 DEFAULT_ARC_STEP_RAD = 0.05
 _GRID = 72
-_BISECT = 40
+# The search limit starts at this multiple of the straight-line distance; its excess over
+# that distance grows by _LIMIT_GROWTH until a path fits.
+_FIRST_LIMIT = 1.03
+_LIMIT_GROWTH = 3.0
+_NEWTON = 5
 _GL_X, _GL_W = np.polynomial.legendre.leggauss(8)
 
 
@@ -99,35 +103,40 @@ def _bitangents(e: EllipseArray, pi: NDArray[np.intp], pj: NDArray[np.intp]
     out_j: list[NDArray[np.intp]] = []
     out_pi: list[FloatArray] = []
     out_pj: list[FloatArray] = []
+    common = d_all[pi] - d_all[pj] + s_all[pi]
+    s_j = s_all[pj]
+    step = 2 * np.pi / _GRID
     for inner in (False, True):
         sgn = 1.0 if inner else -1.0
-        f = d_all[pi] - d_all[pj] + s_all[pi] + sgn * s_all[pj]
+        f = common + sgn * s_j
         f_next = np.roll(f, -1, axis=1)
         rows, cols = np.nonzero((f > 0) != (f_next > 0))
         if rows.size == 0:
             continue
-        lo = alpha[cols].copy()
-        hi = lo + 2 * np.pi / _GRID
         ii, jj = pi[rows], pj[rows]
-        f_lo = f[rows, cols]
-
-        def fval(al: FloatArray, ii: NDArray[np.intp] = ii, jj: NDArray[np.intp] = jj,
-                 sgn: float = sgn) -> FloatArray:
+        f_lo, f_hi = f[rows, cols], f_next[rows, cols]
+        lo = alpha[cols]
+        hi = lo + step
+        dcx, dcy = e.cx[ii] - e.cx[jj], e.cy[ii] - e.cy[jj]
+        axx, axy, ayy = mxx[ii], mxy[ii], myy[ii]
+        bxx, bxy, byy = mxx[jj], mxy[jj], myy[jj]
+        # Start at the secant root of the bracketing cell, then safeguarded Newton steps
+        # on f(al) = dc . n + S_i(n) +/- S_j(n), with dS/dal = n^T M n' / S.
+        al = lo - f_lo * (hi - lo) / (f_hi - f_lo)
+        for _ in range(_NEWTON):
             cx, cy = np.cos(al), np.sin(al)
-            return np.asarray(
-                (e.cx[ii] - e.cx[jj]) * cx + (e.cy[ii] - e.cy[jj]) * cy
-                + _support(mxx[ii], mxy[ii], myy[ii], cx, cy)
-                + sgn * _support(mxx[jj], mxy[jj], myy[jj], cx, cy)
-            )
-
-        for _ in range(_BISECT):
-            mid = 0.5 * (lo + hi)
-            fm = fval(mid)
-            same = (fm > 0) == (f_lo > 0)
-            lo = np.where(same, mid, lo)
-            f_lo = np.where(same, fm, f_lo)
-            hi = np.where(same, hi, mid)
-        al = 0.5 * (lo + hi)
+            si = _support(axx, axy, ayy, cx, cy)
+            sj = _support(bxx, bxy, byy, cx, cy)
+            fv = dcx * cx + dcy * cy + si + sgn * sj
+            same = (fv > 0) == (f_lo > 0)
+            lo, f_lo = np.where(same, al, lo), np.where(same, fv, f_lo)
+            hi, f_hi = np.where(same, hi, al), np.where(same, f_hi, fv)
+            dsi = (-(axx * cx + axy * cy) * cy + (axy * cx + ayy * cy) * cx) / si
+            dsj = (-(bxx * cx + bxy * cy) * cy + (bxy * cx + byy * cy) * cx) / sj
+            df = -dcx * cy + dcy * cx + dsi + sgn * dsj
+            with np.errstate(divide="ignore", invalid="ignore"):
+                nxt = al - fv / df
+            al = np.where(np.isfinite(nxt) & (nxt > lo) & (nxt < hi), nxt, 0.5 * (lo + hi))
         cx, cy = np.cos(al), np.sin(al)
         si = _support(mxx[ii], mxy[ii], myy[ii], cx, cy)
         sj = _support(mxx[jj], mxy[jj], myy[jj], cx, cy)
@@ -211,6 +220,16 @@ def _solve_bounded(start: Point, goal: Point, exact: EllipseArray, padded: Ellip
     seg_v.append(np.array([1], dtype=np.intp))
     if m >= 2:
         pi, pj = np.triu_indices(m, k=1)
+        # A common tangent of (i, j) is on a path no shorter than S -> circle i ->
+        # circle j -> G (bounding circles, either order): drop pairs beyond the limit.
+        r = pd.radius
+        cs = np.hypot(pd.cx - sx, pd.cy - sy) - r
+        cg = np.hypot(pd.cx - gx, pd.cy - gy) - r
+        cij = np.maximum(np.hypot(pd.cx[pi] - pd.cx[pj], pd.cy[pi] - pd.cy[pj])
+                         - r[pi] - r[pj], 0.0)
+        pair_lb = np.minimum(cs[pi] + cg[pj], cs[pj] + cg[pi]) + cij
+        close = pair_lb <= limit_m
+        pi, pj = pi[close], pj[close]
         # Pairs whose bounding circles both meet the focal region: prune on the pair's
         # best possible detour through both.
         ei, ej, p_i, p_j = _bitangents(pd, pi.astype(np.intp), pj.astype(np.intp))
@@ -268,7 +287,7 @@ def _solve_bounded(start: Point, goal: Point, exact: EllipseArray, padded: Ellip
         chunk = max(1, 2_000_000 // max(m, 1))
         for c0 in range(0, len(su), chunk):
             sl = slice(c0, c0 + chunk)
-            free[sl] = ~ex.segments_hit_matrix(xy[su[sl]], xy[sv[sl]]).any(axis=1)
+            free[sl] = ~ex.segments_hit_any(xy[su[sl]], xy[sv[sl]])
         su, sv, seg_len = su[free], sv[free], seg_len[free]
 
     # ---- arc edges ----------------------------------------------------------------------
@@ -428,14 +447,14 @@ def shortest_path(
         far.extend(math.dist(start, (bounds_m[i], bounds_m[j])) + math.dist((bounds_m[i],
                    bounds_m[j]), goal) for i in (0, 2) for j in (1, 3))
     full = 3.0 * max(far)
-    limit = max(direct * 1.15, direct + 1e-6)
+    limit = max(direct * _FIRST_LIMIT, direct + 1e-6)
     while True:
         result = _solve_bounded(start, goal, exact, padded, bounds_m, limit, arc_step_rad)
         if result is not None:
             break
         if limit >= full:
             return None
-        limit = min(limit * 1.6, full)
+        limit = min(direct + (limit - direct) * _LIMIT_GROWTH, full)
     # Make sure the polyline is valid; refine the arc steps if a bulge touched something.
     step = arc_step_rad
     for _ in range(6):
