@@ -327,7 +327,7 @@ def _solve_bounded(start: Point, goal: Point, exact: EllipseArray, padded: Ellip
     a0 = np.array(arc_phi0, dtype=float)
     ad = np.array(arc_dphi, dtype=float)
     if len(au):
-        ok = ad > 1e-12
+        ok = np.ones(len(au), dtype=bool)  # coincident nodes are joined by a 0-length arc
         # An arc covered by another obstacle (overlaps) or leaving the bounds is no edge.
         samples = 12
         frac = (np.arange(samples) + 0.5) / samples
