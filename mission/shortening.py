@@ -3,6 +3,7 @@ remaining corners onto the obstacles' tangents. Every step keeps the route verif
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Sequence
 
@@ -15,6 +16,7 @@ from mission.setg_tg import Bounds, planning_pad_m, side_candidate, verify_route
 __all__ = ["shorten", "shorten_route"]
 
 _MAX_ROUNDS = 8
+_WINDOW = 5
 
 
 def _drop_visible(exact: EllipseArray, pts: list[tuple[float, float]]) -> list[tuple[float, float]]:
@@ -33,23 +35,34 @@ def _drop_visible(exact: EllipseArray, pts: list[tuple[float, float]]) -> list[t
 
 def _pull_corners(exact: EllipseArray, padded: EllipseArray, pts: list[tuple[float, float]],
                   bounds_m: Bounds | None) -> list[tuple[float, float]]:
-    """Replace corner i by the tangent intersection seen from its neighbours, if shorter."""
+    """Replace the corners strictly between points i and j (up to :data:`_WINDOW` apart)
+    by the single tangent intersection seen from i and j round the obstacle that blocks
+    ``i -> j``, on the side the corners lie on, whenever that is shorter and free."""
     out = list(pts)
-    for i in range(1, len(out) - 1):
-        p, c, q = out[i - 1], out[i], out[i + 1]
-        k = exact.first_hit(p, q)
-        if k < 0:
-            continue
-        # The side of p->q the corner lies on.
-        cross = (q[0] - p[0]) * (c[1] - p[1]) - (q[1] - p[1]) * (c[0] - p[0])
-        side = 0 if cross > 0 else 1
-        f = side_candidate(exact, padded, k, p, q, side, bounds_m)
-        if f is None:
-            continue
-        old = math.dist(p, c) + math.dist(c, q)
-        new = math.dist(p, f) + math.dist(f, q)
-        if new < old - 1e-9 and exact.first_hit(p, f) < 0 and exact.first_hit(f, q) < 0:
-            out[i] = f
+    i = 0
+    while i < len(out) - 2:
+        replaced = False
+        for j in range(min(len(out) - 1, i + _WINDOW), i + 1, -1):
+            p, q = out[i], out[j]
+            k = exact.first_hit(p, q)
+            if k < 0:
+                continue
+            mid = out[i + 1:j]
+            cross = [(q[0] - p[0]) * (c[1] - p[1]) - (q[1] - p[1]) * (c[0] - p[0]) for c in mid]
+            if not (all(c > 0 for c in cross) or all(c < 0 for c in cross)):
+                continue
+            side = 0 if cross[0] > 0 else 1
+            f = side_candidate(exact, padded, k, p, q, side, bounds_m)
+            if f is None:
+                continue
+            old = sum(math.dist(a, b) for a, b in itertools.pairwise(out[i:j + 1]))
+            new = math.dist(p, f) + math.dist(f, q)
+            if new < old - 1e-9 * old and exact.first_hit(p, f) < 0 and exact.first_hit(f, q) < 0:
+                out[i + 1:j] = [f]
+                replaced = True
+                break
+        if not replaced:
+            i += 1
     return out
 
 
