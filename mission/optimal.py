@@ -291,41 +291,29 @@ def _solve_bounded(start: Point, goal: Point, exact: EllipseArray, padded: Ellip
         su, sv, seg_len = su[free], sv[free], seg_len[free]
 
     # ---- arc edges ----------------------------------------------------------------------
-    arc_u: list[int] = []
-    arc_v: list[int] = []
-    arc_e: list[int] = []
-    arc_phi0: list[float] = []
-    arc_dphi: list[float] = []
     used = np.zeros(len(xy), dtype=bool)
     used[su] = True
     used[sv] = True
     on_ell = np.flatnonzero((ell >= 0) & valid & used)
-    if len(on_ell):
-        phi = _param_angle(pd, ell[on_ell], xy[on_ell, 0], xy[on_ell, 1])
-        order = np.lexsort((phi, ell[on_ell]))
-        nodes_sorted = on_ell[order]
-        phi_sorted = phi[order]
-        ell_sorted = ell[nodes_sorted]
-        breaks = np.flatnonzero(np.diff(ell_sorted)) + 1
-        for grp_idx in np.split(np.arange(len(nodes_sorted)), breaks):
-            if len(grp_idx) < 2:
-                continue
-            k = int(ell_sorted[grp_idx[0]])
-            ids = nodes_sorted[grp_idx]
-            ph = phi_sorted[grp_idx]
-            nxt = np.roll(np.arange(len(ids)), -1)
-            dph = np.mod(ph[nxt] - ph, 2 * np.pi)
-            for a_i in range(len(ids)):
-                arc_u.append(int(ids[a_i]))
-                arc_v.append(int(ids[nxt[a_i]]))
-                arc_e.append(k)
-                arc_phi0.append(float(ph[a_i]))
-                arc_dphi.append(float(dph[a_i]))
-    au = np.array(arc_u, dtype=np.intp)
-    av = np.array(arc_v, dtype=np.intp)
-    ae = np.array(arc_e, dtype=np.intp)
-    a0 = np.array(arc_phi0, dtype=float)
-    ad = np.array(arc_dphi, dtype=float)
+    phi = _param_angle(pd, ell[on_ell], xy[on_ell, 0], xy[on_ell, 1])
+    order = np.lexsort((phi, ell[on_ell]))
+    nodes_sorted = on_ell[order]
+    phi_sorted = phi[order]
+    ell_sorted = ell[nodes_sorted]
+    # Each node's successor counter-clockwise on its own ellipse (cyclic within a group).
+    n_sorted = len(nodes_sorted)
+    first = np.ones(n_sorted, dtype=bool)
+    first[1:] = ell_sorted[1:] != ell_sorted[:-1]
+    group_start = np.maximum.accumulate(np.where(first, np.arange(n_sorted), 0))
+    last = np.ones(n_sorted, dtype=bool)
+    last[:-1] = first[1:]
+    nxt = np.where(last, group_start, np.arange(n_sorted) + 1)
+    multi = nxt != np.arange(n_sorted)  # groups of one node have no arc
+    au = nodes_sorted[multi]
+    av = nodes_sorted[nxt[multi]]
+    ae = ell_sorted[multi]
+    a0 = phi_sorted[multi]
+    ad = np.mod(phi_sorted[nxt[multi]] - a0, 2 * np.pi)
     if len(au):
         ok = np.ones(len(au), dtype=bool)  # coincident nodes are joined by a 0-length arc
         # An arc covered by another obstacle (overlaps) or leaving the bounds is no edge.
