@@ -1,0 +1,140 @@
+"""Plan and check the route to upload: the bridge from the planning core to mission items.
+
+:func:`plan_checked_route` plans from ``start_m`` to the world's goal around the given
+obstacles (the inflated ellipses, or the larger fence keep-outs with ``--fence``), smooths
+the route, runs the section III checks (:func:`mission.constraints.flight_checks`) and
+returns the waypoints to upload — or raises, so that a route failing a constraint is never
+uploaded:
+
+- ``raw``: the tangent route's waypoints. Gating checks: route length ≤ range, shortest
+  leg ≥ ``min_leg_m``, the route polyline clear of every obstacle (eq. (2) ≥ 1, exact per
+  segment), inside the bounds, and the smoothed curve's turn radius ≥ the vehicle's
+  minimum (the paper's turn constraint). The smoothed curve's own clearance is reported but
+  does not gate: the raw polyline is what is uploaded and it is checked exactly.
+- ``smoothed``: the B-spline curve resampled (:func:`~companion.mission_items.resample_curve`)
+  to legs ≥ ``min_leg_m``. Every check gates, the curve's clearance included, and the
+  resampled polyline itself must be clear and long-legged.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from enum import Enum
+
+import numpy as np
+
+from companion.mission_items import check_clear, resample_curve
+from mission.constraints import Check, check_min_leg, flight_checks
+from mission.errors import ConstraintViolation, NoPathError
+from mission.geometry import Ellipse, EllipseArray, FloatArray, Point, path_length_m
+from mission.planner import plan_route
+from mission.smoothing import smooth
+from mission.vehicle import VehicleProfile
+from mission.world import World
+
+__all__ = ["CheckedRoute", "RouteOptions", "WaypointMode", "plan_checked_route"]
+
+#: Sample spacing of the smoothed curve used for checks and resampling.
+CURVE_SPACING_M = 10.0
+#: Default leg length of smoothed waypoints, as a multiple of the acceptance radius.
+_SMOOTH_LEG_PER_ACCEPTANCE = 2.0
+_MAX_SMOOTHED_POINTS = 300
+_NOT_GATING_RAW = frozenset({"min_clearance_m", "eq2_min_value", "bounds_excursion_m",
+                             "smoothed_length_m"})
+
+
+class WaypointMode(Enum):
+    """Which polyline becomes the mission (``--waypoints``)."""
+
+    RAW = "raw"
+    SMOOTHED = "smoothed"
+
+
+@dataclass(frozen=True, slots=True)
+class RouteOptions:
+    """``obstacles`` None means the world's inflated obstacles."""
+
+    mode: WaypointMode = WaypointMode.RAW
+    obstacles: tuple[Ellipse, ...] | None = None
+
+
+@dataclass(frozen=True, eq=False)
+class CheckedRoute:
+    """A route that passed every gating check; ``waypoints_m`` shape (n, 2), read-only."""
+
+    waypoints_m: FloatArray
+    planner: str
+    plan_s: float
+    checks_s: float
+    checks: tuple[Check, ...] = field(default=())
+    eq2_min_value: float = math.inf
+
+    @property
+    def length_m(self) -> float:
+        """Length of the uploaded polyline."""
+        return path_length_m(self.waypoints_m)
+
+    def checks_line(self) -> str:
+        """One line: every check with its value."""
+        parts = [f"{c.name} {c.value:.1f}" + ("" if c.ok else " (not gating, failed)")
+                 for c in self.checks]
+        return f"all gating checks passed; {', '.join(parts)}; uploaded polyline eq. (2) " \
+               f"min {self.eq2_min_value:.3f}"
+
+
+def plan_checked_route(world: World, vehicle: VehicleProfile, start_m: Point,
+                       options: RouteOptions = RouteOptions()) -> CheckedRoute:
+    """Plan, smooth and check; raises NoPathError or ConstraintViolation (see module doc)."""
+    obstacles = options.obstacles if options.obstacles is not None else world.inflated()
+    t0 = time.perf_counter()
+    result = plan_route(start_m, world.goal_m, obstacles, bounds_m=world.bounds_m)
+    plan_s = time.perf_counter() - t0
+    if not result.ok:
+        raise NoPathError(f"no route from ({start_m[0]:.0f}, {start_m[1]:.0f}) m to the goal: "
+                          f"{result.message or result.status.value}")
+    t1 = time.perf_counter()
+    raw = np.asarray(result.waypoints_m, dtype=float)
+    arr = EllipseArray(list(obstacles))
+    curve = smooth(raw, spacing_m=CURVE_SPACING_M)
+    checks = flight_checks(raw, curve, vehicle, arr, bounds_m=world.bounds_m)
+    if options.mode is WaypointMode.RAW:
+        gating = [c for c in checks if c.name not in _NOT_GATING_RAW]
+        waypoints = raw
+    else:
+        gating = list(checks)
+        spacing = max(vehicle.min_leg_m, _SMOOTH_LEG_PER_ACCEPTANCE * vehicle.acceptance_radius_m,
+                      curve.length_m / (_MAX_SMOOTHED_POINTS - 1))
+        failed = [c for c in gating if not c.ok]
+        if failed:
+            _raise(failed, options.mode)
+        waypoints = resample_curve(curve.points_m, obstacles, min_leg_m=vehicle.min_leg_m,
+                                   spacing_m=spacing, max_points=_MAX_SMOOTHED_POINTS)
+        gating.append(check_min_leg(waypoints, vehicle.min_leg_m))
+    failed = [c for c in gating if not c.ok]
+    if failed:
+        _raise(failed, options.mode)
+    value = check_clear(waypoints, obstacles, what=f"the {options.mode.value} route")
+    x0, y0, x1, y1 = world.bounds_m
+    if np.any(waypoints[:, 0] < x0) or np.any(waypoints[:, 0] > x1) or \
+            np.any(waypoints[:, 1] < y0) or np.any(waypoints[:, 1] > y1):
+        raise ConstraintViolation(f"the {options.mode.value} route leaves the world bounds; "
+                                  f"not uploaded")
+    checks_s = time.perf_counter() - t1
+    waypoints = np.array(waypoints, dtype=float)
+    waypoints.setflags(write=False)
+    shown = tuple(checks) + ((gating[-1],) if options.mode is WaypointMode.SMOOTHED else ())
+    return CheckedRoute(waypoints, result.planner, plan_s, checks_s, shown, value)
+
+
+def _raise(failed: list[Check], mode: WaypointMode) -> None:
+    what = "; ".join(_check_text(c) for c in failed)
+    hint = " (try --waypoints raw)" if mode is WaypointMode.SMOOTHED and any(
+        c.name in _NOT_GATING_RAW for c in failed) else ""
+    raise ConstraintViolation(f"the {mode.value} route fails {what}; not uploaded{hint}")
+
+
+def _check_text(c: Check) -> str:
+    detail = f": {c.detail}" if c.detail else ""
+    return f"{c.name} = {c.value:.3f} (limit {c.limit:g}){detail}"
