@@ -1,0 +1,319 @@
+"""DETG-TG: pop-up replanning (Fig. 4), heading handling, Algorithm 2, sensing, offline sim."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from companion.config import load_world
+from mission import detg_tg, setg_tg
+from mission.detg_sim import simulate, simulate_popup, simulate_unknown, track_clearance_m
+from mission.detg_tg import (
+    ReplanStatus,
+    StepStatus,
+    UnknownWorldPlanner,
+    departure_turn,
+    first_conflict,
+    replan,
+)
+from mission.geometry import Ellipse, EllipseArray
+from mission.result import PlanResult, PlanStatus
+from mission.sensing import distance_to_ellipses, sensed_mask
+from mission.vehicle import DEFAULT_VEHICLE
+from tests.worlds import dense_check
+
+WORLDS = Path(__file__).resolve().parents[3] / "configs" / "worlds"
+BOUNDS = (0.0, 0.0, 100.0, 100.0)
+
+
+# -- sensing -------------------------------------------------------------------------------
+def test_distance_matches_dense_sampling() -> None:
+    rng = np.random.default_rng(5)
+    for _ in range(50):
+        e = Ellipse(*rng.uniform(-5, 5, 2), *rng.uniform(0.2, 5, 2), rng.uniform(0, 6))
+        p = (float(rng.uniform(-15, 15)), float(rng.uniform(-15, 15)))
+        ref = 0.0 if e.contains(*p) else float(
+            np.hypot(*(e.boundary(100_000) - np.array(p)).T).min())
+        assert distance_to_ellipses([e], p)[0] == pytest.approx(ref, abs=1e-6)
+
+
+def test_distance_for_many_points_has_shape_m_k() -> None:
+    d = distance_to_ellipses([Ellipse(0, 0, 1, 1), Ellipse(5, 0, 1, 1)],
+                             np.array([[0.0, 3.0], [5.0, 0.0], [0.5, 0.0]]))
+    assert d.shape == (3, 2)
+    assert d[:, 0] == pytest.approx([2.0, 4.0, 0.0])
+
+
+def test_sensing_measures_to_the_real_outline() -> None:
+    inflated = [Ellipse(10.0, 0.0, 3.0, 3.0)]  # real radius 2, r_safe 1
+    assert sensed_mask(inflated, (0.0, 0.0), 7.5, r_safe_m=1.0).tolist() == [False]
+    assert sensed_mask(inflated, (0.0, 0.0), 8.0, r_safe_m=1.0).tolist() == [True]
+    assert sensed_mask(inflated, (0.0, 0.0), 7.0).tolist() == [True]
+
+
+def test_sensing_rejects_a_bad_range() -> None:
+    with pytest.raises(ValueError, match="range_m must be a finite number >= 0, got -1"):
+        sensed_mask([], (0.0, 0.0), -1.0)
+
+
+# -- pop-up replanning -----------------------------------------------------------------
+FIG4_ROUTE = [(0.0, 0.0), (20.0, 30.0), (60.0, 30.0), (100.0, 0.0)]
+
+
+def test_no_conflict_leaves_the_route_unchanged() -> None:
+    r = replan((5.0, 7.5), FIG4_ROUTE[1:], [Ellipse(50.0, 80.0, 5.0, 5.0)], bounds_m=BOUNDS)
+    assert r.status is ReplanStatus.UNCHANGED
+    assert r.route_m.tolist() == [[5.0, 7.5], *map(list, FIG4_ROUTE[1:])]
+    assert not r.route_m.flags.writeable
+
+
+def test_only_the_conflicting_sub_path_is_replanned() -> None:
+    # Fig. 4: the pop-up B5 collides with F2 -> E; only that sub-path changes.
+    popup = Ellipse(80.0, 15.0, 6.0, 4.0, 0.3)
+    r = replan((5.0, 7.5), FIG4_ROUTE[1:], [popup], bounds_m=BOUNDS)
+    assert r.status is ReplanStatus.REPLANNED
+    assert r.replaced == ((2, 3),)
+    assert r.planner == ("setg-tg",)
+    assert r.route_m[:3].tolist() == [[5.0, 7.5], [20.0, 30.0], [60.0, 30.0]]
+    assert r.route_m[-1].tolist() == [100.0, 0.0]
+    assert len(r.route_m) > 4
+    assert dense_check(r.route_m, [popup]) >= 1.0
+
+
+def test_conflict_on_the_current_leg_replans_from_the_position() -> None:
+    popup = Ellipse(15.0, 22.0, 3.0, 3.0)
+    r = replan((5.0, 7.5), FIG4_ROUTE[1:], [popup], bounds_m=BOUNDS)
+    assert r.replaced == ((0, 1),)
+    assert r.route_m[0].tolist() == [5.0, 7.5]
+    assert r.route_m[-3:].tolist() == [[20.0, 30.0], [60.0, 30.0], [100.0, 0.0]]
+    assert first_conflict(EllipseArray([popup]), [tuple(p) for p in r.route_m]) == -1
+
+
+def test_waypoints_swallowed_by_a_popup_are_skipped() -> None:
+    popup = Ellipse(60.0, 30.0, 8.0, 5.0)  # covers F2
+    r = replan((5.0, 7.5), FIG4_ROUTE[1:], [popup], bounds_m=BOUNDS)
+    assert r.replaced == ((1, 3),)
+    assert [60.0, 30.0] not in r.route_m.tolist()
+    assert dense_check(r.route_m, [popup]) >= 1.0
+
+
+def test_two_separate_conflicts_are_both_replanned() -> None:
+    pops = [Ellipse(40.0, 30.0, 3.0, 3.0), Ellipse(80.0, 15.0, 3.0, 3.0)]
+    r = replan((0.0, 0.0), FIG4_ROUTE[1:], pops, bounds_m=BOUNDS)
+    assert r.replaced == ((1, 2), (2, 3))
+    assert r.route_m[1].tolist() == [20.0, 30.0]
+    assert dense_check(r.route_m, pops) >= 1.0
+
+
+def test_vehicle_or_goal_inside_an_obstacle_is_no_path() -> None:
+    r = replan((5.0, 7.5), FIG4_ROUTE[1:], [Ellipse(5.0, 8.0, 2.0, 2.0)])
+    assert r.status is ReplanStatus.NO_PATH
+    assert r.message == "the vehicle at (5, 7.5) is inside inflated obstacle 0"
+    r = replan((5.0, 7.5), FIG4_ROUTE[1:], [Ellipse(99.0, 1.0, 3.0, 3.0)])
+    assert r.message == "the goal (100, 0) is inside inflated obstacle 0"
+    assert not r.ok and r.route_m.shape == (0, 2)
+
+
+def test_empty_remaining_route_is_no_path() -> None:
+    r = replan((5.0, 5.0), [(5.0, 5.0)], [])
+    assert r.message == "the remaining route is empty"
+
+
+def test_fallback_to_the_complete_planner(monkeypatch: pytest.MonkeyPatch) -> None:
+    def refuse(*_a: object, **_k: object) -> PlanResult:
+        return PlanResult(PlanStatus.NO_PATH, "setg-tg", np.zeros((0, 2)), math.nan,
+                          message="SETG-TG cycles at obstacle 0")
+
+    monkeypatch.setattr(setg_tg, "plan", refuse)
+    r = replan((0.0, 0.0), [(100.0, 0.0)], [Ellipse(50.0, 0.0, 5.0, 5.0)])
+    assert r.status is ReplanStatus.REPLANNED
+    assert r.planner == ("optimal (fallback: SETG-TG cycles at obstacle 0)",)
+
+
+# -- heading ------------------------------------------------------------------------------
+def test_lead_point_keeps_the_vehicle_flying_on() -> None:
+    popup = Ellipse(50.0, 0.0, 5.0, 5.0)
+    r = replan((10.0, 0.0), [(100.0, 0.0)], [popup], heading_rad=0.0, lead_m=3.0)
+    assert r.route_m[:2].tolist() == [[10.0, 0.0], [13.0, 0.0]]
+    assert r.heading_note.startswith("lead point 3 m ahead")
+
+
+def test_lead_point_skipped_when_blocked() -> None:
+    popup = Ellipse(14.0, 0.0, 2.0, 2.0)
+    r = replan((10.0, 0.0), [(100.0, 0.0)], [popup], heading_rad=0.0, lead_m=5.0)
+    assert r.route_m[1].tolist() != [15.0, 0.0]
+    assert "lead point" not in r.heading_note
+
+
+def test_reversal_becomes_a_turn_arc_on_the_target_side() -> None:
+    route, note = departure_turn([(0.0, 0.0), (-50.0, 10.0)], 0.0, [], turn_radius_m=2.0)
+    assert note == "turn arc left, 4 points"
+    arc = route[1:5]
+    assert np.hypot(arc[:, 0] - 0.0, arc[:, 1] - 2.0) == pytest.approx([2.0] * 4)
+    # the exit point faces the target: the leg is tangent to the turning circle
+    exit_pt, target = arc[-1], route[-1]
+    radial = exit_pt - np.array([0.0, 2.0])
+    assert float(np.dot(radial, target - exit_pt)) == pytest.approx(0.0, abs=1e-9)
+
+
+def test_small_turns_are_left_to_the_autopilot() -> None:
+    route, note = departure_turn([(0.0, 0.0), (10.0, 8.0)], 0.0, [], turn_radius_m=2.0)
+    assert note == "" and len(route) == 2
+
+
+def test_blocked_turn_side_takes_the_other_side() -> None:
+    wall = Ellipse(0.0, 3.0, 4.0, 0.5)  # above the vehicle: the left turn is blocked
+    route, note = departure_turn([(0.0, 0.0), (-50.0, 1.0)], 0.0, [wall], turn_radius_m=2.0)
+    assert note.startswith("turn arc right")
+    assert dense_check(route, [wall]) >= 1.0
+
+
+def test_both_sides_blocked_keeps_the_plain_route() -> None:
+    walls = [Ellipse(0.0, 3.0, 4.0, 0.5), Ellipse(0.0, -3.0, 4.0, 0.5)]
+    route, note = departure_turn([(0.0, 0.0), (-50.0, 0.0)], 0.0, walls, turn_radius_m=2.0)
+    assert route.tolist() == [[0.0, 0.0], [-50.0, 0.0]]
+    assert note == "turn arc not possible (blocked); the autopilot turns on its own"
+
+
+def test_replan_with_heading_turns_instead_of_reversing() -> None:
+    # The vehicle flies east; a wall swallows the next waypoint, the new route goes west.
+    wall = Ellipse(40.0, 0.0, 5.0, 40.0)
+    r = replan((20.0, 0.0), [(40.0, 0.0), (-60.0, 0.0)], [wall], heading_rad=0.0,
+               turn_radius_m=2.0, lead_m=1.0)
+    assert r.status is ReplanStatus.REPLANNED
+    assert "turn arc" in r.heading_note
+    first_legs = np.diff(r.route_m[:4], axis=0)
+    angles = np.degrees(np.arctan2(first_legs[:, 1], first_legs[:, 0]))
+    assert abs(angles[0]) < 1e-9  # still east to the lead point
+    assert np.all(np.abs(np.diff(np.unwrap(np.radians(angles)))) <= math.pi / 4 + 1e-9)
+
+
+# -- Algorithm 2 -----------------------------------------------------------------------
+def test_free_world_is_flown_in_legs_of_at_most_l() -> None:
+    p = UnknownWorldPlanner((0.0, 0.0), (10.0, 0.0), leg_limit_m=3.0)
+    pos = (0.0, 0.0)
+    steps = []
+    while not p.done:
+        s = p.next_waypoints(pos, [])
+        steps.append(s.status)
+        pos = tuple(s.waypoints_m[-1])
+    assert p.route_m[:, 0].tolist() == [0.0, 3.0, 6.0, 9.0, 10.0]
+    assert steps == [StepStatus.OK] * 3 + [StepStatus.GOAL]
+    assert p.next_waypoints(pos, []).status is StepStatus.GOAL
+
+
+def test_an_obstacle_sensed_later_is_avoided() -> None:
+    obstacle = Ellipse(7.0, 0.0, 1.0, 1.0)
+    p = UnknownWorldPlanner((0.0, 0.0), (14.0, 0.0), leg_limit_m=4.0)
+    s = p.next_waypoints((0.0, 0.0), [])
+    assert s.waypoints_m.tolist() == [[4.0, 0.0]]
+    while not p.done:
+        s = p.next_waypoints(tuple(p.route_m[-1]), [obstacle])
+        assert s.ok
+    legs = np.diff(p.route_m, axis=0)
+    assert np.hypot(*legs.T).max() <= 4.0 + 1e-9
+    assert dense_check(p.route_m, [obstacle]) >= 1.0
+    assert p.known == (obstacle,)
+
+
+def test_lookahead_returns_two_legs() -> None:
+    p = UnknownWorldPlanner((0.0, 0.0), (10.0, 0.0), leg_limit_m=3.0)
+    assert p.next_waypoints((0.0, 0.0), [], legs=2).waypoints_m[:, 0].tolist() == [3.0, 6.0]
+
+
+def test_reanchoring_continues_from_the_given_position() -> None:
+    p = UnknownWorldPlanner((0.0, 0.0), (10.0, 0.0), leg_limit_m=3.0)
+    p.next_waypoints((0.0, 0.0), [])
+    s = p.next_waypoints((3.0, 1.0), [])
+    assert p.route_m.tolist()[:3] == [[0.0, 0.0], [3.0, 0.0], [3.0, 1.0]]
+    assert math.dist(tuple(s.waypoints_m[0]), (3.0, 1.0)) == pytest.approx(3.0)
+
+
+def test_stale_candidates_are_dropped() -> None:
+    p = UnknownWorldPlanner((0.0, 0.0), (20.0, 0.0), leg_limit_m=50.0)
+    p.next_waypoints((0.0, 0.0), [Ellipse(10.0, 0.0, 2.0, 2.0)])
+    cand = p.candidates_m
+    assert len(cand) >= 1
+    # Pretend the vehicle is elsewhere and an obstacle now covers every candidate but the goal.
+    p2 = UnknownWorldPlanner((0.0, 0.0), (20.0, 0.0), leg_limit_m=1.0)
+    p2.next_waypoints((0.0, 0.0), [Ellipse(10.0, 0.0, 2.0, 2.0)])
+    extra = [Ellipse(float(x), float(y), 0.5, 0.5) for x, y in p2.candidates_m[1:]]
+    s = p2.next_waypoints(tuple(p2.route_m[-1]), extra)
+    assert s.ok
+    for x, y in p2.candidates_m[1:]:
+        assert not any(e.inflated(0.0).contains(float(x), float(y)) for e in extra)
+
+
+def test_iteration_cap_falls_back_to_the_complete_planner() -> None:
+    p = UnknownWorldPlanner((0.0, 0.0), (20.0, 0.0), leg_limit_m=100.0, max_iterations=1)
+    s = p.next_waypoints((0.0, 0.0), [Ellipse(10.0, 0.0, 2.0, 2.0)])
+    assert s.ok
+    assert s.planner == "optimal (fallback: DETG-TG reached its iteration cap (1))"
+
+
+def test_position_inside_a_known_obstacle_is_no_path() -> None:
+    p = UnknownWorldPlanner((0.0, 0.0), (20.0, 0.0), leg_limit_m=3.0)
+    s = p.next_waypoints((0.0, 0.0), [Ellipse(0.5, 0.0, 2.0, 2.0)])
+    assert s.status is StepStatus.NO_PATH
+    assert s.message == "start (0, 0) is inside inflated obstacle 0"
+
+
+def test_leg_limit_must_be_positive() -> None:
+    with pytest.raises(ValueError, match="leg_limit_m must be > 0, got 0"):
+        UnknownWorldPlanner((0.0, 0.0), (1.0, 0.0), leg_limit_m=0.0)
+
+
+def test_module_has_the_decided_constants() -> None:
+    assert pytest.approx(math.pi / 2) == detg_tg.TURN_ARC_MIN_RAD
+    assert pytest.approx(math.pi / 4) == detg_tg.ARC_STEP_RAD
+
+
+# -- offline simulation over the shipped C27-C32 look-alikes ----------------------------------
+@pytest.mark.parametrize("name", ["popup", "popup2", "channel"])
+def test_popup_worlds_reach_the_goal_clear_of_the_ground_truth(name: str) -> None:
+    world = load_world(WORLDS / f"{name}.yaml")
+    r = simulate_popup(world, DEFAULT_VEHICLE)
+    assert r.ok, r.message
+    assert r.replans, "a pop-up must trigger a replan"
+    # eq. (1) adds r_safe to both semi-axes, which is not a parallel curve: between the axes
+    # the inflated outline is a little closer than r_safe to the real one.
+    assert r.min_clearance_real_m >= world.r_safe_m * 0.95
+    assert r.ratio < 1.05
+    assert max(e.plan_ms for e in r.replans) < 200.0
+
+
+@pytest.mark.parametrize("name", ["unknown_dense", "unknown_dense2", "unknown_dense3"])
+def test_unknown_worlds_reach_the_goal_clear_of_the_ground_truth(name: str) -> None:
+    world = load_world(WORLDS / f"{name}.yaml")
+    assert not world.obstacles
+    r = simulate_unknown(world, DEFAULT_VEHICLE)
+    assert r.ok, r.message
+    legs = np.hypot(*np.diff(r.track_m, axis=0).T)
+    assert legs.max() <= DEFAULT_VEHICLE.leg_limit_m + 1e-6
+    # eq. (1) adds r_safe to both semi-axes, which is not a parallel curve: between the axes
+    # the inflated outline is a little closer than r_safe to the real one.
+    assert r.min_clearance_real_m >= world.r_safe_m * 0.95
+    assert r.ratio < 1.3
+    assert r.never_sensed, "a dense world has obstacles the vehicle never senses"
+
+
+def test_channel_world_takes_the_narrow_channel() -> None:
+    world = load_world(WORLDS / "channel.yaml")
+    r = simulate(world, DEFAULT_VEHICLE)
+    a, b = (o.ellipse.center for o in world.unknown_obstacles)
+    # The track crosses the segment between the two pop-ups' centres (it goes between them).
+    track = [tuple(p) for p in r.track_m]
+    between = EllipseArray([Ellipse((a[0] + b[0]) / 2, (a[1] + b[1]) / 2,
+                                    math.dist(a, b) / 2, 1.0,
+                                    math.atan2(b[1] - a[1], b[0] - a[0]))])
+    assert first_conflict(between, track) >= 0
+
+
+def test_track_clearance_is_zero_inside() -> None:
+    assert track_clearance_m(np.array([[-5.0, 0.0], [5.0, 0.0]]),
+                             [Ellipse(0, 0, 1, 1)]) == 0.0
+    assert track_clearance_m(np.array([[-5.0, 3.0], [5.0, 3.0]]),
+                             [Ellipse(0, 0, 1, 1)]) == pytest.approx(2.0, abs=1e-6)
