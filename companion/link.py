@@ -106,6 +106,9 @@ class Endpoint:
         """Parse ``SCHEME:HOST:PORT`` (``udp:`` is pymavlink's legacy name for ``udpin:``)."""
         parts = url.split(":")
         expected = "expected udpin:HOST:PORT, udpout:HOST:PORT, tcp:HOST:PORT or tcpin:HOST:PORT"
+        if "://" in url:
+            raise ConfigError(f"connection URL {url!r}: {expected} (pymavlink form; MAVSDK's "
+                              f"udpin://HOST:PORT is written udpin:HOST:PORT here)")
         if len(parts) != 3:
             raise ConfigError(f"connection URL {url!r}: {expected}")
         name, host, port_text = parts

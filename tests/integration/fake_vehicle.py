@@ -1,0 +1,240 @@
+"""A small hand-made autopilot for failure injection: real UDP sockets, pymavlink codec.
+
+It deliberately shares no code with ``companion`` (nor with ``sitl_stub``), so a codec or
+protocol bug cannot cancel out. It answers HEARTBEAT, SET_MESSAGE_INTERVAL, the mission
+protocol (upload and download, per mission type) and streams position telemetry, in a PX4
+or an ArduPilot flavour (MISSION_REQUEST vs MISSION_REQUEST_INT, home at seq 0 overwritten,
+non-atomic writes, INVALID_SEQUENCE on duplicates). Faults are injected by fields:
+
+- ``reject``: ``{seq: MAV_MISSION_RESULT}`` — answer that item with an error ACK;
+- ``drop_requests``: indices (0-based, counted over the whole run) of item requests whose
+  first transmission is lost;
+- ``silent_after_item``: stop answering anything (link dropped) after receiving that item;
+- ``deny_first``: answer the first N MISSION_COUNTs with DENIED.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+from pymavlink.dialects.v20 import ardupilotmega as mav
+
+ACCEPTED, INVALID_SEQUENCE, DENIED, CANCELLED = 0, 13, 14, 15
+
+
+@dataclass
+class Item:
+    seq: int
+    frame: int
+    command: int
+    current: int
+    autocontinue: int
+    p1: float
+    p2: float
+    p3: float
+    p4: float
+    x: int
+    y: int
+    z: float
+    mission_type: int
+
+
+@dataclass
+class FakeVehicle(asyncio.DatagramProtocol):
+    flavour: str = "px4"
+    sysid: int = 1
+    compid: int = 1
+    lat_deg: float = 47.3977
+    lon_deg: float = 8.5456
+    alt_m: float = 488.0
+    reject: dict[int, int] = field(default_factory=dict)
+    drop_requests: set[int] = field(default_factory=set)
+    silent_after_item: int | None = None
+    deny_first: int = 0
+    ready: bool = True
+    heartbeat_period_s: float = 0.2
+    # observed state
+    plans: dict[int, list[Item]] = field(default_factory=lambda: {0: [], 1: [], 2: []})
+    received_uploads: list[list[Item]] = field(default_factory=list)
+    acks_sent: list[int] = field(default_factory=list)
+    requested_intervals: dict[int, float] = field(default_factory=dict)
+    item_requests: int = 0
+    silent: bool = False
+
+    def __post_init__(self) -> None:
+        self.codec = mav.MAVLink(None, self.sysid, self.compid)
+        self.codec.robust_parsing = True
+        self.transport: asyncio.DatagramTransport | None = None
+        self.peer: Any = None
+        self._upload: dict[str, Any] | None = None
+        self._tasks: list[asyncio.Task[None]] = []
+        self.port = 0
+        if self.flavour == "ardupilot":
+            self.plans[0] = [self._home_item()]
+
+    def _home_item(self) -> Item:
+        return Item(0, 0, 16, 0, 1, 0, 0, 0, 0, round(self.lat_deg * 1e7),
+                    round(self.lon_deg * 1e7), self.alt_m, 0)
+
+    # -- lifecycle -------------------------------------------------------------------------
+    async def start(self, *, bind_port: int = 0, send_to: tuple[str, int] | None = None) -> None:
+        loop = asyncio.get_running_loop()
+        transport, _ = await loop.create_datagram_endpoint(
+            lambda: self, local_addr=("127.0.0.1", bind_port))
+        self.transport = transport  # type: ignore[assignment]
+        self.port = transport.get_extra_info("sockname")[1]
+        self.peer = send_to
+        self._tasks.append(asyncio.create_task(self._heartbeat()))
+        self._tasks.append(asyncio.create_task(self._telemetry()))
+
+    async def stop(self) -> None:
+        for t in self._tasks:
+            t.cancel()
+            with contextlib.suppress(asyncio.CancelledError):
+                await t
+        if self.transport is not None:
+            self.transport.close()
+
+    # -- sending ---------------------------------------------------------------------------
+    def send(self, msg: Any) -> None:
+        if self.silent or self.transport is None or self.peer is None:
+            return
+        self.transport.sendto(msg.pack(self.codec), self.peer)
+        self.codec.seq = (self.codec.seq + 1) % 256
+
+    async def _heartbeat(self) -> None:
+        autopilot = 3 if self.flavour == "ardupilot" else 12
+        while True:
+            self.send(mav.MAVLink_heartbeat_message(1, autopilot, 0, 0, 3, 3))
+            await asyncio.sleep(self.heartbeat_period_s)
+
+    async def _telemetry(self) -> None:
+        boot = time.monotonic()
+        while True:
+            await asyncio.sleep(0.05)
+            if not self.requested_intervals:
+                continue
+            t_ms = int((time.monotonic() - boot) * 1000)
+            lat = round(self.lat_deg * 1e7) if self.ready else 0
+            lon = round(self.lon_deg * 1e7) if self.ready else 0
+            self.send(mav.MAVLink_global_position_int_message(
+                t_ms, lat, lon, int(self.alt_m * 1000), 0, 0, 0, 0, 9000))
+            self.send(mav.MAVLink_gps_raw_int_message(
+                t_ms * 1000, 3 if self.ready else 1, lat, lon, int(self.alt_m * 1000),
+                100, 100, 0, 0, 12))
+            prearm = 0x10000000
+            self.send(mav.MAVLink_sys_status_message(
+                prearm, prearm, prearm if self.ready else 0, 0, 12000, 0, 90, 0, 0, 0, 0, 0, 0))
+            if self.flavour == "ardupilot":
+                self.send(mav.MAVLink_ekf_status_report_message(
+                    0x10 | 0x20 if self.ready else 0x80, 0, 0, 0, 0, 0))
+            self.send(mav.MAVLink_mission_current_message(0, len(self.plans[0]), 0, 0))
+
+    # -- receiving -------------------------------------------------------------------------
+    def datagram_received(self, data: bytes, addr: Any) -> None:
+        if self.silent:
+            return
+        if self.peer is None:
+            self.peer = addr
+        for msg in self.codec.parse_buffer(data) or []:
+            if msg.get_type() == "BAD_DATA":
+                continue
+            self.handle(msg)
+
+    def _ack(self, src: Any, result: int, mission_type: int) -> None:
+        self.acks_sent.append(result)
+        self.send(mav.MAVLink_mission_ack_message(src[0], src[1], result, mission_type))
+
+    def _request(self, src: Any, seq: int, mission_type: int) -> None:
+        index = self.item_requests
+        self.item_requests += 1
+        if index in self.drop_requests:
+            return
+        if self.flavour == "ardupilot" and mission_type == 0:
+            self.send(mav.MAVLink_mission_request_message(src[0], src[1], seq, mission_type))
+        else:
+            self.send(mav.MAVLink_mission_request_int_message(src[0], src[1], seq, mission_type))
+
+    def handle(self, msg: Any) -> None:
+        kind = msg.get_type()
+        src = (msg.get_srcSystem(), msg.get_srcComponent())
+        if kind == "COMMAND_LONG":
+            if msg.command == 511:
+                self.requested_intervals[int(msg.param1)] = msg.param2
+            self.send(mav.MAVLink_command_ack_message(msg.command, 0, 0, 0, src[0], src[1]))
+        elif kind == "MISSION_COUNT":
+            if self.deny_first > 0:
+                self.deny_first -= 1
+                self._ack(src, DENIED, msg.mission_type)
+                return
+            self._upload = {"src": src, "type": msg.mission_type, "count": msg.count,
+                            "items": [], "next": 0}
+            if self.flavour == "ardupilot":
+                # not atomic: the new list is written over the old one as it arrives
+                self.plans[msg.mission_type] = self.plans[msg.mission_type][:msg.count]
+            if msg.count == 0:
+                self._finish_upload()
+            else:
+                self._request(src, 0, msg.mission_type)
+        elif kind == "MISSION_ITEM_INT":
+            up = self._upload
+            if up is None or src != up["src"] or msg.mission_type != up["type"]:
+                return
+            if msg.seq != up["next"]:
+                if self.flavour == "ardupilot":
+                    self._ack(src, INVALID_SEQUENCE, up["type"])
+                self._request(src, up["next"], up["type"])
+                return
+            if msg.seq in self.reject:
+                self._ack(src, self.reject[msg.seq], up["type"])
+                if self.flavour != "ardupilot":
+                    self._upload = None
+                return
+            item = Item(msg.seq, msg.frame, msg.command, msg.current, msg.autocontinue,
+                        msg.param1, msg.param2, msg.param3, msg.param4, msg.x, msg.y, msg.z,
+                        msg.mission_type)
+            up["items"].append(item)
+            if self.flavour == "ardupilot":
+                plan = self.plans[up["type"]]
+                stored = self._home_item() if (item.seq == 0 and up["type"] == 0) else item
+                if item.seq < len(plan):
+                    plan[item.seq] = stored
+                else:
+                    plan.append(stored)
+            up["next"] += 1
+            if self.silent_after_item is not None and msg.seq >= self.silent_after_item:
+                self.silent = True
+                return
+            if up["next"] == up["count"]:
+                self._finish_upload()
+            else:
+                self._request(src, up["next"], up["type"])
+        elif kind == "MISSION_REQUEST_LIST":
+            items = self.plans.get(msg.mission_type, [])
+            self.send(mav.MAVLink_mission_count_message(src[0], src[1], len(items),
+                                                        msg.mission_type))
+        elif kind in ("MISSION_REQUEST_INT", "MISSION_REQUEST"):
+            items = self.plans.get(msg.mission_type, [])
+            if msg.seq < len(items):
+                it = items[msg.seq]
+                p2 = 0.0 if (self.flavour == "ardupilot" and it.command == 16) else it.p2
+                frame = {5: 0, 6: 3}.get(it.frame, it.frame)
+                self.send(mav.MAVLink_mission_item_int_message(
+                    src[0], src[1], it.seq, frame, it.command, 0, it.autocontinue, it.p1, p2,
+                    it.p3, it.p4, it.x, it.y, it.z, it.mission_type))
+
+    def _finish_upload(self) -> None:
+        up = self._upload
+        assert up is not None
+        self._upload = None
+        self.received_uploads.append(list(up["items"]))
+        if self.flavour == "ardupilot" and up["type"] == 0:
+            plan = [self._home_item(), *up["items"][1:]]
+        else:
+            plan = list(up["items"])
+        self.plans[up["type"]] = plan
+        self._ack(up["src"], ACCEPTED, up["type"])
