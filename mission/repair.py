@@ -1,0 +1,496 @@
+r"""Make the smoothed route flyable: repair clearance and turn radius at the corners.
+
+The paper's plain B-spline (waypoints as control points) cuts every corner: at a corner ``P``
+between neighbours ``X`` and ``Y`` the curve passes through ``(X + 4P + Y) / 6``. At a
+tangent-intersection waypoint the obstacle sits inside the corner, so the plain curve usually
+enters it. :func:`flyable_path` keeps the plain curve when it passes; otherwise it rebuilds
+the control polygon corner by corner.
+
+**Fillet corners.** At a corner with unit leg directions ``u_in``, ``u_out`` and deflection
+``phi``, take the circle of radius ``rho`` tangent to both legs (tangent length
+``T = rho tan(phi/2)``), split its arc into ``m = ceil(phi / MAX_STEP_RAD)`` equal steps
+``delta = phi / m`` and use the vertices ``W_1..W_m`` of the arc's circumscribed (tangent)
+polygon as control points (for ``m = 1`` that is ``P`` itself). Two more control points on
+each leg, ``L_1 = W_1 - s u_in``, ``L_2 = W_1 - 2 s u_in`` and ``M_1, M_2`` after ``W_m``, with
+``s = 2 rho tan(delta/2)`` (the polygon's edge), make every B-spline window outside the turn
+collinear, so:
+
+* the curve runs *exactly* along the legs between corners (the legs are the planner's
+  verified collision-free segments), and each turn is local: it depends on ``L_2 .. M_2``
+  only and occupies ``rho (tan(phi/2) + 3 tan(delta/2))`` of each leg;
+* the turn is the homothetic image (centre ``P``, ratio ``rho``) of one fixed curve, so its
+  minimum radius is ``g rho`` (``g`` is ~``cos(delta/2)``, computed exactly) and the region it
+  cuts off the corner grows monotonically with ``rho``.
+
+For each corner: ``rho_req = R_min / g`` meets the turn radius; ``rho_clear`` (bisection) is
+the largest radius whose turn keeps a margin of ``h^2 kappa / 8 + 1 mm`` from every inflated
+obstacle (``h`` the sample spacing: the emitted polyline's chords then also satisfy eq. 2);
+``rho_cap`` is this corner's share of its two legs (shared with the neighbouring corners in
+proportion to what each needs). The radius used is
+``min(rho_hi, max(1.25 rho_req, rho_hi / 4))`` with ``rho_hi = min(rho_clear, rho_cap)``: a 25%
+turn-radius margin when there is room, never beyond what clearance and legs allow.
+
+**Merging.** Where two consecutive corners turn the same way and their common leg is too
+short for both turns at ``rho_req`` (typical of the optimal planner's polygonal arcs around an
+ellipse), the two are replaced by the intersection of the outer legs, extended. The extended
+legs stay tangent to the obstacle they wrapped and move *outward* from it; they are checked
+against every obstacle and the bounds before a merge is accepted.
+
+**Pushing.** Where clearance is the limit (``rho_clear < rho_req``: a sharp turn around an
+obstacle whose boundary curves more tightly than the vehicle can turn), the corner is moved
+outward along its bisector, in growing steps, until its new legs (checked collision-free and
+in bounds) leave room for ``1.5 rho_req`` (so the radius used, ``1.25 rho_req``, keeps some
+clearance); the neighbours are then recomputed.
+
+**Limits.** Corners whose legs are too short for the required turn and that cannot be merged
+(S-bends, turns next to the start or goal, near-reversals), or that cannot be pushed (the
+pushed legs would hit another obstacle or leave the bounds), keep the best radius available
+and the turn-radius check then fails with its location. The final curve is always verified
+by the caller (:mod:`mission.constraints`): this module proposes, it does not certify.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from mission.constraints import curve_clearance, ellipse_distance, eq2_violation
+from mission.geometry import Ellipse, EllipseArray, FloatArray, Point
+from mission.smoothing import BSplineCurve, SmoothedPath, smooth
+
+__all__ = ["MAX_STEP_RAD", "CornerRepair", "Flyable", "flyable_path"]
+
+#: Largest arc step of a fillet's tangent polygon (10 degrees).
+MAX_STEP_RAD = math.radians(10.0)
+_MIN_TURN_RAD = 1e-9
+_MAX_MERGED_TURN_RAD = math.radians(170.0)
+_RADIUS_MARGIN = 1.25
+_PUSH_TARGET = 1.5
+_MIN_SHARE = 0.25
+_BISECT = 24
+_PUSH_STEPS = 24
+_PUSH_GROWTH = 1.5
+_LOCAL_SAMPLES = 24
+_SHRINK = 1e-3
+_MERGE_FACTOR = 1.5
+
+
+@dataclass(frozen=True, slots=True)
+class CornerRepair:
+    """How one corner of the repaired control polygon was built.
+
+    ``point_m`` is the corner (after merging and pushing), ``turn_rad`` its deflection,
+    ``fillet_radius_m`` the radius used, ``required_radius_m`` the radius that meets the
+    turn limit, ``max_radius_m`` the largest allowed by clearance and legs, ``pushed_m`` how
+    far it was moved outward and ``merged`` how many route corners it replaces.
+    """
+
+    point_m: Point
+    turn_rad: float
+    fillet_radius_m: float
+    required_radius_m: float
+    max_radius_m: float
+    pushed_m: float
+    merged: int
+
+
+@dataclass(frozen=True, eq=False)
+class Flyable:
+    """A smoothed curve proposed for a route.
+
+    ``method`` is ``"plain"`` (the paper's B-spline of the waypoints) or ``"fillet"``
+    (repaired); ``polygon_m`` (read-only, shape (n, 2)) is the corner polygon the fillets
+    were built on (the route itself for ``"plain"``), ``corners`` describes each corner.
+    """
+
+    path: SmoothedPath
+    method: str
+    corners: tuple[CornerRepair, ...]
+    polygon_m: FloatArray
+
+    @property
+    def repaired(self) -> bool:
+        """True when the plain curve did not pass and the corners were rebuilt."""
+        return self.method != "plain"
+
+
+# -- corner geometry ---------------------------------------------------------------------
+def _unit(v: FloatArray) -> FloatArray:
+    return np.asarray(v / math.hypot(float(v[0]), float(v[1])))
+
+
+def _turn(u_in: FloatArray, u_out: FloatArray) -> float:
+    """Signed deflection from ``u_in`` to ``u_out`` (positive: left turn)."""
+    cross = float(u_in[0] * u_out[1] - u_in[1] * u_out[0])
+    dot = float(u_in @ u_out)
+    return math.atan2(cross, dot)
+
+
+def _steps(phi: float) -> int:
+    return max(1, math.ceil(phi / MAX_STEP_RAD - 1e-12))
+
+
+def _occupancy(phi: float) -> float:
+    """Leg length per unit fillet radius taken by a turn of ``phi`` on each leg."""
+    delta = phi / _steps(phi)
+    return math.tan(phi / 2.0) + 3.0 * math.tan(delta / 2.0)
+
+
+def _fillet_points(p: FloatArray, u_in: FloatArray, u_out: FloatArray, signed_phi: float,
+                   rho: float) -> FloatArray:
+    """Control points ``L_2, L_1, W_1..W_m, M_1, M_2`` of a fillet of radius ``rho``."""
+    phi = abs(signed_phi)
+    m = _steps(phi)
+    delta = phi / m
+    sign = 1.0 if signed_phi > 0.0 else -1.0
+    normal = sign * np.array([-u_in[1], u_in[0]])  # towards the inside of the turn
+    tangent_pt = p - rho * math.tan(phi / 2.0) * u_in
+    centre = tangent_pt + rho * normal
+    ang0 = math.atan2(-normal[1], -normal[0])  # direction centre -> tangent point
+    ang = ang0 + sign * (np.arange(m) + 0.5) * delta
+    r = rho / math.cos(delta / 2.0)
+    w = centre + r * np.column_stack((np.cos(ang), np.sin(ang)))
+    s = 2.0 * rho * math.tan(delta / 2.0)
+    lead = np.array([w[0] - 2.0 * s * u_in, w[0] - s * u_in])
+    tail = np.array([w[-1] + s * u_out, w[-1] + 2.0 * s * u_out])
+    return np.concatenate((lead, w, tail))
+
+
+@functools.lru_cache(maxsize=4096)
+def _radius_factor(phi: float) -> float:
+    """``g``: minimum turn radius of a unit fillet turn of ``phi`` (exact, from the curve)."""
+    pts = _fillet_points(np.zeros(2), np.array([1.0, 0.0]),
+                         np.array([math.cos(phi), math.sin(phi)]), phi, 1.0)
+    kmax, _tau = BSplineCurve.from_control(pts).max_curvature()
+    return 1.0 / kmax if kmax > 0.0 else math.inf
+
+
+@dataclass
+class _Corner:
+    p: FloatArray
+    u_in: FloatArray
+    u_out: FloatArray
+    phi: float  # signed
+    leg_in: float
+    leg_out: float
+    g: float
+    rho_req: float
+
+    @property
+    def need_m(self) -> float:
+        """Leg length (each side) the turn needs at the required radius."""
+        return self.rho_req * _occupancy(abs(self.phi))
+
+
+def _corner(poly: list[FloatArray], i: int, min_radius_m: float) -> _Corner:
+    d_in = poly[i] - poly[i - 1]
+    d_out = poly[i + 1] - poly[i]
+    u_in, u_out = _unit(d_in), _unit(d_out)
+    phi = _turn(u_in, u_out)
+    g = _radius_factor(abs(phi)) if abs(phi) > _MIN_TURN_RAD else math.inf
+    rho_req = min_radius_m / g if g > 0.0 and math.isfinite(g) else 0.0
+    if g <= 0.0:
+        rho_req = math.inf
+    return _Corner(poly[i], u_in, u_out, phi, float(np.hypot(*d_in)), float(np.hypot(*d_out)),
+                   g, rho_req)
+
+
+# -- local tests -------------------------------------------------------------------------
+class _Local:
+    """The obstacles near one corner and the clearance test of its fillet turn.
+
+    A fillet of radius ``rho`` is the image of the unit fillet under the homothety of centre
+    ``P`` and ratio ``rho``, so the unit turn is sampled once (points and curvature) and each
+    test only scales it. A sample passes when its distance to every nearby obstacle is at
+    least the sagitta ``h^2 |kappa| / 8`` of an emitted chord there (at most ``2 rho``).
+    """
+
+    def __init__(self, obstacles: EllipseArray, c: _Corner, reach_m: float,
+                 spacing_m: float) -> None:
+        tri = np.array([c.p, c.p - reach_m * c.u_in, c.p + reach_m * c.u_out])
+        lo, hi = tri.min(axis=0), tri.max(axis=0)
+        gx = np.maximum(np.maximum(lo[0] - obstacles.cx, obstacles.cx - hi[0]), 0.0)
+        gy = np.maximum(np.maximum(lo[1] - obstacles.cy, obstacles.cy - hi[1]), 0.0)
+        near = np.nonzero(np.hypot(gx, gy) <= obstacles.radius * (1.0 + 1e-9))[0]
+        self.near = obstacles.subset(near)
+        self.p = c.p
+        unit = _fillet_points(np.zeros(2), c.u_in, c.u_out, c.phi, 1.0)
+        curve = BSplineCurve.from_control(unit)
+        t = np.linspace(0.0, 1.0, _LOCAL_SAMPLES + 1)
+        seg = np.repeat(np.arange(curve.n_segments), len(t))
+        tt = np.tile(t, curve.n_segments)
+        self.unit_pts = curve.point(seg, tt)
+        self.unit_kappa = np.abs(curve.curvature(seg, tt))
+        self.h2 = spacing_m**2 / 8.0
+        self.min_axis = np.minimum(self.near.a, self.near.b)
+
+    def clear(self, rho: float) -> bool:
+        if len(self.near) == 0:
+            return True
+        pts = self.p + rho * self.unit_pts
+        margin = np.minimum(self.h2 * self.unit_kappa / rho, 2.0 * rho)  # (m,)
+        vals = self.near.values(pts)  # (m, K)
+        if (vals < 1.0).any():
+            return False
+        # (sqrt(V) - 1) * min(a, b) is a lower bound of the distance: solve only the rest.
+        lower = (np.sqrt(vals) - 1.0) * self.min_axis
+        i, k = np.nonzero(lower < margin[:, None])
+        if len(i) == 0:
+            return True
+        dist = ellipse_distance(pts[i], self.near, k)
+        return bool((dist >= margin[i]).all())
+
+
+def _max_clear_radius(local: _Local, cap: float) -> float:
+    """The largest radius in (0, cap] whose turn passes :meth:`_Local.clear` (0 if none),
+    shrunk by a hair so the continuous curve keeps strictly off the obstacles."""
+    if cap <= 0.0:
+        return 0.0
+    if local.clear(cap):
+        return cap
+    lo, hi = cap * 1e-6, cap
+    if not local.clear(lo):
+        return 0.0
+    for _ in range(_BISECT):
+        mid = 0.5 * (lo + hi)
+        if local.clear(mid):
+            lo = mid
+        else:
+            hi = mid
+    return lo * (1.0 - _SHRINK)
+
+
+# -- polygon edits -----------------------------------------------------------------------
+def _segment_free(obstacles: EllipseArray, p: FloatArray, q: FloatArray,
+                  bounds_m: tuple[float, float, float, float] | None) -> bool:
+    if bounds_m is not None:
+        x0, y0, x1, y1 = bounds_m
+        for pt in (p, q):
+            if not (x0 <= pt[0] <= x1 and y0 <= pt[1] <= y1):
+                return False
+    if len(obstacles) == 0:
+        return True
+    hit = obstacles.segment_hits((float(p[0]), float(p[1])), (float(q[0]), float(q[1])))
+    return not bool(hit.any())
+
+
+def _merge(poly: list[FloatArray], merged: list[int], obstacles: EllipseArray,
+           min_radius_m: float, bounds_m: tuple[float, float, float, float] | None) -> None:
+    """Merge consecutive same-direction corners whose common leg is too short (in place)."""
+    while True:
+        corners = [_corner(poly, i, min_radius_m) for i in range(1, len(poly) - 1)]
+        best: tuple[float, int, FloatArray] | None = None
+        for j in range(len(corners) - 1):
+            a, b = corners[j], corners[j + 1]
+            if abs(a.phi) <= _MIN_TURN_RAD or abs(b.phi) <= _MIN_TURN_RAD:
+                continue
+            if a.phi * b.phi <= 0.0 or abs(a.phi + b.phi) >= _MAX_MERGED_TURN_RAD:
+                continue
+            if _MERGE_FACTOR * (a.need_m + b.need_m) <= a.leg_out:
+                continue
+            # X = a.p + alpha u_in = b.p - beta u_out with alpha, beta > 0.
+            mat = np.column_stack((a.u_in, b.u_out))
+            det = float(np.linalg.det(mat))
+            if abs(det) < 1e-12:
+                continue
+            alpha, beta = np.linalg.solve(mat, b.p - a.p)
+            if alpha <= 0.0 or beta <= 0.0:
+                continue
+            x = a.p + alpha * a.u_in
+            if not (_segment_free(obstacles, a.p, x, bounds_m)
+                    and _segment_free(obstacles, x, b.p, bounds_m)):
+                continue
+            if best is None or a.leg_out < best[0]:
+                best = (a.leg_out, j + 1, x)
+        if best is None:
+            return
+        _, i, x = best
+        poly[i:i + 2] = [x]
+        merged[i:i + 2] = [merged[i] + merged[i + 1]]
+
+
+def _shares(corners: list[_Corner]) -> list[tuple[float, float]]:
+    """Each corner's share of its incoming and outgoing legs (metres)."""
+    want = [c.need_m * _RADIUS_MARGIN if abs(c.phi) > _MIN_TURN_RAD else 0.0 for c in corners]
+    n = len(corners)
+    out: list[tuple[float, float]] = []
+    for i, c in enumerate(corners):
+        shares = []
+        for leg, other in ((c.leg_in, i - 1), (c.leg_out, i + 1)):
+            if not 0 <= other < n or abs(corners[other].phi) <= _MIN_TURN_RAD:
+                shares.append(leg)  # the start, the goal or a straight-through point
+                continue
+            mine, theirs = want[i], want[other]
+            total = mine + theirs
+            if total <= 0.0:
+                shares.append(leg / 2.0)
+            elif total <= leg:
+                shares.append(mine + (leg - total) / 2.0)
+            else:
+                shares.append(leg * mine / total)
+        out.append((shares[0], shares[1]))
+    return out
+
+
+@dataclass
+class _Plan:
+    rho: float
+    rho_hi: float
+    rho_clear: float
+    rho_cap: float
+
+
+def _plan_corners(poly: list[FloatArray], obstacles: EllipseArray, min_radius_m: float,
+                  spacing_m: float, *, previous: list[_Plan] | None = None,
+                  dirty: range | None = None) -> tuple[list[_Corner], list[_Plan]]:
+    """Geometry and fillet radius of every corner; with ``previous``, only the corners in
+    ``dirty`` (indices into the corner list) are recomputed."""
+    corners = [_corner(poly, i, min_radius_m) for i in range(1, len(poly) - 1)]
+    plans: list[_Plan] = []
+    for j, (c, (s_in, s_out)) in enumerate(zip(corners, _shares(corners), strict=True)):
+        phi = abs(c.phi)
+        if previous is not None and dirty is not None and j not in dirty:
+            plans.append(previous[j])
+            continue
+        if phi <= _MIN_TURN_RAD:
+            plans.append(_Plan(0.0, 0.0, 0.0, 0.0))
+            continue
+        occ = _occupancy(phi)
+        cap = min(s_in, s_out) / occ if math.isfinite(occ) and occ > 0.0 else 0.0
+        local = _Local(obstacles, c, min(s_in, s_out) * 1.01, spacing_m)
+        rho_clear = _max_clear_radius(local, cap)
+        rho_hi = min(rho_clear, cap)
+        rho = min(rho_hi, max(_RADIUS_MARGIN * c.rho_req, _MIN_SHARE * rho_hi))
+        plans.append(_Plan(rho, rho_hi, rho_clear, cap))
+    return corners, plans
+
+
+def _try_push(poly: list[FloatArray], i: int, c: _Corner, obstacles: EllipseArray,
+              min_radius_m: float, spacing_m: float,
+              bounds_m: tuple[float, float, float, float] | None) -> float:
+    """Move corner ``i`` outward along its bisector until it has room for
+    ``_PUSH_TARGET * rho_req``; returns the distance moved (0.0 when no push works)."""
+    out = c.u_in - c.u_out
+    norm = math.hypot(float(out[0]), float(out[1]))
+    if norm <= 1e-12:
+        return 0.0
+    w = out / norm
+    phi = abs(c.phi)
+    step = max(c.rho_req * (1.0 / max(math.cos(phi / 2.0), 1e-6) - 1.0) * 0.1, 1e-3)
+    original = poly[i]
+
+    def fits(dist: float) -> bool:
+        cand = original + dist * w
+        if not (_segment_free(obstacles, poly[i - 1], cand, bounds_m)
+                and _segment_free(obstacles, cand, poly[i + 1], bounds_m)
+                and not obstacles.containing(float(cand[0]), float(cand[1])).any()):
+            return False
+        poly[i] = cand
+        try:
+            corners = [_corner(poly, j, min_radius_m) for j in range(1, len(poly) - 1)]
+            cc = corners[i - 1]
+            s_in, s_out = _shares(corners)[i - 1]
+            target = _PUSH_TARGET * cc.rho_req
+            cap = min(s_in, s_out) / _occupancy(abs(cc.phi))
+            return cap >= target and _Local(obstacles, cc, min(s_in, s_out) * 1.01,
+                                            spacing_m).clear(target)
+        finally:
+            poly[i] = original
+
+    prev = 0.0
+    for _ in range(_PUSH_STEPS):
+        if fits(step):
+            lo, hi = prev, step  # shrink the push to (nearly) the smallest that fits
+            for _ in range(8):
+                mid = 0.5 * (lo + hi)
+                lo, hi = (lo, mid) if fits(mid) else (mid, hi)
+            poly[i] = original + hi * w
+            return hi
+        prev = step
+        step *= _PUSH_GROWTH
+    return 0.0
+
+
+def _passes(path: SmoothedPath, obstacles: EllipseArray, min_radius_m: float) -> bool:
+    if path.min_turn_radius_m < min_radius_m:
+        return False
+    if eq2_violation(path.points_m, obstacles)[0] < 1.0:
+        return False
+    return curve_clearance(path, obstacles).clearance_m >= 0.0
+
+
+def flyable_path(
+    route_m: FloatArray,
+    obstacles: EllipseArray | list[Ellipse] | tuple[Ellipse, ...],
+    *,
+    min_turn_radius_m: float,
+    spacing_m: float,
+    bounds_m: tuple[float, float, float, float] | None = None,
+) -> Flyable:
+    """Smooth ``route_m`` (shape (n, 2), start to goal) into a curve that clears the inflated
+    ``obstacles`` and turns no tighter than ``min_turn_radius_m``, repairing corners as
+    described in the module docstring.
+
+    The result is a proposal: the caller verifies it (clearance, eq. 2, radius).
+
+    Examples
+    --------
+    >>> from mission.geometry import Ellipse
+    >>> route = np.array([[0.0, 0.0], [1000.0, 0.0], [1000.0, 1000.0]])
+    >>> obst = [Ellipse(1400.0, -400.0, 380.0, 380.0)]
+    >>> fly = flyable_path(route, obst, min_turn_radius_m=0.0, spacing_m=10.0)
+    >>> fly.method
+    'plain'
+    >>> fly = flyable_path(route, obst, min_turn_radius_m=200.0, spacing_m=10.0)
+    >>> fly.method, fly.path.min_turn_radius_m >= 200.0
+    ('fillet', True)
+    """
+    arr = obstacles if isinstance(obstacles, EllipseArray) else EllipseArray(list(obstacles))
+    route = np.asarray(route_m, dtype=float).reshape(-1, 2)
+    plain = smooth(route, spacing_m=spacing_m)
+    if len(route) <= 2 or _passes(plain, arr, min_turn_radius_m):
+        return Flyable(plain, "plain", (), plain.control_m)
+
+    poly = [p.copy() for p in plain.control_m]
+    merged = [1] * len(poly)
+    _merge(poly, merged, arr, min_turn_radius_m, bounds_m)
+    pushed = [0.0] * len(poly)
+    corners, plans = _plan_corners(poly, arr, min_turn_radius_m, spacing_m)
+    for _ in range(2 * len(poly) + 2):
+        worst, worst_ratio = -1, 1.0
+        for j, (c, pl) in enumerate(zip(corners, plans, strict=True)):
+            if c.rho_req <= 0.0 or pushed[j + 1] < 0.0:
+                continue
+            limited_by_clearance = pl.rho_clear < c.rho_req <= pl.rho_cap
+            if limited_by_clearance and c.rho_req / max(pl.rho_hi, 1e-12) > worst_ratio:
+                worst, worst_ratio = j, c.rho_req / max(pl.rho_hi, 1e-12)
+        if worst < 0:
+            break
+        i = worst + 1
+        moved = _try_push(poly, i, corners[worst], arr, min_turn_radius_m, spacing_m, bounds_m)
+        if moved > 0.0:
+            pushed[i] += moved
+            # The push changed corner i and its neighbours' legs (and so their shares).
+            corners, plans = _plan_corners(poly, arr, min_turn_radius_m, spacing_m,
+                                           previous=plans, dirty=range(worst - 2, worst + 3))
+        else:
+            pushed[i] = -1.0  # give up on this corner
+
+    control = [poly[0][None, :]]
+    info: list[CornerRepair] = []
+    for j, (c, pl) in enumerate(zip(corners, plans, strict=True)):
+        i = j + 1
+        if abs(c.phi) <= _MIN_TURN_RAD or pl.rho <= 0.0:
+            control.append(c.p[None, :])
+        else:
+            control.append(_fillet_points(c.p, c.u_in, c.u_out, c.phi, pl.rho))
+        info.append(CornerRepair((float(c.p[0]), float(c.p[1])), abs(c.phi), pl.rho,
+                                 c.rho_req, pl.rho_hi, max(pushed[i], 0.0), merged[i]))
+    control.append(poly[-1][None, :])
+    path = smooth(np.concatenate(control), spacing_m=spacing_m)
+    polygon = np.array(poly)
+    polygon.setflags(write=False)
+    return Flyable(path, "fillet", tuple(info), polygon)
