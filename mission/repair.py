@@ -440,13 +440,12 @@ def flyable_path(
     --------
     >>> from mission.geometry import Ellipse
     >>> route = np.array([[0.0, 0.0], [1000.0, 0.0], [1000.0, 1000.0]])
-    >>> obst = [Ellipse(1400.0, -400.0, 380.0, 380.0)]
-    >>> fly = flyable_path(route, obst, min_turn_radius_m=0.0, spacing_m=10.0)
-    >>> fly.method
+    >>> flyable_path(route, [], min_turn_radius_m=200.0, spacing_m=10.0).method
     'plain'
-    >>> fly = flyable_path(route, obst, min_turn_radius_m=200.0, spacing_m=10.0)
-    >>> fly.method, fly.path.min_turn_radius_m >= 200.0
-    ('fillet', True)
+    >>> inside_corner = [Ellipse(700.0, 300.0, 290.0, 290.0)]  # the plain curve cuts into it
+    >>> fly = flyable_path(route, inside_corner, min_turn_radius_m=200.0, spacing_m=10.0)
+    >>> fly.method, round(fly.path.min_turn_radius_m), round(fly.corners[0].fillet_radius_m)
+    ('fillet', 250, 251)
     """
     arr = obstacles if isinstance(obstacles, EllipseArray) else EllipseArray(list(obstacles))
     route = np.asarray(route_m, dtype=float).reshape(-1, 2)
