@@ -1,0 +1,138 @@
+"""Plan, smooth, repair and check: the reusable pipeline behind ``companion plan``.
+
+:func:`plan_and_check` plans a world (SETG-TG with its complete fallback, or the optimal
+planner), proposes a flyable smoothed curve (:func:`mission.repair.flyable_path`), verifies
+it against every inflated obstacle (metric clearance and eq. 2 on the sampled curve) and runs
+the section III checks. :func:`check_route` does the same for a route planned elsewhere.
+
+The smoothed curve is exposed (:attr:`RouteReport.smoothed`) only when it is verified
+collision-free; otherwise it is ``None`` and the report says where the proposal failed.
+The pipeline is pure and does no timing: callers time it at the edge.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from enum import Enum
+
+from mission.constraints import Check, Clearance, curve_clearance, flight_checks
+from mission.geometry import EllipseArray, FloatArray
+from mission.planner import plan_world
+from mission.repair import Flyable, flyable_path
+from mission.result import PlannerKind, PlanResult
+from mission.smoothing import DEFAULT_SPACING_M, SmoothedPath
+from mission.vehicle import DEFAULT_VEHICLE, VehicleProfile
+from mission.world import World
+
+__all__ = ["COLLISION_CHECKS", "RouteReport", "RouteStatus", "check_route", "plan_and_check"]
+
+#: The checks that make a smoothed curve collision-free.
+COLLISION_CHECKS = frozenset({"min_clearance_m", "eq2_min_value"})
+
+
+class RouteStatus(Enum):
+    """Outcome of the pipeline."""
+
+    OK = "ok"
+    NO_PATH = "no_path"
+    FAILED = "failed"  # a route exists but a check failed
+
+
+@dataclass(frozen=True, eq=False)
+class RouteReport:
+    """Everything the pipeline found for one world.
+
+    ``plan`` is the planner's verified route. ``flyable`` is the smoothing proposal (None
+    without a route); ``smoothed`` is its curve only when verified collision-free (None
+    otherwise). ``checks`` are :func:`mission.constraints.flight_checks` in their fixed
+    order; ``message`` explains a NO_PATH or FAILED status.
+    """
+
+    status: RouteStatus
+    plan: PlanResult
+    flyable: Flyable | None
+    smoothed: SmoothedPath | None
+    clearance: Clearance | None
+    checks: tuple[Check, ...]
+    message: str = ""
+
+    @property
+    def ok(self) -> bool:
+        """True when the route and its smoothed curve pass every check."""
+        return self.status is RouteStatus.OK
+
+    @property
+    def waypoints_m(self) -> FloatArray:
+        """The planned route, shape (n, 2), start to goal (empty without a route)."""
+        return self.plan.waypoints_m
+
+    @property
+    def failed(self) -> tuple[Check, ...]:
+        """The checks that failed."""
+        return tuple(c for c in self.checks if not c.ok)
+
+
+def _check_text(c: Check) -> str:
+    detail = f": {c.detail}" if c.detail else ""
+    return f"{c.name} = {c.value:.6g} (limit {c.limit:g}){detail}"
+
+
+def check_route(
+    world: World,
+    vehicle: VehicleProfile,
+    plan: PlanResult,
+    *,
+    spacing_m: float = DEFAULT_SPACING_M,
+) -> RouteReport:
+    """Smooth, repair and check a planned route of ``world`` (see module docstring).
+
+    Examples
+    --------
+    >>> from mission.world import world_from_mapping
+    >>> w = world_from_mapping({"bounds": [0, 0, 3000, 2000], "r_safe": 50,
+    ...     "start": [200, 1000], "goal": [2800, 1000],
+    ...     "obstacles": [{"center": [1500, 1000], "a": 400, "b": 250}]})
+    >>> r = check_route(w, DEFAULT_VEHICLE, plan_world(w))
+    >>> r.status.value, r.smoothed is not None, r.clearance.clearance_m >= 0.0
+    ('ok', True, True)
+    """
+    if not plan.ok:
+        return RouteReport(RouteStatus.NO_PATH, plan, None, None, None, (),
+                           plan.message or "no collision-free route exists")
+    obstacles = EllipseArray(world.inflated())
+    labels = tuple(o.label for o in world.obstacles)
+    fly = flyable_path(plan.waypoints_m, obstacles, min_turn_radius_m=vehicle.min_turn_radius_m,
+                       spacing_m=spacing_m, bounds_m=world.bounds_m)
+    clearance = curve_clearance(fly.path, obstacles)
+    checks = flight_checks(plan.waypoints_m, fly.path, vehicle, obstacles,
+                           bounds_m=world.bounds_m, labels=labels, clearance=clearance)
+    collision_free = all(c.ok for c in checks if c.name in COLLISION_CHECKS)
+    failed = [c for c in checks if not c.ok]
+    status = RouteStatus.FAILED if failed else RouteStatus.OK
+    message = "; ".join(_check_text(c) for c in failed)
+    if not collision_free:
+        message = f"the smoothed curve could not be repaired ({message})"
+    return RouteReport(status, plan, fly, fly.path if collision_free else None, clearance,
+                       checks, message)
+
+
+def plan_and_check(
+    world: World,
+    vehicle: VehicleProfile = DEFAULT_VEHICLE,
+    *,
+    planner: PlannerKind = PlannerKind.SETG_TG,
+    shorten: bool = False,
+    spacing_m: float = DEFAULT_SPACING_M,
+) -> RouteReport:
+    """Plan ``world`` and run :func:`check_route` on the result.
+
+    >>> from mission.world import world_from_mapping
+    >>> w = world_from_mapping({"bounds": [0, 0, 10, 10], "units": "km", "r_safe": 0.1,
+    ...     "start": [1, 5], "goal": [9, 5],
+    ...     "obstacles": [{"center": [5, 5], "a": 2, "b": 1, "theta_deg": 30}]})
+    >>> report = plan_and_check(w, planner=PlannerKind.OPTIMAL)
+    >>> report.ok, [c.name for c in report.checks][:3]
+    (True, ['route_length_m', 'smoothed_length_m', 'min_leg_m'])
+    """
+    plan = plan_world(world, planner=planner, shorten=shorten)
+    return check_route(world, vehicle, plan, spacing_m=spacing_m)
