@@ -70,7 +70,8 @@ log = logging.getLogger(__name__)
 DEFAULT_URL = "udpin:0.0.0.0:14540"
 #: MAV_COMP_ID_ONBOARD_COMPUTER.
 COMPANION_COMPONENT_ID = 191
-_GCS_SYSTEM_ID = 255
+#: A vehicle HEARTBEAT older than this (1 Hz heartbeats, one missed) is worth mentioning.
+_SILENCE_NOTE_S = 1.2
 _MSG_ID_RADIO_STATUS = 109
 #: Seconds from the Unix epoch to the MAVLink signing epoch (2015-01-01 UTC).
 _SIGNING_EPOCH_S = 1_420_070_400
@@ -760,7 +761,7 @@ class Link:
     def silence_note(self) -> str:
         """``"; last vehicle HEARTBEAT 4.2 s ago"`` when the vehicle went quiet, else ``""``."""
         age = self.heartbeat_age_s()
-        if age is not None and age > 2.5 * max(self.config.heartbeat_period_s, 1.0):
+        if age is not None and age > _SILENCE_NOTE_S:
             return f"; last vehicle HEARTBEAT {age:.1f} s ago — link lost?"
         if self._failure is not None:
             return f"; {self._failure}"

@@ -1,36 +1,36 @@
 """Plan and check the route to upload: the bridge from the planning core to mission items.
 
 :func:`plan_checked_route` plans from ``start_m`` to the world's goal around the given
-obstacles (the inflated ellipses, or the larger fence keep-outs with ``--fence``), smooths
-the route, runs the section III checks (:func:`mission.constraints.flight_checks`) and
-returns the waypoints to upload — or raises, so that a route failing a constraint is never
-uploaded:
+obstacles (the inflated ellipses, or the larger fence keep-outs with ``--fence``), then runs
+the pure pipeline :func:`mission.pipeline.check_route` — smoothing, corner repair and the
+section III checks — and returns the waypoints to upload, or raises, so that a route failing
+a constraint is never uploaded:
 
-- ``raw``: the tangent route's waypoints. Gating checks: route length ≤ range, shortest
-  leg ≥ ``min_leg_m``, the route polyline clear of every obstacle (eq. (2) ≥ 1, exact per
-  segment), inside the bounds, and the smoothed curve's turn radius ≥ the vehicle's
-  minimum (the paper's turn constraint). The smoothed curve's own clearance is reported but
-  does not gate: the raw polyline is what is uploaded and it is checked exactly.
-- ``smoothed``: the B-spline curve resampled (:func:`~companion.mission_items.resample_curve`)
-  to legs ≥ ``min_leg_m``. Every check gates, the curve's clearance included, and the
-  resampled polyline itself must be clear and long-legged.
+- ``raw``: the tangent route's waypoints. Gating: route length ≤ range, shortest leg ≥
+  ``min_leg_m``, the flyable curve's turn radius ≥ the vehicle's minimum, and the raw
+  polyline itself clear of every obstacle (eq. (2) ≥ 1, exact per segment) and inside the
+  bounds. The smoothed curve's clearance is reported but does not gate: the raw polyline is
+  what is uploaded and it is checked exactly.
+- ``smoothed``: the verified smoothed curve resampled
+  (:func:`~companion.mission_items.resample_curve`) to legs ≥ ``min_leg_m``. Every pipeline
+  check gates, and the resampled polyline itself must be clear and long-legged.
 """
 
 from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from enum import Enum
 
 import numpy as np
 
 from companion.mission_items import check_clear, resample_curve
-from mission.constraints import Check, check_min_leg, flight_checks
+from mission.constraints import Check, check_min_leg
 from mission.errors import ConstraintViolation, NoPathError
-from mission.geometry import Ellipse, EllipseArray, FloatArray, Point, path_length_m
+from mission.geometry import Ellipse, FloatArray, Point, path_length_m
+from mission.pipeline import COLLISION_CHECKS, check_route
 from mission.planner import plan_route
-from mission.smoothing import smooth
 from mission.vehicle import VehicleProfile
 from mission.world import World
 
@@ -41,8 +41,9 @@ CURVE_SPACING_M = 10.0
 #: Default leg length of smoothed waypoints, as a multiple of the acceptance radius.
 _SMOOTH_LEG_PER_ACCEPTANCE = 2.0
 _MAX_SMOOTHED_POINTS = 300
-_NOT_GATING_RAW = frozenset({"min_clearance_m", "eq2_min_value", "bounds_excursion_m",
-                             "smoothed_length_m"})
+#: Checks of the smoothed curve that do not gate a raw upload (the raw polyline's own
+#: clearance and bounds are checked exactly instead).
+_NOT_GATING_RAW = COLLISION_CHECKS | {"bounds_excursion_m", "smoothed_length_m"}
 
 
 class WaypointMode(Enum):
@@ -84,10 +85,23 @@ class CheckedRoute:
                f"min {self.eq2_min_value:.3f}"
 
 
+def _world_avoiding(world: World, start_m: Point, obstacles: tuple[Ellipse, ...]) -> World:
+    """The world with this start and obstacles whose inflation is exactly ``obstacles``."""
+    r = world.r_safe_m
+    if len(obstacles) != len(world.obstacles):
+        raise ValueError(f"{len(obstacles)} obstacles for a world with {len(world.obstacles)}")
+    moved = tuple(
+        replace(o, ellipse=Ellipse(e.cx_m, e.cy_m, e.a_m - r, e.b_m - r, e.theta_rad))
+        if e != o.ellipse.inflated(r) else o
+        for o, e in zip(world.obstacles, obstacles, strict=True))
+    return replace(world, start_m=start_m, obstacles=moved)
+
+
 def plan_checked_route(world: World, vehicle: VehicleProfile, start_m: Point,
                        options: RouteOptions = RouteOptions()) -> CheckedRoute:
-    """Plan, smooth and check; raises NoPathError or ConstraintViolation (see module doc)."""
+    """Plan, smooth, repair and check; raises NoPathError or ConstraintViolation."""
     obstacles = options.obstacles if options.obstacles is not None else world.inflated()
+    checked_world = _world_avoiding(world, start_m, obstacles)
     t0 = time.perf_counter()
     result = plan_route(start_m, world.goal_m, obstacles, bounds_m=world.bounds_m)
     plan_s = time.perf_counter() - t0
@@ -95,26 +109,28 @@ def plan_checked_route(world: World, vehicle: VehicleProfile, start_m: Point,
         raise NoPathError(f"no route from ({start_m[0]:.0f}, {start_m[1]:.0f}) m to the goal: "
                           f"{result.message or result.status.value}")
     t1 = time.perf_counter()
+    report = check_route(checked_world, vehicle, result, spacing_m=CURVE_SPACING_M)
+    checks = report.checks
     raw = np.asarray(result.waypoints_m, dtype=float)
-    arr = EllipseArray(list(obstacles))
-    curve = smooth(raw, spacing_m=CURVE_SPACING_M)
-    checks = flight_checks(raw, curve, vehicle, arr, bounds_m=world.bounds_m)
+    extra: tuple[Check, ...] = ()
     if options.mode is WaypointMode.RAW:
-        gating = [c for c in checks if c.name not in _NOT_GATING_RAW]
-        waypoints = raw
-    else:
-        gating = list(checks)
-        spacing = max(vehicle.min_leg_m, _SMOOTH_LEG_PER_ACCEPTANCE * vehicle.acceptance_radius_m,
-                      curve.length_m / (_MAX_SMOOTHED_POINTS - 1))
-        failed = [c for c in gating if not c.ok]
+        failed = [c for c in checks if not c.ok and c.name not in _NOT_GATING_RAW]
         if failed:
             _raise(failed, options.mode)
+        waypoints = raw
+    else:
+        failed = [c for c in checks if not c.ok]
+        if failed or report.smoothed is None:
+            _raise(failed, options.mode, report.message)
+        assert report.smoothed is not None
+        curve = report.smoothed
+        spacing = max(vehicle.min_leg_m, _SMOOTH_LEG_PER_ACCEPTANCE * vehicle.acceptance_radius_m,
+                      curve.length_m / (_MAX_SMOOTHED_POINTS - 1))
         waypoints = resample_curve(curve.points_m, obstacles, min_leg_m=vehicle.min_leg_m,
                                    spacing_m=spacing, max_points=_MAX_SMOOTHED_POINTS)
-        gating.append(check_min_leg(waypoints, vehicle.min_leg_m))
-    failed = [c for c in gating if not c.ok]
-    if failed:
-        _raise(failed, options.mode)
+        extra = (replace(check_min_leg(waypoints, vehicle.min_leg_m), name="uploaded_min_leg_m"),)
+        if not extra[0].ok:
+            _raise(list(extra), options.mode)
     value = check_clear(waypoints, obstacles, what=f"the {options.mode.value} route")
     x0, y0, x1, y1 = world.bounds_m
     if np.any(waypoints[:, 0] < x0) or np.any(waypoints[:, 0] > x1) or \
@@ -124,14 +140,14 @@ def plan_checked_route(world: World, vehicle: VehicleProfile, start_m: Point,
     checks_s = time.perf_counter() - t1
     waypoints = np.array(waypoints, dtype=float)
     waypoints.setflags(write=False)
-    shown = tuple(checks) + ((gating[-1],) if options.mode is WaypointMode.SMOOTHED else ())
-    return CheckedRoute(waypoints, result.planner, plan_s, checks_s, shown, value)
+    return CheckedRoute(waypoints, result.planner, plan_s, checks_s, tuple(checks) + extra,
+                        value)
 
 
-def _raise(failed: list[Check], mode: WaypointMode) -> None:
-    what = "; ".join(_check_text(c) for c in failed)
+def _raise(failed: list[Check], mode: WaypointMode, message: str = "") -> None:
+    what = "; ".join(_check_text(c) for c in failed) or message
     hint = " (try --waypoints raw)" if mode is WaypointMode.SMOOTHED and any(
-        c.name in _NOT_GATING_RAW for c in failed) else ""
+        c.name in COLLISION_CHECKS for c in failed) else ""
     raise ConstraintViolation(f"the {mode.value} route fails {what}; not uploaded{hint}")
 
 

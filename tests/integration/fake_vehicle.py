@@ -6,11 +6,13 @@ protocol (upload and download, per mission type) and streams position telemetry,
 or an ArduPilot flavour (MISSION_REQUEST vs MISSION_REQUEST_INT, home at seq 0 overwritten,
 non-atomic writes, INVALID_SEQUENCE on duplicates). Faults are injected by fields:
 
-- ``reject``: ``{seq: MAV_MISSION_RESULT}`` — answer that item with an error ACK;
+- ``reject``: ``{seq: MAV_MISSION_RESULT}`` — answer that item with an error ACK (once);
+- ``readback_z``: ``{seq: z}`` — serve a different altitude for that item on download;
 - ``drop_requests``: indices (0-based, counted over the whole run) of item requests whose
   first transmission is lost;
 - ``silent_after_item``: stop answering anything (link dropped) after receiving that item;
-- ``deny_first``: answer the first N MISSION_COUNTs with DENIED.
+- ``deny_first``: answer the first N MISSION_COUNTs with DENIED;
+- ``signing_key``: sign everything sent and drop every unsigned or wrongly signed frame.
 """
 
 from __future__ import annotations
@@ -55,6 +57,7 @@ class FakeVehicle(asyncio.DatagramProtocol):
     drop_requests: set[int] = field(default_factory=set)
     silent_after_item: int | None = None
     deny_first: int = 0
+    readback_z: dict[int, float] = field(default_factory=dict)
     ready: bool = True
     heartbeat_period_s: float = 0.2
     # observed state
@@ -64,10 +67,18 @@ class FakeVehicle(asyncio.DatagramProtocol):
     requested_intervals: dict[int, float] = field(default_factory=dict)
     item_requests: int = 0
     silent: bool = False
+    signing_key: bytes | None = None
+    current_seq: int = 0
+    seen: list[Any] = field(default_factory=list)
 
     def __post_init__(self) -> None:
         self.codec = mav.MAVLink(None, self.sysid, self.compid)
         self.codec.robust_parsing = True
+        if self.signing_key is not None:
+            self.codec.signing.secret_key = self.signing_key
+            self.codec.signing.sign_outgoing = True
+            self.codec.signing.timestamp = int((time.time() - 1_420_070_400) * 100_000)
+            self.codec.signing.allow_unsigned_callback = lambda _mav, _msg_id: False
         self.transport: asyncio.DatagramTransport | None = None
         self.peer: Any = None
         self._upload: dict[str, Any] | None = None
@@ -132,7 +143,8 @@ class FakeVehicle(asyncio.DatagramProtocol):
             if self.flavour == "ardupilot":
                 self.send(mav.MAVLink_ekf_status_report_message(
                     0x10 | 0x20 if self.ready else 0x80, 0, 0, 0, 0, 0))
-            self.send(mav.MAVLink_mission_current_message(0, len(self.plans[0]), 0, 0))
+            self.send(mav.MAVLink_mission_current_message(self.current_seq, len(self.plans[0]),
+                                                          0, 0))
 
     # -- receiving -------------------------------------------------------------------------
     def datagram_received(self, data: bytes, addr: Any) -> None:
@@ -143,6 +155,7 @@ class FakeVehicle(asyncio.DatagramProtocol):
         for msg in self.codec.parse_buffer(data) or []:
             if msg.get_type() == "BAD_DATA":
                 continue
+            self.seen.append(msg)
             self.handle(msg)
 
     def _ack(self, src: Any, result: int, mission_type: int) -> None:
@@ -165,6 +178,8 @@ class FakeVehicle(asyncio.DatagramProtocol):
         if kind == "COMMAND_LONG":
             if msg.command == 511:
                 self.requested_intervals[int(msg.param1)] = msg.param2
+            if msg.command == 224:
+                self.current_seq = int(msg.param1)
             self.send(mav.MAVLink_command_ack_message(msg.command, 0, 0, 0, src[0], src[1]))
         elif kind == "MISSION_COUNT":
             if self.deny_first > 0:
@@ -190,7 +205,7 @@ class FakeVehicle(asyncio.DatagramProtocol):
                 self._request(src, up["next"], up["type"])
                 return
             if msg.seq in self.reject:
-                self._ack(src, self.reject[msg.seq], up["type"])
+                self._ack(src, self.reject.pop(msg.seq), up["type"])
                 if self.flavour != "ardupilot":
                     self._upload = None
                 return
@@ -225,7 +240,8 @@ class FakeVehicle(asyncio.DatagramProtocol):
                 frame = {5: 0, 6: 3}.get(it.frame, it.frame)
                 self.send(mav.MAVLink_mission_item_int_message(
                     src[0], src[1], it.seq, frame, it.command, 0, it.autocontinue, it.p1, p2,
-                    it.p3, it.p4, it.x, it.y, it.z, it.mission_type))
+                    it.p3, it.p4, it.x, it.y, self.readback_z.get(it.seq, it.z),
+                    it.mission_type))
 
     def _finish_upload(self) -> None:
         up = self._upload

@@ -1,0 +1,140 @@
+"""The link against a hand-made pymavlink vehicle over 127.0.0.1 UDP."""
+
+from __future__ import annotations
+
+import asyncio
+import socket
+import time
+from pathlib import Path
+
+import pytest
+
+from companion import telemetry
+from companion.errors import LinkTimeoutError
+from companion.link import Link, LinkConfig
+from companion.messages import Flavour
+from companion.upload import MissionClient
+
+pytestmark = [pytest.mark.sitl, pytest.mark.timeout(30)]
+
+
+async def test_identity_and_autopilot_detection(fake) -> None:  # type: ignore[no-untyped-def]
+    fv = await fake(flavour="ardupilot")
+    async with await Link.open(LinkConfig(url=f"udpout:127.0.0.1:{fv.port}",
+                                          heartbeat_period_s=0.2)) as link:
+        info = await link.wait_vehicle(3.0)
+        assert (info.system_id, info.component_id, info.autopilot) == (1, 1, 3)
+        assert info.flavour is Flavour.ARDUPILOT
+        await asyncio.sleep(0.3)
+    beats = [msg for msg in fv.seen if msg.get_type() == "HEARTBEAT"]
+    assert beats, "the vehicle got no heartbeat from us"
+    hb = beats[0]
+    assert (hb.type, hb.autopilot) == (18, 8)  # ONBOARD_CONTROLLER, INVALID
+    assert (hb.get_srcSystem(), hb.get_srcComponent()) == (1, 191)
+    assert all(msg.get_msgbuf()[0] == 0xFD for msg in fv.seen)  # MAVLink 2 only
+
+
+async def test_px4_flavour_and_udpin(fake) -> None:  # type: ignore[no-untyped-def]
+    async with await Link.open(LinkConfig(url="udpin:127.0.0.1:0")) as link:
+        addr = link.local_address
+        assert addr is not None
+        fv = await fake(flavour="px4")
+        fv.peer = addr  # the vehicle sends first, like PX4 SITL to 14540
+        info = await link.wait_vehicle(3.0)
+        assert info.flavour is Flavour.PX4
+
+
+async def test_no_heartbeat_is_a_clear_error_naming_the_url() -> None:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as quiet:
+        quiet.bind(("127.0.0.1", 0))
+        port = quiet.getsockname()[1]
+        async with await Link.open(LinkConfig(url=f"udpout:127.0.0.1:{port}")) as link:
+            with pytest.raises(LinkTimeoutError) as info:
+                await link.wait_vehicle(0.5)
+    assert str(info.value) == (f"no autopilot HEARTBEAT from system 1 on udpout:127.0.0.1:{port} "
+                               f"within 0.5 s (0 packets received)")
+
+
+async def test_other_system_ids_are_named_in_the_timeout(fake) -> None:  # type: ignore[no-untyped-def]
+    fv = await fake(sysid=7)
+    async with await Link.open(LinkConfig(url=f"udpout:127.0.0.1:{fv.port}")) as link:
+        with pytest.raises(LinkTimeoutError, match=r"saw autopilot heartbeats only from 7/1 "
+                                                    r"\(autopilot 12\) — use --sysid"):
+            await link.wait_vehicle(0.6)
+
+
+async def test_tlog_is_read_back_by_pymavlink(fake, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
+    fv = await fake(flavour="px4")
+    tlog = tmp_path / "run.tlog"
+    async with await Link.open(LinkConfig(url=f"udpout:127.0.0.1:{fv.port}",
+                                          tlog_path=tlog)) as link:
+        await link.wait_vehicle(3.0)
+        await telemetry.request_streams(link)
+        await MissionClient(link).download()
+        stats = link.stats()
+    from pymavlink import mavutil
+
+    log = mavutil.mavlink_connection(str(tlog))
+    kinds: dict[str, int] = {}
+    sources: set[tuple[int, int]] = set()
+    stamps: list[float] = []
+    while (msg := log.recv_match()) is not None:
+        kinds[msg.get_type()] = kinds.get(msg.get_type(), 0) + 1
+        sources.add((msg.get_srcSystem(), msg.get_srcComponent()))
+        stamps.append(msg._timestamp)
+    assert sum(kinds.values()) == stats.packets_sent + stats.packets_received
+    assert {"HEARTBEAT", "COMMAND_LONG", "COMMAND_ACK", "MISSION_REQUEST_LIST",
+            "MISSION_COUNT", "MISSION_ACK"} <= set(kinds)
+    assert sources == {(1, 1), (1, 191)}
+    assert stamps == sorted(stamps) and abs(stamps[-1] - time.time()) < 60
+
+
+async def test_streams_and_readiness(fake) -> None:  # type: ignore[no-untyped-def]
+    fv = await fake(flavour="ardupilot", ready=False)
+    async with await Link.open(LinkConfig(url=f"udpout:127.0.0.1:{fv.port}")) as link:
+        await link.wait_vehicle(3.0)
+        results = await telemetry.request_streams(link)
+        assert set(results) == {1, 24, 33, 42, 193, 242, 245} and set(results.values()) == {0}
+        assert fv.requested_intervals[33] == pytest.approx(1e5)
+        with pytest.raises(LinkTimeoutError) as info:
+            await telemetry.wait_ready(link, timeout_s=0.5)
+        text = str(info.value)
+        assert text.startswith(f"vehicle on {link.url} not ready within 0 s: position is 0/0")
+        assert "GPS fix_type 1 (need >= 3, a 3D fix)" in text
+        assert "pre-arm checks failing" in text and "EKF has no absolute horizontal" in text
+        fv.ready = True
+        state = await telemetry.wait_ready(link, timeout_s=3.0)
+        assert state.position is not None
+        assert (state.position.lat_deg, state.position.lon_deg) == (47.3977, 8.5456)
+        assert state.prearm_ok and state.ekf_ok and state.fix_type == 3
+        pos = await anext(telemetry.positions(link))
+        assert pos.alt_amsl_m == 488.0 and pos.heading_deg == 90.0
+
+
+async def test_signed_link_works_and_unsigned_frames_are_rejected_and_counted(fake) -> None:  # type: ignore[no-untyped-def]
+    key = bytes(range(32))
+    fv = await fake(flavour="px4", signing_key=key)
+    async with await Link.open(LinkConfig(url=f"udpout:127.0.0.1:{fv.port}",
+                                          signing_key=key)) as link:
+        await link.wait_vehicle(3.0)
+        await MissionClient(link).download()
+        assert link.stats().unsigned_rejected == 0
+    assert fv.seen and all(msg.get_signed() for msg in fv.seen)
+    plain = await fake(flavour="px4")
+    async with await Link.open(LinkConfig(url=f"udpout:127.0.0.1:{plain.port}",
+                                          signing_key=key)) as link:
+        with pytest.raises(LinkTimeoutError):
+            await link.wait_vehicle(0.6)
+        assert link.stats().unsigned_rejected >= 2
+        assert link.stats().packets_received == 0
+
+
+async def test_set_current_is_confirmed_by_mission_current(fake) -> None:  # type: ignore[no-untyped-def]
+    fv = await fake(flavour="ardupilot")
+    async with await Link.open(LinkConfig(url=f"udpout:127.0.0.1:{fv.port}")) as link:
+        await link.wait_vehicle(3.0)
+        await telemetry.request_streams(link, {42: 10.0})
+        await MissionClient(link).set_current(3)
+        assert fv.current_seq == 3
+        progress = await anext(telemetry.mission_progress(link))
+        assert progress.seq == 3
