@@ -28,6 +28,7 @@ the *relative* altitude frame, so only latitude/longitude are taken from the con
 
 from __future__ import annotations
 
+import logging
 import math
 from dataclasses import dataclass
 
@@ -35,11 +36,15 @@ import numpy as np
 import pymap3d
 
 from mission.geometry import FloatArray
-from mission.world import GeoOrigin
+from mission.world import GeoOrigin, World
 
-__all__ = ["LocalFrame", "deg_to_e7", "e7_to_deg"]
+__all__ = ["DEFAULT_ORIGIN", "LocalFrame", "deg_to_e7", "e7_to_deg", "frame_for_world"]
+
+log = logging.getLogger(__name__)
 
 _DEG_E7 = 1e7
+#: The origin of a world file that has none: the SITL stub's and PX4 SITL's default location.
+DEFAULT_ORIGIN = GeoOrigin(47.3977, 8.5456, 488.0)
 _INVERSE_ITERATIONS = 4
 
 
@@ -111,3 +116,12 @@ class LocalFrame:
                                            self.alt0_m)
             h = h - np.asarray(u, dtype=float)
         return np.column_stack((np.asarray(e, dtype=float), np.asarray(n, dtype=float)))
+
+
+def frame_for_world(world: World) -> LocalFrame:
+    """The world's tangent plane (:data:`DEFAULT_ORIGIN` when the file gives no origin)."""
+    if world.origin is None:
+        log.warning("world %r has no origin; using %.4f, %.4f", world.name,
+                    DEFAULT_ORIGIN.lat_deg, DEFAULT_ORIGIN.lon_deg)
+        return LocalFrame.from_origin(DEFAULT_ORIGIN)
+    return LocalFrame.from_origin(world.origin)

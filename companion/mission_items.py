@@ -42,6 +42,7 @@ from mission.vehicle import VehicleProfile, VehicleType
 
 __all__ = [
     "DEFAULT_FENCE_VERTICES",
+    "DEGE7_TOLERANCE_M",
     "FenceShape",
     "Finish",
     "HomeLocation",
@@ -57,6 +58,7 @@ __all__ = [
     "home_of",
     "item_mismatches",
     "resample_curve",
+    "route_of_items",
     "validate_items",
     "verify_fence_contains",
     "with_current",
@@ -280,10 +282,19 @@ def _validate_fence_polygons(items: Sequence[MissionItem]) -> None:
         i += 1
 
 
-def check_clear(route_m: FloatArray, obstacles: Sequence[Ellipse], *, what: str) -> float:
+#: Horizontal error of a position stored as 1e-7 degree integers (≤ 1.1 cm), with margin.
+DEGE7_TOLERANCE_M = 0.02
+
+
+def check_clear(route_m: FloatArray, obstacles: Sequence[Ellipse], *, what: str,
+                tol_m: float = 0.0) -> float:
     """Raise :class:`~mission.errors.ConstraintViolation` when the polyline enters an
-    ellipse; returns the smallest eq. (2) value (>= 1 is clear)."""
-    value = EllipseArray(list(obstacles)).polyline_min_value(np.asarray(route_m, dtype=float))
+    ellipse (shrunk by ``tol_m``, e.g. :data:`DEGE7_TOLERANCE_M` for a route read back from
+    degE7 integers, whose tangent legs may touch 1 cm inside); returns the smallest eq. (2)
+    value against the shrunk ellipses (>= 1 is clear)."""
+    shrunk = [Ellipse(e.cx_m, e.cy_m, max(e.a_m - tol_m, 1e-9), max(e.b_m - tol_m, 1e-9),
+                      e.theta_rad) for e in obstacles] if tol_m > 0.0 else list(obstacles)
+    value = EllipseArray(shrunk).polyline_min_value(np.asarray(route_m, dtype=float))
     if value < 1.0:
         raise ConstraintViolation(
             f"{what} enters an inflated obstacle (min eq. (2) value {value:.6f} < 1); "
@@ -532,3 +543,15 @@ def _canonical(frame: int) -> int:
         return int(MavFrame(frame).canonical())
     except ValueError:
         return frame
+
+
+def route_of_items(items: Sequence[MissionItem], frame: LocalFrame) -> FloatArray:
+    """The local polyline (shape (n, 2)) through the positional items (takeoff, waypoints,
+    loiter, land) of a mission, in order; empty when there are none."""
+    positional = (MavCmd.NAV_WAYPOINT, MavCmd.NAV_TAKEOFF, MavCmd.NAV_LOITER_UNLIM,
+                  MavCmd.NAV_LAND)
+    pts = [(e7_to_deg(it.x), e7_to_deg(it.y)) for it in items
+           if it.frame in GLOBAL_FRAMES and (it.x or it.y) and it.command in positional]
+    if not pts:
+        return np.zeros((0, 2))
+    return frame.to_local_array(np.array(pts))

@@ -52,6 +52,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="write the route, the smoothed curve and the checks as JSON")
     parser.add_argument("--plot", type=Path, default=None, metavar="route.png",
                         help="draw the obstacles, the route and the smoothed curve")
+    parser.add_argument("--qgc", type=Path, default=None, metavar="F.plan",
+                        help="write the route as a QGroundControl .plan mission (when it passes)")
+    parser.add_argument("--wpl", type=Path, default=None, metavar="F.waypoints",
+                        help="write the route as a QGC WPL 110 .waypoints mission (when it passes)")
     parser.epilog = "exit status: 0 ok, 2 bad input, 3 no path, 4 a check failed"
 
 
@@ -128,6 +132,12 @@ def run(args: argparse.Namespace) -> int:
         from companion.plot import plot_report
 
         plot_report(report, world, args.plot)
+    if (args.qgc or args.wpl) and report.ok:
+        from companion.route import export_mission_files
+
+        for path in export_mission_files(report.waypoints_m, world, vehicle, qgc=args.qgc,
+                                         wpl=args.wpl):
+            sys.stdout.write(f"mission file: {path}\n")
     if report.status is RouteStatus.NO_PATH:
         sys.stderr.write(f"companion plan: no path: {report.message}\n")
         return EXIT_NO_PATH

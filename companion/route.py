@@ -22,10 +22,13 @@ import math
 import time
 from dataclasses import dataclass, field, replace
 from enum import Enum
+from pathlib import Path
 
 import numpy as np
 
-from companion.mission_items import check_clear, resample_curve
+from companion.frames import frame_for_world
+from companion.mission_files import write_qgc_plan, write_wpl
+from companion.mission_items import HomeLocation, build_mission, check_clear, resample_curve
 from mission.constraints import Check, check_min_leg
 from mission.errors import ConstraintViolation, NoPathError
 from mission.geometry import Ellipse, FloatArray, Point, path_length_m
@@ -34,7 +37,8 @@ from mission.planner import plan_route
 from mission.vehicle import VehicleProfile
 from mission.world import World
 
-__all__ = ["CheckedRoute", "RouteOptions", "WaypointMode", "plan_checked_route"]
+__all__ = ["CheckedRoute", "RouteOptions", "WaypointMode", "export_mission_files",
+           "plan_checked_route"]
 
 #: Sample spacing of the smoothed curve used for checks and resampling.
 CURVE_SPACING_M = 10.0
@@ -154,3 +158,26 @@ def _raise(failed: list[Check], mode: WaypointMode, message: str = "") -> None:
 def _check_text(c: Check) -> str:
     detail = f": {c.detail}" if c.detail else ""
     return f"{c.name} = {c.value:.3f} (limit {c.limit:g}){detail}"
+
+
+def export_mission_files(waypoints_m: FloatArray, world: World, vehicle: VehicleProfile, *,
+                         qgc: Path | None = None, wpl: Path | None = None,
+                         firmware_type: int = 12) -> list[Path]:
+    """Write the route as the mission ``companion upload`` would send (takeoff, waypoints,
+    the profile's finish; no fence): a QGroundControl ``.plan`` and/or a ``QGC WPL 110``
+    file. Home is the route's start at the origin's altitude. Returns the paths written."""
+    frame = frame_for_world(world)
+    items = build_mission(waypoints_m, frame, vehicle)
+    lat, lon = frame.to_latlon(float(waypoints_m[0][0]), float(waypoints_m[0][1]))
+    home = HomeLocation(lat, lon, frame.alt0_m)
+    mav_type = 2 if vehicle.type.value == "multirotor" else 1
+    written: list[Path] = []
+    if qgc is not None:
+        write_qgc_plan(qgc, items, home=home, firmware_type=firmware_type, vehicle_type=mav_type,
+                       cruise_speed_mps=vehicle.cruise_speed_mps,
+                       hover_speed_mps=min(vehicle.cruise_speed_mps, 5.0))
+        written.append(qgc)
+    if wpl is not None:
+        write_wpl(wpl, items, home=home)
+        written.append(wpl)
+    return written

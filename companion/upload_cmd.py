@@ -24,18 +24,17 @@ from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
 
-import numpy as np
-
 from companion import telemetry
 from companion.config import load_vehicle, load_world
 from companion.errors import ConfigError, MissionUploadError
-from companion.frames import LocalFrame, e7_to_deg
+from companion.frames import DEFAULT_ORIGIN, LocalFrame, e7_to_deg, frame_for_world
 from companion.link import Link
 from companion.link_args import add_link_arguments, link_config
 from companion.messages import GLOBAL_FRAMES, ExtendedSysState, MavCmd, MissionItem, MissionType
 from companion.mission_files import read_mission_file
 from companion.mission_items import (
     DEFAULT_FENCE_VERTICES,
+    DEGE7_TOLERANCE_M,
     FenceShape,
     Finish,
     HomeLocation,
@@ -45,14 +44,15 @@ from companion.mission_items import (
     check_clear,
     fence_keepout,
     for_vehicle,
+    route_of_items,
     validate_items,
 )
 from companion.route import RouteOptions, WaypointMode, plan_checked_route
 from companion.upload import MissionClient, ReplaceReport, replace_mission
 from mission.errors import ConstraintViolation
-from mission.geometry import Ellipse, FloatArray, Point
+from mission.geometry import Ellipse, Point
 from mission.vehicle import VehicleProfile
-from mission.world import GeoOrigin, World
+from mission.world import World
 
 __all__ = ["DEFAULT_ORIGIN", "HELP", "NAME", "add_arguments", "run", "upload"]
 
@@ -61,8 +61,6 @@ log = logging.getLogger(__name__)
 NAME = "upload"
 HELP = "plan a route, check it, upload it as a mission (and fence) and verify the read-back"
 
-#: Origin for a world file without one (the SITL stub's and PX4 SITL's default location).
-DEFAULT_ORIGIN = GeoOrigin(47.3977, 8.5456, 488.0)
 _LANDED_IN_AIR = 2
 
 
@@ -118,14 +116,6 @@ class _Prepared:
     summary: list[str]
 
 
-def _frame(world: World) -> LocalFrame:
-    if world.origin is None:
-        log.warning("world %r has no origin; using %.4f, %.4f", world.name,
-                    DEFAULT_ORIGIN.lat_deg, DEFAULT_ORIGIN.lon_deg)
-        return LocalFrame.from_origin(DEFAULT_ORIGIN)
-    return LocalFrame.from_origin(world.origin)
-
-
 def _keepouts(world: World, args: argparse.Namespace) -> tuple[Ellipse, ...]:
     inflated = world.inflated()
     if not args.fence:
@@ -146,6 +136,9 @@ def _plan(world: World, vehicle: VehicleProfile, start_m: Point, frame: LocalFra
         validate_items(items, mission_type=MissionType.MISSION)
     except ValueError as exc:
         raise ConstraintViolation(f"mission not uploaded: {exc}") from exc
+    # the items as the vehicle will hold them (1e-7 degree integers), checked once more
+    check_clear(route_of_items(items, frame), keepouts, what="the mission's route",
+                tol_m=DEGE7_TOLERANCE_M)
     fence: tuple[MissionItem, ...] = ()
     if args.fence:
         fence = build_fence(world.inflated(), frame, shape=FenceShape(args.fence_shape))
@@ -158,16 +151,6 @@ def _plan(world: World, vehicle: VehicleProfile, start_m: Point, frame: LocalFra
         f"checks: {route.checks_line()}",
     ]
     return _Prepared(items, fence, home, summary)
-
-
-def _route_of(items: Sequence[MissionItem], frame: LocalFrame) -> FloatArray:
-    pts = [(e7_to_deg(it.x), e7_to_deg(it.y)) for it in items
-           if it.frame in GLOBAL_FRAMES and (it.x or it.y)
-           and it.command in (MavCmd.NAV_WAYPOINT, MavCmd.NAV_TAKEOFF, MavCmd.NAV_LOITER_UNLIM,
-                              MavCmd.NAV_LAND)]
-    if not pts:
-        return np.zeros((0, 2))
-    return frame.to_local_array(np.array(pts))
 
 
 def _from_file(args: argparse.Namespace) -> _Prepared:
@@ -183,10 +166,11 @@ def _from_file(args: argparse.Namespace) -> _Prepared:
     fence = mf.fence if args.fence else ()
     if args.world is not None:
         world = load_world(args.world)
-        frame = _frame(world)
-        route = _route_of(mf.items, frame)
+        frame = frame_for_world(world)
+        route = route_of_items(mf.items, frame)
         if len(route) >= 2:
-            value = check_clear(route, world.inflated(), what=f"the route of {args.mission}")
+            value = check_clear(route, world.inflated(), what=f"the route of {args.mission}",
+                                tol_m=DEGE7_TOLERANCE_M)
             summary.append(f"checks: route clear of {len(world.obstacles)} inflated obstacles "
                            f"(min eq. (2) value {value:.3f})")
         if args.fence and not fence:
@@ -225,7 +209,7 @@ async def upload(args: argparse.Namespace) -> int:
     else:
         world = load_world(args.world)
         if not args.from_vehicle:
-            prepared = _plan(world, vehicle_profile, world.start_m, _frame(world), args,
+            prepared = _plan(world, vehicle_profile, world.start_m, frame_for_world(world), args,
                              airborne=False)
     config = link_config(args, NAME)
     async with await Link.open(config) as link:
@@ -290,7 +274,7 @@ async def _plan_from_vehicle(link: Link, world: World, vehicle: VehicleProfile,
     await telemetry.request_streams(link)
     state = await telemetry.wait_ready(link, timeout_s=args.ready_timeout)
     assert state.position is not None
-    frame = _frame(world)
+    frame = frame_for_world(world)
     start_m = frame.to_local(state.position.lat_deg, state.position.lon_deg)
     _emit(f"vehicle ready after {time.perf_counter() - started:.1f} s at "
           f"{state.position.lat_deg:.7f}, {state.position.lon_deg:.7f} = local "

@@ -84,6 +84,7 @@ class FakeVehicle(asyncio.DatagramProtocol):
         self._upload: dict[str, Any] | None = None
         self._tasks: list[asyncio.Task[None]] = []
         self.port = 0
+        self._fixed_peer = False
         if self.flavour == "ardupilot":
             self.plans[0] = [self._home_item()]
 
@@ -99,6 +100,7 @@ class FakeVehicle(asyncio.DatagramProtocol):
         self.transport = transport  # type: ignore[assignment]
         self.port = transport.get_extra_info("sockname")[1]
         self.peer = send_to
+        self._fixed_peer = send_to is not None
         self._tasks.append(asyncio.create_task(self._heartbeat()))
         self._tasks.append(asyncio.create_task(self._telemetry()))
 
@@ -150,8 +152,8 @@ class FakeVehicle(asyncio.DatagramProtocol):
     def datagram_received(self, data: bytes, addr: Any) -> None:
         if self.silent:
             return
-        if self.peer is None:
-            self.peer = addr
+        if not self._fixed_peer:
+            self.peer = addr  # answer the last sender, as ArduPilot and pymavlink udpin do
         for msg in self.codec.parse_buffer(data) or []:
             if msg.get_type() == "BAD_DATA":
                 continue

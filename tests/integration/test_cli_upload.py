@@ -1,0 +1,136 @@
+"""``companion upload`` / ``download`` / ``plan --qgc/--wpl`` as separate processes."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from companion.config import load_world
+from companion.frames import frame_for_world
+from companion.mission_files import read_qgc_plan
+from tests.integration.conftest import REPO, free_udp_port, run_companion
+
+pytestmark = [pytest.mark.sitl, pytest.mark.timeout(60)]
+
+WORLD = str(REPO / "configs" / "worlds" / "default.yaml")
+COPTER = str(REPO / "configs" / "vehicles" / "multirotor.yaml")
+
+
+def _counts(fv) -> int:  # type: ignore[no-untyped-def]
+    return sum(1 for msg in fv.seen if msg.get_type() == "MISSION_COUNT")
+
+
+async def test_upload_plans_uploads_verifies_and_reports(fake, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
+    fv = await fake(flavour="px4")
+    tlog = tmp_path / "up.tlog"
+    rc, out, err = await run_companion("upload", WORLD, "--connect",
+                                       f"udpout:127.0.0.1:{fv.port}", "--fence",
+                                       "--tlog", str(tlog))
+    assert rc == 0, err
+    lines = out.splitlines()
+    assert lines[0] == f"vehicle 1/1: px4 (autopilot 12, MAV_TYPE 1) on udpout:127.0.0.1:{fv.port}"
+    assert lines[1].startswith("planned: setg-tg, ") and " ms" in lines[1]
+    assert lines[2].startswith("checks: all gating checks passed")
+    assert lines[3].startswith("mission: 5 items uploaded in ") and "verified" in lines[3]
+    assert lines[4].startswith("fence: 192 items (8 polygons) uploaded in ")
+    assert [i.command for i in fv.plans[0]] == [22, 16, 16, 16, 17]
+    assert len(fv.plans[1]) == 192 and tlog.stat().st_size > 1000
+
+
+async def test_upload_from_vehicle_on_ardupilot_multirotor(fake) -> None:  # type: ignore[no-untyped-def]
+    frame = frame_for_world(load_world(WORLD))
+    lat, lon = frame.to_latlon(300.0, 2000.0)
+    fv = await fake(flavour="ardupilot", lat_deg=lat, lon_deg=lon)
+    rc, out, err = await run_companion("upload", WORLD, "--vehicle", COPTER, "--from-vehicle",
+                                       "--connect", f"udpout:127.0.0.1:{fv.port}")
+    assert rc == 0, err
+    assert "= local (300.0, 2000.0) m" in out
+    assert "(+ home placeholder at seq 0)" in out
+    plan = fv.plans[0]
+    assert plan[0].command == 16 and plan[0].frame == 0  # home slot
+    assert plan[1].command == 22 and plan[-1].command == 21
+    assert (plan[1].x, plan[1].y) == (round(lat * 1e7), round(lon * 1e7))
+    assert {33, 24, 1, 193} <= set(fv.requested_intervals)
+
+
+async def test_route_failing_a_constraint_is_not_uploaded(fake, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
+    short = tmp_path / "short_range.yaml"
+    short.write_text("type: fixed_wing\nmax_range_m: 3000\n")
+    fv = await fake(flavour="px4")
+    rc, _out, err = await run_companion("upload", WORLD, "--vehicle", str(short), "--connect",
+                                        f"udpout:127.0.0.1:{fv.port}")
+    assert rc == 2
+    assert err.startswith("companion upload: error: the raw route fails route_length_m = ")
+    assert "(limit 3000)" in err and "not uploaded" in err
+    assert _counts(fv) == 0 and fv.plans[0] == []
+
+
+async def test_no_heartbeat_exits_non_zero_naming_the_url(tmp_path: Path) -> None:
+    port = free_udp_port()
+    rc, _out, err = await run_companion("upload", WORLD, "--connect", f"udpin:127.0.0.1:{port}",
+                                        "--heartbeat-timeout", "0.5", "--tlog",
+                                        str(tmp_path / "x.tlog"))
+    assert rc == 2
+    assert err.strip() == (f"companion upload: error: no autopilot HEARTBEAT from system 1 on "
+                           f"udpin:127.0.0.1:{port} within 0.5 s (0 packets received)")
+
+
+async def test_link_dropped_mid_upload_exits_non_zero(fake, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
+    fv = await fake(flavour="px4", silent_after_item=2)
+    rc, _out, err = await run_companion("upload", WORLD, "--connect",
+                                        f"udpout:127.0.0.1:{fv.port}", "--tlog",
+                                        str(tmp_path / "x.tlog"))
+    assert rc == 2
+    assert "no MISSION_REQUEST(_INT) for seq 3 (mission upload) within 1.50 s" in err
+    assert "link lost?" in err
+    assert fv.plans[0] == []
+
+
+async def test_rejected_item_exits_non_zero_with_the_result(fake, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
+    fv = await fake(flavour="ardupilot", reject={2: 3})
+    rc, _out, err = await run_companion("upload", WORLD, "--connect",
+                                        f"udpout:127.0.0.1:{fv.port}", "--tlog",
+                                        str(tmp_path / "x.tlog"))
+    assert rc == 2
+    assert ("vehicle rejected the mission upload at item 2 (command 16): MAV_MISSION_UNSUPPORTED "
+            "(3): command is not supported; the previous mission (1 items) was restored") in err
+    assert len(fv.plans[0]) == 1  # just ArduPilot's home
+
+
+async def test_download_writes_a_plan_that_uploads_again(fake, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
+    src = await fake(flavour="px4")
+    rc, _out, err = await run_companion("upload", WORLD, "--fence", "--connect",
+                                        f"udpout:127.0.0.1:{src.port}", "--tlog",
+                                        str(tmp_path / "a.tlog"))
+    assert rc == 0, err
+    saved = tmp_path / "vehicle.plan"
+    rc, out, err = await run_companion("download", "--connect", f"udpout:127.0.0.1:{src.port}",
+                                       "--out", str(saved), "--tlog", str(tmp_path / "b.tlog"))
+    assert rc == 0, err
+    assert "mission: 5 items" in out and "fence: 192 items" in out
+    mf = read_qgc_plan(saved)
+    assert len(mf.items) == 5 and len(mf.fence) == 192
+    dst = await fake(flavour="ardupilot")
+    rc, out, err = await run_companion("upload", WORLD, "--mission", str(saved), "--fence",
+                                       "--connect", f"udpout:127.0.0.1:{dst.port}", "--tlog",
+                                       str(tmp_path / "c.tlog"))
+    assert rc == 0, err
+    assert "checks: route clear of 8 inflated obstacles" in out
+    assert [(i.command, i.x, i.y) for i in dst.plans[0][1:]] == \
+        [(i.command, i.x, i.y) for i in src.plans[0]]
+    assert [(i.x, i.y) for i in dst.plans[1]] == [(i.x, i.y) for i in src.plans[1]]
+
+
+async def test_plan_writes_qgc_and_wpl_files_that_upload(fake, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
+    qgc, wpl = tmp_path / "r.plan", tmp_path / "r.waypoints"
+    rc, out, err = await run_companion("plan", WORLD, "--qgc", str(qgc), "--wpl", str(wpl))
+    assert rc == 0, err
+    assert f"mission file: {qgc}" in out and f"mission file: {wpl}" in out
+    fv = await fake(flavour="px4")
+    rc, out, err = await run_companion("upload", WORLD, "--mission", str(wpl), "--connect",
+                                       f"udpout:127.0.0.1:{fv.port}", "--tlog",
+                                       str(tmp_path / "x.tlog"))
+    assert rc == 0, err
+    assert [(i.command, i.x, i.y) for i in fv.plans[0]] == \
+        [(i.command, i.x, i.y) for i in read_qgc_plan(qgc).items]
