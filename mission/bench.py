@@ -23,7 +23,7 @@ that route instead and the instance is listed as an optimum anomaly.
 
 Results go to ``--out``: ``rows.csv`` (one row per instance, seed and planner),
 ``summary.json``, ``tables.md`` (what is printed), and plots (``paths/<instance>.png``
-for seed 0, ``ratio_bars.png``, ``time_bars.png``).
+for seed 0, ``ratio_bars_<suite>.png``, ``time_bars_<suite>.png``).
 """
 
 from __future__ import annotations
@@ -294,13 +294,15 @@ def _md_table(header: Sequence[str], body: Sequence[Sequence[str]]) -> str:
 
 def paper_tables(rows: Sequence[dict[str, Any]], title: str) -> str:
     """Tables shaped like the paper's II-IV: per instance, medians over seeds."""
-    summ = summarise(rows, ["instance", "env", "n_obstacles"])
+    summ = summarise(rows, ["instance"])
     planners = list(dict.fromkeys(r["planner"] for r in rows))
     by: dict[str, dict[str, dict[str, Any]]] = defaultdict(dict)
-    meta: dict[str, dict[str, Any]] = {}
     for s in summ:
         by[s["instance"]][s["planner"]] = s
-        meta.setdefault(s["instance"], s)
+    meta: dict[str, dict[str, Any]] = {}
+    for r in rows:
+        m = meta.setdefault(r["instance"], {"env": r["env"], "n": set()})
+        m["n"].add(r["n_obstacles"])
     insts = list(dict.fromkeys(r["instance"] for r in rows))
     seeds = len({r["seed"] for r in rows})
     parts = [f"### {title}: median over {seeds} seed(s)"]
@@ -312,7 +314,10 @@ def paper_tables(rows: Sequence[dict[str, Any]], title: str) -> str:
         body = []
         for i in insts:
             m = meta[i]
-            cells = [i, m["env"], str(m["n_obstacles"]), _fmt(m["optimum_km"])]
+            ns = sorted(m["n"])
+            n_text = str(ns[0]) if len(ns) == 1 else f"{ns[0]}-{ns[-1]}"
+            any_planner = next(iter(by[i].values()))
+            cells = [i, m["env"], n_text, _fmt(any_planner["optimum_km"])]
             for p in planners:
                 s = by[i].get(p)
                 cells.append("-" if s is None else (f"{100 * s[field]:.0f}%"
@@ -456,19 +461,26 @@ def plot_paths(out: Path, paths: Sequence[dict[str, Any]]) -> list[Path]:
 
 
 def plot_bars(out: Path, rows: Sequence[dict[str, Any]]) -> list[Path]:
-    """Grouped bars per instance and planner: median length ratio, median time (log)."""
+    """Grouped bars per suite, instance and planner: median length ratio, median time (log)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    files = []
+    for suite in dict.fromkeys(r["suite"] for r in rows):
+        files.extend(_bars(out, [r for r in rows if r["suite"] == suite], suite, plt))
+    return files
+
+
+def _bars(out: Path, rows: Sequence[dict[str, Any]], suite: str, plt: Any) -> list[Path]:
     summ = summarise(rows, ["instance"])
     insts = list(dict.fromkeys(r["instance"] for r in rows))
     planners = list(dict.fromkeys(r["planner"] for r in rows))
     look = {(s["instance"], s["planner"]): s for s in summ}
     files = []
-    for field, name, log in (("ratio", "ratio_bars.png", False),
-                             ("time_ms", "time_bars.png", True)):
+    for field, name, log in ((("ratio", f"ratio_bars_{suite}.png", False),
+                              ("time_ms", f"time_bars_{suite}.png", True))):
         fig, ax = plt.subplots(figsize=(max(8.0, 0.6 * len(insts) * 1.5), 4.5))
         width = 0.8 / max(1, len(planners))
         x = np.arange(len(insts))
@@ -483,6 +495,7 @@ def plot_bars(out: Path, rows: Sequence[dict[str, Any]]) -> list[Path]:
         else:
             ax.set_ylim(0.95, None)
         ax.legend(fontsize=7, ncol=4)
+        ax.set_title(f"{suite}: median over seeds")
         path = out / name
         fig.savefig(path, dpi=90, bbox_inches="tight")
         plt.close(fig)
@@ -534,7 +547,7 @@ def run(args: argparse.Namespace) -> int:
     """Run the benchmark the parsed ``args`` describe; print the tables; write the files."""
     seeds = args.seeds if args.seeds is not None else (5 if args.suite == "planner" else 3)
     if args.write_worlds is not None:
-        suites = ["all", "planner"] if args.suite == "all" else [args.suite]
+        suites = [args.suite]
         files = [f for s in suites for f in write_worlds(args.write_worlds, s, seeds)]
         print(f"wrote {len(files)} world files to {args.write_worlds}")
         return 0

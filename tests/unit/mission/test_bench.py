@@ -101,8 +101,8 @@ def test_tiny_static_and_dynamic_bench_writes_its_files(tmp_path, capsys):
     assert bench_cmd.run(args) == 0
     out = capsys.readouterr().out
     assert "Table II" in out and "Table IV" in out
-    for f in ("rows.csv", "summary.json", "tables.md", "ratio_bars.png", "time_bars.png",
-              "paths/C2.png", "paths/C30.png"):
+    for f in ("rows.csv", "summary.json", "tables.md", "ratio_bars_static.png",
+              "time_bars_static.png", "time_bars_unknown.png", "paths/C2.png", "paths/C30.png"):
         assert (tmp_path / f).is_file(), f
     rows = list(csv.DictReader((tmp_path / "rows.csv").open()))
     planners = {(r["instance"], r["planner"]) for r in rows}
