@@ -18,9 +18,9 @@ Runner = Callable[[argparse.Namespace], int]
 
 def _commands() -> list[ModuleType]:
     # Each module has ``NAME``, ``HELP``, ``add_arguments(parser)`` and ``run(args) -> int``.
-    from companion import bench_cmd, download_cmd, plan_cmd, upload_cmd
+    from companion import bench_cmd, download_cmd, fly_cmd, plan_cmd, upload_cmd
 
-    mods: list[ModuleType] = [plan_cmd, upload_cmd, download_cmd, bench_cmd]
+    mods: list[ModuleType] = [plan_cmd, upload_cmd, download_cmd, bench_cmd, fly_cmd]
     return mods
 
 

@@ -466,6 +466,24 @@ class UnknownWorldPlanner:
                 new += 1
         return new
 
+    def discard_unflown(self, n: int) -> int:
+        """Drop the last ``n`` points of ``Pa`` (legs returned but never flown, before
+        re-anchoring at the vehicle); the start is always kept. Returns how many were
+        dropped.
+
+        >>> p = UnknownWorldPlanner((0.0, 0.0), (10.0, 0.0), leg_limit_m=3.0)
+        >>> _ = p.next_waypoints((0.0, 0.0), [], legs=2)
+        >>> p.discard_unflown(1), p.route_m[:, 0].tolist()
+        (1, [0.0, 3.0])
+        """
+        k = max(0, min(int(n), len(self._st.pa) - 1))
+        if k:
+            del self._st.pa[-k:]
+            if not self._st.ca:
+                self._st.ca = [self._goal]
+            self._st.seen.clear()
+        return k
+
     def next_waypoints(self, position_m: Point, sensed: Sequence[Ellipse] = (), *,
                        legs: int = 1) -> Step:
         """Run Algorithm 2 from ``position_m`` until ``Pa`` has ``legs`` more points.

@@ -1,0 +1,102 @@
+"""Picture of a flight: the world, what was known, sensed and never sensed, the routes, the
+flown track and the replans (for ``companion fly --plot`` and the demo)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from companion.replan import FlightReport
+from mission.world import World
+
+__all__ = ["plot_flight"]
+
+
+def plot_flight(world: World, report: FlightReport, path: Path | str, *,
+                title: str | None = None) -> Path:
+    """Save a PNG of the flight over the world; returns the path.
+
+    Known obstacles are gold, sensed pop-ups red, never-sensed ones grey (hatched), each with
+    its inflated outline dashed; the initial route is black dashed, later uploaded routes
+    thin green, the reported track blue, replans numbered red crosses.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out = Path(path)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    unit = world.unit_m
+    fig, ax = plt.subplots(figsize=(9, 9 * (world.bounds_m[3] - world.bounds_m[1])
+                                    / max(world.bounds_m[2] - world.bounds_m[0], 1e-9) * 0.9
+                                    + 0.6))
+    sensed = set(report.sensed)
+    drawn: set[str] = set()
+
+    def draw(ell_pts: np.ndarray, infl_pts: np.ndarray, kind: str) -> None:
+        style: dict[str, Any] = {
+            "known": {"facecolor": "gold", "edgecolor": "darkgoldenrod", "alpha": 0.7},
+            "sensed": {"facecolor": "tomato", "edgecolor": "darkred", "alpha": 0.7},
+            "unseen": {"facecolor": "lightgrey", "edgecolor": "grey", "alpha": 0.6,
+                       "hatch": "//"},
+        }[kind]
+        label = {"known": "known obstacle", "sensed": "sensed (pop-up) obstacle",
+                 "unseen": "never sensed"}[kind]
+        ax.fill(ell_pts[:, 0] / unit, ell_pts[:, 1] / unit,
+                label=label if kind not in drawn else None, **style)
+        ax.plot(np.append(infl_pts[:, 0], infl_pts[0, 0]) / unit,
+                np.append(infl_pts[:, 1], infl_pts[0, 1]) / unit, ls="--", lw=0.6,
+                color=style["edgecolor"])
+        drawn.add(kind)
+
+    for o in world.obstacles:
+        draw(o.ellipse.boundary(120), o.ellipse.inflated(world.r_safe_m).boundary(120),
+             "known")
+    for o in world.unknown_obstacles:
+        draw(o.ellipse.boundary(120), o.ellipse.inflated(world.r_safe_m).boundary(120),
+             "sensed" if o.label in sensed else "unseen")
+    if report.initial_route_m:
+        r0 = np.array(report.initial_route_m)
+        ax.plot(r0[:, 0] / unit, r0[:, 1] / unit, "k--", lw=1.2, label="initial route")
+    for i, route in enumerate(report.routes_m[1:]):
+        rr = np.array(route)
+        ax.plot(rr[:, 0] / unit, rr[:, 1] / unit, "-", color="seagreen", lw=0.8, alpha=0.8,
+                label="replanned routes" if i == 0 else None)
+    if report.track:
+        tr = np.array([(p.x_m, p.y_m) for p in report.track])
+        ax.plot(tr[:, 0] / unit, tr[:, 1] / unit, "-", color="royalblue", lw=2.0,
+                label="flown track (reported)")
+    ok = [r for r in report.replans if r.ok and r.reason == "conflict"]
+    for r in ok:
+        ax.plot(r.position_m[0] / unit, r.position_m[1] / unit, "x", color="red", ms=10, mew=2)
+        ax.annotate(str(r.index), (r.position_m[0] / unit, r.position_m[1] / unit),
+                    textcoords="offset points", xytext=(5, 5), color="red", fontsize=9)
+    if ok:
+        ax.plot([], [], "x", color="red", ms=8, mew=2, label="replan (pop-up conflict)")
+    ext = [r for r in report.replans if r.ok and r.reason == "extend"]
+    if ext:
+        pts = np.array([r.position_m for r in ext])
+        ax.plot(pts[:, 0] / unit, pts[:, 1] / unit, ".", color="purple", ms=5,
+                label="next legs planned (unknown world)")
+    ax.plot(world.start_m[0] / unit, world.start_m[1] / unit, "*", color="red", ms=15,
+            label="start / goal")
+    ax.plot(world.goal_m[0] / unit, world.goal_m[1] / unit, "*", color="red", ms=15)
+    x0, y0, x1, y1 = world.bounds_m
+    ax.set_xlim(x0 / unit, x1 / unit)
+    ax.set_ylim(y0 / unit, y1 / unit)
+    ax.set_aspect("equal")
+    ax.set_xlabel(f"east [{world.units}]")
+    ax.set_ylabel(f"north [{world.units}]")
+    n_rep = len(ok)
+    status = "goal reached" if report.reached_goal else "goal NOT reached"
+    ax.set_title(title or f"{world.name}: {report.flavour}, {report.strategy}, {status}, "
+                 f"{n_rep} replans, {report.flown_m / 1000:.1f} km flown")
+    ax.legend(loc="best", fontsize=8)
+    ax.grid(True, lw=0.3)
+    fig.tight_layout()
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out

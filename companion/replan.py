@@ -1,0 +1,813 @@
+"""In-flight replanning: the loop around :mod:`mission.detg_tg` that ``companion fly`` runs.
+
+Two layers (STYLE §22, pure core and thin shell):
+
+* :class:`RouteKeeper` is pure: it holds the route the vehicle is flying, the obstacles
+  known so far, and decides — from the position and course the vehicle *reports* and the
+  mission item it is flying to — whether to replan and what the new route is.
+* :func:`fly` is the asyncio shell: plan, upload, arm, start, monitor GLOBAL_POSITION_INT,
+  sense, replan, upload the new remaining route, set the current item, confirm, log.
+
+**Strategies.** ``popup`` (the world has known obstacles, Fig. 4): the SETG-TG route over
+the known obstacles is flown; a newly sensed obstacle that conflicts with the rest of the
+route triggers :func:`mission.detg_tg.replan` of the conflicting sub-path. ``unknown``
+(nothing known, Fig. 5): :class:`mission.detg_tg.UnknownWorldPlanner` gives legs of at most
+``l`` (the profile's ``leg_limit_m``); the mission always holds the next two legs (the
+lookahead argument of :mod:`mission.detg_tg`; ``R >= 2 l`` in the section V.C profile) and
+ends with a loiter at the last planned point, and it is extended by one leg each time the
+vehicle starts on the last-but-one. A conflict in the unknown world re-anchors Algorithm 2
+at the vehicle.
+
+**Heading.** Replans from the vehicle use its course over ground (from the reported
+velocity; the compass heading below 2 m/s), a lead point ``lead_m`` ahead on that course and
+an explicit turn arc for turns over 90 deg (:mod:`mission.detg_tg`). ``lead_m`` is the
+distance the vehicle flies while the new mission is planned, uploaded and made current:
+ground speed x the vehicle's time scale (its ``time_boot_ms`` against our clock, so a SITL
+``--speedup`` is accounted for) x 2 x the measured replan latency, plus one turn radius
+(or acceptance radius for a multirotor). If, when the upload is acknowledged, the vehicle
+has already passed the lead point, the next item is made current instead.
+
+**Replan flow per flavour** (INTEROP §1.6, §1.10, §5, §7). The complete new remaining route
+is built (no takeoff item; waypoints; the finish item) and uploaded with
+:func:`companion.upload.replace_mission` — never clearing first:
+
+* *ArduPilot*: home placeholder at seq 0, items from seq 1; the upload is not atomic, so the
+  previous mission is passed as the backup that is restored if the upload fails. After the
+  ACK, MAV_CMD_DO_SET_MISSION_CURRENT(first new item), because ArduPilot otherwise keeps
+  flying its cached item; confirmed by MISSION_CURRENT.
+* *PX4*: items from seq 0, the first new item flagged ``current = 1`` (PX4 makes it current
+  and, in mission mode, flies to it at once); confirmed by MISSION_CURRENT, and
+  DO_SET_MISSION_CURRENT is sent if it does not show within 1 s (or the lead point has been
+  passed).
+
+After that the mission is downloaded and compared (off the critical path). Each replan is
+logged: time, trigger, planning time, time until the vehicle's MISSION_ACK, until
+MISSION_CURRENT confirmed the new item.
+
+**Link loss.** No GLOBAL_POSITION_INT for ``link_loss_s``: the companion says so and does
+nothing to the vehicle — it flies the mission it last *accepted*, which is always complete
+(to the goal with the finish item, or in the unknown world to the last planned point with a
+loiter there), and the autopilot's own failsafe applies. An upload that fails half-way
+leaves the old mission active (PX4 is atomic; on ArduPilot the previous one is restored);
+nothing half-written is ever flown. Replanning resumes when positions come back; after
+``give_up_s`` without them, :func:`fly` stops with an error.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import logging
+import math
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from enum import Enum
+
+import numpy as np
+
+from companion import messages as m
+from companion import telemetry
+from companion.commands import command_long, require_accepted
+from companion.errors import CompanionError, LinkError, LinkTimeoutError, MissionUploadError
+from companion.frames import LocalFrame, e7_to_deg
+from companion.link import Link
+from companion.mission_items import (
+    Finish,
+    HomeLocation,
+    MissionOptions,
+    build_mission,
+    for_vehicle,
+    item_mismatches,
+    with_current,
+)
+from companion.sensor import SensedObstacle, Sensor
+from companion.upload import MissionClient, replace_mission
+from mission.detg_tg import UnknownWorldPlanner, departure_turn, first_conflict, replan
+from mission.geometry import Ellipse, EllipseArray, FloatArray, Point, path_length_m
+from mission.planner import plan_route
+from mission.vehicle import VehicleProfile, VehicleType
+from mission.world import World
+
+__all__ = [
+    "Decision",
+    "Flight",
+    "FlightReport",
+    "FlyOptions",
+    "ReplanFailure",
+    "ReplanRecord",
+    "RouteKeeper",
+    "Strategy",
+    "TrackPoint",
+    "fly",
+]
+
+log = logging.getLogger(__name__)
+
+CMD_MISSION_START = 300
+CMD_COMPONENT_ARM_DISARM = 400
+_LANDED_ON_GROUND = 1
+_SAFETY_ARMED = 128
+_MIN_COURSE_SPEED_MPS = 2.0
+
+
+class Strategy(Enum):
+    """Which DETG-TG condition to fly (``--strategy``)."""
+
+    AUTO = "auto"  # unknown when the world has no known obstacles, else popup
+    POPUP = "popup"
+    UNKNOWN = "unknown"
+
+    def resolve(self, world: World) -> Strategy:
+        """AUTO made concrete for ``world``."""
+        if self is Strategy.AUTO:
+            return Strategy.POPUP if world.obstacles else Strategy.UNKNOWN
+        return self
+
+
+@dataclass(frozen=True, slots=True)
+class Decision:
+    """A new route to upload. ``route_m[0]`` is the position it was planned from (not an
+    item); ``route_m[1]`` is the first mission item; ``lead`` says whether that item is
+    the lead point ahead of the vehicle."""
+
+    reason: str
+    route_m: tuple[Point, ...]
+    trigger: tuple[str, ...]
+    plan_ms: float
+    planner: str
+    note: str = ""
+    lead: bool = False
+    is_pa: tuple[bool, ...] = ()
+
+
+@dataclass(frozen=True, slots=True)
+class ReplanFailure:
+    """Replanning failed; the vehicle keeps its mission."""
+
+    reason: str
+    message: str
+    trigger: tuple[str, ...]
+
+
+def _pts(arr: FloatArray | Sequence[Point]) -> list[Point]:
+    return [(float(x), float(y)) for x, y in np.asarray(arr, dtype=float).reshape(-1, 2)]
+
+
+class RouteKeeper:
+    """The companion's picture of the route and the DETG-TG decisions (pure, no I/O).
+
+    ``route`` is the polyline of the mission the vehicle flies: ``route[0]`` where it was
+    planned from, ``route[1:]`` the mission's waypoints, the last one the goal (or, in the
+    unknown world, the last planned point). A *target index* ``r`` is the route index of the
+    item the vehicle flies to (``len(route)`` once it reached the end).
+    """
+
+    def __init__(self, world: World, vehicle: VehicleProfile, *, strategy: Strategy,
+                 start_m: Point) -> None:
+        self.world = world
+        self.vehicle = vehicle
+        self.strategy = strategy.resolve(world)
+        self.start_m = (float(start_m[0]), float(start_m[1]))
+        self._known: list[Ellipse] = list(world.inflated())
+        self.known_labels: list[str] = [o.label for o in world.obstacles]
+        self.sensed: list[SensedObstacle] = []
+        self.route: list[Point] = []
+        self.is_pa: list[bool] = []
+        self._fresh: list[int] = []  # indices into known learnt since the route was accepted
+        self._planned_with = 0  # how many obstacles were known when the route was planned
+        self._planner: UnknownWorldPlanner | None = None
+        if self.strategy is Strategy.UNKNOWN:
+            self._planner = UnknownWorldPlanner(self.start_m, world.goal_m,
+                                                leg_limit_m=vehicle.leg_limit_m,
+                                                bounds_m=world.bounds_m)
+            self._planner.learn(self._known)
+
+    # -- state ----------------------------------------------------------------------------
+    @property
+    def known(self) -> tuple[Ellipse, ...]:
+        """Every inflated obstacle known now (world's known ones, then sensed ones)."""
+        return tuple(self._known)
+
+    @property
+    def at_goal_route(self) -> bool:
+        """True when the route ends at the goal."""
+        return bool(self.route) and math.dist(self.route[-1], self.world.goal_m) <= 1e-6
+
+    def learn(self, sensed: Sequence[SensedObstacle]) -> list[str]:
+        """Add newly sensed obstacles; returns their labels."""
+        new = [s for s in sensed if s.label not in self.known_labels]
+        for s in new:
+            self._fresh.append(len(self._known))
+            self.known_labels.append(s.label)
+            self._known.append(s.inflated)
+            self.sensed.append(s)
+        if new and self._planner is not None:
+            self._planner.learn([s.inflated for s in new])
+        return [s.label for s in new]
+
+    def initial_route(self) -> Decision | ReplanFailure:
+        """The first route from the start (pop-up: SETG-TG with fallback; unknown: two legs)."""
+        t0 = time.perf_counter()
+        self._planned_with = len(self._known)
+        if self._planner is None:
+            res = plan_route(self.start_m, self.world.goal_m, self._known,
+                             bounds_m=self.world.bounds_m)
+            ms = (time.perf_counter() - t0) * 1e3
+            if not res.ok:
+                return ReplanFailure("initial", res.message, ())
+            route = _pts(res.waypoints_m)
+            return Decision("initial", tuple(route), (), ms, res.planner,
+                            is_pa=tuple([True] * len(route)))
+        step = self._planner.next_waypoints(self.start_m, legs=2)
+        ms = (time.perf_counter() - t0) * 1e3
+        if not step.ok:
+            return ReplanFailure("initial", step.message, ())
+        route = [self.start_m, *_pts(step.waypoints_m)]
+        return Decision("initial", tuple(route), (), ms, step.planner,
+                        is_pa=tuple([True] * len(route)))
+
+    def accept(self, decision: Decision) -> None:
+        """The vehicle now flies ``decision.route_m``."""
+        self.route = list(decision.route_m)
+        self.is_pa = list(decision.is_pa) if decision.is_pa else [True] * len(self.route)
+        # The new route is verified against everything known when it was planned; only
+        # obstacles learnt after that can conflict with it.
+        self._fresh = [k for k in self._fresh if k >= self._planned_with]
+
+    # -- decisions ------------------------------------------------------------------------
+    def _lead(self, pos: Point, heading_rad: float | None, lead_m: float) -> Point | None:
+        if heading_rad is None or lead_m <= 0.0:
+            return None
+        a = (pos[0] + lead_m * math.cos(heading_rad), pos[1] + lead_m * math.sin(heading_rad))
+        exact = EllipseArray(self._known)
+        x0, y0, x1, y1 = self.world.bounds_m
+        if not (x0 <= a[0] <= x1 and y0 <= a[1] <= y1):
+            return None
+        if len(exact) and (exact.first_hit(pos, a) >= 0 or exact.containing(*a).any()):
+            return None
+        return a
+
+    def on_route(self, position_m: Point, target_index: int) -> Point:
+        """The vehicle's position projected onto the leg it flies (``route[r-1] -> route[r]``):
+        where the autopilot's track controller holds it, and the start of the planned
+        remaining route."""
+        r = max(1, min(target_index, len(self.route) - 1))
+        a, b = self.route[r - 1], self.route[r]
+        dx, dy = b[0] - a[0], b[1] - a[1]
+        den = dx * dx + dy * dy
+        t = 0.0 if den <= 0.0 else max(0.0, min(1.0, ((position_m[0] - a[0]) * dx
+                                                      + (position_m[1] - a[1]) * dy) / den))
+        return (a[0] + t * dx, a[1] + t * dy)
+
+    def decide(self, position_m: Point, heading_rad: float | None, target_index: int, *,
+               lead_m: float = 0.0) -> Decision | ReplanFailure | None:
+        """What to do now: a new route, a failure to report, or nothing (None).
+
+        A replan is due when an obstacle learnt since the route was accepted conflicts with
+        the planned remaining route (from the vehicle's projection on its current leg).
+        Deviations of the vehicle itself from the planned legs (turns of a fixed wing) are
+        the autopilot's to correct and never trigger a replan.
+        """
+        pos = (float(position_m[0]), float(position_m[1]))
+        r = max(1, target_index)
+        if not self.route or r >= len(self.route):
+            return None
+        if self._fresh:
+            fresh = EllipseArray([self._known[k] for k in self._fresh])
+            planned = [self.on_route(pos, r), *self.route[r:]]
+            if first_conflict(fresh, planned) >= 0:
+                return self._replan(pos, heading_rad, r, lead_m)
+            self._fresh = []
+        if (self._planner is not None and not self._planner.done
+                and r >= len(self.route) - 2):
+            return self._extend(pos, r)
+        return None
+
+    def _origin(self, pos: Point, r: int) -> Point:
+        """Where to plan from: the vehicle, or its projection on the planned leg when it has
+        drifted into an obstacle's safety margin (it is never inside the real one there)."""
+        exact = EllipseArray(self._known)
+        if len(exact) and exact.containing(*pos).any():
+            return self.on_route(pos, r)
+        return pos
+
+    def _triggers(self) -> tuple[str, ...]:
+        return tuple(s.label for s in self.sensed[-3:]) if self.sensed else ()
+
+    def _replan(self, vehicle_pos: Point, heading_rad: float | None, r: int,
+                lead_m: float) -> Decision | ReplanFailure:
+        t0 = time.perf_counter()
+        self._planned_with = len(self._known)
+        exact = EllipseArray(self._known)
+        ahead = self.route[r:]
+        pos = self._origin(vehicle_pos, r)
+        # What triggered it: the new obstacles that the planned remaining route enters.
+        pts = np.array([self.on_route(vehicle_pos, r), *ahead])
+        hits = exact.segments_hit_matrix(pts[:-1], pts[1:]).any(axis=0)
+        trigger = tuple(self.known_labels[k] for k in np.flatnonzero(hits) if k in self._fresh)
+        turn_r = self.vehicle.min_turn_radius_m if self.vehicle.type is VehicleType.FIXED_WING \
+            else 0.0
+        if self._planner is None:
+            rp = replan(pos, ahead, self._known, bounds_m=self.world.bounds_m,
+                        heading_rad=heading_rad, turn_radius_m=turn_r, lead_m=lead_m)
+            ms = (time.perf_counter() - t0) * 1e3
+            if not rp.ok:
+                return ReplanFailure("conflict", rp.message, trigger)
+            route = _pts(rp.route_m)
+            lead = rp.heading_note.startswith("lead point")
+            return Decision("conflict", tuple(route), trigger, ms, ", ".join(rp.planner),
+                            rp.heading_note, lead, tuple([True] * len(route)))
+        # Unknown world: re-anchor Algorithm 2 at the vehicle (or its lead point).
+        planner = self._planner
+        planner.discard_unflown(sum(self.is_pa[r:]))
+        anchor = self._lead(pos, heading_rad, lead_m)
+        start = anchor if anchor is not None else pos
+        step = planner.next_waypoints(start, legs=2)
+        if not step.ok:
+            return ReplanFailure("conflict", step.message, trigger)
+        legs = _pts(step.waypoints_m)
+        route = [pos, *([start] if anchor is not None else []), *legs]
+        flags = [True] * len(route)
+        note = "lead point" if anchor is not None else ""
+        if heading_rad is not None and turn_r > 0.0 and legs:
+            turned, tnote = departure_turn(route[1:] if anchor is not None else route,
+                                           heading_rad, self._known, turn_radius_m=turn_r,
+                                           bounds_m=self.world.bounds_m)
+            tpts = _pts(turned)
+            if tnote.startswith("turn arc") and tpts[-len(legs):] == legs:
+                head = [pos] if anchor is not None else []
+                extra = len(tpts) - len(legs) - 1
+                route = [*head, *tpts]
+                flags = [True] * len(head) + [True] + [False] * extra + [True] * len(legs)
+                note = f"{note}; {tnote}" if note else tnote
+        ms = (time.perf_counter() - t0) * 1e3
+        return Decision("conflict", tuple(route), trigger, ms, step.planner, note,
+                        anchor is not None, tuple(flags))
+
+    def _extend(self, pos: Point, r: int) -> Decision | ReplanFailure:
+        assert self._planner is not None
+        t0 = time.perf_counter()
+        self._planned_with = len(self._known)
+        step = self._planner.next_waypoints(self.route[-1], legs=1)
+        ms = (time.perf_counter() - t0) * 1e3
+        if not step.ok:
+            return ReplanFailure("extend", step.message, ())
+        legs = _pts(step.waypoints_m)
+        route = [pos, *self.route[r:], *legs]
+        flags = [True, *self.is_pa[r:], *([True] * len(legs))]
+        return Decision("extend", tuple(route), (), ms, step.planner, "", False, tuple(flags))
+
+
+# ---------------------------------------------------------------------------------------
+# The asyncio shell
+# ---------------------------------------------------------------------------------------
+@dataclass(frozen=True, slots=True)
+class FlyOptions:
+    """How :func:`fly` behaves."""
+
+    strategy: Strategy = Strategy.AUTO
+    finish: Finish | None = None
+    ready_timeout_s: float = 60.0
+    link_loss_s: float = 3.0
+    give_up_s: float = 60.0
+    timeout_s: float | None = None
+    progress_period_s: float = 0.5
+    verify_replans: bool = True
+    initial_latency_s: float = 0.25
+
+
+@dataclass(frozen=True, slots=True)
+class TrackPoint:
+    """One reported position: wall seconds since the start command, the vehicle's own
+    boot time, local metres, altitude above home, the mission item it flies to."""
+
+    t_s: float
+    boot_s: float
+    x_m: float
+    y_m: float
+    rel_alt_m: float
+    seq: int
+
+
+@dataclass(frozen=True, slots=True)
+class ReplanRecord:
+    """One replan as logged."""
+
+    index: int
+    t_s: float
+    boot_s: float
+    reason: str
+    trigger: tuple[str, ...]
+    position_m: Point
+    plan_ms: float
+    ack_ms: float
+    current_ms: float
+    verify_ms: float
+    planner: str
+    note: str
+    items: int
+    first_seq: int
+    ok: bool = True
+    message: str = ""
+
+
+@dataclass
+class FlightReport:
+    """What :func:`fly` did."""
+
+    flavour: str
+    strategy: str
+    reached_goal: bool = False
+    message: str = ""
+    initial_route_m: list[Point] = field(default_factory=list)
+    routes_m: list[list[Point]] = field(default_factory=list)
+    track: list[TrackPoint] = field(default_factory=list)
+    replans: list[ReplanRecord] = field(default_factory=list)
+    sensed: list[str] = field(default_factory=list)
+    unsensed: list[str] = field(default_factory=list)
+    wall_s: float = 0.0
+    time_scale: float = 1.0
+    link_losses: int = 0
+
+    @property
+    def flown_m(self) -> float:
+        """Length of the reported track."""
+        return path_length_m(np.array([(p.x_m, p.y_m) for p in self.track]).reshape(-1, 2))
+
+
+@dataclass
+class _Mission:
+    """The mission the vehicle holds, as the keeper's route maps onto its items."""
+
+    route: list[Point]
+    takeoff: bool
+    home_shift: int
+    items: tuple[m.MissionItem, ...]
+
+    def target_index(self, vehicle_seq: int) -> int:
+        plan_seq = vehicle_seq - self.home_shift
+        if self.takeoff and plan_seq <= 0:
+            return 1
+        return max(1, min(plan_seq - (1 if self.takeoff else 0) + 1, len(self.route)))
+
+    def vehicle_seq(self, route_index: int) -> int:
+        return route_index - 1 + (1 if self.takeoff else 0) + self.home_shift
+
+    @property
+    def in_takeoff_seq(self) -> int | None:
+        return self.home_shift if self.takeoff else None
+
+
+class _Clock:
+    """The vehicle's time scale: its ``time_boot`` against our clock (SITL speed-up)."""
+
+    def __init__(self) -> None:
+        self._samples: list[tuple[float, float]] = []
+        self.scale = 1.0
+
+    def add(self, boot_s: float, now_s: float) -> None:
+        self._samples.append((boot_s, now_s))
+        while len(self._samples) > 2 and now_s - self._samples[0][1] > 3.0:
+            self._samples.pop(0)
+        b0, t0 = self._samples[0]
+        if now_s - t0 > 0.5 and boot_s > b0:
+            self.scale = max(0.1, (boot_s - b0) / (now_s - t0))
+
+
+def _course(pos: telemetry.Position) -> float | None:
+    """Course over ground in the local frame (radians from east, counter-clockwise)."""
+    if pos.ground_speed_mps >= _MIN_COURSE_SPEED_MPS:
+        return math.atan2(pos.vn_mps, pos.ve_mps)
+    if pos.heading_deg is not None:
+        return math.radians(90.0 - pos.heading_deg)
+    return None
+
+
+def _home(link: Link, frame: LocalFrame, start_m: Point) -> HomeLocation:
+    packet = link.latest(m.HomePosition)
+    if packet is not None and isinstance(packet.message, m.HomePosition):
+        h = packet.message
+        return HomeLocation(e7_to_deg(h.latitude), e7_to_deg(h.longitude), h.altitude / 1000.0)
+    lat, lon = frame.to_latlon(*start_m)
+    return HomeLocation(lat, lon, frame.alt0_m)
+
+
+def _current_seq(link: Link) -> int | None:
+    packet = link.latest(m.MissionCurrent)
+    if packet is None or not isinstance(packet.message, m.MissionCurrent):
+        return None
+    return packet.message.seq
+
+
+async def _wait_current(link: Link, seq: int, timeout_s: float) -> bool:
+    try:
+        await link.recv(m.MissionCurrent, what=f"MISSION_CURRENT {seq}", timeout_s=timeout_s,
+                        condition=lambda msg: isinstance(msg, m.MissionCurrent)
+                        and msg.seq == seq, source=link.vehicle_source())
+    except LinkTimeoutError:
+        return False
+    return True
+
+
+class Flight:
+    """One ``companion fly`` run; :attr:`report` holds what happened so far (also after an
+    exception ended the flight)."""
+
+    def __init__(self, link: Link, world: World, vehicle: VehicleProfile, sensor: Sensor,
+                 frame: LocalFrame, options: FlyOptions,
+                 progress: Callable[[str], None] | None) -> None:
+        self.link = link
+        self.world = world
+        self.vehicle = vehicle
+        self.sensor = sensor
+        self.frame = frame
+        self.options = options
+        self.progress = progress
+        self.client = MissionClient(link)
+        self.flavour = self.client.flavour
+        self.home_shift = 1 if self.flavour.has_home_at_seq0 else 0
+        self.finish = options.finish or Finish.default_for(vehicle)
+        self.clock = _Clock()
+        self.latency_s = options.initial_latency_s
+        self.report = FlightReport(self.flavour.value, "")
+        self.keeper: RouteKeeper | None = None
+        self.mission: _Mission | None = None
+        self.home = HomeLocation(frame.lat0_deg, frame.lon0_deg, frame.alt0_m)
+        self.t_start = link.now_s()
+        self._last_progress = -math.inf
+        self._retry_after = -math.inf
+
+    def say(self, text: str) -> None:
+        log.info("%s", text)
+        if self.progress is not None:
+            self.progress(text)
+
+    # -- mission building -----------------------------------------------------------------
+    def _items(self, route: Sequence[Point], *, takeoff: bool) -> tuple[m.MissionItem, ...]:
+        finish = self.finish
+        if math.dist(route[-1], self.world.goal_m) > 1e-6:
+            finish = Finish.LOITER  # hold at the end of a partial route, never land there
+        items = build_mission(np.array(route), self.frame, self.vehicle,
+                              MissionOptions(takeoff=takeoff, finish=finish))
+        return for_vehicle(items, self.flavour, self.home)
+
+    async def upload_initial(self, decision: Decision) -> None:
+        assert self.keeper is not None
+        items = self._items(decision.route_m, takeoff=True)
+        rep = await replace_mission(self.client, items, verify=True)
+        self.mission = _Mission(list(decision.route_m), True, self.home_shift, items)
+        self.keeper.accept(decision)
+        self.report.initial_route_m = list(decision.route_m)
+        self.report.routes_m.append(list(decision.route_m))
+        self.say(f"mission: {len(items)} items uploaded in {rep.upload.duration_s:.3f} s, "
+                 f"verified in {rep.verify_duration_s:.3f} s ({decision.planner}, "
+                 f"{path_length_m(np.array(decision.route_m)) / 1000:.2f} km, plan "
+                 f"{decision.plan_ms:.1f} ms)")
+
+    async def apply(self, decision: Decision, pos_m: Point, boot_s: float) -> None:
+        """Upload a replanned remaining route and make its first item current."""
+        assert self.keeper is not None and self.mission is not None
+        link = self.link
+        t0 = link.now_s()
+        items = self._items(decision.route_m, takeoff=False)
+        first = self.home_shift  # vehicle seq of route[1]
+        if not self.flavour.has_home_at_seq0:
+            items = with_current(items, first)
+        previous = self.mission.items
+        try:
+            rep = await replace_mission(self.client, items, previous=previous, verify=False)
+        except MissionUploadError as exc:
+            self._log_failure(decision.reason, decision.trigger, pos_m, boot_s,
+                              decision.plan_ms, f"upload failed, old mission kept: {exc}")
+            self._retry_after = link.now_s() + 1.0
+            return
+        t_ack = link.now_s()
+        new = _Mission(list(decision.route_m), False, self.home_shift, items)
+        self.mission = new
+        self.keeper.accept(decision)
+        self.report.routes_m.append(list(decision.route_m))
+        target = first
+        route = decision.route_m
+        latest = link.latest(m.GlobalPositionInt)
+        if len(route) > 2 and latest is not None and isinstance(latest.message,
+                                                                m.GlobalPositionInt):
+            # The vehicle kept flying while we planned and uploaded: if it has already
+            # reached or passed the first new item, continue with the next one instead of
+            # sending it back (a fixed wing would fly a loop for it).
+            now = self.frame.to_local(e7_to_deg(latest.message.lat),
+                                      e7_to_deg(latest.message.lon))
+            a, b = route[0], route[1]
+            along = (now[0] - b[0]) * (b[0] - a[0]) + (now[1] - b[1]) * (b[1] - a[1])
+            if math.dist(now, b) <= self.vehicle.acceptance_radius_m or along > 0.0:
+                target = first + 1
+        confirmed = False
+        try:
+            if self.flavour.has_home_at_seq0 or target != first:
+                await self.client.set_current(target, confirm=True)
+                confirmed = True
+            else:
+                confirmed = await _wait_current(link, target, 1.0)
+                if not confirmed:
+                    await self.client.set_current(target, confirm=True)
+                    confirmed = True
+        except (MissionUploadError, LinkError) as exc:
+            self.say(f"warning: new mission uploaded but the current item was not confirmed: "
+                     f"{exc}")
+        t_cur = link.now_s()
+        verify_ms = 0.0
+        if self.options.verify_replans:
+            try:
+                got = await self.client.download()
+                verify_ms = got.duration_s * 1e3
+                skip = self.home_shift
+                problems = item_mismatches(items[skip:], got.items[skip:])
+                if problems:
+                    self.say(f"warning: mission read back differs: {'; '.join(problems[:3])}")
+            except (MissionUploadError, LinkError) as exc:
+                self.say(f"warning: read-back of the new mission failed: {exc}")
+        latency = (t_cur - t0) + decision.plan_ms / 1e3
+        self.latency_s = 0.5 * self.latency_s + 0.5 * latency
+        rec = ReplanRecord(
+            index=len(self.report.replans) + 1, t_s=t0 - self.t_start, boot_s=boot_s,
+            reason=decision.reason, trigger=decision.trigger, position_m=pos_m,
+            plan_ms=decision.plan_ms, ack_ms=(t_ack - t0) * 1e3,
+            current_ms=(t_cur - t0) * 1e3 if confirmed else math.nan,
+            verify_ms=verify_ms, planner=decision.planner, note=decision.note,
+            items=len(items), first_seq=target, message=f"{rep.upload.resends} resends")
+        self.report.replans.append(rec)
+        trig = f" by {', '.join(decision.trigger)}" if decision.trigger else ""
+        self.say(f"replan {rec.index} ({decision.reason}{trig}) at t={rec.t_s:.1f} s "
+                 f"(vehicle {boot_s:.0f} s) from ({pos_m[0]:.0f}, {pos_m[1]:.0f}) m: plan "
+                 f"{rec.plan_ms:.1f} ms, ACK {rec.ack_ms:.0f} ms, current item {target} "
+                 f"confirmed {rec.current_ms:.0f} ms, {len(items)} items, {decision.planner}"
+                 + (f"; {decision.note}" if decision.note else ""))
+
+    def _log_failure(self, reason: str, trigger: tuple[str, ...], pos_m: Point, boot_s: float,
+                     plan_ms: float, message: str) -> None:
+        rec = ReplanRecord(len(self.report.replans) + 1, self.link.now_s() - self.t_start,
+                           boot_s, reason, trigger, pos_m, plan_ms, math.nan, math.nan, 0.0,
+                           "", "", 0, -1, ok=False, message=message)
+        self.report.replans.append(rec)
+        self.say(f"warning: replan ({reason}) failed: {message}; the vehicle keeps its mission")
+
+    # -- the loop -------------------------------------------------------------------------
+    def _lead_m(self, speed_mps: float) -> float:
+        margin = (self.vehicle.min_turn_radius_m if self.vehicle.type is VehicleType.FIXED_WING
+                  else self.vehicle.acceptance_radius_m)
+        return speed_mps * self.clock.scale * 2.0 * self.latency_s + margin
+
+    def _progress_line(self, now: float, pos_m: Point, seq: int) -> None:
+        if self.progress is None or now - self._last_progress < self.options.progress_period_s:
+            return
+        self._last_progress = now
+        assert self.keeper is not None and self.mission is not None
+        r = self.mission.target_index(seq)
+        ahead = [pos_m, *self.mission.route[r:]]
+        to_go = path_length_m(np.array(ahead)) if len(ahead) > 1 else 0.0
+        if not self.keeper.at_goal_route:
+            to_go = math.dist(pos_m, self.world.goal_m)
+        self.progress(f"\rt {now - self.t_start:6.1f} s  pos ({pos_m[0] / 1000:7.2f}, "
+                      f"{pos_m[1] / 1000:7.2f}) km  to go {to_go / 1000:7.2f} km  item {seq}  "
+                      f"replans {sum(1 for r in self.report.replans if r.ok)}  sensed "
+                      f"{len(self.keeper.sensed)}  x{self.clock.scale:.0f}")
+
+    def _finished(self, pos_m: Point, seq: int) -> bool:
+        assert self.mission is not None and self.keeper is not None
+        if not self.keeper.at_goal_route:
+            return False
+        r = self.mission.target_index(seq)
+        near = math.dist(pos_m, self.world.goal_m) <= max(
+            3.0 * self.vehicle.acceptance_radius_m, self.vehicle.min_turn_radius_m * 1.5)
+        return r >= len(self.mission.route) and near
+
+    async def run(self) -> FlightReport:
+        link, opts = self.link, self.options
+        await telemetry.request_streams(link)
+        state = await telemetry.wait_ready(link, timeout_s=opts.ready_timeout_s)
+        assert state.position is not None
+        start = self.frame.to_local(state.position.lat_deg, state.position.lon_deg)
+        self.home = _home(link, self.frame, start)
+        self.keeper = RouteKeeper(self.world, self.vehicle, strategy=opts.strategy,
+                                  start_m=start)
+        self.report.strategy = self.keeper.strategy.value
+        self.keeper.learn(self.sensor.sense(start))
+        first = self.keeper.initial_route()
+        if isinstance(first, ReplanFailure):
+            raise CompanionError(f"no initial route: {first.message}")
+        await self.upload_initial(first)
+        ack = await command_long(link, CMD_COMPONENT_ARM_DISARM, 1.0, what="arm")
+        require_accepted(ack, "arming")
+        ack = await command_long(link, CMD_MISSION_START, 0.0, 0.0, what="MISSION_START")
+        require_accepted(ack, "MISSION_START")
+        self.t_start = link.now_s()
+        self.say(f"armed, mission started ({self.flavour.value}, strategy "
+                 f"{self.keeper.strategy.value}, R {self.sensor.range_m / 1000:g} km, l "
+                 f"{self.vehicle.leg_limit_m / 1000:g} km)")
+        try:
+            await self._monitor()
+        finally:
+            self.report.wall_s = link.now_s() - self.t_start
+            self.report.sensed = [s.label for s in self.keeper.sensed]
+            self.report.unsensed = [o.label for o in self.world.unknown_obstacles
+                                    if o.label not in self.report.sensed]
+            self.report.time_scale = self.clock.scale
+        return self.report
+
+    async def _monitor(self) -> None:
+        link, opts = self.link, self.options
+        assert self.keeper is not None
+        lost_since: float | None = None
+        with link.subscribe(m.GlobalPositionInt, source=(link.vehicle_source()[0], None)) as sub:
+            while True:
+                now = link.now_s()
+                if opts.timeout_s is not None and now - self.t_start > opts.timeout_s:
+                    raise LinkTimeoutError(f"goal not reached within {opts.timeout_s:.0f} s")
+                try:
+                    await sub.get(opts.link_loss_s)
+                except TimeoutError:
+                    if lost_since is None:
+                        lost_since = now
+                        self.report.link_losses += 1
+                        self.say(f"\nlink lost: no position for {opts.link_loss_s:.0f} s; the "
+                                 f"vehicle flies its last accepted (complete) mission under "
+                                 f"its own failsafe; no uploads until the link is back")
+                    if link.now_s() - lost_since > opts.give_up_s:
+                        raise LinkTimeoutError(
+                            f"no position from the vehicle on {link.url} for "
+                            f"{opts.give_up_s:.0f} s; giving up (the vehicle keeps its "
+                            f"mission and failsafe){link.silence_note()}") from None
+                    continue
+                if lost_since is not None:
+                    self.say(f"link back after {link.now_s() - lost_since:.1f} s")
+                    lost_since = None
+                packet = link.latest(m.GlobalPositionInt)
+                assert packet is not None and isinstance(packet.message, m.GlobalPositionInt)
+                pos = telemetry.Position.from_message(packet.message, packet.time_s)
+                if await self._on_position(pos):
+                    return
+
+    async def _on_position(self, pos: telemetry.Position) -> bool:
+        """Handle one reported position; True when the flight is over."""
+        assert self.keeper is not None and self.mission is not None
+        link = self.link
+        now = link.now_s()
+        self.clock.add(pos.time_boot_s, pos.time_s)
+        local = self.frame.to_local(pos.lat_deg, pos.lon_deg)
+        seq = _current_seq(link)
+        seq = seq if seq is not None else 0
+        self.report.track.append(TrackPoint(now - self.t_start, pos.time_boot_s, local[0],
+                                            local[1], pos.rel_alt_m, seq))
+        new = self.keeper.learn(self.sensor.sense(local))
+        if new:
+            self.say(f"\nsensed {', '.join(new)} at ({local[0]:.0f}, {local[1]:.0f}) m")
+        self._progress_line(now, local, seq)
+        if self._finished(local, seq):
+            return await self._finish(local)
+        if self.mission.in_takeoff_seq == seq or now < self._retry_after:
+            return False
+        heading = _course(pos)
+        r = self.mission.target_index(seq)
+        decision = self.keeper.decide(local, heading, r, lead_m=self._lead_m(
+            pos.ground_speed_mps))
+        if decision is None:
+            return False
+        if isinstance(decision, ReplanFailure):
+            self._log_failure(decision.reason, decision.trigger, local, pos.time_boot_s, 0.0,
+                              decision.message)
+            self._retry_after = now + 1.0
+            return False
+        await self.apply(decision, local, pos.time_boot_s)
+        return False
+
+    async def _finish(self, pos_m: Point) -> bool:
+        self.report.reached_goal = True
+        self.report.message = (f"goal reached ({self.finish.value} there) after "
+                               f"{self.link.now_s() - self.t_start:.1f} s")
+        self.say(f"\n{self.report.message}")
+        if self.finish is Finish.LAND:
+            await self._wait_landed()
+        return True
+
+    async def _wait_landed(self, timeout_s: float = 60.0) -> None:
+        deadline = self.link.now_s() + timeout_s
+        while self.link.now_s() < deadline:
+            ext = self.link.latest(m.ExtendedSysState)
+            if ext is not None and isinstance(ext.message, m.ExtendedSysState) \
+                    and ext.message.landed_state == _LANDED_ON_GROUND:
+                self.say("landed")
+                return
+            await asyncio.sleep(0.1)
+        self.say("warning: not seen landed within 60 s")
+
+
+async def fly(link: Link, world: World, vehicle: VehicleProfile, sensor: Sensor,
+              frame: LocalFrame, *, options: FlyOptions = FlyOptions(),
+              progress: Callable[[str], None] | None = None) -> FlightReport:
+    """Plan, upload, arm, start and fly to the goal, replanning with DETG-TG (module notes).
+
+    ``link`` must have identified the vehicle (:meth:`~companion.link.Link.wait_vehicle`).
+    Raises :class:`~companion.errors.CompanionError` subclasses on failures that end the
+    flight (no initial route, refused arming, link gone for ``give_up_s``, timeout).
+    """
+    flight = Flight(link, world, vehicle, sensor, frame, options, progress)
+    return await flight.run()
