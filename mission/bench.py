@@ -196,12 +196,14 @@ def run_task(task: Task) -> tuple[list[dict[str, Any]], dict[str, Any] | None]:
         rows.append({
             "suite": task.spec.suite, "instance": task.spec.name, "env": task.spec.env,
             "n_obstacles": len(world.obstacles) + len(world.unknown_obstacles),
+            "n_requested": task.spec.n_obstacles,
             "side_km": task.spec.side_km, "seed": task.seed, "planner": name, "ok": res.ok,
             "length_km": res.length_m / 1000.0 if res.ok else math.nan,
             "ratio": res.length_m / reference if res.ok else math.nan,
             "time_ms": ms, "fallback": fallback, "iterations": res.iterations,
             "optimum_km": optimum_m / 1000.0, "reference_km": reference / 1000.0,
-            "optimum_anomaly": anomaly, "message": res.message[:120],
+            "optimum_anomaly": anomaly, "produced_by": res.planner[:120],
+            "message": res.message[:120],
         })
     paths = None
     if task.keep_paths:
@@ -362,19 +364,36 @@ TIME_TARGETS = (("setg-tg", 80, 2.0), ("setg-tg", 150, 5.0), ("optimal", 150, 50
 
 
 def planner_tables(rows: Sequence[dict[str, Any]]) -> str:
-    """Issue 2's planner benchmark table, grouped by obstacle count, and the targets."""
+    """Issue 2's planner benchmark table, grouped by obstacle count, and the targets.
+
+    ``obstacles`` is the count asked of the generator; ``placed`` the median count it
+    placed (walls clipped at the map edge, or a full map, place fewer). ``ms w/o fallback``
+    is the median over the runs where SETG-TG itself found the route.
+    """
     summ = summarise(rows, ["n_bucket"])
     body = []
     for s in sorted(summ, key=lambda s: (s["n_bucket"], PLANNER_SUITE_PLANNERS.index(
             s["planner"]))):
-        body.append([str(s["n_bucket"]), s["planner"], str(s["runs"]),
+        mine = [r for r in rows if r["n_bucket"] == s["n_bucket"]
+                and r["planner"] == s["planner"]]
+        placed = _median(float(r["n_obstacles"]) for r in mine)
+        own = _median(r["time_ms"] for r in mine if r["ok"] and not r["fallback"])
+        body.append([str(s["n_bucket"]), f"{placed:.0f}", s["planner"], str(s["runs"]),
                      f"{100 * s['success']:.0f}%", _fmt(s["time_ms"], 2),
-                     _fmt(s["time_p95_ms"], 2), _fmt(s["length_km"], 1), _fmt(s["ratio"], 4),
-                     str(s["fallbacks"])])
+                     _fmt(s["time_p95_ms"], 2), _fmt(own, 2), _fmt(s["length_km"], 1),
+                     _fmt(s["ratio"], 4), str(s["fallbacks"])])
+    by_env = []
+    for s in sorted(summarise(rows, ["env"]), key=lambda s: (s["env"], s["planner"])):
+        by_env.append([s["env"], s["planner"], str(s["runs"]), _fmt(s["time_ms"], 2),
+                       _fmt(s["time_p95_ms"], 2), _fmt(s["ratio"], 4),
+                       f"{s['fallbacks']}/{s['runs']}"])
     seeds = len({r["seed"] for r in rows})
     out = [f"### Planner benchmark (issue 2): {seeds} seed(s) per world, medians",
-           "", _md_table(["obstacles", "planner", "worlds", "success", "median ms", "p95 ms",
-                          "median km", "median ratio", "fallbacks"], body), "",
+           "", _md_table(["obstacles", "placed", "planner", "worlds", "success", "median ms",
+                          "p95 ms", "ms w/o fallback", "median km", "median ratio",
+                          "fallbacks"], body), "", "**By environment**", "",
+           _md_table(["env", "planner", "worlds", "median ms", "p95 ms", "median ratio",
+                      "fallbacks"], by_env), "",
            "**Targets**", ""]
     lookup = {(s["n_bucket"], s["planner"]): s for s in summ}
     for planner, n, limit in TIME_TARGETS:
@@ -573,7 +592,7 @@ def run(args: argparse.Namespace) -> int:
     text: list[str] = []
     if args.suite == "planner":
         for r in rows:
-            r["n_bucket"] = min((10, 20, 40, 80, 120, 150), key=lambda b: abs(b - r["n_obstacles"]))
+            r["n_bucket"] = r["n_requested"]
         text.append(planner_tables(rows))
     else:
         titles = {"static": "Table II: general environments (C1-C20)",
