@@ -128,3 +128,14 @@ def test_write_worlds(tmp_path, capsys):
     assert len(files) == 6
     for f in files:
         world_from_mapping(yaml.safe_load(f.read_text()))
+
+
+@pytest.mark.parametrize("name", ["C2", "C9", "C23", "C31"])
+def test_shipped_world_files_match_the_generator(name):
+    from pathlib import Path
+
+    inst = generate(SPECS[name], 0)
+    path = Path(__file__).resolve().parents[3] / "configs" / "bench" / f"{inst.name}.yaml"
+    shipped = yaml.safe_load(path.read_text())
+    assert shipped == yaml.safe_load(to_yaml(inst.mapping)), (
+        "regenerate: python -m mission.bench --suite all --seeds 1 --write-worlds configs/bench")
