@@ -584,7 +584,10 @@ class Link:
         beat = m.Heartbeat(type=m.MAV_TYPE_ONBOARD_CONTROLLER, autopilot=m.MAV_AUTOPILOT_INVALID,
                            base_mode=0, custom_mode=0, system_status=m.MAV_STATE_ACTIVE)
         while self._failure is None:
-            self.send(beat)
+            try:
+                self.send(beat)
+            except LinkError:
+                return  # the link is gone; whoever waits on it gets the error
             if self._tlog is not None:
                 self._tlog.flush()
             await asyncio.sleep(self.config.heartbeat_period_s)

@@ -35,6 +35,7 @@ fails the error says so: the vehicle's mission must then be treated as unknown.
 
 from __future__ import annotations
 
+import asyncio
 import logging
 import time
 from collections.abc import Sequence
@@ -405,7 +406,11 @@ _MISSION_MESSAGES = (m.MissionRequest, m.MissionRequestInt, m.MissionAck, m.Miss
 
 
 class MissionClient:
-    """Mission transfers with one vehicle over a link (after ``link.wait_vehicle``)."""
+    """Mission transfers with one vehicle over a link (after ``link.wait_vehicle``).
+
+    Transfers are serialised (an asyncio lock): a download started while an upload runs
+    waits for it. Telemetry subscriptions on the same link are unaffected.
+    """
 
     def __init__(self, link: Link, *, timing: TransferTiming = TransferTiming()) -> None:
         self.link = link
@@ -416,6 +421,8 @@ class MissionClient:
         self.vehicle = vehicle
         self._target = (vehicle.system_id, vehicle.component_id)
         self._own = (link.config.system_id, link.config.component_id)
+        # one transfer at a time: two machines on one link would answer each other's traffic
+        self._lock = asyncio.Lock()
 
     @property
     def flavour(self) -> Flavour:
@@ -423,6 +430,10 @@ class MissionClient:
         return self.vehicle.flavour
 
     async def _drive(self, machine: UploadMachine | DownloadMachine) -> None:
+        async with self._lock:
+            await self._drive_locked(machine)
+
+    async def _drive_locked(self, machine: UploadMachine | DownloadMachine) -> None:
         link = self.link
         with link.subscribe(*_MISSION_MESSAGES, source=self._target) as sub:
             for out in machine.start(link.now_s()):

@@ -38,12 +38,13 @@ async def test_upload_plans_uploads_verifies_and_reports(fake, tmp_path: Path) -
     assert len(fv.plans[1]) == 192 and tlog.stat().st_size > 1000
 
 
-async def test_upload_from_vehicle_on_ardupilot_multirotor(fake) -> None:  # type: ignore[no-untyped-def]
+async def test_upload_from_vehicle_on_ardupilot_multirotor(fake, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
     frame = frame_for_world(load_world(WORLD))
     lat, lon = frame.to_latlon(300.0, 2000.0)
     fv = await fake(flavour="ardupilot", lat_deg=lat, lon_deg=lon)
     rc, out, err = await run_companion("upload", WORLD, "--vehicle", COPTER, "--from-vehicle",
-                                       "--connect", f"udpout:127.0.0.1:{fv.port}")
+                                       "--connect", f"udpout:127.0.0.1:{fv.port}", "--tlog",
+                                       str(tmp_path / "x.tlog"))
     assert rc == 0, err
     assert "= local (300.0, 2000.0) m" in out
     assert "(+ home placeholder at seq 0)" in out
@@ -59,7 +60,8 @@ async def test_route_failing_a_constraint_is_not_uploaded(fake, tmp_path: Path) 
     short.write_text("type: fixed_wing\nmax_range_m: 3000\n")
     fv = await fake(flavour="px4")
     rc, _out, err = await run_companion("upload", WORLD, "--vehicle", str(short), "--connect",
-                                        f"udpout:127.0.0.1:{fv.port}")
+                                        f"udpout:127.0.0.1:{fv.port}", "--tlog",
+                                        str(tmp_path / "x.tlog"))
     assert rc == 2
     assert err.startswith("companion upload: error: the raw route fails route_length_m = ")
     assert "(limit 3000)" in err and "not uploaded" in err
