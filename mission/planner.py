@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
+from mission import optimal, setg_tg, shortening
 from mission.geometry import Ellipse, Point
 from mission.result import PlannerKind, PlanResult
 from mission.world import World
@@ -27,8 +28,6 @@ def plan_route(
     cycles, hits its iteration cap or dead-ends, the complete planner finds the route and
     the result's ``planner`` says so. ``shorten`` runs the shortening pass on the route.
     """
-    from mission import optimal, setg_tg, shortening
-
     if planner is PlannerKind.OPTIMAL:
         return optimal.plan(start_m, goal_m, obstacles, bounds_m=bounds_m)
     result = setg_tg.plan(start_m, goal_m, obstacles, bounds_m=bounds_m)
