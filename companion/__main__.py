@@ -1,3 +1,7 @@
-from companion.cli import main
+"""`python -m companion` runs the command line."""
+
 import sys
+
+from companion.cli import main
+
 sys.exit(main())
