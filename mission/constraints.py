@@ -45,6 +45,7 @@ __all__ = [
     "check_min_leg",
     "check_min_turn_radius",
     "curve_clearance",
+    "dense_samples",
     "ellipse_distance",
     "eq2_violation",
     "flight_checks",
@@ -164,7 +165,15 @@ def ellipse_distance(points: FloatArray, ellipses: EllipseArray,
 
 
 # -- clearance ---------------------------------------------------------------------------
-def _dense(path: SmoothedPath) -> SmoothedPath:
+def dense_samples(path: SmoothedPath) -> SmoothedPath:
+    """``path`` resampled at :data:`DENSE_SPACING_M` (or coarser, to keep at most 50 000
+    samples); ``path`` itself when it is already that dense.
+
+    >>> from mission.smoothing import smooth
+    >>> p = smooth(np.array([[0.0, 0.0], [100.0, 0.0]]), spacing_m=10.0)
+    >>> len(p.points_m), len(dense_samples(p).points_m)
+    (11, 51)
+    """
     spacing = max(min(path.spacing_m, DENSE_SPACING_M), path.length_m / _MAX_DENSE)
     if spacing >= path.spacing_m:
         return path
@@ -176,7 +185,21 @@ def _curve_points(curve: BSplineCurve, tau: FloatArray) -> FloatArray:
     return curve.point(seg, t)
 
 
-def curve_clearance(path: SmoothedPath, obstacles: EllipseArray) -> Clearance:
+def _slack(value: float) -> float:
+    return 1e-9 * (1.0 + abs(value)) if math.isfinite(value) else 0.0
+
+
+def _radial_upper(points: FloatArray, arr: EllipseArray) -> FloatArray:
+    """An upper bound of the signed distance, shape (m, K): the distance to the boundary
+    point on the ray from the centre (0 for points inside)."""
+    r = np.hypot(points[:, :1] - arr.cx, points[:, 1:2] - arr.cy)
+    vals = arr.values(points)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.asarray(np.where(vals >= 1.0, r * (1.0 - 1.0 / np.sqrt(vals)), 0.0))
+
+
+def curve_clearance(path: SmoothedPath, obstacles: EllipseArray, *,
+                    dense: SmoothedPath | None = None) -> Clearance:
     """The minimum distance from the smoothed curve to the obstacles' boundaries.
 
     The curve is sampled densely (:data:`DENSE_SPACING_M`); pairs (sample, obstacle) that
@@ -195,24 +218,31 @@ def curve_clearance(path: SmoothedPath, obstacles: EllipseArray) -> Clearance:
     if len(obstacles) == 0:
         x, y = (float(v) for v in path.points_m[0])
         return Clearance(math.inf, -1, (x, y), 0.0, 0)
-    dense = _dense(path)
+    if dense is None:
+        dense = dense_samples(path)
     pts = dense.points_m
     best_pairs: list[tuple[float, int, int]] = []  # (distance, sample, obstacle)
-    upper = math.inf
+    # Upper bound from a coarse subset: the radial distance to each boundary.
+    upper = float(_radial_upper(pts[::64], obstacles).min())
     for lo in range(0, len(pts), _CHUNK):
         chunk = pts[lo:lo + _CHUNK]
-        dx = chunk[:, :1] - obstacles.cx
-        dy = chunk[:, 1:2] - obstacles.cy
-        r = np.hypot(dx, dy)
-        vals = obstacles.values(chunk)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            ub = np.where(vals >= 1.0, r * (1.0 - 1.0 / np.sqrt(vals)), 0.0)
-        upper = min(upper, float(ub.min()))
-        lb = r - obstacles.radius
+        # Obstacles farther than `upper` from the chunk's box cannot hold the minimum.
+        x0, y0 = chunk.min(axis=0)
+        x1, y1 = chunk.max(axis=0)
+        gx = np.maximum(np.maximum(x0 - obstacles.cx, obstacles.cx - x1), 0.0)
+        gy = np.maximum(np.maximum(y0 - obstacles.cy, obstacles.cy - y1), 0.0)
+        ks = np.nonzero(np.hypot(gx, gy) - obstacles.radius <= upper + _slack(upper))[0]
+        if len(ks) == 0:
+            continue
+        sub = obstacles.subset(ks)
+        r = np.hypot(chunk[:, :1] - sub.cx, chunk[:, 1:2] - sub.cy)
+        upper = min(upper, float(_radial_upper(chunk, sub).min()))
+        lb = r - sub.radius
         # lb <= distance <= ub for every pair; the slack absorbs rounding when lb == ub.
-        cand_i, cand_k = np.nonzero(lb <= upper + 1e-9 * (1.0 + abs(upper)))
+        cand_i, cand_j = np.nonzero(lb <= upper + _slack(upper))
         if len(cand_i) == 0:
             continue
+        cand_k = ks[cand_j]
         dist = ellipse_distance(chunk[cand_i], obstacles, cand_k)
         order = np.argsort(dist)[: 4 * _REFINE_PAIRS]
         best_pairs.extend((float(dist[j]), int(cand_i[j]) + lo, int(cand_k[j])) for j in order)
@@ -410,15 +440,18 @@ def flight_checks(
     bounds_m: tuple[float, float, float, float] | None = None,
     labels: Sequence[str] = (),
     clearance: Clearance | None = None,
+    dense: SmoothedPath | None = None,
 ) -> tuple[Check, ...]:
     """All section III checks plus clearance, eq. (2) and bounds, in a fixed order.
 
     The eq. (2) check covers both the emitted samples (``path.points_m``) and a dense
-    resampling of the curve; its value is the smaller of the two.
+    resampling of the curve (``dense``, default :func:`dense_samples`); its value is the
+    smaller of the two.
     """
-    clr = clearance if clearance is not None else curve_clearance(path, obstacles)
+    if dense is None:
+        dense = dense_samples(path)
+    clr = clearance if clearance is not None else curve_clearance(path, obstacles, dense=dense)
     eq2 = check_eq2(path.points_m, obstacles, labels)
-    dense = _dense(path)
     if dense is not path:
         eq2_dense = check_eq2(dense.points_m, obstacles, labels)
         if eq2_dense.value < eq2.value:

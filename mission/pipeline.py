@@ -15,7 +15,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from enum import Enum
 
-from mission.constraints import Check, Clearance, curve_clearance, flight_checks
+from mission.constraints import Check, Clearance, curve_clearance, dense_samples, flight_checks
 from mission.geometry import EllipseArray, FloatArray
 from mission.planner import plan_world
 from mission.repair import Flyable, flyable_path
@@ -103,9 +103,11 @@ def check_route(
     labels = tuple(o.label for o in world.obstacles)
     fly = flyable_path(plan.waypoints_m, obstacles, min_turn_radius_m=vehicle.min_turn_radius_m,
                        spacing_m=spacing_m, bounds_m=world.bounds_m)
-    clearance = curve_clearance(fly.path, obstacles)
+    dense = dense_samples(fly.path)
+    clearance = curve_clearance(fly.path, obstacles, dense=dense)
     checks = flight_checks(plan.waypoints_m, fly.path, vehicle, obstacles,
-                           bounds_m=world.bounds_m, labels=labels, clearance=clearance)
+                           bounds_m=world.bounds_m, labels=labels, clearance=clearance,
+                           dense=dense)
     collision_free = all(c.ok for c in checks if c.name in COLLISION_CHECKS)
     failed = [c for c in checks if not c.ok]
     status = RouteStatus.FAILED if failed else RouteStatus.OK

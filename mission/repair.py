@@ -65,10 +65,12 @@ __all__ = ["MAX_STEP_RAD", "CornerRepair", "Flyable", "flyable_path"]
 
 #: Largest arc step of a fillet's tangent polygon (10 degrees).
 MAX_STEP_RAD = math.radians(10.0)
-_MIN_TURN_RAD = 1e-9
+_MIN_TURN_RAD = 1e-7
+_MAX_TURN_RAD = math.radians(179.0)
 _MAX_MERGED_TURN_RAD = math.radians(170.0)
 _RADIUS_MARGIN = 1.25
 _PUSH_TARGET = 1.5
+_MIN_PUSH_RADIUS = 1e-3  # with no turn limit, push until some fillet fits
 _MIN_SHARE = 0.25
 _BISECT = 24
 _PUSH_STEPS = 24
@@ -103,13 +105,15 @@ class Flyable:
 
     ``method`` is ``"plain"`` (the paper's B-spline of the waypoints) or ``"fillet"``
     (repaired); ``polygon_m`` (read-only, shape (n, 2)) is the corner polygon the fillets
-    were built on (the route itself for ``"plain"``), ``corners`` describes each corner.
+    were built on (the route itself for ``"plain"``), ``corners`` describes each corner and
+    ``dropped`` counts the route corners left out (reversals and shortcuts).
     """
 
     path: SmoothedPath
     method: str
     corners: tuple[CornerRepair, ...]
     polygon_m: FloatArray
+    dropped: int = 0
 
     @property
     def repaired(self) -> bool:
@@ -159,9 +163,21 @@ def _fillet_points(p: FloatArray, u_in: FloatArray, u_out: FloatArray, signed_ph
     return np.concatenate((lead, w, tail))
 
 
-@functools.lru_cache(maxsize=4096)
 def _radius_factor(phi: float) -> float:
-    """``g``: minimum turn radius of a unit fillet turn of ``phi`` (exact, from the curve)."""
+    """``g``: minimum turn radius of a unit fillet turn of ``phi``.
+
+    One step (``m = 1``) is the two-point corner ``L_2, L_1, P, M_1, M_2`` with spacing
+    ``d = 2 tan(phi/2)``, whose curvature peaks at the knot at ``P``:
+    ``R = d cos^2(phi/2) / (2 sin(phi/2)) = cos(phi/2)``. For more steps the curve's maximum
+    curvature is found numerically (cached per micro-radian of ``phi``).
+    """
+    if _steps(phi) == 1:
+        return math.cos(phi / 2.0)
+    return _radius_factor_numeric(round(phi, 6))
+
+
+@functools.lru_cache(maxsize=8192)
+def _radius_factor_numeric(phi: float) -> float:
     pts = _fillet_points(np.zeros(2), np.array([1.0, 0.0]),
                          np.array([math.cos(phi), math.sin(phi)]), phi, 1.0)
     kmax, _tau = BSplineCurve.from_control(pts).max_curvature()
@@ -190,10 +206,16 @@ def _corner(poly: list[FloatArray], i: int, min_radius_m: float) -> _Corner:
     d_out = poly[i + 1] - poly[i]
     u_in, u_out = _unit(d_in), _unit(d_out)
     phi = _turn(u_in, u_out)
-    g = _radius_factor(abs(phi)) if abs(phi) > _MIN_TURN_RAD else math.inf
-    rho_req = min_radius_m / g if g > 0.0 and math.isfinite(g) else 0.0
+    if abs(phi) <= _MIN_TURN_RAD:
+        g = math.inf  # straight through
+    elif abs(phi) >= _MAX_TURN_RAD:
+        g = 0.0  # a near-reversal: no fillet fits
+    else:
+        g = _radius_factor(abs(phi))
     if g <= 0.0:
-        rho_req = math.inf
+        rho_req = math.inf if min_radius_m > 0.0 else 0.0
+    else:
+        rho_req = min_radius_m / g if math.isfinite(g) else 0.0
     return _Corner(poly[i], u_in, u_out, phi, float(np.hypot(*d_in)), float(np.hypot(*d_out)),
                    g, rho_req)
 
@@ -205,7 +227,7 @@ class _Local:
     A fillet of radius ``rho`` is the image of the unit fillet under the homothety of centre
     ``P`` and ratio ``rho``, so the unit turn is sampled once (points and curvature) and each
     test only scales it. A sample passes when its distance to every nearby obstacle is at
-    least the sagitta ``h^2 |kappa| / 8`` of an emitted chord there (at most ``2 rho``).
+    least the sagitta ``h^2 |kappa| / 8`` of an emitted chord there (at most ``h phi / 4``).
     """
 
     def __init__(self, obstacles: EllipseArray, c: _Corner, reach_m: float,
@@ -225,13 +247,15 @@ class _Local:
         self.unit_pts = curve.point(seg, tt)
         self.unit_kappa = np.abs(curve.curvature(seg, tt))
         self.h2 = spacing_m**2 / 8.0
+        # A chord across the whole turn is off the curve by at most h * phi / 4.
+        self.chord_cap = spacing_m * abs(c.phi) / 4.0
         self.min_axis = np.minimum(self.near.a, self.near.b)
 
     def clear(self, rho: float) -> bool:
         if len(self.near) == 0:
             return True
         pts = self.p + rho * self.unit_pts
-        margin = np.minimum(self.h2 * self.unit_kappa / rho, 2.0 * rho)  # (m,)
+        margin = np.minimum(self.h2 * self.unit_kappa / rho, self.chord_cap)  # (m,)
         vals = self.near.values(pts)  # (m, K)
         if (vals < 1.0).any():
             return False
@@ -277,9 +301,48 @@ def _segment_free(obstacles: EllipseArray, p: FloatArray, q: FloatArray,
     return not bool(hit.any())
 
 
+def _gap_m(obstacles: EllipseArray, p: FloatArray, within_m: float) -> float:
+    """Distance from ``p`` to the nearest obstacle, or ``inf`` if none is within
+    ``within_m`` (bounding-circle pre-filter)."""
+    if len(obstacles) == 0:
+        return math.inf
+    r = np.hypot(p[0] - obstacles.cx, p[1] - obstacles.cy) - obstacles.radius
+    near = np.nonzero(r <= within_m)[0]
+    if len(near) == 0:
+        return math.inf
+    pts = np.repeat(p[None, :], len(near), axis=0)
+    return float(ellipse_distance(pts, obstacles, near).min())
+
+
+def _tight(c: _Corner, obstacles: EllipseArray, spacing_m: float) -> bool:
+    """True when the corner is too close to an obstacle for its own fillet at the required
+    radius: the gap is smaller than the fillet's cut plus an emitted chord's sagitta."""
+    if not math.isfinite(c.rho_req):
+        return False
+    phi = abs(c.phi)
+    cut = c.rho_req * (1.0 / max(math.cos(phi / 2.0), 1e-9) - 1.0)
+    sagitta = spacing_m * phi / 4.0
+    if c.rho_req > 0.0:
+        sagitta = min(sagitta, spacing_m**2 / (8.0 * c.rho_req))
+    need = 2.0 * cut + sagitta
+    return _gap_m(obstacles, c.p, need) < need
+
+
 def _merge(poly: list[FloatArray], merged: list[int], obstacles: EllipseArray,
-           min_radius_m: float, bounds_m: tuple[float, float, float, float] | None) -> None:
-    """Merge consecutive same-direction corners whose common leg is too short (in place)."""
+           min_radius_m: float, spacing_m: float,
+           bounds_m: tuple[float, float, float, float] | None) -> None:
+    """Merge consecutive corners (in place) where their common leg is too short for both
+    turns, or where one of them hugs an obstacle too closely for its own fillet
+    (:func:`_tight`): both are replaced by the point where the outer legs' lines meet (on
+    those legs or their extensions; the new legs checked free and in bounds)."""
+    tight: dict[tuple[float, float], bool] = {}
+
+    def is_tight(c: _Corner) -> bool:
+        key = (float(c.p[0]), float(c.p[1]))
+        if key not in tight:
+            tight[key] = _tight(c, obstacles, spacing_m)
+        return tight[key]
+
     while True:
         corners = [_corner(poly, i, min_radius_m) for i in range(1, len(poly) - 1)]
         best: tuple[float, int, FloatArray] | None = None
@@ -287,21 +350,24 @@ def _merge(poly: list[FloatArray], merged: list[int], obstacles: EllipseArray,
             a, b = corners[j], corners[j + 1]
             if abs(a.phi) <= _MIN_TURN_RAD or abs(b.phi) <= _MIN_TURN_RAD:
                 continue
-            if a.phi * b.phi <= 0.0 or abs(a.phi + b.phi) >= _MAX_MERGED_TURN_RAD:
+            if abs(a.phi + b.phi) >= _MAX_MERGED_TURN_RAD:
                 continue
-            if _MERGE_FACTOR * (a.need_m + b.need_m) <= a.leg_out:
+            if (_MERGE_FACTOR * (a.need_m + b.need_m) <= a.leg_out
+                    and not is_tight(a) and not is_tight(b)):
                 continue
-            # X = a.p + alpha u_in = b.p - beta u_out with alpha, beta > 0.
+            # X = a.p + alpha u_in = b.p - beta u_out.
             mat = np.column_stack((a.u_in, b.u_out))
             det = float(np.linalg.det(mat))
             if abs(det) < 1e-12:
                 continue
             alpha, beta = np.linalg.solve(mat, b.p - a.p)
-            if alpha <= 0.0 or beta <= 0.0:
+            # X may lie behind a corner (an opposite, tiny turn), but on the outer legs.
+            if alpha <= -0.999 * a.leg_in or beta <= -0.999 * b.leg_out:
                 continue
             x = a.p + alpha * a.u_in
-            if not (_segment_free(obstacles, a.p, x, bounds_m)
-                    and _segment_free(obstacles, x, b.p, bounds_m)):
+            before, after = poly[j], poly[j + 3]
+            if not (_segment_free(obstacles, before, x, bounds_m)
+                    and _segment_free(obstacles, x, after, bounds_m)):
                 continue
             if best is None or a.leg_out < best[0]:
                 best = (a.leg_out, j + 1, x)
@@ -310,6 +376,35 @@ def _merge(poly: list[FloatArray], merged: list[int], obstacles: EllipseArray,
         _, i, x = best
         poly[i:i + 2] = [x]
         merged[i:i + 2] = [merged[i] + merged[i + 1]]
+
+
+def _drop_corner(poly: list[FloatArray], merged: list[int], i: int, obstacles: EllipseArray,
+                 bounds_m: tuple[float, float, float, float] | None,
+                 pushed: list[float] | None = None) -> bool:
+    """Remove corner ``i`` when its neighbours see each other (in place)."""
+    if not _segment_free(obstacles, poly[i - 1], poly[i + 1], bounds_m):
+        return False
+    del poly[i]
+    del merged[i]
+    if pushed is not None:
+        del pushed[i]
+    return True
+
+
+def _drop_reversals(poly: list[FloatArray], merged: list[int], obstacles: EllipseArray,
+                    min_radius_m: float, bounds_m: tuple[float, float, float, float] | None,
+                    pushed: list[float] | None = None) -> None:
+    """Drop straight-through corners, and near-reversals (no fillet fits a turn of 179
+    degrees or more) whose neighbours see each other; for a straight-through point or an
+    exact reversal the new leg lies on the old ones."""
+    i = 1
+    while i < len(poly) - 1:
+        c = _corner(poly, i, min_radius_m)
+        if ((abs(c.phi) <= _MIN_TURN_RAD or abs(c.phi) >= _MAX_TURN_RAD)
+                and _drop_corner(poly, merged, i, obstacles, bounds_m, pushed)):
+            i = max(i - 1, 1)
+            continue
+        i += 1
 
 
 def _shares(corners: list[_Corner]) -> list[tuple[float, float]]:
@@ -323,7 +418,7 @@ def _shares(corners: list[_Corner]) -> list[tuple[float, float]]:
             if not 0 <= other < n or abs(corners[other].phi) <= _MIN_TURN_RAD:
                 shares.append(leg)  # the start, the goal or a straight-through point
                 continue
-            mine, theirs = want[i], want[other]
+            mine, theirs = min(want[i], leg), min(want[other], leg)
             total = mine + theirs
             if total <= 0.0:
                 shares.append(leg / 2.0)
@@ -355,7 +450,7 @@ def _plan_corners(poly: list[FloatArray], obstacles: EllipseArray, min_radius_m:
         if previous is not None and dirty is not None and j not in dirty:
             plans.append(previous[j])
             continue
-        if phi <= _MIN_TURN_RAD:
+        if phi <= _MIN_TURN_RAD or phi >= _MAX_TURN_RAD:
             plans.append(_Plan(0.0, 0.0, 0.0, 0.0))
             continue
         occ = _occupancy(phi)
@@ -393,8 +488,8 @@ def _try_push(poly: list[FloatArray], i: int, c: _Corner, obstacles: EllipseArra
             corners = [_corner(poly, j, min_radius_m) for j in range(1, len(poly) - 1)]
             cc = corners[i - 1]
             s_in, s_out = _shares(corners)[i - 1]
-            target = _PUSH_TARGET * cc.rho_req
             cap = min(s_in, s_out) / _occupancy(abs(cc.phi))
+            target = max(_PUSH_TARGET * cc.rho_req, _MIN_PUSH_RADIUS * cap)
             return cap >= target and _Local(obstacles, cc, min(s_in, s_out) * 1.01,
                                             spacing_m).clear(target)
         finally:
@@ -412,6 +507,38 @@ def _try_push(poly: list[FloatArray], i: int, c: _Corner, obstacles: EllipseArra
         prev = step
         step *= _PUSH_GROWTH
     return 0.0
+
+
+def _push_all(poly: list[FloatArray], pushed: list[float], obstacles: EllipseArray,
+              min_radius_m: float, spacing_m: float,
+              bounds_m: tuple[float, float, float, float] | None
+              ) -> tuple[list[_Corner], list[_Plan]]:
+    """Plan every corner, pushing clearance-limited ones outward (worst first, in place);
+    ``pushed[i]`` accumulates corner i's push (-1 marks a corner given up on)."""
+    corners, plans = _plan_corners(poly, obstacles, min_radius_m, spacing_m)
+    for _ in range(2 * len(poly) + 2):
+        worst, worst_ratio = -1, 0.0
+        for j, (c, pl) in enumerate(zip(corners, plans, strict=True)):
+            if pushed[j + 1] < 0.0 or abs(c.phi) <= _MIN_TURN_RAD or not math.isfinite(c.rho_req):
+                continue
+            # Clearance, not the legs, is what stops the required turn (or any turn at all).
+            limited_by_clearance = (pl.rho_clear < c.rho_req <= pl.rho_cap
+                                    or (pl.rho_clear <= 0.0 < pl.rho_cap))
+            ratio = max(c.rho_req, 1e-12) / max(pl.rho_hi, 1e-12)
+            if limited_by_clearance and ratio > worst_ratio:
+                worst, worst_ratio = j, ratio
+        if worst < 0:
+            break
+        i = worst + 1
+        moved = _try_push(poly, i, corners[worst], obstacles, min_radius_m, spacing_m, bounds_m)
+        if moved > 0.0:
+            pushed[i] += moved
+            # The push changed corner i and its neighbours' legs (and so their shares).
+            corners, plans = _plan_corners(poly, obstacles, min_radius_m, spacing_m,
+                                           previous=plans, dirty=range(worst - 2, worst + 3))
+        else:
+            pushed[i] = -1.0  # give up on this corner
+    return corners, plans
 
 
 def _passes(path: SmoothedPath, obstacles: EllipseArray, min_radius_m: float) -> bool:
@@ -451,32 +578,33 @@ def flyable_path(
     route = np.asarray(route_m, dtype=float).reshape(-1, 2)
     plain = smooth(route, spacing_m=spacing_m)
     if len(route) <= 2 or _passes(plain, arr, min_turn_radius_m):
-        return Flyable(plain, "plain", (), plain.control_m)
+        return Flyable(plain, "plain", (), plain.control_m, 0)
 
     poly = [p.copy() for p in plain.control_m]
     merged = [1] * len(poly)
-    _merge(poly, merged, arr, min_turn_radius_m, bounds_m)
+    n0 = len(poly)
+    _drop_reversals(poly, merged, arr, min_turn_radius_m, bounds_m)
+    dropped = n0 - len(poly)
+    _merge(poly, merged, arr, min_turn_radius_m, spacing_m, bounds_m)
+    n1 = len(poly)
+    _drop_reversals(poly, merged, arr, min_turn_radius_m, bounds_m)  # merges can align legs
+    dropped += n1 - len(poly)
+    n1 = len(poly)
     pushed = [0.0] * len(poly)
-    corners, plans = _plan_corners(poly, arr, min_turn_radius_m, spacing_m)
-    for _ in range(2 * len(poly) + 2):
-        worst, worst_ratio = -1, 1.0
-        for j, (c, pl) in enumerate(zip(corners, plans, strict=True)):
-            if c.rho_req <= 0.0 or pushed[j + 1] < 0.0:
-                continue
-            limited_by_clearance = pl.rho_clear < c.rho_req <= pl.rho_cap
-            if limited_by_clearance and c.rho_req / max(pl.rho_hi, 1e-12) > worst_ratio:
-                worst, worst_ratio = j, c.rho_req / max(pl.rho_hi, 1e-12)
-        if worst < 0:
-            break
-        i = worst + 1
-        moved = _try_push(poly, i, corners[worst], arr, min_turn_radius_m, spacing_m, bounds_m)
-        if moved > 0.0:
-            pushed[i] += moved
-            # The push changed corner i and its neighbours' legs (and so their shares).
-            corners, plans = _plan_corners(poly, arr, min_turn_radius_m, spacing_m,
-                                           previous=plans, dirty=range(worst - 2, worst + 3))
-        else:
-            pushed[i] = -1.0  # give up on this corner
+    corners, plans = _push_all(poly, pushed, arr, min_turn_radius_m, spacing_m, bounds_m)
+    # Sharp corners whose legs are too short even so: drop them where the neighbours see
+    # each other (a local shortcut), then plan and push again.
+    again = False
+    for j in reversed(range(len(corners))):
+        c, pl = corners[j], plans[j]
+        if (abs(c.phi) > math.pi / 2.0 and pl.rho_hi < c.rho_req
+                and _drop_corner(poly, merged, j + 1, arr, bounds_m, pushed)):
+            again = True
+    if again:
+        _drop_reversals(poly, merged, arr, min_turn_radius_m, bounds_m, pushed)
+        pushed = [max(p, 0.0) for p in pushed]  # corners given up on get another try
+        corners, plans = _push_all(poly, pushed, arr, min_turn_radius_m, spacing_m, bounds_m)
+    dropped += n1 - len(poly)
 
     control = [poly[0][None, :]]
     info: list[CornerRepair] = []
@@ -492,4 +620,4 @@ def flyable_path(
     path = smooth(np.concatenate(control), spacing_m=spacing_m)
     polygon = np.array(poly)
     polygon.setflags(write=False)
-    return Flyable(path, "fillet", tuple(info), polygon)
+    return Flyable(path, "fillet", tuple(info), polygon, dropped)
