@@ -341,6 +341,7 @@ def paper_tables(rows: Sequence[dict[str, Any]], title: str) -> str:
             for s in overall]
     parts.append("\n**All instances**\n\n" + _md_table(
         ["planner", "success", "median ratio", "median ms", "p95 ms", "fallbacks"], body))
+    parts.extend(_fallback_notes(rows))
     parts.extend(_anomaly_notes(rows))
     return "\n".join(parts) + "\n"
 
@@ -368,7 +369,7 @@ def planner_tables(rows: Sequence[dict[str, Any]]) -> str:
 
     ``obstacles`` is the count asked of the generator; ``placed`` the median count it
     placed (walls clipped at the map edge, or a full map, place fewer). ``ms w/o fallback``
-    is the median over the runs where SETG-TG itself found the route.
+    and ``ratio w/o fallback`` are medians over the runs where SETG-TG itself found the route.
     """
     summ = summarise(rows, ["n_bucket"])
     body = []
@@ -377,11 +378,12 @@ def planner_tables(rows: Sequence[dict[str, Any]]) -> str:
         mine = [r for r in rows if r["n_bucket"] == s["n_bucket"]
                 and r["planner"] == s["planner"]]
         placed = _median(float(r["n_obstacles"]) for r in mine)
-        own = _median(r["time_ms"] for r in mine if r["ok"] and not r["fallback"])
+        own = [r for r in mine if r["ok"] and not r["fallback"]]
         body.append([str(s["n_bucket"]), f"{placed:.0f}", s["planner"], str(s["runs"]),
                      f"{100 * s['success']:.0f}%", _fmt(s["time_ms"], 2),
-                     _fmt(s["time_p95_ms"], 2), _fmt(own, 2), _fmt(s["length_km"], 1),
-                     _fmt(s["ratio"], 4), str(s["fallbacks"])])
+                     _fmt(s["time_p95_ms"], 2), _fmt(_median(r["time_ms"] for r in own), 2),
+                     _fmt(s["length_km"], 1), _fmt(s["ratio"], 4),
+                     _fmt(_median(r["ratio"] for r in own), 4), str(s["fallbacks"])])
     by_env = []
     for s in sorted(summarise(rows, ["env"]), key=lambda s: (s["env"], s["planner"])):
         by_env.append([s["env"], s["planner"], str(s["runs"]), _fmt(s["time_ms"], 2),
@@ -391,7 +393,8 @@ def planner_tables(rows: Sequence[dict[str, Any]]) -> str:
     out = [f"### Planner benchmark (issue 2): {seeds} seed(s) per world, medians",
            "", _md_table(["obstacles", "placed", "planner", "worlds", "success", "median ms",
                           "p95 ms", "ms w/o fallback", "median km", "median ratio",
-                          "fallbacks"], body), "", "**By environment**", "",
+                          "ratio w/o fallback", "fallbacks"], body), "",
+           "**By environment**", "",
            _md_table(["env", "planner", "worlds", "median ms", "p95 ms", "median ratio",
                       "fallbacks"], by_env), "",
            "**Targets**", ""]
@@ -416,8 +419,26 @@ def planner_tables(rows: Sequence[dict[str, Any]]) -> str:
         out.append(f"- success with the fallback: {100 * cell['success']:.1f}% "
                    f"(target 100%); SETG-TG alone: {raw_ok}/{cell['runs']}, "
                    f"fallback {cell['fallbacks']}/{cell['runs']}")
+    out.extend(_fallback_notes(rows))
     out.extend(_anomaly_notes(rows))
     return "\n".join(out) + "\n"
+
+
+def _fallback_notes(rows: Sequence[dict[str, Any]]) -> list[str]:
+    """Why SETG-TG stopped, counted over the ``setg-tg`` runs that fell back."""
+    reasons: dict[str, int] = defaultdict(int)
+    for r in rows:
+        if r["planner"] == "setg-tg" and r["fallback"]:
+            text = str(r.get("produced_by", ""))
+            text = text.split("fallback: ", 1)[-1].rstrip(")")
+            key = "".join("N" if c.isdigit() else c for c in text)
+            while "NN" in key:
+                key = key.replace("NN", "N")
+            reasons[key] += 1
+    if not reasons:
+        return []
+    items = ", ".join(f"{k!r}: {v}" for k, v in sorted(reasons.items(), key=lambda kv: -kv[1]))
+    return [f"\nSETG-TG fallback reasons: {items}"]
 
 
 # -- files and plots -------------------------------------------------------------------------
