@@ -4,12 +4,14 @@
 default; ``companion bench`` runs the paper's suites. Suites:
 
 * ``static`` (Table II, C1-C20) and ``maze`` (Table III, C21-C26): A*, PRM, RRT, VFH,
-  SETG-TG (with its fallback), SETG-TG + shortening and the optimal planner, plus OMPL's
-  RRT* and BIT* with ``--ompl-budget-s`` when ``ompl`` imports.
+  SETG-TG alone (Algorithm 1 without the fallback: a stop counts as a failure), SETG-TG
+  (with its fallback, what ``companion plan`` gives), SETG-TG + shortening and the optimal
+  planner, plus OMPL's RRT* and BIT* with ``--ompl-budget-s`` when ``ompl`` imports.
 * ``dynamic`` (C27-C32): DETG-TG, the SETG-TG sense-plan-fly loop, VFH, and RRTRW on the
   unknown worlds (:mod:`mission.bench_dynamic`).
 * ``planner`` (issue 2): seeded worlds of 10-150 obstacles (E1-E5 generators on 100 km and
-  200 km maps): SETG-TG raw, SETG-TG + shortening and optimal; median and p95 time.
+  200 km maps): SETG-TG alone, SETG-TG with fallback, SETG-TG + shortening and optimal;
+  median and p95 time.
 
 Worlds come from :mod:`mission.bench_worlds` (seed ``s`` of each instance for ``s`` in
 ``range(--seeds)``); randomised planners use the same seed. Each planner call is timed in
@@ -63,10 +65,11 @@ __all__ = [
     "write_worlds",
 ]
 
-STATIC_PLANNERS = ("a*", "prm", "rrt", "vfh", "setg-tg", "setg-tg+short", "optimal")
+STATIC_PLANNERS = ("a*", "prm", "rrt", "vfh", "setg-tg alone", "setg-tg", "setg-tg+short",
+                   "optimal")
 OMPL_PLANNERS = ("rrt* (ompl)", "bit* (ompl)")
 DYNAMIC_PLANNERS = ("rrtrw", "vfh", "setg-tg replan", "detg-tg")
-PLANNER_SUITE_PLANNERS = ("setg-tg", "setg-tg+short", "optimal")
+PLANNER_SUITE_PLANNERS = ("setg-tg alone", "setg-tg", "setg-tg+short", "optimal")
 SUITES = ("static", "maze", "dynamic", "all", "planner")
 _ANOMALY = 1e-3
 
@@ -77,6 +80,7 @@ Planner = Callable[[World, int], PlanResult]
 def _planner(name: str, ompl_budget_s: float) -> Planner:
     """The callable behind a planner column (imports lazily, so workers stay light)."""
     from mission import bench_dynamic as bd
+    from mission import setg_tg
     from mission.baselines import astar, ompl_ref, prm, rrt, vfh
     from mission.planner import plan_route
 
@@ -91,6 +95,7 @@ def _planner(name: str, ompl_budget_s: float) -> Planner:
                                      params=rrt.RRTParams(seed=s)),
         "vfh": lambda w, s: vfh.plan(w.start_m, w.goal_m, w.inflated(include_unknown=True),
                                      bounds_m=w.bounds_m),
+        "setg-tg alone": lambda w, s: setg_tg.plan(*args(w), bounds_m=w.bounds_m),
         "setg-tg": lambda w, s: plan_route(*args(w), bounds_m=w.bounds_m),
         "setg-tg+short": lambda w, s: plan_route(*args(w), bounds_m=w.bounds_m, shorten=True),
         "optimal": lambda w, s: plan_route(*args(w), bounds_m=w.bounds_m,
