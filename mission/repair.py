@@ -26,9 +26,10 @@ For each corner: ``rho_req = R_min / g`` meets the turn radius; ``rho_clear`` (b
 the largest radius whose turn keeps a margin of ``h^2 kappa / 8 + 1 mm`` from every inflated
 obstacle (``h`` the sample spacing: the emitted polyline's chords then also satisfy eq. 2);
 ``rho_cap`` is this corner's share of its two legs (shared with the neighbouring corners in
-proportion to what each needs). The radius used is
-``min(rho_hi, max(1.25 rho_req, rho_hi / 4))`` with ``rho_hi = min(rho_clear, rho_cap)``: a 25%
-turn-radius margin when there is room, never beyond what clearance and legs allow.
+proportion to what each needs). The radius used is ``min(rho_hi, 1.25 rho_req)`` with
+``rho_hi = min(rho_clear, rho_cap)`` (``rho_hi / 4`` without a turn limit): a 25% turn-radius
+margin when there is room, never beyond what clearance and legs allow, and no wider than
+needed, so the curve stays close to the planned route.
 
 **Merging.** Where two consecutive corners turn the same way and their common leg is too
 short for both turns at ``rho_req`` (typical of the optimal planner's polygonal arcs around an
@@ -458,7 +459,10 @@ def _plan_corners(poly: list[FloatArray], obstacles: EllipseArray, min_radius_m:
         local = _Local(obstacles, c, min(s_in, s_out) * 1.01, spacing_m)
         rho_clear = _max_clear_radius(local, cap)
         rho_hi = min(rho_clear, cap)
-        rho = min(rho_hi, max(_RADIUS_MARGIN * c.rho_req, _MIN_SHARE * rho_hi))
+        # Stay close to the route: the required radius plus a margin, when there is room;
+        # with no turn limit, a quarter of the admissible fillet.
+        want = _RADIUS_MARGIN * c.rho_req if c.rho_req > 0.0 else _MIN_SHARE * rho_hi
+        rho = min(rho_hi, want)
         plans.append(_Plan(rho, rho_hi, rho_clear, cap))
     return corners, plans
 
