@@ -270,7 +270,14 @@ class RouteKeeper:
         """
         pos = (float(position_m[0]), float(position_m[1]))
         r = max(1, target_index)
-        if not self.route or r >= len(self.route):
+        if not self.route:
+            return None
+        if r >= len(self.route):
+            # At the end of the mission. In the unknown world that is the loiter at the last
+            # planned point (the vehicle got there before the next legs were uploaded, e.g.
+            # after a link outage): carry on from there.
+            if self._planner is not None and not self._planner.done:
+                return self._extend(pos, len(self.route))
             return None
         if self._fresh:
             fresh = EllipseArray([self._known[k] for k in self._fresh])

@@ -32,6 +32,11 @@ def ellipses(draw: st.DrawFn, max_n: int = 20) -> list[Ellipse]:
     return out
 
 
+def _unique(obs: list[Ellipse]) -> list[Ellipse]:
+    """The planner keeps its obstacles as a set: exact duplicates are merged."""
+    return list(dict.fromkeys(obs))
+
+
 def _free(obs: list[Ellipse]) -> bool:
     return all(e.value(*START) > 1.0 and e.value(*GOAL) > 1.0 for e in obs)
 
@@ -66,6 +71,7 @@ def _drop_collinear(route: np.ndarray) -> list[tuple[float, float]]:
 @settings(deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(ellipses())
 def test_fully_known_unlimited_detg_tg_equals_setg_tg(obs: list[Ellipse]) -> None:
+    obs = _unique(obs)
     assume(_free(obs))
     ref = setg_plan(START, GOAL, obs, bounds_m=BOUNDS)
     assume(ref.ok)
@@ -82,6 +88,7 @@ def test_fully_known_unlimited_detg_tg_equals_setg_tg(obs: list[Ellipse]) -> Non
 @given(ellipses(), st.floats(300.0, 5_000.0))
 def test_fully_known_leg_limited_detg_tg_is_setg_tg_subdivided(obs: list[Ellipse],
                                                                 leg_m: float) -> None:
+    obs = _unique(obs)
     assume(_free(obs))
     ref = setg_plan(START, GOAL, obs, bounds_m=BOUNDS)
     assume(ref.ok)

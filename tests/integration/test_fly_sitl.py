@@ -1,0 +1,162 @@
+"""``companion fly`` against the SITL stub: two OS processes over UDP on 127.0.0.1.
+
+Each case starts ``python -m sitl_stub`` (the vehicle, with speed-up) and ``python -m
+companion fly`` on a free port, in both stub flavours. A case passes only when the stub's
+own report says the vehicle reached the goal and its track never entered a real obstacle
+(known or unknown). The minimum clearance to the inflated obstacles and the replan
+latencies are printed (``pytest -s`` shows them). Every process is stopped in a finalizer.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import itertools
+import json
+import math
+import os
+import signal
+import sys
+from collections.abc import AsyncIterator, Callable, Coroutine
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from tests.integration.conftest import REPO, free_udp_port
+
+pytestmark = [pytest.mark.sitl, pytest.mark.timeout(90)]
+
+VEHICLE = REPO / "configs" / "vehicles" / "fixed_wing_short_sensor.yaml"
+WORLDS = REPO / "configs" / "worlds"
+SPEEDUP = "40"
+FLY_TIMEOUT_S = 60.0
+
+Starter = Callable[..., Coroutine[Any, Any, asyncio.subprocess.Process]]
+
+
+@pytest.fixture
+async def processes() -> AsyncIterator[Starter]:
+    """``await start(*argv, stdout=...)`` runs a process; every one is stopped afterwards."""
+    procs: list[asyncio.subprocess.Process] = []
+
+    async def start(*argv: str, stdout: int | None = asyncio.subprocess.DEVNULL,
+                    stderr: int | None = asyncio.subprocess.PIPE) -> asyncio.subprocess.Process:
+        proc = await asyncio.create_subprocess_exec(sys.executable, *argv, cwd=str(REPO),
+                                                    stdout=stdout, stderr=stderr,
+                                                    env={**os.environ})
+        procs.append(proc)
+        return proc
+
+    yield start
+    for proc in procs:
+        if proc.returncode is None:
+            with contextlib.suppress(ProcessLookupError):
+                proc.send_signal(signal.SIGTERM)
+            try:
+                await asyncio.wait_for(proc.wait(), 5.0)
+            except TimeoutError:
+                proc.kill()
+                await proc.wait()
+
+
+async def _fly(start: Starter, tmp: Path, world: str, flavour: str) -> tuple[
+        dict[str, Any], dict[str, Any], str]:
+    port = free_udp_port()
+    world_path = WORLDS / f"{world}.yaml"
+    report = tmp / f"stub-{world}-{flavour}.json"
+    track = tmp / f"fly-{world}-{flavour}.json"
+    stub = await start("-m", "sitl_stub", "--world", str(world_path), "--vehicle",
+                       str(VEHICLE), "--connect", f"udpout:127.0.0.1:{port}", "--flavour",
+                       flavour, "--speedup", SPEEDUP, "--report", str(report),
+                       "--report-period-s", "0", "--log-level", "WARNING")
+    fly = await start("-m", "companion", "fly", str(world_path), "--connect",
+                      f"udpin:127.0.0.1:{port}", "--vehicle", str(VEHICLE), "--track",
+                      str(track), "--tlog", str(tmp / f"fly-{world}-{flavour}.tlog"),
+                      "--timeout", str(FLY_TIMEOUT_S), stdout=asyncio.subprocess.PIPE)
+    out, err = await asyncio.wait_for(fly.communicate(), FLY_TIMEOUT_S + 15.0)
+    text = out.decode() + err.decode()
+    # Stop the stub: it writes its final report on SIGTERM.
+    stub.send_signal(signal.SIGTERM)
+    _o, stub_err = await asyncio.wait_for(stub.communicate(), 10.0)
+    assert fly.returncode == 0, f"companion fly exited {fly.returncode}:\n{text}"
+    assert report.exists(), f"no stub report; stub stderr:\n{stub_err.decode()}"
+    stub_report: dict[str, Any] = json.loads(report.read_text())
+    fly_report: dict[str, Any] = json.loads(track.read_text())
+    return stub_report, fly_report, text
+
+
+def _summary(world: str, flavour: str, stub: dict[str, Any], fly: dict[str, Any]) -> str:
+    clr = stub["clearance"]
+    reps = [r for r in fly["replans"] if r["ok"]]
+    conflicts = [r for r in reps if r["reason"] == "conflict"]
+
+    def fmt(key: str, rows: list[dict[str, Any]]) -> str:
+        vals = [r[key] for r in rows if r[key] is not None]
+        return "/".join(f"{v:.1f}" for v in vals) if vals else "-"
+
+    return (f"[{world} {flavour}] goal reached in {stub['sim_time_s']:.0f} s sim "
+            f"({stub['wall_time_s']:.1f} s wall), min clearance real "
+            f"{clr['min_clearance_m']:.1f} m, inflated {clr['min_inflated_clearance_m']:.1f} m; "
+            f"{len(conflicts)} pop-up replans (plan ms {fmt('plan_ms', conflicts)}, "
+            f"MISSION_ACK ms {fmt('ack_ms', conflicts)}, MISSION_CURRENT ms "
+            f"{fmt('current_ms', conflicts)}), {len(reps) - len(conflicts)} leg extensions "
+            f"(ACK ms max {max((r['ack_ms'] for r in reps), default=math.nan):.1f}); sensed "
+            f"{len(fly['sensed'])}, never sensed {len(fly['never_sensed'])}")
+
+
+def _check(world: str, flavour: str, stub: dict[str, Any], fly: dict[str, Any],
+           text: str) -> None:
+    assert stub["final"], "the stub's report is not final"
+    assert stub["flavour"] == flavour
+    assert stub["internal_errors"] == 0, text
+    assert stub["goal"]["reached"], f"stub: goal not reached\n{text}"
+    clr = stub["clearance"]
+    entered = [o["label"] for o in clr["obstacles"] + clr["unknown_obstacles"] if o["entered"]]
+    assert not clr["entered_obstacle"] and not entered, f"track entered {entered}\n{text}"
+    assert fly["reached_goal"], text
+    assert not [r for r in fly["replans"] if not r["ok"]], text
+    print("\n" + _summary(world, flavour, stub, fly))
+
+
+@pytest.mark.parametrize("flavour", ["px4", "ardupilot"])
+async def test_popup_obstacle_across_the_route(processes: Starter, tmp_path: Path,
+                                               flavour: str) -> None:
+    stub, fly, text = await _fly(processes, tmp_path, "default_popup", flavour)
+    _check("default_popup", flavour, stub, fly, text)
+    conflicts = [r for r in fly["replans"] if r["reason"] == "conflict"]
+    assert len(conflicts) >= 1 and "unknown_obstacles[0]" in conflicts[0]["trigger"]
+    assert fly["sensed"] == ["unknown_obstacles[0]"]
+    # The vehicle flew the replanned route, not the original one through the pop-up.
+    assert stub["mission"]["generation"] >= 2
+
+
+@pytest.mark.parametrize("flavour", ["px4", "ardupilot"])
+async def test_completely_unknown_dense_world(processes: Starter, tmp_path: Path,
+                                              flavour: str) -> None:
+    stub, fly, text = await _fly(processes, tmp_path, "sitl_unknown_dense", flavour)
+    _check("sitl_unknown_dense", flavour, stub, fly, text)
+    assert fly["strategy"] == "unknown"
+    assert len(fly["sensed"]) >= 5 and fly["never_sensed"]
+    # Algorithm 2: the uploaded routes' legs are at most l = 500 m.
+    for route in fly["routes_m"]:
+        legs = [math.dist(p, q) for p, q in itertools.pairwise(route[1:])]
+        assert max(legs, default=0.0) <= 500.0 + 1e-3
+
+
+@pytest.mark.parametrize("flavour", ["px4", "ardupilot"])
+async def test_narrow_channel_between_two_popups(processes: Starter, tmp_path: Path,
+                                                 flavour: str) -> None:
+    stub, fly, text = await _fly(processes, tmp_path, "sitl_channel", flavour)
+    _check("sitl_channel", flavour, stub, fly, text)
+    assert sorted(fly["sensed"]) == ["unknown_obstacles[0]", "unknown_obstacles[1]"]
+    # DETG-TG takes the channel: where the track passes the pop-ups (x = 4300 m) it is
+    # between the lower one's top (y = 2800 m) and the upper one's bottom (y = 3100 m).
+    crossings = []
+    rows = [r for r in fly["track"] if r[5] > 0]
+    for a, b in itertools.pairwise(rows):
+        if (a[2] - 4300.0) * (b[2] - 4300.0) <= 0.0 and a[2] != b[2]:
+            t = (4300.0 - a[2]) / (b[2] - a[2])
+            crossings.append(a[3] + t * (b[3] - a[3]))
+    assert crossings, "the track never passed the pop-ups"
+    assert all(2800.0 < y < 3100.0 for y in crossings), crossings
