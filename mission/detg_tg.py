@@ -260,7 +260,7 @@ def departure_turn(
             sub = _plan_sub(exit_pt, rest[0], obstacles, bounds_m)
             if not sub.ok:
                 continue
-            rest = _as_points(sub.waypoints_m)[1:]
+            rest = [*_as_points(sub.waypoints_m)[1:], *rest[1:]]
         cand = [*head, *rest]
         if verify_route(exact, np.array(cand), bounds_m):
             side = "left" if left else "right"

@@ -317,3 +317,14 @@ def test_track_clearance_is_zero_inside() -> None:
                              [Ellipse(0, 0, 1, 1)]) == 0.0
     assert track_clearance_m(np.array([[-5.0, 3.0], [5.0, 3.0]]),
                              [Ellipse(0, 0, 1, 1)]) == pytest.approx(2.0, abs=1e-6)
+
+
+def test_blocked_exit_leg_is_replanned_and_keeps_the_rest_of_the_route() -> None:
+    # Found by Hypothesis: the straight leg from the arc's exit to the next waypoint is
+    # blocked, so that leg is replanned; the waypoints after it must survive.
+    block = Ellipse(-1.0, 12.0, 1.5, 1.5)
+    route, note = departure_turn([(0.0, 0.0), (-1.0, 20.0), (-1.0, 40.0)], 0.0, [block],
+                                 turn_radius_m=2.0)
+    assert note.startswith("turn arc")
+    assert route[-2:].tolist() == [[-1.0, 20.0], [-1.0, 40.0]]
+    assert dense_check(route, [block]) >= 1.0
