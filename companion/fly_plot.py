@@ -93,7 +93,7 @@ def plot_flight(world: World, report: FlightReport, path: Path | str, *,
     n_rep = len(ok)
     status = "goal reached" if report.reached_goal else "goal NOT reached"
     ax.set_title(title or f"{world.name}: {report.flavour}, {report.strategy}, {status}, "
-                 f"{n_rep} replans, {report.flown_m / 1000:.1f} km flown")
+                 f"{n_rep} replan{'' if n_rep == 1 else 's'}, {report.flown_m / 1000:.1f} km flown")
     ax.legend(loc="best", fontsize=8)
     ax.grid(True, lw=0.3)
     fig.tight_layout()
