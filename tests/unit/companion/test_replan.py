@@ -1,0 +1,200 @@
+"""The pure parts of in-flight replanning: the simulated sensor, RouteKeeper decisions, the
+route-to-mission-item mapping and the vehicle clock."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from companion.fly_cmd import report_json
+from companion.replan import (
+    Decision,
+    FlightReport,
+    ReplanFailure,
+    RouteKeeper,
+    Strategy,
+    TrackPoint,
+    _Clock,
+    _Mission,
+)
+from companion.sensor import SimulatedSensor
+from mission.geometry import EllipseArray
+from mission.vehicle import DEFAULT_VEHICLE, VehicleProfile
+from mission.world import World, world_from_mapping
+
+SHORT = VehicleProfile(sensor_range_m=1500.0, leg_limit_m=500.0)
+
+
+def _world(known: list[dict[str, object]], unknown: list[dict[str, object]]) -> World:
+    return world_from_mapping({"bounds": [0, 0, 10000, 6000], "r_safe": 50, "start": [500, 3000],
+                               "goal": [9500, 3000], "obstacles": known,
+                               "unknown_obstacles": unknown})
+
+
+POPUP = {"center": [5000, 3000], "a": 400, "b": 300}
+
+
+# -- sensor --------------------------------------------------------------------------------
+def test_sensor_reports_each_obstacle_once_by_the_real_outline() -> None:
+    w = _world([], [POPUP, {"center": [9000, 500], "a": 100, "b": 100}])
+    s = SimulatedSensor(w, 1000.0)
+    assert s.sense((3500.0, 3000.0)) == ()  # 1100 m from the real outline
+    got = s.sense((3650.0, 3000.0))  # 950 m
+    assert [o.label for o in got] == ["unknown_obstacles[0]"]
+    assert got[0].inflated.a_m == pytest.approx(450.0) and got[0].real.a_m == 400.0
+    assert s.sense((3700.0, 3000.0)) == ()
+    assert s.sensed_labels == ("unknown_obstacles[0]",)
+    assert s.unsensed_labels == ("unknown_obstacles[1]",)
+    assert s.range_m == 1000.0
+
+
+def test_sensor_rejects_a_negative_range() -> None:
+    with pytest.raises(ValueError, match=r"range_m must be >= 0, got -1\.0"):
+        SimulatedSensor(_world([], []), -1.0)
+
+
+# -- route keeper: pop-up ----------------------------------------------------------------------
+def _keeper(world: World, vehicle: VehicleProfile = SHORT,
+            strategy: Strategy = Strategy.AUTO) -> RouteKeeper:
+    k = RouteKeeper(world, vehicle, strategy=strategy, start_m=world.start_m)
+    first = k.initial_route()
+    assert isinstance(first, Decision)
+    k.accept(first)
+    return k
+
+
+def test_strategy_auto_follows_the_world() -> None:
+    assert Strategy.AUTO.resolve(_world([POPUP], [])) is Strategy.POPUP
+    assert Strategy.AUTO.resolve(_world([], [POPUP])) is Strategy.UNKNOWN
+    assert Strategy.POPUP.resolve(_world([], [POPUP])) is Strategy.POPUP
+
+
+def test_popup_conflict_replans_from_the_vehicle_with_a_lead_point() -> None:
+    w = _world([{"center": [2500, 5000], "a": 300, "b": 300}], [POPUP])
+    k = _keeper(w)
+    assert k.route == [(500.0, 3000.0), (9500.0, 3000.0)]
+    assert k.decide((3000.0, 3000.0), 0.0, 1) is None  # nothing new
+    sensor = SimulatedSensor(w, SHORT.sensor_range_m)
+    assert k.learn(sensor.sense((3200.0, 3000.0))) == ["unknown_obstacles[0]"]
+    d = k.decide((3200.0, 3000.0), 0.0, 1, lead_m=400.0)
+    assert isinstance(d, Decision)
+    assert d.reason == "conflict" and d.trigger == ("unknown_obstacles[0]",)
+    assert d.lead and d.route_m[:2] == ((3200.0, 3000.0), (3600.0, 3000.0))
+    assert d.route_m[-1] == w.goal_m
+    assert EllipseArray(list(k.known)).polyline_min_value(np.array(d.route_m)) >= 1.0
+    k.accept(d)
+    assert k.decide((3300.0, 3000.0), 0.0, 1) is None
+
+
+def test_vehicle_deviation_alone_never_triggers_a_replan() -> None:
+    # The vehicle drifted into a known obstacle's margin: that is the autopilot's to fix.
+    w = _world([{"center": [5000, 3300], "a": 300, "b": 250}], [])
+    k = _keeper(w)
+    assert k.decide((4900.0, 3020.0), 0.0, 2) is None
+
+
+def test_a_popup_off_the_route_triggers_nothing() -> None:
+    w = _world([], [{"center": [5000, 5000], "a": 300, "b": 300}])
+    k = _keeper(w, strategy=Strategy.POPUP)
+    k.learn(SimulatedSensor(w, 5000.0).sense((3000.0, 3000.0)))
+    assert k.decide((3000.0, 3000.0), 0.0, 1) is None
+
+
+def test_replan_origin_falls_back_to_the_leg_when_inside_a_margin() -> None:
+    w = _world([{"center": [3000, 3400], "a": 300, "b": 300}], [POPUP])
+    k = _keeper(w, strategy=Strategy.POPUP)
+    assert k.route == [(500.0, 3000.0), (9500.0, 3000.0)]
+    k.learn(SimulatedSensor(w, 5000.0).sense((1000.0, 3000.0)))
+    # The vehicle drifted 60 m off its leg, into the known obstacle's 50 m margin.
+    pos = (3000.0, 3060.0)
+    assert EllipseArray(list(k.known)).containing(*pos).any()
+    d = k.decide(pos, 0.0, 1)
+    assert isinstance(d, Decision)
+    assert d.route_m[0] == (3000.0, 3000.0)  # its projection on the planned leg
+
+
+def test_unreachable_goal_is_a_failure_not_a_route() -> None:
+    ring = [{"center": [9500, 3000], "a": 300, "b": 300}]
+    w = world_from_mapping({"bounds": [0, 0, 10000, 6000], "r_safe": 50, "start": [500, 3000],
+                            "goal": [9500, 3500], "unknown_obstacles": ring})
+    k = _keeper(w, strategy=Strategy.POPUP)
+    k.learn([o for o in SimulatedSensor(w, 1e5).sense((500.0, 3000.0))])
+    # Grow the obstacle over the goal: pretend the sensor saw a bigger one.
+    from companion.sensor import SensedObstacle
+    from mission.geometry import Ellipse
+    big = Ellipse(9500.0, 3500.0, 800.0, 800.0)
+    k.learn([SensedObstacle("big", big, big)])
+    f = k.decide((3000.0, 3100.0), 0.0, 1)
+    assert isinstance(f, ReplanFailure)
+    assert "goal" in f.message
+
+
+# -- route keeper: unknown world ---------------------------------------------------------------
+def test_unknown_world_keeps_two_legs_ahead_and_extends() -> None:
+    w = _world([], [POPUP])
+    k = _keeper(w)
+    assert k.strategy is Strategy.UNKNOWN
+    assert [round(p[0]) for p in k.route] == [500, 1000, 1500]
+    assert k.decide((600.0, 3000.0), 0.0, 1) is not None  # flying to the last-but-one
+    d = k.decide((600.0, 3000.0), 0.0, 1)
+    assert isinstance(d, Decision) and d.reason == "extend"
+    assert [round(p[0]) for p in d.route_m] == [600, 1000, 1500, 2000]
+    k.accept(d)
+    assert k.decide((700.0, 3000.0), 0.0, 1) is None
+    assert not k.at_goal_route
+
+
+def test_unknown_world_carries_on_from_the_end_of_a_partial_mission() -> None:
+    k = _keeper(_world([], [POPUP]))
+    d = k.decide((1500.0, 3100.0), 0.0, 3)  # loitering at the last planned point
+    assert isinstance(d, Decision) and d.reason == "extend"
+    assert d.route_m[0] == (1500.0, 3100.0) and round(d.route_m[1][0]) == 2000
+
+
+def test_unknown_world_conflict_reanchors_at_the_vehicle() -> None:
+    w = _world([], [{"center": [1300, 3000], "a": 200, "b": 200}])
+    k = _keeper(w)
+    k.learn(SimulatedSensor(w, 2000.0).sense((600.0, 3000.0)))
+    d = k.decide((700.0, 3000.0), 0.0, 1, lead_m=100.0)
+    assert isinstance(d, Decision) and d.reason == "conflict"
+    assert d.route_m[:2] == ((700.0, 3000.0), (800.0, 3000.0))
+    legs = np.hypot(*np.diff(np.array(d.route_m[1:]), axis=0).T)
+    assert legs.max() <= SHORT.leg_limit_m + 1e-6
+    assert EllipseArray(list(k.known)).polyline_min_value(np.array(d.route_m)) >= 1.0
+
+
+# -- mission mapping, clock, report --------------------------------------------------------------
+@pytest.mark.parametrize(("takeoff", "home", "seq", "index"), [
+    (True, 0, 0, 1), (True, 0, 1, 1), (True, 0, 2, 2), (True, 0, 4, 4),
+    (True, 1, 1, 1), (True, 1, 3, 2), (False, 0, 0, 1), (False, 1, 1, 1), (False, 1, 3, 3),
+    (False, 0, 3, 4)])
+def test_target_index_maps_vehicle_seq_to_route(takeoff: bool, home: int, seq: int,
+                                                index: int) -> None:
+    route = [(0.0, 0.0), (1.0, 0.0), (2.0, 0.0), (3.0, 0.0)]
+    mission = _Mission(route, takeoff, home, ())
+    assert mission.target_index(seq) == index
+    if 1 <= index < len(route):
+        assert mission.target_index(mission.vehicle_seq(index)) == index
+
+
+def test_clock_measures_the_speedup() -> None:
+    c = _Clock()
+    for i in range(30):
+        c.add(boot_s=40.0 * 0.1 * i, now_s=0.1 * i)
+    assert c.scale == pytest.approx(40.0)
+
+
+def test_report_json_has_the_track_and_replans() -> None:
+    w = _world([], [])
+    rep = FlightReport("px4", "popup", reached_goal=True, track=[
+        TrackPoint(0.0, 10.0, 500.0, 3000.0, 0.0, 0), TrackPoint(1.0, 30.0, 900.0, 3000.0, 50, 1)])
+    data = report_json(w, rep)
+    assert data["reached_goal"] and data["flown_m"] == 400.0
+    assert data["track"][1] == [1.0, 30.0, 900.0, 3000.0, 50.0, 1]
+    assert data["track_columns"][2:4] == ["x_m", "y_m"]
+
+
+def test_default_vehicle_meets_the_lookahead_condition() -> None:
+    # R >= 2 l makes the two-leg lookahead safe (mission.detg_tg notes).
+    assert DEFAULT_VEHICLE.sensor_range_m >= 2 * DEFAULT_VEHICLE.leg_limit_m
+    assert SHORT.sensor_range_m >= 2 * SHORT.leg_limit_m
