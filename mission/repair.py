@@ -227,8 +227,12 @@ class _Local:
 
     A fillet of radius ``rho`` is the image of the unit fillet under the homothety of centre
     ``P`` and ratio ``rho``, so the unit turn is sampled once (points and curvature) and each
-    test only scales it. A sample passes when its distance to every nearby obstacle is at
-    least the sagitta ``h^2 |kappa| / 8`` of an emitted chord there (at most ``h phi / 4``).
+    test only scales it. The region between the corner and the curve grows monotonically
+    with ``rho``; the test fails as soon as that region meets an obstacle (the curve touches
+    it, or the obstacle's centre lies in the region), so it is monotone and bisection finds
+    the first radius that would touch. A sample passes when its distance to every nearby
+    obstacle is at least the sagitta ``h^2 |kappa| / 8`` of an emitted chord there (at most
+    ``h phi / 4``).
     """
 
     def __init__(self, obstacles: EllipseArray, c: _Corner, reach_m: float,
@@ -256,6 +260,11 @@ class _Local:
         if len(self.near) == 0:
             return True
         pts = self.p + rho * self.unit_pts
+        # The region cut off the corner grows with rho; an obstacle swallowed whole by it
+        # (the curve passing on its far side) counts as hit, which keeps the test monotone.
+        if _inside_polygon(np.column_stack((self.near.cx, self.near.cy)),
+                           np.vstack((self.p[None, :], pts))).any():
+            return False
         margin = np.minimum(self.h2 * self.unit_kappa / rho, self.chord_cap)  # (m,)
         vals = self.near.values(pts)  # (m, K)
         if (vals < 1.0).any():
@@ -267,6 +276,17 @@ class _Local:
             return True
         dist = ellipse_distance(pts[i], self.near, k)
         return bool((dist >= margin[i]).all())
+
+
+def _inside_polygon(points: FloatArray, ring: FloatArray) -> np.ndarray:
+    """Even-odd test of ``points`` (k, 2) against the closed polygon ``ring`` (m, 2)."""
+    x, y = points[:, 0:1], points[:, 1:2]
+    x0, y0 = ring[:, 0], ring[:, 1]
+    x1, y1 = np.roll(x0, -1), np.roll(y0, -1)
+    crosses = (y0 > y) != (y1 > y)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        xi = x0 + (y - y0) * (x1 - x0) / (y1 - y0)
+    return np.asarray(((crosses & (x < xi)).sum(axis=1) % 2) == 1)
 
 
 def _max_clear_radius(local: _Local, cap: float) -> float:

@@ -340,6 +340,8 @@ def _sample(curve: BSplineCurve, spacing_m: float) -> SmoothedPath:
     tau[0], tau[-1] = 0.0, float(curve.n_segments)
     seg, t = curve.split(tau)
     pts = curve.point(seg, t)
+    # C(0) = S and C(n+1) = E exactly (clamping); write them so rounding cannot shift them.
+    pts[0], pts[-1] = curve.control_m[0], curve.control_m[-1]
     kap = curve.curvature(seg, t)
     kmax, tau_k = curve.max_curvature()
     s_k, t_k = curve.split(np.array([tau_k]))
