@@ -1,0 +1,177 @@
+"""``python -m sitl_stub``: command line, logging, signals.
+
+Exit status: 0 after SIGINT/SIGTERM (track and report written), 2 for bad arguments or
+configuration (one line on stderr naming the file/field/value, no traceback).
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import signal
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+from types import FrameType
+
+from sitl_stub.endpoint import parse_url
+from sitl_stub.errors import ConfigError, LinkError
+from sitl_stub.flavour import Flavour
+from sitl_stub.profile import load_profile
+from sitl_stub.sim import SimConfig, Simulation
+from sitl_stub.world import load_world
+
+__all__ = ["build_parser", "main"]
+
+log = logging.getLogger(__name__)
+
+DEFAULT_URL = "udpout:127.0.0.1:14540"
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser (also documents every flag)."""
+    p = argparse.ArgumentParser(
+        prog="python -m sitl_stub",
+        description="Simulated MAVLink 2 autopilot (PX4 or ArduPilot flavour) in a world file.",
+    )
+    p.add_argument("--world", required=True, type=Path, help="world YAML file")
+    p.add_argument(
+        "--vehicle",
+        type=Path,
+        default=None,
+        help="vehicle profile YAML (default: the 20 m/s, R_min 200 m fixed wing)",
+    )
+    p.add_argument(
+        "--connect",
+        action="append",
+        default=None,
+        metavar="URL",
+        help=f"link, repeatable: udpout:H:P, udpin:H:P, tcpin:H:P, tcp:H:P (default {DEFAULT_URL})",
+    )
+    p.add_argument(
+        "--speedup", type=float, default=1.0, help="simulated seconds per wall second (default 1)"
+    )
+    p.add_argument(
+        "--sysid", type=int, default=1, help="MAVLink system id (default 1; component id is 1)"
+    )
+    p.add_argument(
+        "--flavour",
+        "--flavor",
+        choices=[f.value for f in Flavour],
+        default=Flavour.PX4.value,
+        help="autopilot behaviour to imitate (default px4)",
+    )
+    p.add_argument("--track", type=Path, default=None, help="write the track CSV here on exit")
+    p.add_argument(
+        "--report",
+        type=Path,
+        default=None,
+        help="write the report JSON here (periodically and on exit)",
+    )
+    p.add_argument(
+        "--report-period-s",
+        type=float,
+        default=1.0,
+        help="wall seconds between report snapshots (0: only on exit / SIGUSR1; default 1)",
+    )
+    p.add_argument(
+        "--warmup-s",
+        type=float,
+        default=None,
+        help="simulated seconds without position / arming (default: px4 2, ardupilot 20)",
+    )
+    p.add_argument(
+        "--boot-s",
+        type=float,
+        default=None,
+        help="simulated seconds of boot, mode changes reverted on ardupilot (default: px4 0, "
+        "ardupilot 3; never longer than the warm-up)",
+    )
+    p.add_argument("--dt-s", type=float, default=0.05, help="simulation time step (default 0.05 s)")
+    p.add_argument(
+        "--max-protocol-speedup",
+        type=float,
+        default=10.0,
+        help="mission-protocol timers run at most this much faster than wall time (default 10)",
+    )
+    p.add_argument(
+        "--log-level",
+        default="INFO",
+        choices=["DEBUG", "INFO", "WARNING", "ERROR"],
+        help="stderr log level (default INFO)",
+    )
+    return p
+
+
+def _config(args: argparse.Namespace) -> SimConfig:
+    if not args.speedup > 0:
+        raise ConfigError(f"--speedup: expected a number > 0, got {args.speedup}")
+    if not 0 < args.sysid < 255:
+        raise ConfigError(f"--sysid: expected 1..254 (255 is the GCS convention), got {args.sysid}")
+    if not 0.001 <= args.dt_s <= 1.0:
+        raise ConfigError(f"--dt-s: expected a step in [0.001, 1] s, got {args.dt_s}")
+    for name in ("warmup_s", "boot_s"):
+        value = getattr(args, name)
+        if value is not None and not value >= 0:
+            raise ConfigError(f"--{name.replace('_', '-')}: expected a number >= 0, got {value}")
+    if not args.max_protocol_speedup > 0:
+        raise ConfigError(
+            f"--max-protocol-speedup: expected a number > 0, got {args.max_protocol_speedup}"
+        )
+    if not args.report_period_s >= 0:
+        raise ConfigError(f"--report-period-s: expected a number >= 0, got {args.report_period_s}")
+    links = tuple(parse_url(u) for u in (args.connect or [DEFAULT_URL]))
+    return SimConfig(
+        world=load_world(args.world),
+        profile=load_profile(args.vehicle),
+        flavour=Flavour(args.flavour),
+        links=links,
+        sysid=args.sysid,
+        speedup=args.speedup,
+        dt_s=args.dt_s,
+        warmup_s=args.warmup_s,
+        boot_s=args.boot_s,
+        max_protocol_speedup=args.max_protocol_speedup,
+        track_path=args.track,
+        report_path=args.report,
+        report_period_s=args.report_period_s,
+    )
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point; returns the exit status."""
+    args = build_parser().parse_args(argv)
+    logging.basicConfig(
+        level=args.log_level,
+        stream=sys.stderr,
+        format="%(asctime)s sitl_stub %(levelname)s %(name)s: %(message)s",
+    )
+    try:
+        cfg = _config(args)
+        sim = Simulation(cfg)
+    except (ConfigError, LinkError) as exc:
+        print(f"sitl_stub: error: {exc}", file=sys.stderr)
+        return 2
+    stop = False
+    flush = False
+
+    def on_stop(signum: int, _frame: FrameType | None) -> None:
+        nonlocal stop
+        log.info("signal %d: stopping", signum)
+        stop = True
+
+    def on_flush(_signum: int, _frame: FrameType | None) -> None:
+        nonlocal flush
+        flush = True
+
+    def take_flush() -> bool:
+        nonlocal flush
+        wanted, flush = flush, False
+        return wanted
+
+    signal.signal(signal.SIGINT, on_stop)
+    signal.signal(signal.SIGTERM, on_stop)
+    signal.signal(signal.SIGUSR1, on_flush)
+    sim.run(lambda: stop, take_flush)
+    log.info("stopped at t=%.1f s; outputs written", sim.t_s)
+    return 0
