@@ -1,8 +1,8 @@
 """Dynamic-suite planners for the benchmark (pop-up and unknown worlds, C27-C32).
 
 Each one flies a :class:`~mission.world.World` whose ``unknown_obstacles`` are revealed only
-when sensed (range R; an obstacle is sensed when the vehicle lies in its inflated ellipse
-grown by R, which contains every point within R of it) and returns a
+when sensed (range R, the rule of :mod:`mission.sensing`: the real outline within R; VFH
+instead casts rays of length R against the inflated ellipses) and returns a
 :class:`~mission.result.PlanResult` holding the flown polyline, verified against every
 obstacle (known and unknown) like every benchmark route.
 
@@ -79,7 +79,8 @@ def run_rrtrw(world: World, params: DynamicParams | None = None, *,
     """RRT in rolling windows of radius R, legs of at most l."""
     prm = params or DynamicParams()
     known, unknown = _split_world(world)
-    rp = rrtrw.RRTRWParams(sensor_range_m=prm.sensor_range_m, leg_m=prm.leg_m, seed=seed)
+    rp = rrtrw.RRTRWParams(sensor_range_m=prm.sensor_range_m, r_safe_m=world.r_safe_m,
+                           leg_m=prm.leg_m, seed=seed)
     return rrtrw.plan(world.start_m, world.goal_m, known, unknown, bounds_m=world.bounds_m,
                       params=rp)
 
@@ -92,7 +93,7 @@ def run_setg_replan(world: World, params: DynamicParams | None = None) -> PlanRe
     known, unknown = _split_world(world)
     every = known + unknown
     exact = EllipseArray(every)
-    sense = rrtrw.sensing_array(every, prm.sensor_range_m)
+    real = rrtrw.sensing_array(every, world.r_safe_m)
     mem = np.zeros(len(every), dtype=bool)
     mem[: len(known)] = True
     p: Point = (float(world.start_m[0]), float(world.start_m[1]))
@@ -101,7 +102,7 @@ def run_setg_replan(world: World, params: DynamicParams | None = None) -> PlanRe
     track: list[FloatArray] = [np.array([p])]
     replans = 0
     for _ in range(prm.max_legs):
-        new = (sense.containing(*p) & ~mem) if len(every) else np.zeros(0, dtype=bool)
+        new = rrtrw.sensed(real, p, prm.sensor_range_m) & ~mem
         mem |= new
         conflict = rest is not None and bool(new.any()) and \
             exact.subset(np.flatnonzero(new)).polyline_min_value(rest) < 1.0

@@ -1,10 +1,11 @@
 """A* on a uniform 8-connected grid (the paper's A* baseline, 1 km x 1 km cells).
 
-Grid nodes sit at ``bounds_min + (i, j) * cell_m``. A node is blocked when it lies inside
-an obstacle grown by ``cell_m * sqrt(2) / 2`` (times :data:`BLOCK_MARGIN`): every point of
-an edge between two neighbouring nodes is within that distance of one of its ends, and an
-ellipse grown by ``r`` in both semi-axes contains every point within ``r`` of the
-original, so an edge between two free nodes never enters an obstacle. Start and goal are
+Grid nodes sit at ``bounds_min + (i, j) * cell_m``. A node is blocked when it lies within
+``cell_m * sqrt(2) / 2`` (times :data:`BLOCK_MARGIN`) of an inflated obstacle (exact
+point-ellipse distance): every point of an edge between two neighbouring nodes is within
+that distance of one of its ends, so an edge between two free nodes never enters an
+obstacle. (Growing the semi-axes by that distance would not do: for an elongated ellipse
+the grown ellipse does not contain every point within the distance.) Start and goal are
 joined to the free nodes within ``connect_cells`` cells whose straight segment to them is
 collision-free (exact test). The search uses the octile-distance heuristic (admissible
 and consistent on this grid). The route is the node sequence as found, with collinear
@@ -24,6 +25,7 @@ from numpy.typing import NDArray
 from mission.baselines._common import Bounds, drop_collinear, finish, no_path
 from mission.geometry import Ellipse, EllipseArray, Point
 from mission.result import PlanResult
+from mission.sensing import distance_to_ellipses
 
 __all__ = ["BLOCK_MARGIN", "AStarParams", "blocked_mask", "plan"]
 
@@ -42,21 +44,35 @@ class AStarParams:
 
 def blocked_mask(obstacles: Sequence[Ellipse], x_m: NDArray[np.float64],
                  y_m: NDArray[np.float64], grow_m: float) -> NDArray[np.bool_]:
-    """Mask, shape (len(y_m), len(x_m)), of grid nodes inside an obstacle grown by grow_m."""
+    """Mask, shape (len(y_m), len(x_m)), of grid nodes within ``grow_m`` of an obstacle.
+
+    Exact: with ``sE = E + (s - 1) E`` and ``disc((s - 1) b) <= (s - 1) E <= disc((s - 1) a)``,
+    the ellipse scaled by ``1 + grow_m / a`` holds only points within ``grow_m`` (blocked)
+    and the one scaled by ``1 + grow_m / b`` holds all of them; nodes in the ring between
+    the two get their exact distance (:func:`mission.sensing.distance_to_ellipses`). For
+    circles the ring is empty.
+    """
     mask = np.zeros((len(y_m), len(x_m)), dtype=bool)
     for e in obstacles:
-        g = e.inflated(grow_m)
-        r = g.bounding_radius_m()
-        i0, i1 = np.searchsorted(x_m, [g.cx_m - r, g.cx_m + r])
-        j0, j1 = np.searchsorted(y_m, [g.cy_m - r, g.cy_m + r])
+        scale = 1.0 + grow_m / min(e.a_m, e.b_m)
+        r = max(e.a_m, e.b_m) * scale
+        i0, i1 = np.searchsorted(x_m, [e.cx_m - r, e.cx_m + r])
+        j0, j1 = np.searchsorted(y_m, [e.cy_m - r, e.cy_m + r])
         if i0 >= i1 or j0 >= j1:
             continue
         xx, yy = np.meshgrid(x_m[i0:i1], y_m[j0:j1])
-        c, s = math.cos(g.theta_rad), math.sin(g.theta_rad)
-        dx, dy = xx - g.cx_m, yy - g.cy_m
-        u = (dx * c + dy * s) / g.a_m
-        v = (dy * c - dx * s) / g.b_m
-        mask[j0:j1, i0:i1] |= u * u + v * v < 1.0
+        c, s = math.cos(e.theta_rad), math.sin(e.theta_rad)
+        dx, dy = xx - e.cx_m, yy - e.cy_m
+        u = (dx * c + dy * s) / e.a_m
+        v = (dy * c - dx * s) / e.b_m
+        val = u * u + v * v
+        inner = 1.0 + grow_m / max(e.a_m, e.b_m)
+        block = val < inner * inner
+        ring = (val < scale * scale) & ~block
+        if ring.any():
+            pts = np.column_stack((xx[ring], yy[ring]))
+            block[ring] = distance_to_ellipses([e], pts)[:, 0] < grow_m
+        mask[j0:j1, i0:i1] |= block
     return mask
 
 

@@ -1,17 +1,17 @@
 """RRT in rolling windows (RRTRW): RRT re-grown in a sensor-sized window as the UAV flies.
 
-For unknown worlds. At each window the UAV senses every obstacle within
-``sensor_range_m`` (R) of its position (an obstacle is sensed when the position lies in
-its inflated ellipse grown by R, which contains every point within R of it) and keeps it
-in memory. The window's sub-goal is the goal when it lies within R, otherwise the point
+For unknown worlds. At each window the UAV senses every obstacle whose real outline is
+within ``sensor_range_m`` (R) of its position (the rule of :mod:`mission.sensing`, which
+DETG-TG uses too; ``r_safe_m`` deflates the inflated ellipses to their real outline) and
+keeps it in memory. The window's sub-goal is the goal when it lies within R, otherwise the point
 at ``0.9 R`` toward the goal, turned by the smallest multiple of 10 deg that puts it
 outside every known obstacle and inside the bounds. An RRT (:func:`mission.baselines.rrt.grow_tree`,
 ``samples_per_window`` samples in the window disc, ``step_m``, ``goal_bias``) is grown to the
 sub-goal over the known obstacles; the branch to the sub-goal (or to the node closest to
-it) is flown for at most ``leg_m``, then the UAV senses again. Since ``leg_m`` < R, anything
-a leg could hit has been sensed before it is flown. It fails after ``max_windows`` windows
-or ``max_stalls`` windows in a row without progress. The flown polyline is the route,
-verified against all obstacles (known and unknown).
+it) is flown for at most ``leg_m``, then the UAV senses again. Since ``leg_m`` +
+``r_safe_m`` < R, anything a leg could hit has been sensed before it is flown. It fails
+after ``max_windows`` windows or ``max_stalls`` windows in a row without progress. The
+flown polyline is the route, verified against all obstacles (known and unknown).
 """
 
 from __future__ import annotations
@@ -22,20 +22,24 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import NDArray
 
 from mission.baselines._common import Bounds, drop_collinear, finish, no_path
 from mission.baselines.rrt import branch, grow_tree
 from mission.geometry import Ellipse, EllipseArray, FloatArray, Point
 from mission.result import PlanResult
+from mission.sensing import distance_to_ellipses
 
-__all__ = ["RRTRWParams", "plan", "sensing_array", "truncate"]
+__all__ = ["RRTRWParams", "plan", "sensed", "sensing_array", "truncate"]
 
 
 @dataclass(frozen=True, slots=True)
 class RRTRWParams:
-    """RRTRW parameters (metres): sensing range, leg flown per window, RRT settings."""
+    """RRTRW parameters (metres): sensing range, the obstacles' r_safe (sensing measures to
+    the real outline), leg flown per window, RRT settings."""
 
     sensor_range_m: float = 10_000.0
+    r_safe_m: float = 0.0
     leg_m: float = 3000.0
     step_m: float = 1000.0
     goal_bias: float = 0.1
@@ -45,9 +49,20 @@ class RRTRWParams:
     seed: int = 0
 
 
-def sensing_array(obstacles: Sequence[Ellipse], range_m: float) -> EllipseArray:
-    """Obstacles grown by the sensor range: position inside ellipse k means k is sensed."""
-    return EllipseArray([e.inflated(range_m) for e in obstacles])
+def sensing_array(obstacles: Sequence[Ellipse], r_safe_m: float = 0.0) -> EllipseArray:
+    """The real outlines of inflated ``obstacles`` (deflated by ``r_safe_m``), for sensing."""
+    return EllipseArray([Ellipse(e.cx_m, e.cy_m, max(e.a_m - r_safe_m, 1e-9),
+                                 max(e.b_m - r_safe_m, 1e-9), e.theta_rad) for e in obstacles])
+
+
+def sensed(real: EllipseArray, p: Point, range_m: float) -> NDArray[np.bool_]:
+    """Mask of the obstacles whose real outline is within ``range_m`` of ``p``.
+
+    The sensing rule of :mod:`mission.sensing` (the one DETG-TG runs on), exact distance.
+    """
+    if not len(real):
+        return np.zeros(0, dtype=bool)
+    return np.asarray(distance_to_ellipses(real, p) <= range_m)
 
 
 def truncate(route: FloatArray, length_m: float) -> FloatArray:
@@ -95,7 +110,7 @@ def plan(start_m: Point, goal_m: Point, known: Sequence[Ellipse],
     rng = np.random.default_rng(prm.seed)
     everything = list(known) + list(unknown)
     exact = EllipseArray(everything)
-    sense = sensing_array(everything, prm.sensor_range_m)
+    real = sensing_array(everything, prm.r_safe_m)
     mem = np.zeros(len(everything), dtype=bool)
     mem[: len(known)] = True
     p = (float(start_m[0]), float(start_m[1]))
@@ -107,7 +122,7 @@ def plan(start_m: Point, goal_m: Point, known: Sequence[Ellipse],
     b_hi = np.array(bounds_m[2:], dtype=float)
     for w in range(prm.max_windows):
         if len(everything):
-            mem |= sense.containing(*p)
+            mem |= sensed(real, p, prm.sensor_range_m)
         seen = exact.subset(np.flatnonzero(mem))
         sub = _subgoal(seen, p, goal, r, bounds_m)
         lo = np.maximum(b_lo, np.array(p) - r)

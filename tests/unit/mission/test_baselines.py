@@ -125,3 +125,15 @@ def test_ompl_bitstar_verified():
         _check(r)
     else:
         assert "no exact solution" in r.message or "verification" in r.message
+
+
+def test_astar_blocking_is_the_exact_distance_for_elongated_ellipses():
+    from mission.sensing import distance_to_ellipses
+
+    thin = [Ellipse(5000.0, 5000.0, 4000.0, 200.0, 0.4)]
+    x = np.arange(0.0, 10_000.0 + 1e-9, 100.0)
+    y = np.arange(0.0, 10_000.0 + 1e-9, 100.0)
+    mask = astar.blocked_mask(thin, x, y, 700.0)
+    xx, yy = np.meshgrid(x, y)
+    d = distance_to_ellipses(thin, np.column_stack((xx.ravel(), yy.ravel())))[:, 0]
+    np.testing.assert_array_equal(mask.ravel(), d < 700.0)
