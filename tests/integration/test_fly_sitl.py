@@ -60,16 +60,22 @@ async def processes() -> AsyncIterator[Starter]:
                 await proc.wait()
 
 
+async def start_stub(start: Starter, world: Path, port: int, report: Path, flavour: str, *,
+                     speedup: str = SPEEDUP) -> asyncio.subprocess.Process:
+    """``python -m sitl_stub`` sending to the companion's port; final report on SIGTERM."""
+    return await start("-m", "sitl_stub", "--world", str(world), "--vehicle", str(VEHICLE),
+                       "--connect", f"udpout:127.0.0.1:{port}", "--flavour", flavour,
+                       "--speedup", speedup, "--report", str(report), "--report-period-s",
+                       "0", "--log-level", "WARNING")
+
+
 async def _fly(start: Starter, tmp: Path, world: str, flavour: str) -> tuple[
         dict[str, Any], dict[str, Any], str]:
     port = free_udp_port()
     world_path = WORLDS / f"{world}.yaml"
     report = tmp / f"stub-{world}-{flavour}.json"
     track = tmp / f"fly-{world}-{flavour}.json"
-    stub = await start("-m", "sitl_stub", "--world", str(world_path), "--vehicle",
-                       str(VEHICLE), "--connect", f"udpout:127.0.0.1:{port}", "--flavour",
-                       flavour, "--speedup", SPEEDUP, "--report", str(report),
-                       "--report-period-s", "0", "--log-level", "WARNING")
+    stub = await start_stub(start, world_path, port, report, flavour)
     fly = await start("-m", "companion", "fly", str(world_path), "--connect",
                       f"udpin:127.0.0.1:{port}", "--vehicle", str(VEHICLE), "--track",
                       str(track), "--tlog", str(tmp / f"fly-{world}-{flavour}.tlog"),
@@ -160,3 +166,62 @@ async def test_narrow_channel_between_two_popups(processes: Starter, tmp_path: P
             crossings.append(a[3] + t * (b[3] - a[3]))
     assert crossings, "the track never passed the pop-ups"
     assert all(2800.0 < y < 3100.0 for y in crossings), crossings
+
+
+async def _read_until(stream: asyncio.StreamReader, needle: str, timeout_s: float) -> str:
+    seen = ""
+    async with asyncio.timeout(timeout_s):
+        while needle not in seen:
+            line = await stream.readline()
+            if not line:
+                break
+            seen += line.decode()
+    return seen
+
+
+async def test_link_loss_then_back_keeps_flying_the_accepted_mission(
+        processes: Starter, tmp_path: Path) -> None:
+    """The stub freezes for 2 s (SIGSTOP): the companion says the link is lost, uploads
+    nothing, and carries on when positions come back; the vehicle still gets there."""
+    port = free_udp_port()
+    world = WORLDS / "default_popup.yaml"
+    report = tmp_path / "stub.json"
+    stub = await start_stub(processes, world, port, report, "px4", speedup="20")
+    fly = await processes("-m", "companion", "fly", str(world), "--connect",
+                          f"udpin:127.0.0.1:{port}", "--vehicle", str(VEHICLE), "--link-loss",
+                          "1", "--give-up", "20", "--timeout", "60", "--tlog",
+                          str(tmp_path / "fly.tlog"), stdout=asyncio.subprocess.PIPE)
+    assert fly.stdout is not None
+    seen = await _read_until(fly.stdout, "armed, mission started", 30.0)
+    stub.send_signal(signal.SIGSTOP)
+    await asyncio.sleep(2.0)
+    stub.send_signal(signal.SIGCONT)
+    out, err = await asyncio.wait_for(fly.communicate(), 70.0)
+    text = seen + out.decode() + err.decode()
+    assert "link lost: no position for 1 s" in text
+    assert "link back after" in text
+    assert fly.returncode == 0, text
+    stub.send_signal(signal.SIGTERM)
+    await asyncio.wait_for(stub.wait(), 10.0)
+    data = json.loads(report.read_text())
+    assert data["goal"]["reached"] and not data["clearance"]["entered_obstacle"]
+
+
+async def test_link_gone_gives_up_with_a_clear_error(processes: Starter, tmp_path: Path) -> None:
+    port = free_udp_port()
+    world = WORLDS / "default_popup.yaml"
+    stub = await start_stub(processes, world, port, tmp_path / "stub.json", "ardupilot",
+                            speedup="20")
+    fly = await processes("-m", "companion", "fly", str(world), "--connect",
+                          f"udpin:127.0.0.1:{port}", "--vehicle", str(VEHICLE), "--link-loss",
+                          "1", "--give-up", "2", "--tlog", str(tmp_path / "fly.tlog"),
+                          stdout=asyncio.subprocess.PIPE)
+    assert fly.stdout is not None
+    seen = await _read_until(fly.stdout, "armed, mission started", 30.0)
+    stub.kill()
+    await stub.wait()
+    out, err = await asyncio.wait_for(fly.communicate(), 20.0)
+    text = seen + out.decode() + err.decode()
+    assert fly.returncode == 2, text
+    assert "link lost" in text
+    assert "giving up (the vehicle keeps its mission and failsafe)" in text
