@@ -25,7 +25,7 @@ def read_yaml(path: Path | str) -> Any:
     try:
         return yaml.safe_load(text)
     except yaml.YAMLError as exc:
-        raise ConfigError(f"{p}: not valid YAML ({exc})") from exc
+        raise ConfigError(f"{p}: not valid YAML ({' '.join(str(exc).split())})") from exc
 
 
 def load_world(path: Path | str) -> World:

@@ -114,7 +114,7 @@ def _check_keys(field: str, data: Mapping[str, Any], allowed: set[str],
     unknown = sorted(set(data) - allowed)
     if unknown:
         raise InvalidWorldError(
-            field, f"unknown key {unknown[0]!r} (allowed: {', '.join(sorted(allowed))})"
+            field or "world", f"unknown key {unknown[0]!r} (allowed: {', '.join(sorted(allowed))})"
         )
     for key in required:
         if key not in data:
