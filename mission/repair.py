@@ -67,6 +67,8 @@ __all__ = ["MAX_STEP_RAD", "CornerRepair", "Flyable", "flyable_path"]
 #: Largest arc step of a fillet's tangent polygon (10 degrees).
 MAX_STEP_RAD = math.radians(10.0)
 _MIN_TURN_RAD = 1e-7
+_STRAIGHT_M = 1e-4
+_MIN_STEP_M = 1.0
 _MAX_TURN_RAD = math.radians(179.0)
 _MAX_MERGED_TURN_RAD = math.radians(170.0)
 _RADIUS_MARGIN = 1.25
@@ -207,6 +209,11 @@ def _corner(poly: list[FloatArray], i: int, min_radius_m: float) -> _Corner:
     d_out = poly[i + 1] - poly[i]
     u_in, u_out = _unit(d_in), _unit(d_out)
     phi = _turn(u_in, u_out)
+    leg_in, leg_out = float(np.hypot(*d_in)), float(np.hypot(*d_out))
+    if abs(phi) * max(leg_in, leg_out) < _STRAIGHT_M:
+        # So nearly straight that a window through P strays less than _STRAIGHT_M from the
+        # legs; a fillet this small would only be rounding noise.
+        phi = 0.0
     if abs(phi) <= _MIN_TURN_RAD:
         g = math.inf  # straight through
     elif abs(phi) >= _MAX_TURN_RAD:
@@ -217,8 +224,7 @@ def _corner(poly: list[FloatArray], i: int, min_radius_m: float) -> _Corner:
         rho_req = math.inf if min_radius_m > 0.0 else 0.0
     else:
         rho_req = min_radius_m / g if math.isfinite(g) else 0.0
-    return _Corner(poly[i], u_in, u_out, phi, float(np.hypot(*d_in)), float(np.hypot(*d_out)),
-                   g, rho_req)
+    return _Corner(poly[i], u_in, u_out, phi, leg_in, leg_out, g, rho_req)
 
 
 # -- local tests -------------------------------------------------------------------------
@@ -482,6 +488,9 @@ def _plan_corners(poly: list[FloatArray], obstacles: EllipseArray, min_radius_m:
         # Stay close to the route: the required radius plus a margin, when there is room;
         # with no turn limit, a quarter of the admissible fillet.
         want = _RADIUS_MARGIN * c.rho_req if c.rho_req > 0.0 else _MIN_SHARE * rho_hi
+        # Keep the fillet's control points at least _MIN_STEP_M apart where there is room:
+        # a turn of a micro-radian with millimetre spacing is rounding noise to the spline.
+        want = max(want, _MIN_STEP_M / (2.0 * math.tan(phi / _steps(phi) / 2.0)))
         rho = min(rho_hi, want)
         plans.append(_Plan(rho, rho_hi, rho_clear, cap))
     return corners, plans
