@@ -49,7 +49,11 @@ def _fly_unknown(obs: list[Ellipse], leg_m: float, range_m: float) -> UnknownWor
             break
         seen = [e for e, hit in zip(obs, sensed_mask(obs, pos, range_m), strict=True) if hit]
         s = p.next_waypoints(pos, seen)
-        assert s.ok, s.message
+        if not s.ok:
+            # Only when even the complete planner finds none among the known obstacles,
+            # so none exists in the whole world either.
+            assert "no collision-free path exists" in s.message, s.message
+            break
         legs = np.array([pos, *map(tuple, s.waypoints_m)])
         # Each step is verified against the obstacles known at that moment.
         assert EllipseArray(list(p.known)).polyline_min_value(legs) >= 1.0
