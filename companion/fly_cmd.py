@@ -67,6 +67,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "(default 3)")
     parser.add_argument("--give-up", type=float, default=60.0, metavar="S",
                         help="seconds of lost link before the command stops (default 60)")
+    parser.add_argument("--detour-limit", type=float, default=1.3, metavar="X",
+                        help="replace a replanned SETG-TG sub-path longer than X times the "
+                             "complete planner's optimum by the optimum (0: never; default 1.3)")
     parser.add_argument("--no-verify-replans", action="store_true",
                         help="skip the read-back of each replanned mission")
     parser.add_argument("--quiet", action="store_true", help="no progress line")
@@ -171,7 +174,8 @@ async def _fly(args: argparse.Namespace) -> int:
                          finish=Finish(args.finish) if args.finish else None,
                          ready_timeout_s=args.ready_timeout, link_loss_s=args.link_loss,
                          give_up_s=args.give_up, timeout_s=args.timeout,
-                         verify_replans=not args.no_verify_replans)
+                         verify_replans=not args.no_verify_replans,
+                         detour_limit=args.detour_limit if args.detour_limit > 0 else None)
     progress = None if args.quiet else _Progress(tty=sys.stdout.isatty())
     config = link_config(args, NAME)
     report: FlightReport | None = None

@@ -10,7 +10,8 @@ Two layers (STYLE §22, pure core and thin shell):
 
 **Strategies.** ``popup`` (the world has known obstacles, Fig. 4): the SETG-TG route over
 the known obstacles is flown; a newly sensed obstacle that conflicts with the rest of the
-route triggers :func:`mission.detg_tg.replan` of the conflicting sub-path. ``unknown``
+route triggers :func:`mission.detg_tg.replan` of the conflicting sub-path (with its detour
+guard: a sub-path over 1.3x the complete planner's optimum is replaced by the optimum). ``unknown``
 (nothing known, Fig. 5): :class:`mission.detg_tg.UnknownWorldPlanner` gives legs of at most
 ``l`` (the profile's ``leg_limit_m``); the mission always holds the next two legs (the
 lookahead argument of :mod:`mission.detg_tg`; ``R >= 2 l`` in the section V.C profile) and
@@ -163,8 +164,9 @@ class RouteKeeper:
     """
 
     def __init__(self, world: World, vehicle: VehicleProfile, *, strategy: Strategy,
-                 start_m: Point) -> None:
+                 start_m: Point, detour_limit: float | None = None) -> None:
         self.world = world
+        self.detour_limit = detour_limit
         self.vehicle = vehicle
         self.strategy = strategy.resolve(world)
         self.start_m = (float(start_m[0]), float(start_m[1]))
@@ -316,7 +318,8 @@ class RouteKeeper:
             else 0.0
         if self._planner is None:
             rp = replan(pos, ahead, self._known, bounds_m=self.world.bounds_m,
-                        heading_rad=heading_rad, turn_radius_m=turn_r, lead_m=lead_m)
+                        heading_rad=heading_rad, turn_radius_m=turn_r, lead_m=lead_m,
+                        detour_limit=self.detour_limit)
             ms = (time.perf_counter() - t0) * 1e3
             if not rp.ok:
                 return ReplanFailure("conflict", rp.message, trigger)
@@ -381,6 +384,7 @@ class FlyOptions:
     progress_period_s: float = 0.5
     verify_replans: bool = True
     initial_latency_s: float = 0.25
+    detour_limit: float | None = 1.3
 
 
 @dataclass(frozen=True, slots=True)
@@ -695,7 +699,7 @@ class Flight:
         start = self.frame.to_local(state.position.lat_deg, state.position.lon_deg)
         self.home = _home(link, self.frame, start)
         self.keeper = RouteKeeper(self.world, self.vehicle, strategy=opts.strategy,
-                                  start_m=start)
+                                  start_m=start, detour_limit=opts.detour_limit)
         self.report.strategy = self.keeper.strategy.value
         self.keeper.learn(self.sensor.sense(start))
         first = self.keeper.initial_route()

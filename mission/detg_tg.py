@@ -43,6 +43,11 @@ Decisions for what the paper leaves open:
   at ``T_k``, so it is sensed before the vehicle gets to ``T_k``.
 * **Every leg is verified** against the obstacles known when it is returned.
 
+**Detour guard (optional).** SETG-TG's rules can send a sub-path round the far side of a
+cluster (the paper's Fig. 8(e) remarks on tortuous paths). The in-flight loop passes
+``detour_limit`` (``companion fly --detour-limit``, default 1.3): such a sub-path is then
+replaced by the complete planner's, at the price of one complete-planner run per replan.
+
 **Heading (fixed-wing, minimum turn radius ``r``)** — :func:`replan` takes the vehicle's
 course ``heading_rad`` (radians from +x/east, counter-clockwise). When the leg the vehicle
 is flying is replaced (the conflict starts at the vehicle):
@@ -125,10 +130,19 @@ def _in_bounds(p: Point, bounds_m: Bounds | None) -> bool:
 
 
 def _plan_sub(o: Point, d: Point, obstacles: Sequence[Ellipse],
-              bounds_m: Bounds | None) -> PlanResult:
+              bounds_m: Bounds | None, detour_limit: float | None = None) -> PlanResult:
+    from mission import optimal
     from mission.planner import plan_route
 
-    return plan_route(o, d, obstacles, bounds_m=bounds_m)
+    sub = plan_route(o, d, obstacles, bounds_m=bounds_m)
+    if detour_limit is None or not sub.ok or sub.planner != "setg-tg":
+        return sub
+    best = optimal.plan(o, d, obstacles, bounds_m=bounds_m)
+    if best.ok and sub.length_m > detour_limit * best.length_m:
+        ratio = sub.length_m / best.length_m
+        return optimal.as_fallback(best, reason=f"SETG-TG sub-path {ratio:.2f}x the optimum",
+                                   iterations=sub.iterations)
+    return sub
 
 
 def first_conflict(exact: EllipseArray, path: Sequence[Point]) -> int:
@@ -277,12 +291,16 @@ def replan(
     heading_rad: float | None = None,
     turn_radius_m: float = 0.0,
     lead_m: float = 0.0,
+    detour_limit: float | None = None,
 ) -> Replan:
     """Replan only the conflicting sub-paths of the remaining route (pop-up case, Fig. 4).
 
     ``remaining_m`` (shape (n, 2)) are the waypoints still to fly, goal last; a first row
     equal to ``position_m`` is allowed. ``obstacles`` are every *inflated* obstacle known now.
-    See the module notes for ``heading_rad``, ``turn_radius_m`` and ``lead_m``.
+    See the module notes for ``heading_rad``, ``turn_radius_m`` and ``lead_m``. With
+    ``detour_limit`` (off by default: pure DETG-TG) a SETG-TG sub-path longer than
+    ``detour_limit`` times the complete planner's optimum for the same sub-path is replaced
+    by that optimum (``planner`` says so).
 
     >>> from mission.geometry import Ellipse
     >>> r = replan((0.0, 0.0), [(10.0, 0.0)], [Ellipse(5.0, 0.0, 2.0, 1.0)])
@@ -331,7 +349,7 @@ def replan(
                     and not exact.containing(*lead).any()):
                 prefix, prefix_orig, origin = [pos], [0], lead
                 note = f"lead point {lead_m:.0f} m ahead"
-        sub = _plan_sub(origin, path[j], obstacles, bounds_m)
+        sub = _plan_sub(origin, path[j], obstacles, bounds_m, detour_limit)
         if not sub.ok:
             return _no_replan(f"no path from ({origin[0]:g}, {origin[1]:g}) to "
                               f"({path[j][0]:g}, {path[j][1]:g}): {sub.message}")

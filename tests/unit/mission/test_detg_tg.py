@@ -328,3 +328,23 @@ def test_blocked_exit_leg_is_replanned_and_keeps_the_rest_of_the_route() -> None
     assert note.startswith("turn arc")
     assert route[-2:].tolist() == [[-1.0, 20.0], [-1.0, 40.0]]
     assert dense_check(route, [block]) >= 1.0
+
+
+def test_detour_guard_replaces_a_tortuous_sub_path(monkeypatch: pytest.MonkeyPatch) -> None:
+    popup = Ellipse(50.0, 0.0, 5.0, 5.0)
+    plain = replan((0.0, 0.0), [(100.0, 0.0)], [popup])
+    assert plain.planner == ("setg-tg",)
+    # Make SETG-TG's answer look like a long detour; the guard swaps in the optimum.
+    real = setg_tg.plan
+
+    def detour(*a: object, **k: object) -> PlanResult:
+        r = real(*a, **k)  # type: ignore[arg-type]
+        pts = np.array([r.waypoints_m[0], [0.0, 80.0], [100.0, 80.0], r.waypoints_m[-1]])
+        return PlanResult(PlanStatus.OK, "setg-tg", pts, 0.0, raw_waypoints_m=pts.copy())
+
+    monkeypatch.setattr(setg_tg, "plan", detour)
+    guarded = replan((0.0, 0.0), [(100.0, 0.0)], [popup], detour_limit=1.3)
+    assert guarded.planner[0].startswith("optimal (fallback: SETG-TG sub-path ")
+    assert guarded.length_m < 1.05 * plain.length_m
+    unguarded = replan((0.0, 0.0), [(100.0, 0.0)], [popup])
+    assert unguarded.planner == ("setg-tg",) and unguarded.length_m > 250.0
