@@ -23,8 +23,8 @@ collinear, so:
   cuts off the corner grows monotonically with ``rho``.
 
 For each corner: ``rho_req = R_min / g`` meets the turn radius; ``rho_clear`` (bisection) is
-the largest radius whose turn keeps a margin of ``h^2 kappa / 8 + 1 mm`` from every inflated
-obstacle (``h`` the sample spacing: the emitted polyline's chords then also satisfy eq. 2);
+the largest radius whose turn, and every chord of it at the sample spacing ``h``, stays out
+of every inflated obstacle (so the emitted polyline also satisfies eq. 2);
 ``rho_cap`` is this corner's share of its two legs (shared with the neighbouring corners in
 proportion to what each needs). The radius used is ``min(rho_hi, 1.25 rho_req)`` with
 ``rho_hi = min(rho_clear, rho_cap)`` (``rho_hi / 4`` without a turn limit): a 25% turn-radius
@@ -232,13 +232,18 @@ class _Local:
     """The obstacles near one corner and the clearance test of its fillet turn.
 
     A fillet of radius ``rho`` is the image of the unit fillet under the homothety of centre
-    ``P`` and ratio ``rho``, so the unit turn is sampled once (points and curvature) and each
-    test only scales it. The region between the corner and the curve grows monotonically
-    with ``rho``; the test fails as soon as that region meets an obstacle (the curve touches
-    it, or the obstacle's centre lies in the region), so it is monotone and bisection finds
-    the first radius that would touch. A sample passes when its distance to every nearby
-    obstacle is at least the sagitta ``h^2 |kappa| / 8`` of an emitted chord there (at most
-    ``h phi / 4``).
+    ``P`` and ratio ``rho``, so the unit turn is sampled once and each test only scales it.
+    The test checks, against the nearby obstacles:
+
+    * the region between the corner and the curve (it grows monotonically with ``rho``)
+      holds no obstacle's centre: an obstacle swallowed whole, the curve passing on its far
+      side, counts as hit, which keeps the test monotone for the bisection;
+    * the curve's samples (``_LOCAL_SAMPLES`` per segment, equally spaced in arc length)
+      satisfy eq. (2);
+    * every chord of arc length ``h`` (the emitted sample spacing) that starts or ends at
+      a sample enters no obstacle (exact segment test; the curve continues straight along
+      the legs beyond the turn), so the emitted polyline's chords are clear whatever their
+      phase, to within the sampling of the phase.
     """
 
     def __init__(self, obstacles: EllipseArray, c: _Corner, reach_m: float,
@@ -250,38 +255,38 @@ class _Local:
         near = np.nonzero(np.hypot(gx, gy) <= obstacles.radius * (1.0 + 1e-9))[0]
         self.near = obstacles.subset(near)
         self.p = c.p
+        self.u_in, self.u_out = c.u_in, c.u_out
         unit = _fillet_points(np.zeros(2), c.u_in, c.u_out, c.phi, 1.0)
-        curve = BSplineCurve.from_control(unit)
-        t = np.linspace(0.0, 1.0, _LOCAL_SAMPLES + 1)
-        seg = np.repeat(np.arange(curve.n_segments), len(t))
-        tt = np.tile(t, curve.n_segments)
-        self.unit_pts = curve.point(seg, tt)
-        self.unit_kappa = np.abs(curve.curvature(seg, tt))
-        self.h2 = spacing_m**2 / 8.0
-        # A chord across the whole turn is off the curve by at most h * phi / 4.
-        self.chord_cap = spacing_m * abs(c.phi) / 4.0
-        self.min_axis = np.minimum(self.near.a, self.near.b)
+        self.curve = BSplineCurve.from_control(unit)
+        self.length = self.curve.length_m()
+        self.arc = np.linspace(0.0, self.length, _LOCAL_SAMPLES * self.curve.n_segments + 1)
+        self.unit_pts = self._unit_at(self.arc)
+        self.spacing = spacing_m
+
+    def _unit_at(self, s: FloatArray) -> FloatArray:
+        """Unit-fillet points at arc lengths ``s``; straight along the legs outside it."""
+        inside = self.curve.point(*self.curve.split(self.curve.tau_at_arc(s)))
+        start, end = self.curve.control_m[0], self.curve.control_m[-1]
+        before = start + np.minimum(s, 0.0)[:, None] * self.u_in
+        after = end + np.maximum(s - self.length, 0.0)[:, None] * self.u_out
+        out = np.where((s < 0.0)[:, None], before, inside)
+        return np.asarray(np.where((s > self.length)[:, None], after, out))
 
     def clear(self, rho: float) -> bool:
         if len(self.near) == 0:
             return True
         pts = self.p + rho * self.unit_pts
-        # The region cut off the corner grows with rho; an obstacle swallowed whole by it
-        # (the curve passing on its far side) counts as hit, which keeps the test monotone.
         if _inside_polygon(np.column_stack((self.near.cx, self.near.cy)),
                            np.vstack((self.p[None, :], pts))).any():
             return False
-        margin = np.minimum(self.h2 * self.unit_kappa / rho, self.chord_cap)  # (m,)
-        vals = self.near.values(pts)  # (m, K)
-        if (vals < 1.0).any():
+        if (self.near.values(pts) < 1.0).any():
             return False
-        # (sqrt(V) - 1) * min(a, b) is a lower bound of the distance: solve only the rest.
-        lower = (np.sqrt(vals) - 1.0) * self.min_axis
-        i, k = np.nonzero(lower < margin[:, None])
-        if len(i) == 0:
-            return True
-        dist = ellipse_distance(pts[i], self.near, k)
-        return bool((dist >= margin[i]).all())
+        step = self.spacing / rho
+        back = self.p + rho * self._unit_at(self.arc - step)
+        ahead = self.p + rho * self._unit_at(self.arc + step)
+        starts = np.vstack((back, pts))
+        ends = np.vstack((pts, ahead))
+        return not bool(self.near.segments_hit_matrix(starts, ends).any())
 
 
 def _inside_polygon(points: FloatArray, ring: FloatArray) -> np.ndarray:
@@ -500,7 +505,8 @@ def _try_push(poly: list[FloatArray], i: int, c: _Corner, obstacles: EllipseArra
               min_radius_m: float, spacing_m: float,
               bounds_m: tuple[float, float, float, float] | None) -> float:
     """Move corner ``i`` outward along its bisector until it has room for
-    ``_PUSH_TARGET * rho_req``; returns the distance moved (0.0 when no push works)."""
+    ``_PUSH_TARGET * rho_req`` (or, failing that, for ``rho_req``); returns the distance
+    moved (0.0 when no push works)."""
     out = c.u_in - c.u_out
     norm = math.hypot(float(out[0]), float(out[1]))
     if norm <= 1e-12:
@@ -510,7 +516,7 @@ def _try_push(poly: list[FloatArray], i: int, c: _Corner, obstacles: EllipseArra
     step = max(c.rho_req * (1.0 / max(math.cos(phi / 2.0), 1e-6) - 1.0) * 0.1, 1e-3)
     original = poly[i]
 
-    def fits(dist: float) -> bool:
+    def fits(dist: float, factor: float) -> bool:
         cand = original + dist * w
         if not (_segment_free(obstacles, poly[i - 1], cand, bounds_m)
                 and _segment_free(obstacles, cand, poly[i + 1], bounds_m)
@@ -522,23 +528,25 @@ def _try_push(poly: list[FloatArray], i: int, c: _Corner, obstacles: EllipseArra
             cc = corners[i - 1]
             s_in, s_out = _shares(corners)[i - 1]
             cap = min(s_in, s_out) / _occupancy(abs(cc.phi))
-            target = max(_PUSH_TARGET * cc.rho_req, _MIN_PUSH_RADIUS * cap)
+            target = max(factor * cc.rho_req, _MIN_PUSH_RADIUS * cap)
             return cap >= target and _Local(obstacles, cc, min(s_in, s_out) * 1.01,
                                             spacing_m).clear(target)
         finally:
             poly[i] = original
 
-    prev = 0.0
-    for _ in range(_PUSH_STEPS):
-        if fits(step):
-            lo, hi = prev, step  # shrink the push to (nearly) the smallest that fits
-            for _ in range(8):
-                mid = 0.5 * (lo + hi)
-                lo, hi = (lo, mid) if fits(mid) else (mid, hi)
-            poly[i] = original + hi * w
-            return hi
-        prev = step
-        step *= _PUSH_GROWTH
+    first = step
+    for factor in (_PUSH_TARGET, 1.0):
+        prev, step = 0.0, first
+        for _ in range(_PUSH_STEPS):
+            if fits(step, factor):
+                lo, hi = prev, step  # shrink the push to (nearly) the smallest that fits
+                for _ in range(8):
+                    mid = 0.5 * (lo + hi)
+                    lo, hi = (lo, mid) if fits(mid, factor) else (mid, hi)
+                poly[i] = original + hi * w
+                return hi
+            prev = step
+            step *= _PUSH_GROWTH
     return 0.0
 
 

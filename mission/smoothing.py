@@ -127,7 +127,8 @@ def _curvature_of(c: FloatArray, k: FloatArray, t: FloatArray) -> FloatArray:
     cross = k[..., 0] + t * (k[..., 1] + t * k[..., 2])
     sp = _speed_of(c, t)
     out = np.zeros(np.broadcast(cross, sp).shape)
-    np.divide(cross, sp**3, out=out, where=(sp > 0.0) & (cross != 0.0))
+    sp3 = sp**3
+    np.divide(cross, sp3, out=out, where=(sp3 > 0.0) & (cross != 0.0))
     return out
 
 
