@@ -22,6 +22,13 @@ Protocol (mavlink devguide "Mission Protocol", INTEROP §1, §6):
   code fails the upload with its MAV_MISSION_RESULT named.
 - Download: MISSION_REQUEST_LIST → MISSION_COUNT → MISSION_REQUEST_INT(i) →
   MISSION_ITEM_INT(i) … → our final MISSION_ACK(ACCEPTED).
+- Giving up after the retries, the client cancels the transfer (MISSION_ACK
+  OPERATION_CANCELLED, as the devguide says: "cancel and go idle"; PX4 drops the upload).
+- A lost final ACK: when every item was sent but no ACCEPTED was seen (the ACK and its
+  repeats were lost, or the vehicle, already done, answers a re-sent last item with an
+  error), the outcome is unknown and :class:`UploadUnconfirmed` is raised;
+  :func:`replace_mission` then reads the mission back and counts the upload as accepted
+  when the vehicle holds exactly the new items.
 
 Never half-written (INTEROP §1.10, §6 items 7 and 11): :func:`replace_mission` validates
 every item before MISSION_COUNT is sent and never clears first. PX4 (and MAVSDK) switch
@@ -57,6 +64,7 @@ __all__ = [
     "TransferTiming",
     "UploadMachine",
     "UploadResult",
+    "UploadUnconfirmed",
     "replace_mission",
 ]
 
@@ -67,6 +75,14 @@ _TYPE_NAME = {0: "mission", 1: "fence", 2: "rally"}
 
 def _type_name(mission_type: int) -> str:
     return _TYPE_NAME.get(mission_type, f"mission type {mission_type}")
+
+
+class UploadUnconfirmed(MissionUploadError):
+    """Every item was sent but the vehicle's MISSION_ACK(ACCEPTED) was not seen.
+
+    The vehicle may hold the new mission or the old one (never a mix on an atomic
+    autopilot); read it back to know (:func:`replace_mission` does).
+    """
 
 
 @dataclass(frozen=True, slots=True)
@@ -204,6 +220,11 @@ class UploadMachine(_Machine):
         self.last_sent = -1
         self.opaque_id = 0
         self.requests = 0
+
+    @property
+    def all_sent(self) -> bool:
+        """True once every item has been sent at least once."""
+        return bool(self.items) and self.highest_sent == len(self.items) - 1
 
     def _count(self) -> m.MissionCount:
         return m.MissionCount(self.target_system, self.target_component, len(self.items),
@@ -435,6 +456,7 @@ class MissionClient:
 
     async def _drive_locked(self, machine: UploadMachine | DownloadMachine) -> None:
         link = self.link
+        timed_out = False
         with link.subscribe(*_MISSION_MESSAGES, source=self._target) as sub:
             for out in machine.start(link.now_s()):
                 link.send(out)
@@ -444,14 +466,27 @@ class MissionClient:
                     packet = await sub.get(machine.deadline_s - link.now_s())
                 except TimeoutError:
                     outgoing = machine.on_timeout(link.now_s())
+                    timed_out = True
                 else:
                     outgoing = machine.on_message(packet.message, packet.time_s)
+                    timed_out = False
                 for out in outgoing:
                     link.send(out)
-        if machine.error is not None:
-            err = machine.error
-            raise MissionUploadError(f"{err}{link.silence_note()}", result=err.result,
-                                     step=err.step)
+        if machine.error is None:
+            return
+        err = machine.error
+        if timed_out and isinstance(machine, UploadMachine) and link.is_open:
+            # devguide "Timeouts and Retries": after the retries, cancel and go idle
+            link.send(m.MissionAck(self._target[0], self._target[1],
+                                   MissionResult.OPERATION_CANCELLED, machine.mission_type))
+        if isinstance(machine, UploadMachine) and machine.all_sent and \
+                err.result != MissionResult.DENIED:
+            raise UploadUnconfirmed(
+                f"{err}{link.silence_note()} — every item was sent, so the vehicle may have "
+                f"accepted the {_type_name(machine.mission_type)} (lost MISSION_ACK)",
+                result=err.result, step=err.step)
+        raise MissionUploadError(f"{err}{link.silence_note()}", result=err.result,
+                                 step=err.step)
 
     async def upload(self, items: Sequence[MissionItem], *,
                      mission_type: int = MissionType.MISSION) -> UploadResult:
@@ -549,8 +584,12 @@ async def replace_mission(client: MissionClient, items: Sequence[MissionItem], *
             backup = tuple(previous)
         else:
             backup = (await client.download(mission_type=mission_type)).items
+    skip = 1 if (client.flavour.has_home_at_seq0 and mission_type == MissionType.MISSION) \
+        else 0
     try:
         up = await client.upload(items, mission_type=mission_type)
+    except UploadUnconfirmed as exc:
+        up = await _confirm_by_readback(client, exc, items, skip, mission_type, backup)
     except MissionUploadError as exc:
         if backup is None:
             raise
@@ -559,8 +598,6 @@ async def replace_mission(client: MissionClient, items: Sequence[MissionItem], *
     if verify:
         got = await client.download(mission_type=mission_type)
         verify_s = got.duration_s
-        skip = 1 if (client.flavour.has_home_at_seq0 and mission_type == MissionType.MISSION) \
-            else 0
         problems = item_mismatches(items[skip:], got.items[skip:])
         if problems:
             shown = "; ".join(problems[:5])
@@ -570,6 +607,29 @@ async def replace_mission(client: MissionClient, items: Sequence[MissionItem], *
                 f"upload: {shown}{more}", step="verify")
         verified = True
     return ReplaceReport(up, verified, verify_s, None if backup is None else len(backup))
+
+
+async def _confirm_by_readback(client: MissionClient, exc: UploadUnconfirmed,
+                               items: Sequence[MissionItem], skip: int, mission_type: int,
+                               backup: tuple[MissionItem, ...] | None) -> UploadResult:
+    """The final ACK was not seen: the read-back decides whether the upload took."""
+    name = _type_name(mission_type)
+    started = time.perf_counter()
+    try:
+        got = await client.download(mission_type=mission_type)
+    except (MissionUploadError, LinkError) as again:
+        raise MissionUploadError(
+            f"{exc}; reading the {name} back to find out failed too ({again}) — the vehicle "
+            f"holds either the previous {name} or the new one; download it before relying on "
+            f"it", result=exc.result, step=exc.step) from again
+    if len(got.items) == len(items) and not item_mismatches(items[skip:], got.items[skip:]):
+        log.warning("%s upload: final MISSION_ACK lost, but the vehicle holds the new %d items",
+                    name, len(items))
+        return UploadResult(mission_type, len(items), time.perf_counter() - started, 0, 0, 0)
+    if backup is None:
+        raise MissionUploadError(f"{exc}; the read-back shows the {name} was not replaced",
+                                 result=exc.result, step=exc.step) from exc
+    raise await _restore(client, exc, backup, mission_type) from exc
 
 
 async def _restore(client: MissionClient, exc: MissionUploadError,
