@@ -16,8 +16,9 @@ default; ``companion bench`` runs the paper's suites. Suites:
 Worlds come from :mod:`mission.bench_worlds` (seed ``s`` of each instance for ``s`` in
 ``range(--seeds)``); randomised planners use the same seed. Each planner call is timed in
 the worker with :func:`time.perf_counter`, repeated up to ``--repeats`` times (while the
-repeats stay under a second) and the median kept; DETG-TG's time is the planning time its
-simulation reports. Every route is verified against eq. (2) by the planner that returns
+repeats stay under a second) and the median kept; for DETG-TG, the SETG-TG replan loop and
+RRTRW the time is the planning time they report (sensing and flying excluded, see
+:mod:`mission.bench_dynamic`). Every route is verified against eq. (2) by the planner that returns
 it; a failure or an unverified route counts as a failure. Lengths are reported as a
 ratio to the reference optimum (:func:`mission.optimal.shortest_path`, arc-exact length);
 where a verified route is shorter than that optimum by more than 0.1 % the reference is
@@ -187,8 +188,8 @@ def run_task(task: Task) -> tuple[list[dict[str, Any]], dict[str, Any] | None]:
         fn = _planner(name, task.ompl_budget_s)
         reps = 1 if name in ("detg-tg", *OMPL_PLANNERS) else task.repeats
         res, ms = _timed(_bind(fn, world, task.seed), reps)
-        if name == "detg-tg" and res.message.startswith("plan_ms_total="):
-            ms = float(res.message.split("=", 1)[1])
+        if res.message.startswith("plan_ms_total="):
+            ms = float(res.message.split("=", 1)[1].split(";", 1)[0])
         results[name] = (res, ms)
     lengths = [r.length_m for r, _ in results.values() if r.ok]
     reference = optimum_m

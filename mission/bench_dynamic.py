@@ -16,11 +16,16 @@ obstacle (known and unknown) like every benchmark route.
   replan from the current position only when a newly sensed obstacle conflicts with the
   rest of the route.
 * :func:`run_vfh` and :func:`run_rrtrw`: the baselines of Table IV (VFH also for C27-C29).
+
+Planning time: DETG-TG, the SETG-TG loop and RRTRW report the time spent planning (message
+``plan_ms_total=...``; sensing and flying excluded), which the benchmark uses; VFH's
+histogram over the ray casts *is* its planning, so its whole loop is timed.
 """
 
 from __future__ import annotations
 
 import math
+import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -101,6 +106,7 @@ def run_setg_replan(world: World, params: DynamicParams | None = None) -> PlanRe
     rest: FloatArray | None = None
     track: list[FloatArray] = [np.array([p])]
     replans = 0
+    plan_s = 0.0
     for _ in range(prm.max_legs):
         new = rrtrw.sensed(real, p, prm.sensor_range_m) & ~mem
         mem |= new
@@ -108,7 +114,9 @@ def run_setg_replan(world: World, params: DynamicParams | None = None) -> PlanRe
             exact.subset(np.flatnonzero(new)).polyline_min_value(rest) < 1.0
         if rest is None or conflict:
             seen = [every[int(i)] for i in np.flatnonzero(mem)]
+            t0 = time.perf_counter()
             res = plan_route(p, goal, seen, bounds_m=world.bounds_m)
+            plan_s += time.perf_counter() - t0
             replans += 1
             if not res.ok:
                 return no_path("setg-tg replan", f"replan {replans} failed: {res.message}",
@@ -120,7 +128,7 @@ def run_setg_replan(world: World, params: DynamicParams | None = None) -> PlanRe
         if math.dist(p, goal) <= 1e-6:
             route = drop_collinear(np.vstack(track))
             return finish("setg-tg replan", route, exact, world.bounds_m, iterations=replans,
-                          message=f"{replans} plans")
+                          message=f"plan_ms_total={plan_s * 1000.0:.3f}; {replans} plans")
     return no_path("setg-tg replan", f"goal not reached in {prm.max_legs} legs", replans)
 
 
@@ -141,7 +149,7 @@ def run_detg_tg(world: World) -> PlanResult:
     route = np.asarray(sim.track_m, dtype=float)
     res = finish("detg-tg", route, EllipseArray(every), world.bounds_m,
                  iterations=len(sim.replans),
-                 message=f"plan_ms_total={sim.plan_ms_total:.3f}")
+                 message=f"plan_ms_total={sim.plan_ms_total:.3f}; {len(sim.replans)} replans")
     if res.ok and not math.isclose(res.length_m, path_length_m(route)):
         raise AssertionError("track length changed in verification")
     return res

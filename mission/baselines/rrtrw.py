@@ -11,13 +11,15 @@ sub-goal over the known obstacles; the branch to the sub-goal (or to the node cl
 it) is flown for at most ``leg_m``, then the UAV senses again. Since ``leg_m`` +
 ``r_safe_m`` < R, anything a leg could hit has been sensed before it is flown. It fails
 after ``max_windows`` windows or ``max_stalls`` windows in a row without progress. The
-flown polyline is the route, verified against all obstacles (known and unknown).
+flown polyline is the route, verified against all obstacles (known and unknown). The
+message starts with ``plan_ms_total=``: the time spent growing trees (sensing excluded).
 """
 
 from __future__ import annotations
 
 import itertools
 import math
+import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -120,6 +122,7 @@ def plan(start_m: Point, goal_m: Point, known: Sequence[Ellipse],
     stalls = 0
     b_lo = np.array(bounds_m[:2], dtype=float)
     b_hi = np.array(bounds_m[2:], dtype=float)
+    plan_s = 0.0
     for w in range(prm.max_windows):
         if len(everything):
             mem |= sensed(real, p, prm.sensor_range_m)
@@ -127,9 +130,11 @@ def plan(start_m: Point, goal_m: Point, known: Sequence[Ellipse],
         sub = _subgoal(seen, p, goal, r, bounds_m)
         lo = np.maximum(b_lo, np.array(p) - r)
         hi = np.minimum(b_hi, np.array(p) + r)
+        t0 = time.perf_counter()
         nodes, parents, leaf, _its = grow_tree(seen, p, sub, lo, hi, prm.step_m, prm.goal_bias,
                                                prm.step_m, prm.samples_per_window, rng,
                                                centre=p, radius=r)
+        plan_s += time.perf_counter() - t0
         if leaf < 0:
             leaf = int(np.argmin(np.hypot(nodes[:, 0] - sub[0], nodes[:, 1] - sub[1])))
         path = branch(nodes, parents, leaf)
@@ -149,6 +154,6 @@ def plan(start_m: Point, goal_m: Point, known: Sequence[Ellipse],
         if math.dist(p, goal) <= 1e-6:
             route = drop_collinear(np.vstack(traj))
             return finish("rrtrw", route, exact, bounds_m, iterations=w + 1,
-                          message=f"{w + 1} windows")
+                          message=f"plan_ms_total={plan_s * 1000.0:.3f}; {w + 1} windows")
     return no_path("rrtrw", f"did not reach the goal in {prm.max_windows} windows",
                    prm.max_windows)
