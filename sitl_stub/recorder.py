@@ -136,11 +136,19 @@ class Recorder:
 
     # -- report --------------------------------------------------------------------------------
     def report(
-        self, ap: Autopilot, *, final: bool, wall_s: float, speedup: float, internal_errors: int = 0
+        self,
+        ap: Autopilot,
+        *,
+        final: bool,
+        wall_s: float,
+        speedup: float,
+        internal_errors: int = 0,
+        snapshot: int = 0,
     ) -> dict[str, Any]:
         """The report as a JSON-ready dict.
 
-        Keys: ``schema``, ``final`` (False for periodic snapshots), ``internal_errors``
+        Keys: ``schema``, ``final`` (False for periodic snapshots), ``snapshot`` (counts
+        every write: 1, 2, ...; SIGUSR1 forces one), ``internal_errors``
         (messages whose handling raised; must be 0), ``flavour``,
         ``vehicle_type``, ``world`` {name, units, unit_m, r_safe_m, start_m, goal_m},
         ``sim_time_s``, ``wall_time_s``, ``speedup`` {requested, achieved},
@@ -168,6 +176,7 @@ class Recorder:
         return {
             "schema": REPORT_SCHEMA,
             "final": final,
+            "snapshot": snapshot,
             "internal_errors": internal_errors,
             "flavour": ap.traits.flavour.value,
             "vehicle_type": ap.profile.type.value,

@@ -133,6 +133,7 @@ class Simulation:
         self._streams: dict[int, Streams] = {}
         self._steps = 0
         self.internal_errors = 0
+        self._snapshots = 0
         self._mission_key: tuple[int, int, int, int] | None = None
         self._wall_start = time.monotonic()
         log.info(
@@ -158,6 +159,7 @@ class Simulation:
         dt = cfg.dt_s
         wall0, sim0 = time.monotonic(), self.t_s
         next_report = time.monotonic() + cfg.report_period_s
+        self.write_outputs(final=False, track=False)  # a first snapshot right away
         lag_warned = False
         try:
             while not should_stop():
@@ -195,6 +197,7 @@ class Simulation:
     def write_outputs(self, *, final: bool, track: bool) -> None:
         """Write the report (and the track) where configured."""
         wall = time.monotonic() - self._wall_start
+        self._snapshots += 1
         if self.cfg.report_path is not None:
             write_json_atomic(
                 self.cfg.report_path,
@@ -204,6 +207,7 @@ class Simulation:
                     wall_s=wall,
                     speedup=self.cfg.speedup,
                     internal_errors=self.internal_errors,
+                    snapshot=self._snapshots,
                 ),
             )
         if track and self.cfg.track_path is not None:
