@@ -524,7 +524,9 @@ class UnknownWorldPlanner:
                         known=len(self._known))
         # Candidates that fell inside a newly known obstacle cannot be reached.
         st.ca = [st.ca[0]] + [c for c in st.ca[1:] if not exact.containing(*c).any()]
-        pad = max(self._pad, planning_pad_m(pos, self._goal, self._known, self._bounds))
+        # The start, not the current position: with everything known from the start the pad
+        # (and so every tangent) is exactly SETG-TG's.
+        pad = max(self._pad, planning_pad_m(self._start, self._goal, self._known, self._bounds))
         padded = EllipseArray([e.inflated(pad) for e in self._known])
         cap = self._max_iter if self._max_iter is not None else (
             MAX_ITER_BASE + MAX_ITER_PER_OBSTACLE * len(self._known))
