@@ -169,19 +169,22 @@ def _bind(fn: Planner, world: World, seed: int) -> Callable[[], PlanResult]:
     return call
 
 
-def _reference_m(world: World) -> float:
+def _reference(world: World) -> tuple[float, int, int]:
+    """The arc-exact optimum over every obstacle (m) and its tangent graph's size."""
     from mission.optimal import shortest_path
 
     found = shortest_path(world.start_m, world.goal_m, world.inflated(include_unknown=True),
                           bounds_m=world.bounds_m)
-    return found.arc_length_m if found is not None else math.nan
+    if found is None:
+        return math.nan, 0, 0
+    return found.arc_length_m, found.nodes, found.edges
 
 
 def run_task(task: Task) -> tuple[list[dict[str, Any]], dict[str, Any] | None]:
     """Generate the world, run every planner, return the rows (and paths for plotting)."""
     inst = generate(task.spec, task.seed)
     world = inst.world()
-    optimum_m = _reference_m(world)
+    optimum_m, graph_nodes, graph_edges = _reference(world)
     names = planners_for(task.spec, task.ompl_budget_s)
     results: dict[str, tuple[PlanResult, float]] = {}
     for name in names:
@@ -207,7 +210,8 @@ def run_task(task: Task) -> tuple[list[dict[str, Any]], dict[str, Any] | None]:
             "length_km": res.length_m / 1000.0 if res.ok else math.nan,
             "ratio": res.length_m / reference if res.ok else math.nan,
             "time_ms": ms, "fallback": fallback, "iterations": res.iterations,
-            "optimum_km": optimum_m / 1000.0, "reference_km": reference / 1000.0,
+            "optimum_km": optimum_m / 1000.0, "optimum_graph_nodes": graph_nodes,
+            "optimum_graph_edges": graph_edges, "reference_km": reference / 1000.0,
             "optimum_anomaly": anomaly, "produced_by": res.planner[:120],
             "message": res.message[:120],
         })
