@@ -115,6 +115,9 @@ class DirectionStats:
     delayed: int = 0
     bytes: int = 0
     unknown_peer: int = 0
+    injected: int = 0
+    #: Datagrams forwarded per MAVLink message id (-1: not a MAVLink frame).
+    forwarded_by_msgid: dict[int, int] = field(default_factory=dict)
 
 
 @dataclass(slots=True)
@@ -259,9 +262,23 @@ class Relay:
 
     def stats(self) -> RelayStats:
         """A snapshot of the counters."""
+        def copy(st: DirectionStats) -> DirectionStats:
+            out = DirectionStats(**asdict(st))
+            out.forwarded_by_msgid = dict(st.forwarded_by_msgid)
+            return out
+
         with self._lock:
-            return RelayStats(DirectionStats(**asdict(self._stats.a2b)),
-                              DirectionStats(**asdict(self._stats.b2a)))
+            return RelayStats(copy(self._stats.a2b), copy(self._stats.b2a))
+
+    def inject(self, direction: str, data: bytes) -> None:
+        """Send raw bytes in ``direction`` (``"a2b"``: to B, as if from A; ``"b2a"``: to A,
+        as if from B), bypassing the faults — for fuzzing through a live link."""
+        loop = self._loop
+        if loop is None:
+            raise RuntimeError("relay not started")
+        with self._lock:
+            self._dirs[direction].stats.injected += 1
+        loop.call_soon_threadsafe(self._send, direction, bytes(data), False)
 
     # -- the loop (relay thread) ------------------------------------------------------------
     def _thread_main(self) -> None:
@@ -359,7 +376,7 @@ class Relay:
         assert self._loop is not None
         self._loop.call_later(delay, self._send, name, data)
 
-    def _send(self, name: str, data: bytes) -> None:
+    def _send(self, name: str, data: bytes, count: bool = True) -> None:
         if name == "a2b":
             transport, addr = self._forward_tr, self.forward
         else:
@@ -367,8 +384,12 @@ class Relay:
         if transport is None or addr is None or transport.is_closing():
             return
         transport.sendto(data, addr)
-        with self._lock:
-            self._dirs[name].stats.forwarded += 1
+        if count:
+            with self._lock:
+                st = self._dirs[name].stats
+                st.forwarded += 1
+                msgid = frame_msgid(data)
+                st.forwarded_by_msgid[msgid] = st.forwarded_by_msgid.get(msgid, 0) + 1
 
 
 class _Proto(asyncio.DatagramProtocol):
