@@ -345,6 +345,13 @@ def paper_tables(rows: Sequence[dict[str, Any]], title: str) -> str:
     parts.append(table("Length / reference optimum", "ratio", 3))
     parts.append(table("CPU time (ms, median of repeats)", "time_ms", 2))
     parts.append(table("Success rate (verified route)", "success", 0, extra=True))
+    envs = list(dict.fromkeys(r["env"] for r in rows))
+    if len(envs) > 1:
+        env_look = {(s["env"], s["planner"]): s for s in summarise(rows, ["env"])}
+        env_body = [[e, *(_fmt(env_look[(e, p)]["ratio"], 3) if (e, p) in env_look else "-"
+                          for p in planners)] for e in envs]
+        parts.append("\n**Median length ratio by environment (over instances and seeds)**\n\n"
+                     + _md_table(["Env", *planners], env_body))
     overall = summarise(rows, ["suite"])
     body = [[s["planner"], f"{100 * s['success']:.0f}%", _fmt(s["ratio"], 3),
              _fmt(s["time_ms"], 2), _fmt(s["time_p95_ms"], 2), str(s["fallbacks"])]
