@@ -31,23 +31,32 @@ proportion to what each needs). The radius used is ``min(rho_hi, 1.25 rho_req)``
 margin when there is room, never beyond what clearance and legs allow, and no wider than
 needed, so the curve stays close to the planned route.
 
-**Merging.** Where two consecutive corners turn the same way and their common leg is too
-short for both turns at ``rho_req`` (typical of the optimal planner's polygonal arcs around an
-ellipse), the two are replaced by the intersection of the outer legs, extended. The extended
-legs stay tangent to the obstacle they wrapped and move *outward* from it; they are checked
-against every obstacle and the bounds before a merge is accepted.
+**Cleaning.** Straight-through corners, and near-reversals (179 degrees or more, where no
+fillet fits) whose neighbours see each other, are dropped first; a route that retraces
+itself is thereby cut short (the new leg lies on the old ones).
 
-**Pushing.** Where clearance is the limit (``rho_clear < rho_req``: a sharp turn around an
+**Merging.** Where two consecutive corners' common leg is too short for both turns at
+``1.5 rho_req``, or where one of them lies closer to an obstacle than its own fillet would
+cut (a vertex of the optimal planner's polygonal arcs hugging an ellipse), the two are
+replaced by the point where the outer legs' lines meet, if the new legs are free and in
+bounds. Along a polygonal arc this repeats until the arc is one corner whose legs stay
+tangent to the ellipse: its fillet no longer hugs the ellipse but turns inside the corner.
+
+**Pushing.** Where clearance is the limit (``rho_clear < rho_req``: a turn around an
 obstacle whose boundary curves more tightly than the vehicle can turn), the corner is moved
-outward along its bisector, in growing steps, until its new legs (checked collision-free and
-in bounds) leave room for ``1.5 rho_req`` (so the radius used, ``1.25 rho_req``, keeps some
-clearance); the neighbours are then recomputed.
+outward along its bisector, in growing steps then by bisection, until its new legs (checked
+collision-free and in bounds) leave room for ``1.5 rho_req`` (so the radius used keeps some
+clearance), else for ``rho_req``; the neighbours are then recomputed. Sharp corners (over
+90 degrees) that still lack the legs for their turn are dropped if their neighbours see each
+other, and the corners are planned again.
 
-**Limits.** Corners whose legs are too short for the required turn and that cannot be merged
-(S-bends, turns next to the start or goal, near-reversals), or that cannot be pushed (the
-pushed legs would hit another obstacle or leave the bounds), keep the best radius available
-and the turn-radius check then fails with its location. The final curve is always verified
-by the caller (:mod:`mission.constraints`): this module proposes, it does not certify.
+**Limits.** Corners whose legs are too short for the required turn and that can be neither
+merged nor dropped (S-bends between close obstacles, sharp turns next to the start or goal,
+hairpins of the route), or pushed (the pushed legs would hit another obstacle or leave the
+bounds), keep the best radius available, and the turn-radius check then fails with its
+location. Where corners are dropped or merged the curve leaves the planned route (always
+for a shorter or outward path). The final curve is always verified by the caller
+(:mod:`mission.constraints`): this module proposes, it does not certify.
 """
 
 from __future__ import annotations
