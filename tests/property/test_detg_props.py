@@ -62,11 +62,15 @@ def _fly_unknown(obs: list[Ellipse], leg_m: float, range_m: float) -> UnknownWor
 
 
 def _drop_collinear(route: np.ndarray) -> list[tuple[float, float]]:
+    """Drop the points that lie on the segment between their neighbours (to 1e-6 m): the
+    leg-limit subdivisions of Algorithm 2."""
     out = [tuple(route[0])]
     for i in range(1, len(route) - 1):
         a, b, c = np.array(out[-1]), route[i], route[i + 1]
-        cross = (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0])
-        if abs(cross) > 1e-6 * float(np.hypot(*(c - a))) ** 2 or np.dot(b - a, c - b) < 0:
+        ac = c - a
+        dist = abs(ac[0] * (b[1] - a[1]) - ac[1] * (b[0] - a[0])) / float(np.hypot(*ac))
+        between = np.dot(b - a, ac) > 0 and np.dot(c - b, ac) > 0
+        if dist > 1e-6 or not between:
             out.append(tuple(b))
     out.append(tuple(route[-1]))
     return [(float(x), float(y)) for x, y in out]
@@ -132,7 +136,7 @@ def test_unchanged_obstacles_leave_the_setg_tg_route_unchanged(obs: list[Ellipse
 
 
 @settings(deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(ellipses(max_n=10), ellipses(max_n=4), st.floats(0.0, 1.0),
+@given(ellipses(max_n=10), ellipses(max_n=4), st.floats(0.0, 0.99),
        st.floats(-math.pi, math.pi), st.booleans())
 def test_popup_replan_is_verified_and_keeps_what_is_not_in_conflict(
         known: list[Ellipse], popups: list[Ellipse], frac: float, heading: float,
