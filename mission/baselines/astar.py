@@ -23,15 +23,15 @@ import numpy as np
 from numpy.typing import NDArray
 
 from mission.baselines._common import Bounds, drop_collinear, finish, no_path
-from mission.geometry import Ellipse, EllipseArray, Point
+from mission.geometry import Ellipse, EllipseArray, FloatArray, Point
 from mission.result import PlanResult
-from mission.sensing import distance_to_ellipses
 
 __all__ = ["BLOCK_MARGIN", "AStarParams", "blocked_mask", "plan"]
 
 #: Safety factor on the node blocking distance.
 BLOCK_MARGIN = 1.01
 _SQRT2 = math.sqrt(2.0)
+_BISECT = 64
 
 
 @dataclass(frozen=True, slots=True)
@@ -49,10 +49,12 @@ def blocked_mask(obstacles: Sequence[Ellipse], x_m: NDArray[np.float64],
     Exact: with ``sE = E + (s - 1) E`` and ``disc((s - 1) b) <= (s - 1) E <= disc((s - 1) a)``,
     the ellipse scaled by ``1 + grow_m / a`` holds only points within ``grow_m`` (blocked)
     and the one scaled by ``1 + grow_m / b`` holds all of them; nodes in the ring between
-    the two get their exact distance (:func:`mission.sensing.distance_to_ellipses`). For
-    circles the ring is empty.
+    the two get their exact distance (Eberly's bisection, batched over every ring node of
+    every ellipse). For circles the ring is empty.
     """
     mask = np.zeros((len(y_m), len(x_m)), dtype=bool)
+    ring_idx: list[tuple[NDArray[np.intp], NDArray[np.intp]]] = []
+    ring_local: list[tuple[FloatArray, FloatArray, float, float]] = []
     for e in obstacles:
         scale = 1.0 + grow_m / min(e.a_m, e.b_m)
         r = max(e.a_m, e.b_m) * scale
@@ -63,17 +65,44 @@ def blocked_mask(obstacles: Sequence[Ellipse], x_m: NDArray[np.float64],
         xx, yy = np.meshgrid(x_m[i0:i1], y_m[j0:j1])
         c, s = math.cos(e.theta_rad), math.sin(e.theta_rad)
         dx, dy = xx - e.cx_m, yy - e.cy_m
-        u = (dx * c + dy * s) / e.a_m
-        v = (dy * c - dx * s) / e.b_m
-        val = u * u + v * v
+        lu, lv = dx * c + dy * s, dy * c - dx * s
+        val = (lu / e.a_m) ** 2 + (lv / e.b_m) ** 2
         inner = 1.0 + grow_m / max(e.a_m, e.b_m)
-        block = val < inner * inner
-        ring = (val < scale * scale) & ~block
+        mask[j0:j1, i0:i1] |= val < inner * inner
+        ring = (val < scale * scale) & (val >= inner * inner)
         if ring.any():
-            pts = np.column_stack((xx[ring], yy[ring]))
-            block[ring] = distance_to_ellipses([e], pts)[:, 0] < grow_m
-        mask[j0:j1, i0:i1] |= block
+            jj, ii = np.nonzero(ring)
+            ring_idx.append((jj + j0, ii + i0))
+            ring_local.append((np.abs(lu[ring]), np.abs(lv[ring]), e.a_m, e.b_m))
+    if ring_local:
+        y0 = np.concatenate([t[0] for t in ring_local])
+        y1 = np.concatenate([t[1] for t in ring_local])
+        ea = np.concatenate([np.full(len(t[0]), t[2]) for t in ring_local])
+        eb = np.concatenate([np.full(len(t[0]), t[3]) for t in ring_local])
+        near = _outside_distance(y0, y1, ea, eb) < grow_m
+        jj = np.concatenate([t[0] for t in ring_idx])
+        ii = np.concatenate([t[1] for t in ring_idx])
+        mask[jj[near], ii[near]] = True
     return mask
+
+
+def _outside_distance(y0: FloatArray, y1: FloatArray, a: FloatArray,
+                      b: FloatArray) -> FloatArray:
+    """Distance from outside points (|local coordinates| y0, y1) to ellipses (a, b).
+
+    The closest point is ``x_i = e_i^2 y_i / (t + e_i^2)`` with ``t`` the root of the
+    decreasing ``F(t) = sum (e_i y_i / (t + e_i^2))^2 - 1`` on ``[0, |e y|]`` (Eberly).
+    """
+    lo = np.zeros_like(y0)
+    hi = np.sqrt((a * y0) ** 2 + (b * y1) ** 2)
+    for _ in range(_BISECT):
+        mid = 0.5 * (lo + hi)
+        f = (a * y0 / (mid + a * a)) ** 2 + (b * y1 / (mid + b * b)) ** 2 - 1.0
+        pos = f > 0.0
+        lo = np.where(pos, mid, lo)
+        hi = np.where(pos, hi, mid)
+    t = 0.5 * (lo + hi)
+    return np.asarray(np.hypot(a * a * y0 / (t + a * a) - y0, b * b * y1 / (t + b * b) - y1))
 
 
 def _joins(exact: EllipseArray, p: Point, x: NDArray[np.float64], y: NDArray[np.float64],
