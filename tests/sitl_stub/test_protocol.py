@@ -212,8 +212,7 @@ def test_aborted_upload_keeps_the_old_mission(shared_stub: Stub) -> None:
     rerequests = [m for m in s.gcs.inbox if m.get_type() in kinds and m.seq == 2]
     # PX4: every 0.25 s for 5 s, ArduPilot every 1 s for 8 s (simulated)
     assert len(rerequests) >= (10 if flavour == "px4" else 5), len(rerequests)
-    texts = [m.text for m in s.gcs.inbox if m.get_type() == "STATUSTEXT"]
-    assert any("timeout" in t for t in texts), texts
+    s.gcs.expect("STATUSTEXT", 2.0, cond=lambda m: "timeout" in m.text)
     assert_mission(s.gcs, flavour, old)
 
 
@@ -455,7 +454,7 @@ def test_warm_up(stub_factory: StubFactory, flavour: str) -> None:
         assert gcs.command(176, 1, 12) == MAV_RESULT_ACCEPTED  # LOITER
         gcs.expect("HEARTBEAT", 2.0, cond=lambda m: m.custom_mode == 12)
         gcs.expect("HEARTBEAT", 3.0, cond=lambda m: m.custom_mode == 0)  # back to MANUAL
-        assert any("ArduPilot Ready" in m.text for m in gcs.inbox if m.get_type() == "STATUSTEXT")
+        gcs.expect("STATUSTEXT", 1.0, cond=lambda m: "ArduPilot Ready" in m.text)
     gcs.expect("GLOBAL_POSITION_INT", 4.0, cond=lambda m: m.lat != 0)
     gcs.expect("GPS_RAW_INT", 2.0, cond=lambda m: m.fix_type >= 3)
     assert gcs.command(400, 1) == MAV_RESULT_ACCEPTED
