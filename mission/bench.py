@@ -586,8 +586,8 @@ def add_arguments(parser: argparse.ArgumentParser, *, default_suite: str = "all"
                         help="seeds per instance (default 3; planner suite 5)")
     parser.add_argument("--jobs", type=int, default=os.cpu_count() or 1,
                         help="worker processes (default: all cores)")
-    parser.add_argument("--out", type=Path, default=Path("bench_out"),
-                        help="output directory (default bench_out)")
+    parser.add_argument("--out", type=Path, default=Path("out/bench"),
+                        help="output directory (default out/bench, git-ignored)")
     parser.add_argument("--repeats", type=int, default=3,
                         help="timed repeats per planner call, median kept (default 3)")
     parser.add_argument("--ompl-budget-s", type=float, default=0.0,
