@@ -23,7 +23,7 @@ from typing import Any
 
 import pytest
 
-from tests.integration.conftest import REPO, free_udp_port
+from tests.integration.conftest import REPO, free_udp_port, run_companion
 
 pytestmark = [pytest.mark.sitl, pytest.mark.timeout(90)]
 
@@ -225,3 +225,22 @@ async def test_link_gone_gives_up_with_a_clear_error(processes: Starter, tmp_pat
     assert fly.returncode == 2, text
     assert "link lost" in text
     assert "giving up (the vehicle keeps its mission and failsafe)" in text
+
+
+async def test_fly_without_a_vehicle_fails_clearly(tmp_path: Path) -> None:
+    port = free_udp_port()
+    rc, _out, err = await run_companion("fly", str(WORLDS / "default_popup.yaml"),
+                                        "--connect", f"udpin:127.0.0.1:{port}",
+                                        "--heartbeat-timeout", "1", "--tlog",
+                                        str(tmp_path / "x.tlog"), timeout_s=20.0)
+    assert rc == 2
+    assert f"no autopilot HEARTBEAT from system 1 on udpin:127.0.0.1:{port}" in err
+
+
+async def test_fly_with_a_bad_world_fails_before_connecting(tmp_path: Path) -> None:
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("bounds: [0, 0, 10, 10]\nstart: [1, 1]\ngoal: [20, 1]\n")
+    rc, _out, err = await run_companion("fly", str(bad), "--connect", "udpin:127.0.0.1:9",
+                                        timeout_s=20.0)
+    assert rc == 2
+    assert "goal: [20, 1] is outside the bounds" in err
