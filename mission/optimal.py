@@ -354,9 +354,19 @@ def _solve_bounded(start: Point, goal: Point, exact: EllipseArray, padded: Ellip
         path.append(int(pred[path[-1]]))
     path.reverse()
 
-    arcs = {}
+    # Between two nodes of one ellipse there may be two arcs (both ways round, when the
+    # ellipse has only those two nodes): keep the shorter, which is the one Dijkstra used.
+    arcs: dict[tuple[int, int], tuple[int, float, float]] = {}
+    arc_len: dict[tuple[int, int], float] = {}
     for i in range(len(au)):
-        arcs[(int(au[i]), int(av[i]))] = (int(ae[i]), float(a0[i]), float(ad[i]))
+        u, v = int(au[i]), int(av[i])
+        key, entry = (u, v), (int(ae[i]), float(a0[i]), float(ad[i]))
+        if (v, u) in arcs:
+            if alen[i] < arc_len[(v, u)]:
+                del arcs[(v, u)], arc_len[(v, u)]
+            else:
+                continue
+        arcs[key], arc_len[key] = entry, float(alen[i])
     polyline = _to_polyline(pd, xy, path, arcs, arc_step_rad)
     return OptimalPath(polyline, total, int(valid.sum()), len(su) + len(au), m)
 

@@ -73,7 +73,7 @@ PAD_MIN_M = 1e-3
 FAR_FACTOR = 50.0
 MAX_ITER_BASE = 100
 MAX_ITER_PER_OBSTACLE = 8
-MAX_CLUSTER = 12
+MAX_CLUSTER = 64
 
 Bounds = tuple[float, float, float, float]
 

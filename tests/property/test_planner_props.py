@@ -64,8 +64,10 @@ def test_route_is_verified_or_none_exists(obs: list[Ellipse]) -> None:
     assert EllipseArray(obs).polyline_min_value(route) >= 1.0
     assert dense_check(route, obs, samples=200) >= 1.0
     assert (route >= 0.0).all() and (route <= SIZE_M).all()
-    # Nothing beats the optimum.
+    # Nothing beats the optimum, and the optimum's polyline follows its arcs.
     assert r.length_m >= best.arc_length_m * (1 - 1e-6)
+    poly = float(np.hypot(*np.diff(best.polyline_m, axis=0).T).sum())
+    assert best.arc_length_m * (1 - 1e-9) <= poly <= best.arc_length_m * 1.001
 
 
 @settings(deadline=None)

@@ -80,3 +80,13 @@ def test_bounds_are_respected() -> None:
     assert r.ok
     assert r.waypoints_m[:, 1].min() >= -50.0
     assert r.waypoints_m[:, 1].max() > 500.0
+
+
+def test_polyline_takes_the_arc_dijkstra_chose() -> None:
+    # One ellipse with only two used nodes: both arcs join them; the short one is used.
+    obs = [Ellipse(72572.0, 61877.0, 11155.0, 2870.0, math.pi / 2)]
+    found = shortest_path((10338.0, 8343.0), (93805.0, 94739.0), obs,
+                          bounds_m=(0.0, 0.0, 100e3, 100e3))
+    assert found is not None
+    poly = float(np.hypot(*np.diff(found.polyline_m, axis=0).T).sum())
+    assert found.arc_length_m <= poly <= found.arc_length_m * 1.001
