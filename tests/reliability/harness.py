@@ -148,3 +148,30 @@ async def clean_client(rig: StubRig, *, component_id: int = 190):  # type: ignor
 def positions(items: Sequence[MissionItem]) -> list[tuple[int, int, int, float]]:
     """What identifies a mission: (command, lat e7, lon e7, alt) per item."""
     return [(i.command, i.x, i.y, round(i.z, 2)) for i in items]
+
+
+FLY_VEHICLE = REPO / "configs" / "vehicles" / "fixed_wing_short_sensor.yaml"
+
+
+async def run_fly(rig: StubRig, tmp: Path, world: Path, *, timeout_s: float = 60.0,
+                  extra: Sequence[str] = ()) -> tuple[int, str, dict[str, Any]]:
+    """``python -m companion fly WORLD`` behind the relay; (rc, output, its --track JSON)."""
+    import asyncio
+    import os
+
+    track = tmp / f"fly-{rig.flavour}.json"
+    proc = await asyncio.create_subprocess_exec(
+        sys.executable, "-m", "companion", "fly", str(world), "--connect", rig.lossy_url,
+        "--vehicle", str(FLY_VEHICLE), "--track", str(track), "--tlog",
+        str(tmp / f"fly-{rig.flavour}.tlog"), "--timeout", str(timeout_s), *extra,
+        cwd=str(REPO), stdout=asyncio.subprocess.PIPE, stderr=asyncio.subprocess.STDOUT,
+        env={**os.environ})
+    try:
+        out, _ = await asyncio.wait_for(proc.communicate(), timeout_s + 20.0)
+    finally:
+        if proc.returncode is None:
+            proc.kill()
+            await proc.wait()
+    assert proc.returncode is not None
+    data: dict[str, Any] = json.loads(track.read_text()) if track.exists() else {}
+    return proc.returncode, out.decode(), data

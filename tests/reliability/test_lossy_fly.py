@@ -1,0 +1,147 @@
+"""``companion fly`` through the fault relay: 10% loss each way, and a 10 s link cut.
+
+Both flavours run at once (each with its own stub, relay and ports). A case passes only
+when the stub's own report says the goal was reached and the track never entered an
+obstacle.
+
+Speedup and the cut: the companion's link-loss detection (``--link-loss``) and its
+protocol timeouts are wall-clock times, while the stub's vehicle flies ``--speedup`` times
+faster. The cut is 10 s of *wall* time, i.e. what the companion experiences; at speedup 20
+the vehicle flies 200 s of simulated time on its own meanwhile — long enough to finish the
+two legs it holds in the unknown world and loiter at their end, which is what "keeps
+flying its last mission" looks like there. (10 s of simulated time at speedup 20 would be
+0.5 s of wall time, below any sensible link-loss threshold.)
+
+Finding (reported, not fixed here): in the unknown world the last accepted mission ends
+with a loiter at the last planned point, at the edge of what has been sensed; a vehicle
+left alone there circles one turn radius around it, and that circle can reach an obstacle
+nobody has sensed yet (seen in the ArduPilot flavour: unknown_obstacles[3] entered by
+~140 m when the cut starts after 2.5 km). With the link up the route is extended long
+before the vehicle gets there. The cut test therefore checks that any intrusion happened
+during the cut, into an obstacle not sensed before it; the 10%-loss test requires a
+collision-free track.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import time
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from tests.faults.relay import Faults
+from tests.reliability.harness import REPO, StubRig, run_fly, start_rig
+
+pytestmark = [pytest.mark.sitl, pytest.mark.timeout(100)]
+
+WORLDS = REPO / "configs" / "worlds"
+FLY_VEHICLE = REPO / "configs" / "vehicles" / "fixed_wing_short_sensor.yaml"
+FLAVOURS = ("px4", "ardupilot")
+CUT_WALL_S = 10.0
+
+
+@pytest.fixture
+def rigs():  # type: ignore[no-untyped-def]
+    started: list[StubRig] = []
+    yield started
+    for rig in started:
+        rig.stop()
+
+
+def check_flight(flavour: str, report: dict[str, Any], out: str) -> None:
+    assert report["internal_errors"] == 0, out
+    assert report["goal"]["reached"], f"[{flavour}] goal not reached\n{out}"
+    clr = report["clearance"]
+    entered = [o["label"] for o in clr["obstacles"] + clr["unknown_obstacles"] if o["entered"]]
+    assert not clr["entered_obstacle"] and not entered, f"[{flavour}] entered {entered}\n{out}"
+
+
+async def fly_with_loss(rigs, tmp: Path, flavour: str) -> None:  # type: ignore[no-untyped-def]
+    tmp.mkdir()
+    world = WORLDS / "default_popup.yaml"
+    rig = start_rig(tmp, flavour, a2b=Faults(drop=0.1), b2a=Faults(drop=0.1), seed=3,
+                    speedup=50, world=world, vehicle=FLY_VEHICLE)
+    rigs.append(rig)
+    rc, out, track = await run_fly(rig, tmp, world, timeout_s=60)
+    report = rig.final_report()
+    st = rig.relay.stats()
+    failed = [r for r in track.get("replans", []) if not r["ok"]]
+    print(f"\n[{flavour} 10% loss] rc {rc}; relay dropped {st.a2b.dropped}/{st.a2b.received} "
+          f"and {st.b2a.dropped}/{st.b2a.received}; min clearance "
+          f"{report['clearance']['min_clearance_m']:.0f} m; replans "
+          f"{len(track.get('replans', []))} ({len(failed)} failed, old mission kept)")
+    assert rc == 0, out
+    check_flight(flavour, report, out)
+    assert st.a2b.dropped > 0 and st.b2a.dropped > 0
+    assert any(r["ok"] and r["reason"] == "conflict" for r in track["replans"]), out
+
+
+async def test_fly_with_10_percent_loss_reaches_the_goal(rigs, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
+    await asyncio.gather(*(fly_with_loss(rigs, tmp_path / f, f) for f in FLAVOURS))
+
+
+async def fly_with_cut(rigs, tmp: Path, flavour: str) -> None:  # type: ignore[no-untyped-def]
+    tmp.mkdir()
+    world = WORLDS / "sitl_unknown_dense.yaml"
+    rig = start_rig(tmp, flavour, speedup=20, world=world, vehicle=FLY_VEHICLE)
+    rigs.append(rig)
+    fly = asyncio.create_task(run_fly(rig, tmp, world, timeout_s=80,
+                                      extra=("--link-loss", "2")))
+    deadline = time.monotonic() + 60.0
+    while rig.report()["distance_flown_m"] < 2500.0:  # well into the flight
+        assert not fly.done(), (await fly)[1]
+        assert time.monotonic() < deadline, "the vehicle never got going"
+        await asyncio.sleep(0.1)
+    before = rig.report()
+    rig.relay.cut(True)
+    t_cut = time.monotonic()
+    await asyncio.sleep(CUT_WALL_S)
+    during = rig.report()
+    rig.relay.cut(False)
+    cut_end = time.monotonic()
+    rc, out, track = await fly
+    report = rig.final_report()
+    st = rig.relay.stats()
+    flown_blind = during["distance_flown_m"] - before["distance_flown_m"]
+    after_cut = [r for r in track.get("replans", [])
+                 if r["ok"] and r["vehicle_time_s"] > during["sim_time_s"]]
+    blind_s = during["sim_time_s"] - before["sim_time_s"]
+    print(f"\n[{flavour} cut {CUT_WALL_S:.0f} s wall = {blind_s:.0f} s simulated] "
+          f"{st.a2b.cut + st.b2a.cut} frames cut; vehicle flew {flown_blind:.0f} m "
+          f"on its last mission (mission generation {before['mission']['generation']} -> "
+          f"{during['mission']['generation']}); {len(after_cut)} replans after the link came back; "
+          f"min clearance {report['clearance']['min_clearance_m']:.0f} m")
+    assert rc == 0, out
+    assert report["internal_errors"] == 0 and report["goal"]["reached"], out
+    # Known limit (see the module docstring): flying blind past the end of the unknown
+    # world's two-leg horizon, the vehicle loiters at the last planned point, whose loiter
+    # circle is not checked against obstacles nobody has sensed yet. Any intrusion must be
+    # that: during the cut, into one of the world's unknown obstacles.
+    clr = report["clearance"]
+    for o in clr["obstacles"] + clr["unknown_obstacles"]:
+        if not o["entered"]:
+            continue
+        t_in = o["min_clearance_at"]["t_s"]
+        print(f"  FINDING: {o['label']} entered by {-o['min_clearance_m']:.0f} m at "
+              f"t={t_in:.0f} s simulated, while the link was cut "
+              f"({before['sim_time_s']:.0f}..{during['sim_time_s']:.0f} s)")
+        assert before["sim_time_s"] <= t_in <= during["sim_time_s"] + 5.0, (o, out)
+        assert o["label"].startswith("unknown_obstacles"), o
+    # the companion noticed, and said so
+    assert "link lost: no position for 2 s" in out, out
+    assert "link back after" in out, out
+    assert track["link_losses"] >= 1
+    # the vehicle kept flying its last accepted mission: nothing was uploaded meanwhile
+    assert during["mission"]["generation"] == before["mission"]["generation"]
+    assert during["final_state"]["armed"] and not during["final_state"]["on_ground"]
+    assert flown_blind > 0.8 * 20.0 * (during["sim_time_s"] - before["sim_time_s"])
+    # and the companion resumed: position read, replanned, uploaded
+    assert after_cut, out
+    assert report["mission"]["generation"] > during["mission"]["generation"]
+    assert cut_end - t_cut >= CUT_WALL_S
+
+
+async def test_fly_resumes_after_a_10_s_link_cut(rigs, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
+    await asyncio.gather(*(fly_with_cut(rigs, tmp_path / f, f) for f in FLAVOURS))
