@@ -32,7 +32,14 @@ from sitl_stub.modes import (
     param_int,
     supported,
 )
-from sitl_stub.navigator import ItemReached, MissionState, Navigator, SpeedChange, SwitchToRtl
+from sitl_stub.navigator import (
+    ItemReached,
+    MissionEnded,
+    MissionState,
+    Navigator,
+    SpeedChange,
+    SwitchToRtl,
+)
 from sitl_stub.profile import VehicleProfile
 from sitl_stub.vehicle import (
     Climb,
@@ -169,12 +176,14 @@ class Autopilot:
         self.now_s = 0.0
         self.reached: list[ReachedRecord] = []
         self.last_item_reached = False
+        #: The vehicle came within reach of the last positional item's location (any mode).
+        self.last_position_reached = False
         self._notices: list[Notice] = []
         self._revert_pending = False
         self._hold: tuple[float, float, float] = (start_xy_m[0], start_xy_m[1], self.ground_alt_m)
         self._route_from: tuple[float, float] = start_xy_m
         self._takeoff_alt_m: float | None = None
-        self._rtl_landing = False
+        self._rtl_arrived = False
         self._land_target: tuple[float, float, float, float] = (*start_xy_m, *start_xy_m)
         self._paused = False
         self._disarm_at_s: float | None = None
@@ -224,6 +233,12 @@ class Autopilot:
         airborne_before = not self.vehicle.on_ground
         self.vehicle = step(self.vehicle, self.guidance, self.params, dt_s)
         self.now_s = now_s
+        if not self.last_position_reached and self.armed and not self.vehicle.on_ground:
+            target = self.navigator.last_position()
+            if target is not None:
+                x, y, reach = target
+                v = self.vehicle
+                self.last_position_reached = math.hypot(v.x_m - x, v.y_m - y) <= reach
         if airborne_before and self.vehicle.on_ground:
             log.info("touchdown at (%.1f, %.1f)", self.vehicle.x_m, self.vehicle.y_m)
             self.text(SEVERITY_INFO, "Landing detected")
@@ -316,16 +331,22 @@ class Autopilot:
         if home is None or v.on_ground:
             return Idle()
         alt = self._hold[2]
-        if self._rtl_landing:
-            return Land(home.x_m, home.y_m, home.x_m, home.y_m)
         dist = math.hypot(home.x_m - v.x_m, home.y_m - v.y_m)
-        if self.fixed_wing:
-            if dist <= self.params.loiter_radius_m + self.profile.acceptance_radius_m:
-                return HoldAt(home.x_m, home.y_m, alt)
+        if not self._rtl_arrived:
+            # latched: once there, a fixed wing loiters over home, a multirotor lands
+            if self.fixed_wing:
+                self._rtl_arrived = (
+                    dist <= self.params.loiter_radius_m + self.profile.acceptance_radius_m
+                )
+            else:
+                self._rtl_arrived = dist <= 1.0 and v.ground_speed_m_s < 0.5
+            if self._rtl_arrived:
+                log.info("RTL: home reached")
+        if not self._rtl_arrived:
             return FollowLeg(self._route_from[0], self._route_from[1], home.x_m, home.y_m, alt)
-        if dist <= 1.0 and v.ground_speed_m_s < 0.5:
-            self._rtl_landing = True
-        return FollowLeg(self._route_from[0], self._route_from[1], home.x_m, home.y_m, alt)
+        if self.fixed_wing:
+            return HoldAt(home.x_m, home.y_m, alt)
+        return Land(home.x_m, home.y_m, home.x_m, home.y_m)
 
     def _default_alt(self) -> float:
         home_alt = self.home.alt_m if self.home is not None else self.ground_alt_m
@@ -344,6 +365,14 @@ class Autopilot:
                 self._enter_mode(FlightMode.RTL)
             elif isinstance(ev, SpeedChange):
                 self._change_speed(ev.speed_m_s)
+            elif (
+                isinstance(ev, MissionEnded)
+                and self.traits.flavour is Flavour.ARDUPILOT
+                and self.fixed_wing
+            ):
+                # ArduPlane Plane::exit_mission_callback(); Copter and PX4 loiter in AUTO
+                self._enter_mode(FlightMode.RTL)
+                self.text(SEVERITY_INFO, "Mission complete, changing mode to RTL")
 
     # -- mission protocol hooks (sitl_stub.mission_protocol.VehicleView) -------------------------
     def plan_replaced(self, mission_type: MissionType, current_hint: int | None) -> None:
@@ -351,6 +380,7 @@ class Autopilot:
         if mission_type is not MissionType.MISSION:
             return
         self.last_item_reached = False
+        self.last_position_reached = False
         in_mission = self.mode is FlightMode.MISSION
         self.navigator.plan_replaced(current_hint, in_mission=in_mission, vs=self.vehicle)
         if in_mission and not self.navigator.has_mission and self.traits.flavour is Flavour.PX4:
@@ -416,7 +446,7 @@ class Autopilot:
             self.navigator.suspend()
         self.mode = mode
         self._paused = False
-        self._rtl_landing = False
+        self._rtl_arrived = False
         if mode is not old:
             log.info("mode %s -> %s", old.value, mode.value)
         if mode is FlightMode.MISSION:

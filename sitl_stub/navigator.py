@@ -48,7 +48,15 @@ from sitl_stub.vehicle import (
     VehicleState,
 )
 
-__all__ = ["ItemReached", "MissionState", "NavEvent", "Navigator", "SpeedChange", "SwitchToRtl"]
+__all__ = [
+    "ItemReached",
+    "MissionEnded",
+    "MissionState",
+    "NavEvent",
+    "Navigator",
+    "SpeedChange",
+    "SwitchToRtl",
+]
 
 log = logging.getLogger(__name__)
 
@@ -88,7 +96,12 @@ class SpeedChange:
     speed_m_s: float
 
 
-NavEvent = ItemReached | SwitchToRtl | SpeedChange
+@dataclass(frozen=True, slots=True)
+class MissionEnded:
+    """The last item was completed (not by landing or RTL): ArduPlane switches to RTL."""
+
+
+NavEvent = ItemReached | SwitchToRtl | SpeedChange | MissionEnded
 
 
 @dataclass(frozen=True, slots=True)
@@ -131,6 +144,7 @@ class Navigator:
         self._hold: tuple[float, float, float] | None = None
         self._loiter_start_s: float | None = None
         self._waiting = False  # reached an item with autocontinue = 0
+        self._last_pos_cache: tuple[int, tuple[float, float, float] | None] | None = None
 
     # -- queries ----------------------------------------------------------------------------
     @property
@@ -157,6 +171,35 @@ class Navigator:
     def active_seq(self) -> int | None:
         """Seq of the nav item being flown (ArduPilot: may be a cached item of an old mission)."""
         return self._active.item.seq if self._active is not None else None
+
+    def last_position(self) -> tuple[float, float, float] | None:
+        """(x_m, y_m, reach_m) of the last positional item, or None.
+
+        ``reach_m`` is how close counts as "there": the acceptance radius, plus the orbit
+        radius for a fixed wing loitering around the point.
+        """
+        gen = self._store.generation[MissionType.MISSION]
+        if self._last_pos_cache is not None and self._last_pos_cache[0] == gen:
+            return self._last_pos_cache[1]
+        found: tuple[float, float, float] | None = None
+        for it in reversed(self.items[self._first :]):
+            if it.command in (
+                CMD_NAV_WAYPOINT,
+                CMD_NAV_LOITER_UNLIM,
+                CMD_NAV_LOITER_TIME,
+                CMD_NAV_LAND,
+            ) and (it.x, it.y) != (0, 0):
+                x, y = self._frame.to_local(it.lat_deg, it.lon_deg)
+                reach = self._acceptance_m
+                if it.command == CMD_NAV_WAYPOINT and math.isfinite(it.param2) and it.param2 > 0:
+                    reach = it.param2
+                if self._fw and it.command in (CMD_NAV_LOITER_UNLIM, CMD_NAV_LOITER_TIME):
+                    radius = abs(it.param3) if math.isfinite(it.param3) else 0.0
+                    reach += max(radius, self._loiter_radius_m)
+                found = (x, y, reach)
+                break
+        self._last_pos_cache = (gen, found)
+        return found
 
     def first_nav_is_takeoff(self) -> bool:
         """True when the item AUTO would start with is a NAV_TAKEOFF (ArduCopter needs it)."""
@@ -315,6 +358,7 @@ class Navigator:
             seq += 1
         if seq >= len(items):
             self._finish(vs)
+            events.append(MissionEnded())
             return
         self.current_seq = seq
         self._load(vs, from_vehicle=False)

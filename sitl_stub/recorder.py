@@ -155,7 +155,10 @@ class Recorder:
         ``distance_flown_m`` (horizontal), ``airborne_time_s``, ``max_alt_m``,
         ``final_state`` {x_m, y_m, lat_deg, lon_deg, alt_m, rel_alt_m, heading_deg, mode, armed,
         on_ground, current_seq}, ``mission`` {count, total, first_seq, last_seq, state,
-        generation, last_item_reached}, ``items_reached`` [{seq, t_s, command,
+        generation, last_item_reached (MISSION_ITEM_REACHED for the last seq; never for a
+        final NAV_LOITER_UNLIM), last_position_reached (within acceptance of the last
+        positional item's location, + the orbit radius for a loitering fixed wing)},
+        ``items_reached`` [{seq, t_s, command,
         mission_generation}], ``goal`` {x_m, y_m, acceptance_radius_m, min_distance_m, reached,
         reached_t_s}, ``clearance`` {obstacles: [...], unknown_obstacles: [...],
         min_clearance_m, min_inflated_clearance_m, entered_obstacle, entered_inflated,
@@ -218,6 +221,7 @@ class Recorder:
                 "state": nav.state.name,
                 "generation": ap.store.generation[MissionType.MISSION],
                 "last_item_reached": ap.last_item_reached,
+                "last_position_reached": ap.last_position_reached,
             },
             "items_reached": [
                 {

@@ -5,6 +5,7 @@ Both flavours; the expected differences follow INTEROP.md §1.10, §6 and §7.
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import pytest
@@ -591,3 +592,53 @@ def test_ardupilot_copter_readback_and_takeoff_rule(stub_factory: StubFactory) -
     assert gcs.command(21) == MAV_RESULT_ACCEPTED  # LAND
     gcs.expect("HEARTBEAT", 2.0, cond=lambda m: m.custom_mode == 9)
     gcs.expect("HEARTBEAT", 10.0, cond=lambda m: not m.base_mode & 128)  # auto-disarm on landing
+
+
+def test_px4_loiter_unlim_then_rtl_item(stub_factory: StubFactory) -> None:
+    s = stub_factory("px4", speedup=200.0)
+    gcs = s.gcs
+    items = [
+        takeoff(0),
+        waypoint(1, 1500, 0, 588.0, frame=0),  # AMSL: 100 m above the 488 m ground
+        waypoint(2, 1500, 1500, 100.0, command=17, params=(0, 0, -300.0, math.nan)),  # CCW
+        Item(3, 2, 20, 0, 1, 0, 0, 0, 0, 0, 0, 0.0),  # NAV_RETURN_TO_LAUNCH
+    ]
+    assert gcs.upload(items) == ACCEPTED
+    assert gcs.command(400, 1) == MAV_RESULT_ACCEPTED
+    assert gcs.command(300) == MAV_RESULT_ACCEPTED  # MAV_CMD_MISSION_START
+    gcs.expect("MISSION_ITEM_REACHED", 10.0, cond=lambda m: m.seq == 1)
+    gcs.flush()
+    alt = gcs.expect("GLOBAL_POSITION_INT", 2.0).alt / 1000.0
+    assert alt == pytest.approx(588.0, abs=3.0)
+    gcs.expect("MISSION_CURRENT", 2.0, cond=lambda m: m.seq == 2)
+    gcs.collect(1.0)  # 200 s simulated: onto the circle
+    pts = [_local(m) for m in gcs.collect(1.0) if m.get_type() == "GLOBAL_POSITION_INT"]
+    radii = [math.dist(p, (1500, 1500)) for p in pts]
+    assert max(abs(r - 300.0) for r in radii) < 5.0, (min(radii), max(radii))
+    ang = [math.atan2(p[1] - 1500, p[0] - 1500) for p in pts]
+    turns = sum((b - a + math.pi) % (2 * math.pi) - math.pi for a, b in itertools.pairwise(ang))
+    assert turns > 2.0  # counter-clockwise (param3 < 0)
+    assert not any(m.get_type() == "MISSION_ITEM_REACHED" for m in gcs.inbox)  # never "reached"
+    assert gcs.command(224, 3) == MAV_RESULT_ACCEPTED
+    gcs.expect("MISSION_ITEM_REACHED", 2.0, cond=lambda m: m.seq == 3)
+    gcs.expect("HEARTBEAT", 2.0, cond=lambda m: m.custom_mode == (4 << 16) | (5 << 24))  # RTL
+    gcs.collect(1.0)  # the inbox is empty afterwards: the next position is a fresh one
+    pos = _local(gcs.expect("GLOBAL_POSITION_INT", 2.0))
+    assert math.dist(pos, (0, 0)) < 300.0  # back home, loitering
+    report = s.report()
+    assert [r["seq"] for r in report["items_reached"]] == [0, 1, 3]
+    assert report["mission"]["last_item_reached"] and report["mission"]["state"] == "COMPLETE"
+    assert report["final_state"]["mode"] == "RTL"
+
+
+def test_ardupilot_plane_switches_to_rtl_at_mission_end(stub_factory: StubFactory) -> None:
+    s = stub_factory("ardupilot", speedup=200.0)
+    gcs = s.gcs
+    assert gcs.upload(mission("ardupilot", [(1500, 0)])) == ACCEPTED
+    assert gcs.command(400, 1) == MAV_RESULT_ACCEPTED
+    assert gcs.command(176, 1, 10) == MAV_RESULT_ACCEPTED
+    gcs.expect("MISSION_ITEM_REACHED", 10.0, cond=lambda m: m.seq == 2)
+    gcs.expect("STATUSTEXT", 2.0, cond=lambda m: m.text == "Mission complete, changing mode to RTL")
+    gcs.expect("HEARTBEAT", 2.0, cond=lambda m: m.custom_mode == 11)
+    report = s.report()
+    assert report["mission"]["last_item_reached"] and report["mission"]["last_position_reached"]
