@@ -77,6 +77,16 @@ class StubRig:
                     raise
                 time.sleep(0.05)
 
+    def fresh_report(self) -> dict[str, Any]:
+        """A report written after this call (the stub writes one every 0.2 s)."""
+        first = self.report()
+        deadline = time.monotonic() + 3.0
+        while True:
+            time.sleep(0.05)
+            now = self.report()
+            if now["wall_time_s"] >= first["wall_time_s"] + 0.2 or time.monotonic() > deadline:
+                return now
+
     def final_report(self) -> dict[str, Any]:
         """Stop the stub (SIGTERM: it writes its final report) and read that report."""
         self.stop()

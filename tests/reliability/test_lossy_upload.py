@@ -148,7 +148,7 @@ async def upload_60(rigs, tmp_path: Path, flavour: str) -> None:  # type: ignore
                     stub_args=FAST_BOOT)
     rigs.append(rig)
     old = await start_flying_old_mission(rig)
-    gen = rig.report()["mission"]["generation"]
+    gen = rig.fresh_report()["mission"]["generation"]
     rc, out, err = await run_companion("upload", str(WORLD), "--connect", rig.lossy_url,
                                        "--tlog", str(tmp_path / "up.tlog"), timeout_s=50)
     message = err.strip().splitlines()[-1] if err.strip() else out
@@ -158,7 +158,7 @@ async def upload_60(rigs, tmp_path: Path, flavour: str) -> None:  # type: ignore
     assert "within" in message or "rejected" in message or "denied" in message, message
     assert "Traceback" not in err
     # The vehicle still flies its previous mission, unchanged.
-    report = rig.report()
+    report = rig.fresh_report()
     assert flying(report), report["final_state"]
     assert report["mission"]["generation"] == gen
     assert same_mission(flavour, old, await vehicle_mission(rig)) == []
@@ -178,7 +178,7 @@ async def killed_mid_upload(rigs, tmp_path: Path, flavour: str) -> None:  # type
     rig = start_rig(tmp_path, flavour, a2b=slow, b2a=slow, stub_args=FAST_BOOT, speedup=4)
     rigs.append(rig)
     old = await start_flying_old_mission(rig)
-    gen = rig.report()["mission"]["generation"]
+    gen = rig.fresh_report()["mission"]["generation"]
     proc = await asyncio.create_subprocess_exec(
         sys.executable, "-m", "companion", "upload", str(WORLD), "--connect", rig.lossy_url,
         "--tlog", str(tmp_path / "killed.tlog"), cwd=str(REPO),
@@ -199,9 +199,9 @@ async def killed_mid_upload(rigs, tmp_path: Path, flavour: str) -> None:  # type
             await proc.wait()
     print(f"\n[{flavour}] companion SIGKILLed after {items_sent} items reached the vehicle")
     assert items_sent < len(planned_items(flavour))
-    report = rig.report()
+    report = rig.fresh_report()
     assert report["mission"]["generation"] == gen
     assert flying(report), report["final_state"]
     got = await vehicle_mission(rig)  # the stub refuses downloads while the upload is open
     assert same_mission(flavour, old, got) == []
-    assert rig.report()["mission"]["generation"] == gen
+    assert rig.fresh_report()["mission"]["generation"] == gen

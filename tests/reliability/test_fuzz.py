@@ -1,0 +1,121 @@
+"""Hostile input at the stub's and the companion's MAVLink handling (tests/faults/fuzz.py).
+
+The fuzz frames are injected through the relay, so they arrive from the same address as
+the real peer's frames and interleave with a live conversation. Afterwards: the process is
+alive and answers (heartbeats, mission protocol), nothing changed state (mission, arming,
+mode), and the stub counted no internal error. The number of frames tried is printed.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import time
+from pathlib import Path
+
+import pytest
+
+from companion import messages as m
+from companion.link import Link, LinkConfig
+from companion.mission_items import item_mismatches
+from companion.upload import MissionClient, replace_mission
+from tests.faults.fuzz import FrameFuzzer
+from tests.reliability.harness import StubRig, clean_client, old_mission_items, start_rig
+
+pytestmark = [pytest.mark.sitl, pytest.mark.timeout(60)]
+
+FLAVOURS = ("px4", "ardupilot")
+SEEDS = {"px4": 1, "ardupilot": 2}
+FRAMES_PER_TARGET = 20000
+BURST = 60  # frames per 10 ms: ~6000/s, what a saturated 57600-baud radio carries x 30
+
+
+@pytest.fixture
+def rigs():  # type: ignore[no-untyped-def]
+    started: list[StubRig] = []
+    yield started
+    for rig in started:
+        rig.stop()
+
+
+async def inject(rig: StubRig, fuzzer: FrameFuzzer, direction: str, n: int) -> None:
+    for k in range(0, n, BURST):
+        for _ in range(min(BURST, n - k)):
+            rig.relay.inject(direction, fuzzer.next())
+        await asyncio.sleep(0.01)
+
+
+async def fuzz_stub(rigs, tmp: Path, flavour: str) -> None:  # type: ignore[no-untyped-def]
+    tmp.mkdir()
+    rig = start_rig(tmp, flavour, speedup=5)
+    rigs.append(rig)
+    mission = old_mission_items(flavour)
+    async with clean_client(rig) as client:
+        await replace_mission(client, mission)
+        before = rig.fresh_report()
+        # the fuzz frames claim to come from a companion (1/191) and target the stub (1/1)
+        fuzzer = FrameFuzzer(target=(1, 1), sender=(1, 191), seed=SEEDS[flavour])
+        t0 = time.monotonic()
+        await inject(rig, fuzzer, "b2a", FRAMES_PER_TARGET)
+        fuzz_s = time.monotonic() - t0
+        assert rig.proc.poll() is None, "the stub died"
+        # still answering: a fresh heartbeat, then the mission protocol
+        await client.link.recv(m.Heartbeat, what="HEARTBEAT after the fuzz", timeout_s=3.0,
+                               source=(1, 1))
+        got = (await client.download()).items
+        after = rig.fresh_report()
+        # and a new upload still works
+        await replace_mission(client, mission[:-1])
+        await replace_mission(client, mission)
+    report = rig.report()
+    print(f"\n[{flavour} stub] {sum(fuzzer.counts.values())} frames in {fuzz_s:.1f} s: "
+          f"{dict(sorted(fuzzer.counts.items()))}; internal errors {report['internal_errors']}")
+    assert report["internal_errors"] == 0
+    assert item_mismatches(mission[1 if flavour == "ardupilot" else 0:],
+                           got[1 if flavour == "ardupilot" else 0:]) == []
+    assert len(got) == len(mission)
+    for key in ("armed", "mode", "on_ground"):
+        assert after["final_state"][key] == before["final_state"][key], key
+    assert after["mission"]["generation"] == before["mission"]["generation"]
+
+
+async def test_fuzzing_the_stub_changes_nothing(rigs, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
+    await asyncio.gather(*(fuzz_stub(rigs, tmp_path / f, f) for f in FLAVOURS))
+
+
+async def fuzz_companion(rigs, tmp: Path, flavour: str) -> None:  # type: ignore[no-untyped-def]
+    tmp.mkdir()
+    rig = start_rig(tmp, flavour, speedup=5)
+    rigs.append(rig)
+    mission = old_mission_items(flavour)
+    async with await Link.open(LinkConfig(url=rig.lossy_url, tlog_path=None)) as link:
+        vehicle = await link.wait_vehicle(10.0)
+        client = MissionClient(link)
+        # the fuzz frames claim to come from the vehicle (1/1) and target the companion
+        fuzzer = FrameFuzzer(target=(1, 191), sender=(1, 1), seed=SEEDS[flavour])
+        fuzz = asyncio.create_task(inject(rig, fuzzer, "a2b", FRAMES_PER_TARGET))
+        uploads = 0
+        try:
+            while not fuzz.done():  # uploads and read-backs while the fuzz goes on
+                await replace_mission(client, mission if uploads % 2 else mission[:-1])
+                uploads += 1
+        finally:
+            await fuzz
+        stats = link.stats()
+        assert link.is_open and link.vehicle == vehicle
+        await link.recv(m.Heartbeat, what="HEARTBEAT after the fuzz", timeout_s=3.0,
+                        source=(1, 1))
+        rep = await replace_mission(client, mission)
+        assert rep.verified
+    async with clean_client(rig) as clean:
+        got = (await clean.download()).items
+    skip = 1 if flavour == "ardupilot" else 0
+    assert item_mismatches(mission[skip:], got[skip:]) == [] and len(got) == len(mission)
+    print(f"\n[{flavour} companion] {sum(fuzzer.counts.values())} frames during {uploads} "
+          f"verified uploads; link counted {stats.bad_frames} bad frames, "
+          f"{stats.unknown_messages} unknown messages, {stats.packets_received} decoded")
+    assert uploads >= 1
+    assert stats.bad_frames > 0
+
+
+async def test_fuzzing_the_companion_changes_nothing(rigs, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
+    await asyncio.gather(*(fuzz_companion(rigs, tmp_path / f, f) for f in FLAVOURS))
