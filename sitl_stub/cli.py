@@ -14,6 +14,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from types import FrameType
 
+from sitl_stub.dialect import set_signing_key, signing_counts
 from sitl_stub.endpoint import parse_url
 from sitl_stub.errors import ConfigError, LinkError
 from sitl_stub.flavour import Flavour
@@ -95,6 +96,13 @@ def build_parser() -> argparse.ArgumentParser:
         help="mission-protocol timers run at most this much faster than wall time (default 10)",
     )
     p.add_argument(
+        "--signing-key",
+        default=None,
+        metavar="HEX",
+        help="MAVLink 2 signing key (64 hex digits): sign everything, drop unsigned or "
+        "wrongly signed input (counted and logged at exit)",
+    )
+    p.add_argument(
         "--log-level",
         default="INFO",
         choices=["DEBUG", "INFO", "WARNING", "ERROR"],
@@ -147,6 +155,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         format="%(asctime)s sitl_stub %(levelname)s %(name)s: %(message)s",
     )
     try:
+        if args.signing_key is not None:
+            try:
+                key = bytes.fromhex(args.signing_key)
+            except ValueError:
+                key = b""
+            if len(key) != 32:
+                raise ConfigError("--signing-key: expected 64 hex digits (32 bytes)")
+            set_signing_key(key)
         cfg = _config(args)
         sim = Simulation(cfg)
     except (ConfigError, LinkError) as exc:
@@ -174,4 +190,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     signal.signal(signal.SIGUSR1, on_flush)
     sim.run(lambda: stop, take_flush)
     log.info("stopped at t=%.1f s; outputs written", sim.t_s)
+    if args.signing_key is not None:
+        unsigned, badsig = signing_counts()
+        log.warning("signing: %d unsigned frames rejected, %d with a bad signature",
+                    unsigned, badsig)
     return 0

@@ -21,6 +21,8 @@ __all__ = [
     "Peer",
     "mavlink",
     "new_codec",
+    "set_signing_key",
+    "signing_counts",
     "statustext",
 ]
 
@@ -59,10 +61,43 @@ class Outgoing:
     link_id: int | None = None
 
 
+#: MAVLink 2 signing (``--signing-key``): the key every new codec signs with and checks.
+_SIGNING_KEY: bytes | None = None
+_SIGNING_EPOCH_S = 1_420_070_400  # 2015-01-01, the signing timestamp's epoch
+_MSG_ID_RADIO_STATUS = 109  # SiK radios inject it unsigned; ArduPilot lets it through too
+_CODECS: list[Any] = []
+
+
+def set_signing_key(key: bytes | None) -> None:
+    """Sign every frame of the codecs created from now on and drop unsigned or wrongly
+    signed input (RADIO_STATUS excepted), as ArduPilot does with a key set."""
+    global _SIGNING_KEY
+    if key is not None and len(key) != 32:
+        raise ValueError(f"signing key must be 32 bytes, got {len(key)}")
+    _SIGNING_KEY = key
+
+
+def signing_counts() -> tuple[int, int]:
+    """(unsigned frames rejected, frames with a bad signature) over every codec."""
+    return (sum(int(c.signing.reject_count) for c in _CODECS),
+            sum(int(c.signing.badsig_count) for c in _CODECS))
+
+
 def new_codec(sysid: int, compid: int = AUTOPILOT_COMPID) -> Any:
     """A MAVLink 2 encoder/parser; malformed input is returned as BAD_DATA, never raised."""
     codec = mavlink.MAVLink(None, srcSystem=sysid, srcComponent=compid)
     codec.robust_parsing = True
+    if _SIGNING_KEY is not None:
+        import time
+
+        codec.signing.secret_key = _SIGNING_KEY
+        codec.signing.sign_outgoing = True
+        codec.signing.link_id = len(_CODECS) % 256
+        codec.signing.timestamp = int((time.time() - _SIGNING_EPOCH_S) * 100_000)
+        codec.signing.allow_unsigned_callback = (
+            lambda _mav, msg_id: msg_id == _MSG_ID_RADIO_STATUS
+        )
+        _CODECS.append(codec)
     return codec
 
 
