@@ -192,7 +192,7 @@ def world_from_mapping(data: Any) -> World:
     if not isinstance(name, str):
         raise InvalidWorldError("name", f"expected a string, got {name!r}")
     units = data.get("units", "m")
-    if units not in UNITS_M:
+    if not isinstance(units, str) or units not in UNITS_M:
         raise InvalidWorldError("units", f"expected one of m, km, got {units!r}")
     scale = UNITS_M[units]
 
@@ -223,6 +223,9 @@ def world_from_mapping(data: Any) -> World:
         unknown_obstacles=_obstacles("unknown_obstacles", data.get("unknown_obstacles"), scale),
         origin=_origin(data.get("origin")),
     )
+    if math.dist(start, goal) <= 1e-9 * max(x1 - x0, y1 - y0):
+        raise InvalidWorldError("goal", f"{data['goal']!r} is the start; a route needs a goal "
+                                        f"apart from the start")
     for field, (px, py) in (("start", start), ("goal", goal)):
         if not world.in_bounds(px, py):
             raise InvalidWorldError(
