@@ -52,6 +52,8 @@ _GRID = 72
 _FIRST_LIMIT = 1.03
 _LIMIT_GROWTH = 3.0
 _NEWTON = 5
+_GOLDEN = 40
+_MAX_ARC_BANS = 50
 _GL_X, _GL_W = np.polynomial.legendre.leggauss(8)
 
 
@@ -104,6 +106,8 @@ def _bitangents(e: EllipseArray, pi: NDArray[np.intp], pj: NDArray[np.intp]
     out_pi: list[FloatArray] = []
     out_pj: list[FloatArray] = []
     common = d_all[pi] - d_all[pj] + s_all[pi]
+    rho = np.maximum(e.a, e.b) ** 2 / np.minimum(e.a, e.b)
+    bend = (np.hypot(e.cx[pi] - e.cx[pj], e.cy[pi] - e.cy[pj]) + rho[pi] + rho[pj])[:, None]
     s_j = s_all[pj]
     step = 2 * np.pi / _GRID
     for inner in (False, True):
@@ -111,12 +115,30 @@ def _bitangents(e: EllipseArray, pi: NDArray[np.intp], pj: NDArray[np.intp]
         f = common + sgn * s_j
         f_next = np.roll(f, -1, axis=1)
         rows, cols = np.nonzero((f > 0) != (f_next > 0))
+        lo = alpha[cols]
+        hi = lo + step
+        f_lo, f_hi = f[rows, cols], f_next[rows, cols]
+        # Two roots inside one grid cell leave no sign change: look at the grid points
+        # where |f| is small enough for a hidden root pair (|f''| <= |c_i - c_j| + the
+        # largest radius of curvature a^2 / b of each ellipse, so a minimum below zero
+        # within one step needs |f| <= f''max step^2 / 2) and f has a local extremum toward
+        # zero; find the extremum (golden section) and split there if f crosses zero.
+        er, ec = np.nonzero(np.abs(f) <= bend * (0.5 * step * step))
+        if er.size:
+            fe = f[er, ec]
+            sg_e = np.where(fe > 0, 1.0, -1.0)
+            keep = ((sg_e * fe <= sg_e * f[er, (ec - 1) % _GRID])
+                    & (sg_e * fe <= sg_e * f_next[er, ec]))
+            er, ec, sg_e = er[keep], ec[keep], sg_e[keep]
+        if er.size:
+            br, blo, bhi, bflo, bfhi = _split_double_roots(e, pi[er], pj[er], sgn, alpha[ec],
+                                                           step, sg_e, mxx, mxy, myy)
+            rows = np.concatenate((rows, er[br]))
+            lo, hi = np.concatenate((lo, blo)), np.concatenate((hi, bhi))
+            f_lo, f_hi = np.concatenate((f_lo, bflo)), np.concatenate((f_hi, bfhi))
         if rows.size == 0:
             continue
         ii, jj = pi[rows], pj[rows]
-        f_lo, f_hi = f[rows, cols], f_next[rows, cols]
-        lo = alpha[cols]
-        hi = lo + step
         dcx, dcy = e.cx[ii] - e.cx[jj], e.cy[ii] - e.cy[jj]
         axx, axy, ayy = mxx[ii], mxy[ii], myy[ii]
         bxx, bxy, byy = mxx[jj], mxy[jj], myy[jj]
@@ -153,6 +175,55 @@ def _bitangents(e: EllipseArray, pi: NDArray[np.intp], pj: NDArray[np.intp]
         empty = np.zeros((0, 2))
         return np.zeros(0, np.intp), np.zeros(0, np.intp), empty, empty
     return (np.concatenate(out_i), np.concatenate(out_j), np.vstack(out_pi), np.vstack(out_pj))
+
+
+def _pair_f(e: EllipseArray, ii: NDArray[np.intp], jj: NDArray[np.intp], sgn: float,
+            al: FloatArray, mxx: FloatArray, mxy: FloatArray, myy: FloatArray) -> FloatArray:
+    cx, cy = np.cos(al), np.sin(al)
+    return np.asarray(
+        (e.cx[ii] - e.cx[jj]) * cx + (e.cy[ii] - e.cy[jj]) * cy
+        + _support(mxx[ii], mxy[ii], myy[ii], cx, cy)
+        + sgn * _support(mxx[jj], mxy[jj], myy[jj], cx, cy)
+    )
+
+
+def _split_double_roots(
+    e: EllipseArray, ii: NDArray[np.intp], jj: NDArray[np.intp], sgn: float,
+    centre: FloatArray, step: float, sign: FloatArray, mxx: FloatArray, mxy: FloatArray,
+    myy: FloatArray,
+) -> tuple[NDArray[np.intp], FloatArray, FloatArray, FloatArray, FloatArray]:
+    """Brackets of root pairs hidden between two grid points.
+
+    For each candidate (a grid point ``centre`` where ``sign * f`` has a local minimum), the
+    minimum of ``sign * f`` on ``[centre - step, centre + step]`` is found by golden section;
+    where ``f`` has the other sign there, the two brackets ``[left, min]`` and
+    ``[min, right]`` are returned as ``(candidate index, lo, hi, f(lo), f(hi))``.
+    """
+    a, b = centre - step, centre + step
+    g = (math.sqrt(5.0) - 1.0) / 2.0
+    c, d = b - g * (b - a), a + g * (b - a)
+    fc = sign * _pair_f(e, ii, jj, sgn, c, mxx, mxy, myy)
+    fd = sign * _pair_f(e, ii, jj, sgn, d, mxx, mxy, myy)
+    for _ in range(_GOLDEN):
+        left = fc < fd  # the minimum is in [a, d]
+        a = np.where(left, a, c)
+        b = np.where(left, d, b)
+        c_new = np.where(left, b - g * (b - a), d)
+        d_new = np.where(left, c, a + g * (b - a))
+        fresh = sign * _pair_f(e, ii, jj, sgn, np.where(left, c_new, d_new), mxx, mxy, myy)
+        fc, fd = np.where(left, fresh, fd), np.where(left, fc, fresh)
+        c, d = c_new, d_new
+    at = 0.5 * (a + b)
+    f_at = _pair_f(e, ii, jj, sgn, at, mxx, mxy, myy)
+    crosses = np.flatnonzero(sign * f_at < 0)
+    lo0 = centre[crosses] - step
+    hi0 = centre[crosses] + step
+    f_left = _pair_f(e, ii[crosses], jj[crosses], sgn, lo0, mxx, mxy, myy)
+    f_right = _pair_f(e, ii[crosses], jj[crosses], sgn, hi0, mxx, mxy, myy)
+    mid, f_mid = at[crosses], f_at[crosses]
+    idx = np.concatenate((crosses, crosses))
+    return (idx, np.concatenate((lo0, mid)), np.concatenate((mid, hi0)),
+            np.concatenate((f_left, f_mid)), np.concatenate((f_mid, f_right)))
 
 
 def _arc_lengths(e: EllipseArray, idx: NDArray[np.intp], phi0: FloatArray,
@@ -339,58 +410,77 @@ def _solve_bounded(start: Point, goal: Point, exact: EllipseArray, padded: Ellip
         alen = np.zeros(0)
 
     # ---- search -------------------------------------------------------------------------
+    # Arc edges were checked on samples; an arc whose flyable polygon cannot be made free
+    # (the arc itself grazes a neighbour between samples) is removed and the search redone.
     n = len(xy)
-    rows_all = np.concatenate((su, au))
-    cols_all = np.concatenate((sv, av))
-    w_all = np.concatenate((seg_len, alen))
-    w_all = np.maximum(w_all, 1e-12)
-    graph = coo_matrix((w_all, (rows_all, cols_all)), shape=(n, n)).tocsr()
-    dist, pred = dijkstra(graph, directed=False, indices=0, return_predecessors=True)
-    total = float(dist[1])
-    if not math.isfinite(total) or total > limit_m * (1 + 1e-9):
-        return None
-    path = [1]
-    while path[-1] != 0:
-        path.append(int(pred[path[-1]]))
-    path.reverse()
+    arc_ok = np.ones(len(au), dtype=bool)
+    for _ in range(_MAX_ARC_BANS):
+        rows_all = np.concatenate((su, au[arc_ok]))
+        cols_all = np.concatenate((sv, av[arc_ok]))
+        w_all = np.maximum(np.concatenate((seg_len, alen[arc_ok])), 1e-12)
+        graph = coo_matrix((w_all, (rows_all, cols_all)), shape=(n, n)).tocsr()
+        dist, pred = dijkstra(graph, directed=False, indices=0, return_predecessors=True)
+        total = float(dist[1])
+        if not math.isfinite(total) or total > limit_m * (1 + 1e-9):
+            return None
+        path = [1]
+        while path[-1] != 0:
+            path.append(int(pred[path[-1]]))
+        path.reverse()
+        # Between two nodes of one ellipse there may be two arcs (both ways round, when the
+        # ellipse has only those two nodes): keep the shorter, the one Dijkstra used.
+        arcs: dict[tuple[int, int], int] = {}
+        for i in np.flatnonzero(arc_ok):
+            u, v = int(au[i]), int(av[i])
+            other = arcs.get((v, u))
+            if other is not None:
+                if alen[i] >= alen[other]:
+                    continue
+                del arcs[(v, u)]
+            arcs[(u, v)] = int(i)
+        built = _to_polyline(pd, ex, xy, path, arcs, (ae, a0, ad), arc_step_rad, bounds_m)
+        if isinstance(built, int):
+            arc_ok[built] = False
+            continue
+        return OptimalPath(built, total, int(valid.sum()), len(su) + int(arc_ok.sum()), m)
+    return None
 
-    # Between two nodes of one ellipse there may be two arcs (both ways round, when the
-    # ellipse has only those two nodes): keep the shorter, which is the one Dijkstra used.
-    arcs: dict[tuple[int, int], tuple[int, float, float]] = {}
-    arc_len: dict[tuple[int, int], float] = {}
-    for i in range(len(au)):
-        u, v = int(au[i]), int(av[i])
-        key, entry = (u, v), (int(ae[i]), float(a0[i]), float(ad[i]))
-        if (v, u) in arcs:
-            if alen[i] < arc_len[(v, u)]:
-                del arcs[(v, u)], arc_len[(v, u)]
-            else:
-                continue
-        arcs[key], arc_len[key] = entry, float(alen[i])
-    polyline = _to_polyline(pd, xy, path, arcs, arc_step_rad)
-    return OptimalPath(polyline, total, int(valid.sum()), len(su) + len(au), m)
 
+def _to_polyline(pd: EllipseArray, ex: EllipseArray, xy: FloatArray, path: list[int],
+                 arcs: dict[tuple[int, int], int],
+                 arc_data: tuple[NDArray[np.intp], FloatArray, FloatArray],
+                 arc_step_rad: float, bounds_m: Bounds | None) -> FloatArray | int:
+    """The flyable polyline of a graph path, or the index of an arc that cannot be flown.
 
-def _to_polyline(pd: EllipseArray, xy: FloatArray, path: list[int],
-                 arcs: dict[tuple[int, int], tuple[int, float, float]],
-                 arc_step_rad: float) -> FloatArray:
+    Each arc becomes the polygon of tangent lines at steps of at most ``arc_step_rad``
+    (refined up to 64 times where its bulge touches a neighbour).
+    """
+    ae, a0, ad = arc_data
     pts: list[tuple[float, float]] = [(float(xy[path[0], 0]), float(xy[path[0], 1]))]
     for u, v in itertools.pairwise(path):
-        arc = arcs.get((u, v))
+        idx = arcs.get((u, v))
         reverse = False
-        if arc is None:
-            arc = arcs.get((v, u))
-            reverse = arc is not None
-        if arc is not None:
-            k, phi0, dphi = arc
-            steps = max(1, math.ceil(dphi / arc_step_rad))
-            delta = dphi / steps
-            phis = phi0 + (np.arange(steps) + 0.5) * delta
-            if reverse:
-                phis = phis[::-1]
-            verts = _arc_points(pd, np.array([k], dtype=np.intp),
-                                np.asarray(phis[None, :], dtype=float),
-                                1.0 / math.cos(delta / 2))[0]
+        if idx is None:
+            idx = arcs.get((v, u))
+            reverse = idx is not None
+        if idx is not None:
+            k, phi0, dphi = int(ae[idx]), float(a0[idx]), float(ad[idx])
+            step = arc_step_rad
+            for _ in range(4):
+                steps = max(1, math.ceil(dphi / step))
+                delta = dphi / steps
+                phis = phi0 + (np.arange(steps) + 0.5) * delta
+                if reverse:
+                    phis = phis[::-1]
+                verts = _arc_points(pd, np.array([k], dtype=np.intp),
+                                    np.asarray(phis[None, :], dtype=float),
+                                    1.0 / math.cos(delta / 2))[0]
+                chain = np.vstack((pts[-1:], verts, xy[v:v + 1]))
+                if verify_route(ex, chain, bounds_m):
+                    break
+                step /= 4
+            else:
+                return int(idx)
             pts.extend((float(x), float(y)) for x, y in verts)
         pts.append((float(xy[v, 0]), float(xy[v, 1])))
     return _drop_collinear(np.array(pts))

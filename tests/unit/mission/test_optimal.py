@@ -90,3 +90,16 @@ def test_polyline_takes_the_arc_dijkstra_chose() -> None:
     assert found is not None
     poly = float(np.hypot(*np.diff(found.polyline_m, axis=0).T).sum())
     assert found.arc_length_m <= poly <= found.arc_length_m * 1.001
+
+
+def test_finds_common_tangents_whose_directions_lie_within_one_grid_cell() -> None:
+    # A thin ellipse sticking out of a large one: the two outer common tangents differ by
+    # 2.4 degrees, less than the bracketing grid's 5 (found by Hypothesis).
+    obs = [Ellipse(5121.0, 4766.0, 1763.0, 1212.0625, 0.0),
+           Ellipse(4026.0, 5166.0, 469.0, 7.328125, 2.0)]
+    start, goal = (200.0, 200.0), (9800.0, 9800.0)
+    found = shortest_path(start, goal, obs, bounds_m=(0.0, 0.0, 1e4, 1e4))
+    assert found is not None
+    # SETG-TG's verified route past the tip is 13819.7 m; the optimum is below it.
+    assert found.arc_length_m < 13819.0
+    assert dense_check(found.polyline_m, obs) >= 1.0
