@@ -14,10 +14,13 @@ route triggers :func:`mission.detg_tg.replan` of the conflicting sub-path (with 
 guard: a sub-path over 1.3x the complete planner's optimum is replaced by the optimum). ``unknown``
 (nothing known, Fig. 5): :class:`mission.detg_tg.UnknownWorldPlanner` gives legs of at most
 ``l`` (the profile's ``leg_limit_m``); the mission always holds the next two legs (the
-lookahead argument of :mod:`mission.detg_tg`; ``R >= 2 l`` in the section V.C profile) and
-ends with a loiter at the last planned point, and it is extended by one leg each time the
-vehicle starts on the last-but-one. A conflict in the unknown world re-anchors Algorithm 2
-at the vehicle.
+lookahead argument of :mod:`mission.detg_tg`) and ends with a loiter; it is extended by
+one leg each time the vehicle starts on the last planned leg, so nothing planned or held
+lies more than ``2 l`` (+ the hold radius) ahead of the vehicle. With
+``R >= 2 l + hold radius`` (2 turn radii + acceptance radius for a fixed wing: 1.5 km >=
+1.45 km in ``fixed_wing_short_sensor.yaml``, 10 km >= 6.45 km in the section V.C profile)
+every obstacle that could meet a planned leg or the loiter is sensed before the leg or the
+loiter is uploaded. A conflict in the unknown world re-anchors Algorithm 2 at the vehicle.
 
 **Heading.** Replans from the vehicle use its course over ground (from the reported
 velocity; the compass heading below 2 m/s), a lead point ``lead_m`` ahead on that course and
@@ -48,7 +51,10 @@ MISSION_CURRENT confirmed the new item.
 **Link loss.** No GLOBAL_POSITION_INT for ``link_loss_s``: the companion says so and does
 nothing to the vehicle — it flies the mission it last *accepted*, which is always complete
 (to the goal with the finish item, or in the unknown world to the last planned point with a
-loiter there), and the autopilot's own failsafe applies. An upload that fails half-way
+loiter), and the autopilot's own failsafe applies. A loiter is placed where the whole
+disc the vehicle may use while settling into it (:func:`_hold_radius_m`) is clear of the
+known obstacles — at the last point, or back along the route
+(:func:`mission.detg_tg.hold_point`). An upload that fails half-way
 leaves the old mission active (PX4 is atomic; on ArduPilot the previous one is restored);
 nothing half-written is ever flown. Replanning resumes when positions come back; after
 ``give_up_s`` without them, :func:`fly` stops with an error.
@@ -83,7 +89,13 @@ from companion.mission_items import (
 )
 from companion.sensor import SensedObstacle, Sensor
 from companion.upload import MissionClient, replace_mission
-from mission.detg_tg import UnknownWorldPlanner, departure_turn, first_conflict, replan
+from mission.detg_tg import (
+    UnknownWorldPlanner,
+    departure_turn,
+    first_conflict,
+    hold_point,
+    replan,
+)
 from mission.geometry import Ellipse, EllipseArray, FloatArray, Point, path_length_m
 from mission.planner import plan_route
 from mission.vehicle import VehicleProfile, VehicleType
@@ -288,7 +300,7 @@ class RouteKeeper:
                 return self._replan(pos, heading_rad, r, lead_m)
             self._fresh = []
         if (self._planner is not None and not self._planner.done
-                and r >= len(self.route) - 2):
+                and r >= len(self.route) - 1):
             return self._extend(pos, r)
         return None
 
@@ -485,6 +497,16 @@ class _Clock:
             self.scale = max(0.1, (boot_s - b0) / (now_s - t0))
 
 
+def _hold_radius_m(vehicle: VehicleProfile) -> float:
+    """How far from a loiter point the vehicle may stray while it settles into the loiter:
+    a fixed wing passing the point must turn round onto its orbit (observed on the SITL
+    stub: up to ~1.8 turn radii), so 2 turn radii plus the acceptance radius; a multirotor
+    twice its acceptance radius."""
+    if vehicle.type is VehicleType.FIXED_WING and vehicle.min_turn_radius_m > 0.0:
+        return 2.0 * vehicle.min_turn_radius_m + vehicle.acceptance_radius_m
+    return 2.0 * vehicle.acceptance_radius_m
+
+
 def _course(pos: telemetry.Position) -> float | None:
     """Course over ground in the local frame (radians from east, counter-clockwise)."""
     if pos.ground_speed_mps >= _MIN_COURSE_SPEED_MPS:
@@ -558,7 +580,19 @@ class Flight:
         finish = self.finish
         if math.dist(route[-1], self.world.goal_m) > 1e-6:
             finish = Finish.LOITER  # hold at the end of a partial route, never land there
-        items = build_mission(np.array(route), self.frame, self.vehicle,
+        pts = list(route)
+        if finish is Finish.LOITER:
+            # The loiter circle must be clear too: a tangent waypoint lies on an inflated
+            # outline, so hold where the whole circle is clear (mission.detg_tg.hold_point).
+            radius = _hold_radius_m(self.vehicle)
+            known = self.keeper.known if self.keeper is not None else self.world.inflated()
+            hold = hold_point(route, known, radius_m=radius, bounds_m=self.world.bounds_m)
+            if hold is None:
+                log.warning("no point on the route where a %.0f m loiter circle is clear; "
+                            "loitering at its end", radius)
+            elif math.dist(hold, route[-1]) > 1e-6:
+                pts.append(hold)
+        items = build_mission(np.array(pts), self.frame, self.vehicle,
                               MissionOptions(takeoff=takeoff, finish=finish))
         return for_vehicle(items, self.flavour, self.home)
 

@@ -103,6 +103,7 @@ __all__ = [
     "UnknownWorldPlanner",
     "departure_turn",
     "first_conflict",
+    "hold_point",
     "replan",
 ]
 
@@ -143,6 +144,51 @@ def _plan_sub(o: Point, d: Point, obstacles: Sequence[Ellipse],
         return optimal.as_fallback(best, reason=f"SETG-TG sub-path {ratio:.2f}x the optimum",
                                    iterations=sub.iterations)
     return sub
+
+
+def hold_point(route_m: FloatArray | Sequence[Point], obstacles: Sequence[Ellipse], *,
+               radius_m: float, bounds_m: Bounds | None = None,
+               step_m: float | None = None) -> Point | None:
+    """Where a vehicle that circles with ``radius_m`` can hold at the end of ``route_m``.
+
+    The last point itself when the disc of ``1.1 radius_m`` round it is clear of every
+    (inflated) obstacle and inside the bounds; otherwise the first such point found going
+    back along the route's legs (every ``step_m``, default ``radius_m / 4``), which the
+    vehicle reaches over the verified route. None when there is no such point on the
+    route. A tangent waypoint lies on an obstacle's inflated outline, so a loiter right
+    there would circle into it.
+
+    >>> from mission.geometry import Ellipse
+    >>> hold_point([(0.0, 0.0), (10.0, 0.0)], [Ellipse(10.0, 1.5, 1.0, 1.0)], radius_m=1.0)
+    (8.5, 0.0)
+    """
+    pts = _as_points(route_m)
+    if not pts:
+        return None
+    from mission.sensing import distance_to_ellipses
+
+    need = 1.1 * radius_m
+    arr = EllipseArray(obstacles)
+    step = step_m if step_m is not None else max(radius_m / 4.0, 1e-9)
+
+    def clear(p: Point) -> bool:
+        if bounds_m is not None and not (bounds_m[0] + need <= p[0] <= bounds_m[2] - need
+                                         and bounds_m[1] + need <= p[1] <= bounds_m[3] - need):
+            return False
+        return len(arr) == 0 or float(distance_to_ellipses(arr, p).min()) >= need
+
+    if clear(pts[-1]):
+        return pts[-1]
+    for i in range(len(pts) - 1, 0, -1):
+        a, b = pts[i], pts[i - 1]
+        length = math.dist(a, b)
+        n = max(1, math.ceil(length / step))
+        for k in range(1, n + 1):
+            t = k / n
+            p = (a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1]))
+            if clear(p):
+                return p
+    return None
 
 
 def first_conflict(exact: EllipseArray, path: Sequence[Point]) -> int:

@@ -135,12 +135,12 @@ def test_unknown_world_keeps_two_legs_ahead_and_extends() -> None:
     k = _keeper(w)
     assert k.strategy is Strategy.UNKNOWN
     assert [round(p[0]) for p in k.route] == [500, 1000, 1500]
-    assert k.decide((600.0, 3000.0), 0.0, 1) is not None  # flying to the last-but-one
-    d = k.decide((600.0, 3000.0), 0.0, 1)
+    assert k.decide((600.0, 3000.0), 0.0, 1) is None  # two legs ahead: nothing to do
+    d = k.decide((1050.0, 3000.0), 0.0, 2)  # on the last planned leg: one more
     assert isinstance(d, Decision) and d.reason == "extend"
-    assert [round(p[0]) for p in d.route_m] == [600, 1000, 1500, 2000]
+    assert [round(p[0]) for p in d.route_m] == [1050, 1500, 2000]
     k.accept(d)
-    assert k.decide((700.0, 3000.0), 0.0, 1) is None
+    assert k.decide((1100.0, 3000.0), 0.0, 1) is None
     assert not k.at_goal_route
 
 

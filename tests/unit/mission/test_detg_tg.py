@@ -17,6 +17,7 @@ from mission.detg_tg import (
     UnknownWorldPlanner,
     departure_turn,
     first_conflict,
+    hold_point,
     replan,
 )
 from mission.geometry import Ellipse, EllipseArray
@@ -348,3 +349,17 @@ def test_detour_guard_replaces_a_tortuous_sub_path(monkeypatch: pytest.MonkeyPat
     assert guarded.length_m < 1.05 * plain.length_m
     unguarded = replan((0.0, 0.0), [(100.0, 0.0)], [popup])
     assert unguarded.planner == ("setg-tg",) and unguarded.length_m > 250.0
+
+
+def test_hold_point_backs_off_along_the_route_until_the_disc_is_clear() -> None:
+    wall = Ellipse(10.0, 1.5, 1.0, 1.0)
+    assert hold_point([(0.0, 0.0), (10.0, 0.0)], [], radius_m=1.0) == (10.0, 0.0)
+    p = hold_point([(0.0, 0.0), (10.0, 0.0)], [wall], radius_m=1.0)
+    assert p is not None and p[1] == 0.0
+    from mission.sensing import distance_to_ellipses
+    assert distance_to_ellipses([wall], p)[0] >= 1.1
+    assert hold_point([(0.0, 0.0), (10.0, 0.0)], [Ellipse(5.0, 0.0, 20.0, 1.2)],
+                      radius_m=1.0) is None
+    # the bounds count too
+    assert hold_point([(0.0, 0.0), (10.0, 0.0)], [], radius_m=1.0,
+                      bounds_m=(-5.0, -5.0, 10.5, 5.0)) == (9.25, 0.0)
