@@ -154,6 +154,14 @@ class MissionProtocol:
             return self._on_ack(msg, peer)
         if kind == "MISSION_CLEAR_ALL":
             return self._on_clear(msg, peer)
+        if kind in ("MISSION_WRITE_PARTIAL_LIST", "MISSION_REQUEST_PARTIAL_LIST"):
+            # not simulated; PX4 ignores them, ArduPilot (which has partial writes) is
+            # answered UNSUPPORTED rather than left waiting
+            if self._traits.home_at_seq0:
+                return [
+                    self._ack(peer, MissionResult.UNSUPPORTED, int(getattr(msg, "mission_type", 0)))
+                ]
+            return []
         return []
 
     def tick(self, now_s: float) -> list[Outgoing]:

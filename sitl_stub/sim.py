@@ -55,6 +55,8 @@ log = logging.getLogger(__name__)
 
 _MISSION_MESSAGES = frozenset(
     {
+        "MISSION_WRITE_PARTIAL_LIST",
+        "MISSION_REQUEST_PARTIAL_LIST",
         "MISSION_COUNT",
         "MISSION_ITEM_INT",
         "MISSION_ITEM",

@@ -13,7 +13,6 @@ import math
 import select
 import socket
 import time
-from collections import deque
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -21,6 +20,7 @@ from typing import Any
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 Msg = Any
+_INBOX_MAX = 50000
 Cond = Callable[[Msg], bool]
 
 MISSION_TYPE_MISSION = 0
@@ -105,6 +105,9 @@ class MavClient:
 
     def __init__(self, sysid: int = 245, compid: int = 190) -> None:
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        # telemetry at 100x+ is thousands of datagrams per second: a big buffer keeps this
+        # slow Python client from losing the replies it waits for
+        self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 8 << 20)
         self.sock.bind(("127.0.0.1", 0))
         self.sock.setblocking(False)
         self.port: int = self.sock.getsockname()[1]
@@ -112,7 +115,7 @@ class MavClient:
         self.codec.robust_parsing = True
         self.sysid, self.compid = sysid, compid
         self.peer: tuple[str, int] | None = None
-        self.inbox: deque[Msg] = deque(maxlen=20000)
+        self.inbox: list[Msg] = []
         self.target = (1, 1)
 
     @property
@@ -151,11 +154,16 @@ class MavClient:
         """First unconsumed message of the given type(s) matching ``cond``, or None."""
         want = {types} if isinstance(types, str) else set(types)
         deadline = time.monotonic() + timeout_s
+        if len(self.inbox) > _INBOX_MAX:
+            del self.inbox[:-_INBOX_MAX]
+        checked = 0
         while True:
-            for m in list(self.inbox):
+            while checked < len(self.inbox):
+                m = self.inbox[checked]
                 if m.get_type() in want and (cond is None or cond(m)):
-                    self.inbox.remove(m)
+                    del self.inbox[checked]
                     return m
+                checked += 1
             remaining = deadline - time.monotonic()
             if remaining <= 0:
                 return None
@@ -186,16 +194,15 @@ class MavClient:
         return self.expect("HEARTBEAT", timeout_s, what="from the stub")
 
     # -- commands -------------------------------------------------------------------------------
-    def command(self, cmd: int, *params: float, timeout_s: float = 3.0) -> int:
+    def command(self, cmd: int, *params: float, timeout_s: float = 1.0, tries: int = 3) -> int:
+        """COMMAND_LONG, re-sent (confirmation + 1) like a GCS does when no ACK comes."""
         p = [*params, *([0.0] * (7 - len(params)))]
-        self.send(mavlink.MAVLink_command_long_message(*self.target, cmd, 0, *p))
-        ack = self.expect(
-            "COMMAND_ACK",
-            timeout_s,
-            cond=lambda m: int(m.command) == cmd,
-            what=f"for command {cmd}",
-        )
-        return int(ack.result)
+        for confirmation in range(tries):
+            self.send(mavlink.MAVLink_command_long_message(*self.target, cmd, confirmation, *p))
+            ack = self.recv("COMMAND_ACK", timeout_s, cond=lambda m: int(m.command) == cmd)
+            if ack is not None:
+                return int(ack.result)
+        raise AssertionError(f"no COMMAND_ACK for command {cmd} after {tries} tries")
 
     def command_int(
         self,

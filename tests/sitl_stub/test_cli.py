@@ -155,3 +155,52 @@ def test_tcpin_link_serves_a_client(tmp_path: Path) -> None:
     finally:
         proc.send_signal(signal.SIGINT)
         assert proc.wait(10) == 0
+
+
+def test_udpin_link_learns_its_peers_and_serves_two(tmp_path: Path) -> None:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as probe:
+        probe.bind(("127.0.0.1", 0))
+        port = probe.getsockname()[1]
+    world = write_world(tmp_path / "w.yaml")
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "sitl_stub",
+            "--world",
+            str(world),
+            "--connect",
+            f"udpin:127.0.0.1:{port}",
+            "--speedup",
+            "20",
+            "--log-level",
+            "WARNING",
+        ],
+        cwd=str(REPO),
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    socks = [socket.socket(socket.AF_INET, socket.SOCK_DGRAM) for _ in range(2)]
+    try:
+        for i, sock in enumerate(socks):
+            sock.settimeout(0.2)
+            codec = mavlink.MAVLink(None, 245 + i, 190)
+            codec.robust_parsing = True
+            deadline = time.monotonic() + 10.0
+            got: set[str] = set()
+            while "HEARTBEAT" not in got:  # the stub only talks once it has heard from us
+                assert time.monotonic() < deadline, "no reply on the udpin link"
+                sock.sendto(
+                    mavlink.MAVLink_heartbeat_message(6, 8, 0, 0, 0, 3).pack(codec),
+                    ("127.0.0.1", port),
+                )
+                try:
+                    data = sock.recv(65536)
+                except TimeoutError:
+                    continue
+                got |= {m.get_type() for m in codec.parse_buffer(data) or []}
+    finally:
+        for sock in socks:
+            sock.close()
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(10) == 0

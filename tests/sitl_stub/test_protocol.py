@@ -436,6 +436,16 @@ def test_every_command_is_answered(shared_stub: Stub) -> None:
     assert s.report()["internal_errors"] == 0
 
 
+def test_partial_lists(shared_stub: Stub) -> None:
+    s = shared_stub
+    s.gcs.send(mavlink.MAVLink_mission_write_partial_list_message(1, 1, 1, 2, 0))
+    ack = s.gcs.recv("MISSION_ACK", 0.3)
+    if s.flavour == "ardupilot":
+        assert ack is not None and ack.type == UNSUPPORTED  # not simulated, but answered
+    else:
+        assert ack is None  # PX4 has no partial lists and ignores them
+
+
 # -- start-up ------------------------------------------------------------------------------------
 @pytest.mark.parametrize("flavour", FLAVOURS)
 def test_warm_up(stub_factory: StubFactory, flavour: str) -> None:
