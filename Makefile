@@ -22,6 +22,12 @@ lint: $(STAMP)
 test: lint
 	$(BIN)/python -m pytest -q
 
+unit: $(STAMP)
+	$(BIN)/python -m pytest -q -m "not sitl"
+
+sitl: $(STAMP)
+	$(BIN)/python -m pytest -q -m sitl
+
 bench: $(STAMP)
 	$(BIN)/python -m mission.bench
 
