@@ -12,6 +12,7 @@ import math
 import socket
 import subprocess
 import sys
+import threading
 import time
 from collections.abc import Iterator
 from pathlib import Path
@@ -62,6 +63,29 @@ def same(a: MissionItem, b: MissionItem) -> bool:
     return True
 
 
+class PositionLog:
+    """Every telemetry position MAVSDK delivers (from its callback thread), in local metres."""
+
+    def __init__(self, telemetry: Telemetry) -> None:
+        self._lock = threading.Lock()
+        self._points: list[tuple[float, float, float]] = []
+        telemetry.subscribe_position(self._on_position)
+
+    def _on_position(self, pos: Any, _user_data: Any) -> None:
+        x, y = local(pos.latitude_deg, pos.longitude_deg)
+        with self._lock:
+            self._points.append((x, y, pos.relative_altitude_m))
+
+    def min_distance(self, p: tuple[float, float]) -> float:
+        with self._lock:
+            pts = list(self._points)
+        return min((math.dist(q[:2], p) for q in pts), default=math.inf)
+
+    def max_rel_alt(self) -> float:
+        with self._lock:
+            return max((q[2] for q in self._points), default=-math.inf)
+
+
 class Session:
     """A stub process plus a MAVSDK ground station connected to it."""
 
@@ -104,6 +128,7 @@ class Session:
         self.mission = MissionRaw(system)
         self.telemetry = Telemetry(system)
         self.action = Action(system)
+        self.positions = PositionLog(self.telemetry)
 
     def stop(self) -> dict[str, Any]:
         import json
@@ -166,12 +191,7 @@ def test_mavsdk_flies_a_px4_fixed_wing_mission(session_factory: Any) -> None:
     s.mission.start_mission()
     wait_for(lambda: s.telemetry.flight_mode() == FlightMode.MISSION, 5.0, "MISSION flight mode")
     last = wps[-1]
-
-    def at_last() -> bool:
-        pos = s.telemetry.position()
-        return math.dist(local(pos.latitude_deg, pos.longitude_deg), last) < 50.0
-
-    wait_for(at_last, 30.0, "telemetry at the last waypoint")
+    wait_for(lambda: s.positions.min_distance(last) < 50.0, 30.0, "telemetry at the last waypoint")
     wait_for(lambda: s.mission.is_mission_finished(), 5.0, "mission finished")
     progress = s.mission.mission_progress()
     assert (progress.current, progress.total) == (len(items), len(items))
@@ -240,17 +260,9 @@ def test_mavsdk_flies_an_ardupilot_copter_mission_and_lands(session_factory: Any
     s.action.arm()
     s.mission.start_mission()
     wait_for(lambda: s.telemetry.flight_mode() == FlightMode.MISSION, 5.0, "AUTO flight mode")
-    wait_for(lambda: s.telemetry.position().relative_altitude_m > 25.0, 10.0, "the climb")
-
-    def at(p: tuple[float, float]) -> Any:
-        def pred() -> bool:
-            pos = s.telemetry.position()
-            return math.dist(local(pos.latitude_deg, pos.longitude_deg), p) < 5.0
-
-        return pred
-
+    wait_for(lambda: s.positions.max_rel_alt() > 25.0, 10.0, "the climb")
     for p in wps:
-        wait_for(at(p), 20.0, f"waypoint {p}")
+        wait_for(lambda p=p: s.positions.min_distance(p) < 5.0, 20.0, f"waypoint {p}")
     wait_for(lambda: not s.telemetry.armed(), 20.0, "landing and auto-disarm")
     report = s.stop()
     assert report["internal_errors"] == 0
