@@ -158,7 +158,13 @@ def _bitangents(e: EllipseArray, pi: NDArray[np.intp], pj: NDArray[np.intp]
             df = -dcx * cy + dcy * cx + dsi + sgn * dsj
             with np.errstate(divide="ignore", invalid="ignore"):
                 nxt = al - fv / df
-            al = np.where(np.isfinite(nxt) & (nxt > lo) & (nxt < hi), nxt, 0.5 * (lo + hi))
+            # (inclusive: a root on a grid point, e.g. identical ellipses in a row, sits
+            # exactly on the bracket's end)
+            al = np.where(np.isfinite(nxt) & (nxt >= lo) & (nxt <= hi), nxt, 0.5 * (lo + hi))
+        f_al = np.abs(_pair_f(e, ii, jj, sgn, al, mxx, mxy, myy))
+        al = np.where(np.abs(f_lo) < f_al, lo, al)
+        f_al = np.minimum(f_al, np.abs(f_lo))
+        al = np.where(np.abs(f_hi) < f_al, hi, al)
         cx, cy = np.cos(al), np.sin(al)
         si = _support(mxx[ii], mxy[ii], myy[ii], cx, cy)
         sj = _support(mxx[jj], mxy[jj], myy[jj], cx, cy)

@@ -103,3 +103,25 @@ def test_finds_common_tangents_whose_directions_lie_within_one_grid_cell() -> No
     # SETG-TG's verified route past the tip is 13819.7 m; the optimum is below it.
     assert found.arc_length_m < 13819.0
     assert dense_check(found.polyline_m, obs) >= 1.0
+
+
+def _wall(p: tuple[float, float], q: tuple[float, float]) -> list[Ellipse]:
+    """A wall of identical, collinear, overlapping ellipses from p to q (km)."""
+    n = math.ceil(math.dist(p, q) / 4.2)
+    step = math.dist(p, q) / n
+    ux, uy = (q[0] - p[0]) / math.dist(p, q), (q[1] - p[1]) / math.dist(p, q)
+    th = math.atan2(uy, ux)
+    return [Ellipse((p[0] + (i + 0.5) * step * ux) * 1e3, (p[1] + (i + 0.5) * step * uy) * 1e3,
+                    (0.75 * step + 0.5) * 1e3, 1.5e3, th) for i in range(n)]
+
+
+def test_runs_along_a_wall_of_identical_collinear_ellipses() -> None:
+    # Their common tangent touches every ellipse of the row at a grid direction exactly;
+    # a root on the bracket's end was once lost (found by the benchmark's U-trap).
+    obs = _wall((12, 65), (30, 65)) + _wall((30, 35), (30, 65)) + _wall((12, 35), (30, 35))
+    start, goal = (5e3, 50e3), (40e3, 66e3)
+    found = shortest_path(start, goal, obs)
+    assert found is not None
+    brute = _brute_force_length(start, goal, obs, n=96)
+    assert found.arc_length_m <= brute * (1 + 1e-7)
+    assert brute <= found.arc_length_m * 1.002
