@@ -187,7 +187,6 @@ class Autopilot:
         self._land_target: tuple[float, float, float, float] = (*start_xy_m, *start_xy_m)
         self._paused = False
         self._disarm_at_s: float | None = None
-        self._was_airborne = False
         self.guidance: Guidance = Idle()
         self._phases(0.0)
 

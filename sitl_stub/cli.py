@@ -192,6 +192,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     log.info("stopped at t=%.1f s; outputs written", sim.t_s)
     if args.signing_key is not None:
         unsigned, badsig = signing_counts()
-        log.warning("signing: %d unsigned frames rejected, %d with a bad signature",
-                    unsigned, badsig)
+        log.warning(
+            "signing: %d unsigned frames rejected, %d with a bad signature", unsigned, badsig
+        )
     return 0

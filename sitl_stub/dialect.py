@@ -79,8 +79,10 @@ def set_signing_key(key: bytes | None) -> None:
 
 def signing_counts() -> tuple[int, int]:
     """(unsigned frames rejected, frames with a bad signature) over every codec."""
-    return (sum(int(c.signing.reject_count) for c in _CODECS),
-            sum(int(c.signing.badsig_count) for c in _CODECS))
+    return (
+        sum(int(c.signing.reject_count) for c in _CODECS),
+        sum(int(c.signing.badsig_count) for c in _CODECS),
+    )
 
 
 def new_codec(sysid: int, compid: int = AUTOPILOT_COMPID) -> Any:
@@ -94,9 +96,7 @@ def new_codec(sysid: int, compid: int = AUTOPILOT_COMPID) -> Any:
         codec.signing.sign_outgoing = True
         codec.signing.link_id = len(_CODECS) % 256
         codec.signing.timestamp = int((time.time() - _SIGNING_EPOCH_S) * 100_000)
-        codec.signing.allow_unsigned_callback = (
-            lambda _mav, msg_id: msg_id == _MSG_ID_RADIO_STATUS
-        )
+        codec.signing.allow_unsigned_callback = lambda _mav, msg_id: msg_id == _MSG_ID_RADIO_STATUS
         _CODECS.append(codec)
     return codec
 

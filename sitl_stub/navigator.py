@@ -229,8 +229,7 @@ class Navigator:
         self.current_seq = max(new, self._first)
         self._waiting = False
         if in_mission:
-            self._load(vs, from_vehicle=True)
-            self.state = MissionState.ACTIVE
+            self._activate(vs)
         elif self.state in (MissionState.NO_MISSION, MissionState.COMPLETE):
             self.state = MissionState.NOT_STARTED
             self._active = None
@@ -244,8 +243,7 @@ class Navigator:
         self.current_seq = seq
         self._waiting = False
         if in_mission:
-            self._load(vs, from_vehicle=True)
-            self.state = MissionState.ACTIVE
+            self._activate(vs)
         else:
             self._active = None
             if self.state in (MissionState.COMPLETE, MissionState.NO_MISSION):
@@ -257,12 +255,19 @@ class Navigator:
         if not self.has_mission:
             return
         if self.state is MissionState.COMPLETE:
-            if self._hold is None:
-                self._hold = (vs.x_m, vs.y_m, vs.alt_m)
-            return
+            if not self._traits.keep_cached_nav_item:
+                # PX4: a finished mission stays finished (loiter) until the current item is set
+                if self._hold is None:
+                    self._hold = (vs.x_m, vs.y_m, vs.alt_m)
+                return
+            self.current_seq = self._first  # ArduPilot AP_Mission::resume(): start again
         self.current_seq = max(self.current_seq, self._first)
-        self._load(vs, from_vehicle=True)
+        self._activate(vs)
+
+    def _activate(self, vs: VehicleState) -> None:
+        """Fly the item at ``current_seq`` from where the vehicle is (may complete at once)."""
         self.state = MissionState.ACTIVE
+        self._load(vs, from_vehicle=True)
 
     def suspend(self) -> None:
         """Leaving mission mode."""

@@ -322,22 +322,19 @@ class TelemetryBuilder:
             int(self._ap.now_s * 1e6),
         )
 
-    def mission_current(self) -> MavMessage:
-        """MISSION_CURRENT: seq, total (excludes a stored home), mission state and mode."""
+    def mission_current_key(self) -> tuple[int, int, int, int]:
+        """MISSION_CURRENT's (seq, total, mission_state, mission_mode), to resend on change."""
         ap = self._ap
         nav = ap.navigator
         state = nav.state
         if state is MissionState.ACTIVE and ap.mode is not FlightMode.MISSION:
             state = MissionState.PAUSED
         mission_mode = 1 if ap.mode is FlightMode.MISSION else 2
-        return mavlink.MAVLink_mission_current_message(
-            nav.current_seq, nav.total, int(state), mission_mode
-        )
+        return (nav.current_seq, nav.total, int(state), mission_mode)
 
-    def mission_current_key(self) -> tuple[int, int, int, int]:
-        """What MISSION_CURRENT carries, to send it again as soon as it changes."""
-        m = self.mission_current()
-        return (int(m.seq), int(m.total), int(m.mission_state), int(m.mission_mode))
+    def mission_current(self) -> MavMessage:
+        """MISSION_CURRENT: seq, total (excludes a stored home), mission state and mode."""
+        return mavlink.MAVLink_mission_current_message(*self.mission_current_key())
 
     def ekf_status_report(self) -> MavMessage | None:
         """EKF_STATUS_REPORT (ArduPilot only): constant-position mode until warm-up ends."""
