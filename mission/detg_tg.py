@@ -581,11 +581,21 @@ class UnknownWorldPlanner:
         iterations = 0
         since_fallback = 0
         fell_back = False
+        # The rules already judged "O -> T free" for the T they chose (Algorithm 1, line 10);
+        # reuse that verdict for the next test of the same segment rather than a second,
+        # differently rounded predicate, so that with full knowledge DETG-TG is SETG-TG.
+        judged_free: tuple[Point, Point] | None = None
         while st.ca and len(new) < legs:
             iterations += 1
             since_fallback += 1
             o, d = st.pa[-1], st.ca[-1]
-            k = exact.first_hit(o, d) if since_fallback <= cap else -2
+            if since_fallback > cap:
+                k = -2
+            elif judged_free == (o, d):
+                k = -1
+            else:
+                k = exact.first_hit(o, d)
+            judged_free = None
             reason = ""
             if k == -2:
                 reason = f"DETG-TG reached its iteration cap ({cap})"
@@ -612,8 +622,10 @@ class UnknownWorldPlanner:
                              for side in (0, 1)]
                     cands = [p for p in sides if p is not None]
                     if len(cands) == 2:
-                        idx, _free = choose_side(exact, o, d, cands, st.ba[-1] if st.ba else None)
+                        idx, free = choose_side(exact, o, d, cands, st.ba[-1] if st.ba else None)
                         st.ca.append(cands[idx])
+                        if free:
+                            judged_free = (o, cands[idx])
                         st.ba.append(k)
                         continue
                     if len(cands) == 1:
