@@ -436,6 +436,39 @@ def test_every_command_is_answered(shared_stub: Stub) -> None:
     assert s.report()["internal_errors"] == 0
 
 
+def test_float_mission_item_upload(shared_stub: Stub) -> None:
+    """The deprecated MISSION_ITEM (float lat/lon in degrees) is accepted and stored as 1e7."""
+    s = shared_stub
+    items = mission(s.flavour, [(1000, 500)])
+    s.gcs.flush()
+    s.gcs.send(mavlink.MAVLink_mission_count_message(1, 1, len(items), 0))
+    for it in items:
+        req = s.gcs.expect(["MISSION_REQUEST", "MISSION_REQUEST_INT"], 2.0)
+        assert req.seq == it.seq
+        s.gcs.send(
+            mavlink.MAVLink_mission_item_message(
+                1,
+                1,
+                it.seq,
+                it.frame,
+                it.command,
+                it.current,
+                it.autocontinue,
+                it.param1,
+                it.param2,
+                it.param3,
+                it.param4,
+                it.x / 1e7,
+                it.y / 1e7,
+                it.z,
+                0,
+            )
+        )
+    assert s.gcs.expect("MISSION_ACK", 2.0).type == ACCEPTED
+    got = s.gcs.download()[-1]
+    assert abs(got.x - items[-1].x) <= 20 and abs(got.y - items[-1].y) <= 20  # float32 degrees
+
+
 def test_partial_lists(shared_stub: Stub) -> None:
     s = shared_stub
     s.gcs.send(mavlink.MAVLink_mission_write_partial_list_message(1, 1, 1, 2, 0))
