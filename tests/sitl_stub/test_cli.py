@@ -204,3 +204,20 @@ def test_udpin_link_learns_its_peers_and_serves_two(tmp_path: Path) -> None:
             sock.close()
         proc.send_signal(signal.SIGINT)
         assert proc.wait(10) == 0
+
+
+def test_the_stub_imports_neither_mission_nor_companion() -> None:
+    code = (
+        "import json, sys, sitl_stub.cli, sitl_stub.sim;"
+        "print(json.dumps(sorted(m for m in sys.modules "
+        "if m.split('.')[0] in ('mission', 'companion'))))"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code],
+        cwd=str(REPO),
+        capture_output=True,
+        text=True,
+        check=True,
+        timeout=60,
+    )
+    assert json.loads(out.stdout) == []
