@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import asyncio
 import json
+import re
 import subprocess
 import sys
 from collections.abc import AsyncIterator, Callable, Coroutine
@@ -79,14 +80,18 @@ async def test_upload_from_vehicle_with_fence(stub, flavour: str, tmp_path: Path
                                        str(tmp_path / "up.tlog"))
     assert rc == 0, err + out
     assert f"vehicle 1/1: {flavour} (autopilot {3 if flavour == 'ardupilot' else 12}" in out
-    assert "= local (400.0, 600.0) m" in out  # the world's start, where the stub sits
-    assert "mission: 5 items" in out and "fence: 192 items (8 polygons)" in out
+    sx, sy = load_world(WORLD).start_m
+    assert f"= local ({sx:.1f}, {sy:.1f}) m" in out  # the world's start, where the stub sits
+    # takeoff at the start, the route's other waypoints, a loiter at the goal
+    waypoints = int(re.search(r"(\d+) waypoints \(raw\)", out).group(1))  # type: ignore[union-attr]
+    n_items = waypoints + 1
+    assert f"mission: {n_items} items" in out and "fence: 192 items (8 polygons)" in out
     home_note = "(+ home placeholder at seq 0)" in out
     assert home_note == (flavour == "ardupilot")
     await asyncio.sleep(0.5)
     report = s.read_report()
     assert report["flavour"] == flavour
-    assert report["mission"]["count"] == (6 if flavour == "ardupilot" else 5)
+    assert report["mission"]["count"] == (n_items + 1 if flavour == "ardupilot" else n_items)
     assert report["mission"]["first_seq"] == (1 if flavour == "ardupilot" else 0)
 
 
