@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import pytest
@@ -15,6 +16,13 @@ pytestmark = [pytest.mark.sitl, pytest.mark.timeout(60)]
 
 WORLD = str(REPO / "configs" / "worlds" / "default.yaml")
 COPTER = str(REPO / "configs" / "vehicles" / "multirotor.yaml")
+
+
+def _route_waypoints(planned_line: str) -> int:
+    """The number of route points in a `planned: ...` line."""
+    found = re.search(r"(\d+) waypoints", planned_line)
+    assert found, planned_line
+    return int(found.group(1))
 
 
 def _counts(fv) -> int:  # type: ignore[no-untyped-def]
@@ -32,9 +40,12 @@ async def test_upload_plans_uploads_verifies_and_reports(fake, tmp_path: Path) -
     assert lines[0] == f"vehicle 1/1: px4 (autopilot 12, MAV_TYPE 1) on udpout:127.0.0.1:{fv.port}"
     assert lines[1].startswith("planned: setg-tg, ") and " ms" in lines[1]
     assert lines[2].startswith("checks: all gating checks passed")
-    assert lines[3].startswith("mission: 5 items uploaded in ") and "verified" in lines[3]
+    n_wp = _route_waypoints(lines[1])
+    assert lines[3].startswith(f"mission: {n_wp + 1} items uploaded in ")
+    assert "verified" in lines[3]
     assert lines[4].startswith("fence: 192 items (8 polygons) uploaded in ")
-    assert [i.command for i in fv.plans[0]] == [22, 16, 16, 16, 17]
+    # takeoff at the start, a waypoint at every later route point, loiter at the goal
+    assert [i.command for i in fv.plans[0]] == [22] + [16] * (n_wp - 1) + [17]
     assert len(fv.plans[1]) == 192 and tlog.stat().st_size > 1000
 
 
@@ -102,7 +113,7 @@ async def test_rejected_item_exits_non_zero_with_the_result(fake, tmp_path: Path
 
 async def test_download_writes_a_plan_that_uploads_again(fake, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
     src = await fake(flavour="px4")
-    rc, _out, err = await run_companion("upload", WORLD, "--fence", "--connect",
+    rc, first, err = await run_companion("upload", WORLD, "--fence", "--connect",
                                         f"udpout:127.0.0.1:{src.port}", "--tlog",
                                         str(tmp_path / "a.tlog"))
     assert rc == 0, err
@@ -110,9 +121,10 @@ async def test_download_writes_a_plan_that_uploads_again(fake, tmp_path: Path) -
     rc, out, err = await run_companion("download", "--connect", f"udpout:127.0.0.1:{src.port}",
                                        "--out", str(saved), "--tlog", str(tmp_path / "b.tlog"))
     assert rc == 0, err
-    assert "mission: 5 items" in out and "fence: 192 items" in out
+    n_items = _route_waypoints(first.splitlines()[1]) + 1
+    assert f"mission: {n_items} items" in out and "fence: 192 items" in out
     mf = read_qgc_plan(saved)
-    assert len(mf.items) == 5 and len(mf.fence) == 192
+    assert len(mf.items) == n_items and len(mf.fence) == 192
     dst = await fake(flavour="ardupilot")
     rc, out, err = await run_companion("upload", WORLD, "--mission", str(saved), "--fence",
                                        "--connect", f"udpout:127.0.0.1:{dst.port}", "--tlog",
