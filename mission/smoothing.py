@@ -345,6 +345,11 @@ def _sample(curve: BSplineCurve, spacing_m: float) -> SmoothedPath:
     pts[0], pts[-1] = curve.control_m[0], curve.control_m[-1]
     kap = curve.curvature(seg, t)
     kmax, tau_k = curve.max_curvature()
+    # The search can land a hair below a maximum at a segment's end; a sample never lies
+    # above the reported maximum.
+    i_k = int(np.argmax(np.abs(kap)))
+    if abs(kap[i_k]) > kmax:
+        kmax, tau_k = float(abs(kap[i_k])), float(tau[i_k])
     s_k, t_k = curve.split(np.array([tau_k]))
     at = curve.point(s_k, t_k)[0]
     for arr in (pts, arc, tau, kap):
