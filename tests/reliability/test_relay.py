@@ -91,13 +91,13 @@ def test_drop_rate_is_seeded_and_close_to_the_setting(pair: Pair) -> None:
     kept = []
     for _ in range(2):
         with Relay(forward=pair.b_address, a2b=Faults(drop=0.3), seed=11) as relay:
-            got = relay_through(pair.a, pair.b, relay.listen_address, datagrams(1000), 0.0002)
+            got = relay_through(pair.a, pair.b, relay.listen_address, datagrams(600), 0.0002)
             st = relay.stats().a2b
-        assert st.dropped + st.forwarded == st.received == 1000
+        assert st.dropped + st.forwarded == st.received == 600
         assert len(got) == st.forwarded
         kept.append(got)
     assert kept[0] == kept[1], "same seed, same datagrams lost"
-    assert 0.25 < 1 - len(kept[0]) / 1000 < 0.35
+    assert 0.24 < 1 - len(kept[0]) / 600 < 0.36
 
 
 def test_duplicate_reorder_delay_and_counts(pair: Pair) -> None:

@@ -17,11 +17,11 @@ from pathlib import Path
 import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mav
 
+from companion.errors import MissionUploadError
 from companion.link import Link, LinkConfig
 from companion.mission_items import item_mismatches
-from companion.upload import MissionClient, replace_mission
-from tests.integration.conftest import run_companion
-from tests.reliability.harness import WORLD, StubRig, old_mission_items, start_rig
+from companion.upload import MissionClient, TransferTiming, replace_mission
+from tests.reliability.harness import StubRig, old_mission_items, start_rig
 
 pytestmark = [pytest.mark.sitl, pytest.mark.timeout(60)]
 
@@ -104,10 +104,13 @@ async def test_signed_both_ways_and_bad_frames_dropped_and_counted(rigs, tmp_pat
 async def test_a_companion_without_the_key_cannot_upload(rigs, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
     rig = start_rig(tmp_path, "px4", speedup=5, stub_args=("--signing-key", KEY.hex()))
     rigs.append(rig)
-    rc, out, err = await run_companion("upload", str(WORLD), "--connect", rig.lossy_url,
-                                       "--tlog", str(tmp_path / "nokey.tlog"), timeout_s=30)
-    assert rc == 2, out + err
-    assert "no MISSION_REQUEST(_INT) for seq 0 or MISSION_ACK after MISSION_COUNT" in err, err
+    mission = old_mission_items("px4")
+    async with await Link.open(LinkConfig(url=rig.lossy_url, tlog_path=None)) as link:
+        await link.wait_vehicle(10.0)  # signed frames are readable without the key
+        client = MissionClient(link, timing=TransferTiming(ack_timeout_s=0.3))
+        with pytest.raises(MissionUploadError, match=r"no MISSION_REQUEST\(_INT\) for seq 0 "
+                                                     r"or MISSION_ACK after MISSION_COUNT"):
+            await client.upload(mission)
     unsigned, _ = stub_signing_counts(rig)
     assert unsigned >= 6  # MISSION_COUNT and its 5 retries, plus heartbeats
 
