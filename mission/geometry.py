@@ -181,21 +181,7 @@ class EllipseArray:
         u0, v0 = self._local(np.asarray(p[0]), np.asarray(p[1]))
         du = ((q[0] - p[0]) * self.cos + (q[1] - p[1]) * self.sin) * self.inv_a
         dv = ((q[1] - p[1]) * self.cos - (q[0] - p[0]) * self.sin) * self.inv_b
-        aa = du * du + dv * dv
-        bb = u0 * du + v0 * dv
-        cc = u0 * u0 + v0 * v0 - 1.0
-        disc = bb * bb - aa * cc
-        with np.errstate(divide="ignore", invalid="ignore"):
-            root = np.sqrt(np.maximum(disc, 0.0))
-            t_in = (-bb - root) / aa
-            t_out = (-bb + root) / aa
-        # Degenerate segment (p == q): inside iff the point is inside.
-        deg = aa <= 0.0
-        t_in = np.where(deg, np.where(cc < 0.0, -np.inf, np.inf), t_in)
-        t_out = np.where(deg, np.where(cc < 0.0, np.inf, -np.inf), t_out)
-        hit = (disc > 0.0) & (t_in < 1.0) & (t_out > 0.0) & (t_out - t_in > 1e-12)
-        hit |= deg & (cc < 0.0)
-        return np.asarray(t_in), np.asarray(t_out), np.asarray(hit)
+        return _chord(u0, v0, du, dv)
 
     def segment_hits(self, p: Point, q: Point) -> NDArray[np.bool_]:
         """Mask of the ellipses whose interior segment p->q enters."""
@@ -216,13 +202,7 @@ class EllipseArray:
         u0, v0 = self._local(np.asarray(p[0]), np.asarray(p[1]))
         du = ((q[0] - p[0]) * self.cos + (q[1] - p[1]) * self.sin) * self.inv_a
         dv = ((q[1] - p[1]) * self.cos - (q[0] - p[0]) * self.sin) * self.inv_b
-        aa = du * du + dv * dv
-        with np.errstate(divide="ignore", invalid="ignore"):
-            t = np.where(aa > 0.0, -(u0 * du + v0 * dv) / aa, 0.0)
-        t = np.clip(t, 0.0, 1.0)
-        u = u0 + t * du
-        v = v0 + t * dv
-        return np.asarray(u * u + v * v)
+        return _closest_value(u0, v0, du, dv)
 
     def segments_hit_counts(self, starts: FloatArray, ends: FloatArray) -> NDArray[np.intp]:
         """For m segments (rows of ``starts``/``ends``, shape (m, 2)) the number of ellipses
@@ -240,16 +220,7 @@ class EllipseArray:
         ddy = (e[:, 1:2] - s[:, 1:2])
         du = (ddx * self.cos + ddy * self.sin) * self.inv_a
         dv = (ddy * self.cos - ddx * self.sin) * self.inv_b
-        aa = du * du + dv * dv
-        bb = u0 * du + v0 * dv
-        cc = u0 * u0 + v0 * v0 - 1.0
-        disc = bb * bb - aa * cc
-        with np.errstate(divide="ignore", invalid="ignore"):
-            root = np.sqrt(np.maximum(disc, 0.0))
-            t_in = (-bb - root) / aa
-            t_out = (-bb + root) / aa
-        hit = (disc > 0.0) & (t_in < 1.0) & (t_out > 0.0) & (t_out - t_in > 1e-12)
-        return np.asarray(hit | ((aa <= 0.0) & (cc < 0.0)))
+        return _chord(u0, v0, du, dv)[2]
 
     def segments_hit_any(self, starts: FloatArray, ends: FloatArray) -> NDArray[np.bool_]:
         """For m segments, whether each enters any ellipse, shape (m,).
@@ -277,17 +248,7 @@ class EllipseArray:
         v0 = (py * cs - px * sn) * ib
         du = (dx * cs + dy * sn) * ia
         dv = (dy * cs - dx * sn) * ib
-        aa = du * du + dv * dv
-        bb = u0 * du + v0 * dv
-        cc = u0 * u0 + v0 * v0 - 1.0
-        disc = bb * bb - aa * cc
-        with np.errstate(divide="ignore", invalid="ignore"):
-            root = np.sqrt(np.maximum(disc, 0.0))
-            t_in = (-bb - root) / aa
-            t_out = (-bb + root) / aa
-        hit = (disc > 0.0) & (t_in < 1.0) & (t_out > 0.0) & (t_out - t_in > 1e-12)
-        hit |= (aa <= 0.0) & (cc < 0.0)
-        out[si[hit]] = True
+        out[si[_chord(u0, v0, du, dv)[2]]] = True
         return out
 
     def polyline_min_value(self, points: FloatArray) -> float:
@@ -305,13 +266,7 @@ class EllipseArray:
         ddx, ddy = e[..., 0] - s[..., 0], e[..., 1] - s[..., 1]
         du = (ddx * self.cos + ddy * self.sin) * self.inv_a
         dv = (ddy * self.cos - ddx * self.sin) * self.inv_b
-        aa = du * du + dv * dv
-        with np.errstate(divide="ignore", invalid="ignore"):
-            t = np.where(aa > 0.0, -(u0 * du + v0 * dv) / aa, 0.0)
-        t = np.clip(t, 0.0, 1.0)
-        u = u0 + t * du
-        v = v0 + t * dv
-        return float((u * u + v * v).min())
+        return float(_closest_value(u0, v0, du, dv).min())
 
     # -- tangents ---------------------------------------------------------------------------
     def tangent_points(self, k: int, p: Point) -> tuple[Point, Point] | tuple[()]:
@@ -349,6 +304,38 @@ class EllipseArray:
         norm = math.hypot(nu, nv)
         uu, vv = a * nu / norm, b * nv / norm
         return (float(self.cx[k]) + uu * c - vv * s, float(self.cy[k]) + uu * s + vv * c)
+
+
+def _chord(u0: FloatArray, v0: FloatArray, du: FloatArray, dv: FloatArray
+           ) -> tuple[FloatArray, FloatArray, NDArray[np.bool_]]:
+    """Entry/exit parameters of ``(u0, v0) + t (du, dv)`` through the unit disc's interior
+    and whether that open interval meets ``(0, 1)`` (a touching chord does not)."""
+    aa = du * du + dv * dv
+    bb = u0 * du + v0 * dv
+    cc = u0 * u0 + v0 * v0 - 1.0
+    disc = bb * bb - aa * cc
+    with np.errstate(divide="ignore", invalid="ignore"):
+        root = np.sqrt(np.maximum(disc, 0.0))
+        t_in = (-bb - root) / aa
+        t_out = (-bb + root) / aa
+    # A degenerate segment (p == q) is inside exactly when its point is.
+    deg = aa <= 0.0
+    t_in = np.where(deg, np.where(cc < 0.0, -np.inf, np.inf), t_in)
+    t_out = np.where(deg, np.where(cc < 0.0, np.inf, -np.inf), t_out)
+    hit = (disc > 0.0) & (t_in < 1.0) & (t_out > 0.0) & (t_out - t_in > 1e-12)
+    return np.asarray(t_in), np.asarray(t_out), np.asarray(hit | (deg & (cc < 0.0)))
+
+
+def _closest_value(u0: FloatArray, v0: FloatArray, du: FloatArray, dv: FloatArray
+                   ) -> FloatArray:
+    """Smallest ``|(u0, v0) + t (du, dv)|^2`` over ``t`` in [0, 1]."""
+    aa = du * du + dv * dv
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = np.where(aa > 0.0, -(u0 * du + v0 * dv) / aa, 0.0)
+    t = np.clip(t, 0.0, 1.0)
+    u = u0 + t * du
+    v = v0 + t * dv
+    return np.asarray(u * u + v * v)
 
 
 def path_length_m(points: FloatArray) -> float:
