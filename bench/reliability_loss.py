@@ -61,13 +61,15 @@ async def one(flavour: str, loss: float, seed: int, tmp: Path) -> dict[str, Any]
 
 
 def short(reason: str) -> str:
+    """The reason's first clause, without seq numbers and timings."""
+    unknown = " [outcome unknown, read-back failed]" if "reading the" in reason else ""
+    head = reason.split(" — ")[0].split("; ")[0]
     for key in ("no MISSION_COUNT after MISSION_REQUEST_LIST", "no MISSION_ACK after the last",
                 "no MISSION_REQUEST(_INT) for seq 0", "no MISSION_REQUEST(_INT) for seq",
-                "rejected", "no autopilot HEARTBEAT", "no MISSION_ITEM_INT"):
-        if key in reason:
-            return key + (" (outcome unknown: read back failed)" if "may have" in reason
-                          else "")
-    return reason[:60]
+                "no MISSION_ITEM_INT", "vehicle rejected", "no autopilot HEARTBEAT"):
+        if key in head:
+            return key + unknown
+    return head[:60] + unknown
 
 
 def main(argv: list[str] | None = None) -> int:
