@@ -596,7 +596,14 @@ async def replace_mission(client: MissionClient, items: Sequence[MissionItem], *
         raise await _restore(client, exc, backup, mission_type) from exc
     verified, verify_s = False, 0.0
     if verify:
-        got = await client.download(mission_type=mission_type)
+        try:
+            got = await client.download(mission_type=mission_type)
+        except MissionUploadError as exc:
+            name = _type_name(mission_type)
+            raise MissionUploadError(
+                f"the vehicle accepted the {name} ({len(items)} items, MISSION_ACK received) "
+                f"but reading it back to verify failed: {exc}", result=exc.result,
+                step=f"verify ({exc.step})") from exc
         verify_s = got.duration_s
         problems = item_mismatches(items[skip:], got.items[skip:])
         if problems:
