@@ -220,7 +220,7 @@ class EllipseArray:
         ddy = (e[:, 1:2] - s[:, 1:2])
         du = (ddx * self.cos + ddy * self.sin) * self.inv_a
         dv = (ddy * self.cos - ddx * self.sin) * self.inv_b
-        return _chord(u0, v0, du, dv)[2]
+        return _chord_hits(u0, v0, du, dv)
 
     def segments_hit_any(self, starts: FloatArray, ends: FloatArray) -> NDArray[np.bool_]:
         """For m segments, whether each enters any ellipse, shape (m,).
@@ -248,7 +248,7 @@ class EllipseArray:
         v0 = (py * cs - px * sn) * ib
         du = (dx * cs + dy * sn) * ia
         dv = (dy * cs - dx * sn) * ib
-        out[si[_chord(u0, v0, du, dv)[2]]] = True
+        out[si[_chord_hits(u0, v0, du, dv)]] = True
         return out
 
     def polyline_min_value(self, points: FloatArray) -> float:
@@ -306,10 +306,9 @@ class EllipseArray:
         return (float(self.cx[k]) + uu * c - vv * s, float(self.cy[k]) + uu * s + vv * c)
 
 
-def _chord(u0: FloatArray, v0: FloatArray, du: FloatArray, dv: FloatArray
-           ) -> tuple[FloatArray, FloatArray, NDArray[np.bool_]]:
-    """Entry/exit parameters of ``(u0, v0) + t (du, dv)`` through the unit disc's interior
-    and whether that open interval meets ``(0, 1)`` (a touching chord does not)."""
+def _chord_roots(u0: FloatArray, v0: FloatArray, du: FloatArray, dv: FloatArray
+                 ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
+    """``(aa, cc, disc, t_in, t_out)`` of ``|(u0, v0) + t (du, dv)|^2 = 1``."""
     aa = du * du + dv * dv
     bb = u0 * du + v0 * dv
     cc = u0 * u0 + v0 * v0 - 1.0
@@ -318,12 +317,32 @@ def _chord(u0: FloatArray, v0: FloatArray, du: FloatArray, dv: FloatArray
         root = np.sqrt(np.maximum(disc, 0.0))
         t_in = (-bb - root) / aa
         t_out = (-bb + root) / aa
-    # A degenerate segment (p == q) is inside exactly when its point is.
+    return aa, cc, disc, t_in, t_out
+
+
+def _hits(aa: FloatArray, cc: FloatArray, disc: FloatArray, t_in: FloatArray,
+          t_out: FloatArray) -> NDArray[np.bool_]:
+    hit = (disc > 0.0) & (t_in < 1.0) & (t_out > 0.0) & (t_out - t_in > 1e-12)
+    return np.asarray(hit | ((aa <= 0.0) & (cc < 0.0)))
+
+
+def _chord_hits(u0: FloatArray, v0: FloatArray, du: FloatArray, dv: FloatArray
+                ) -> NDArray[np.bool_]:
+    """Whether each chord ``(u0, v0) + t (du, dv)`` enters the unit disc's interior for
+    some ``t`` in (0, 1) (a touching chord does not; a point chord does when inside)."""
+    return _hits(*_chord_roots(u0, v0, du, dv))
+
+
+def _chord(u0: FloatArray, v0: FloatArray, du: FloatArray, dv: FloatArray
+           ) -> tuple[FloatArray, FloatArray, NDArray[np.bool_]]:
+    """Entry/exit parameters of the chord through the unit disc's interior and
+    :func:`_chord_hits`; a point chord gets (-inf, inf) inside and (inf, -inf) outside."""
+    aa, cc, disc, t_in, t_out = _chord_roots(u0, v0, du, dv)
+    hit = _hits(aa, cc, disc, t_in, t_out)
     deg = aa <= 0.0
     t_in = np.where(deg, np.where(cc < 0.0, -np.inf, np.inf), t_in)
     t_out = np.where(deg, np.where(cc < 0.0, np.inf, -np.inf), t_out)
-    hit = (disc > 0.0) & (t_in < 1.0) & (t_out > 0.0) & (t_out - t_in > 1e-12)
-    return np.asarray(t_in), np.asarray(t_out), np.asarray(hit | (deg & (cc < 0.0)))
+    return np.asarray(t_in), np.asarray(t_out), hit
 
 
 def _closest_value(u0: FloatArray, v0: FloatArray, du: FloatArray, dv: FloatArray

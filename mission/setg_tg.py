@@ -132,15 +132,20 @@ def _intersect_rays(o: Point, u: Point, d: Point, w: Point) -> tuple[float, floa
     return s, r
 
 
+TangentCache = dict[tuple[int, Point], tuple[Point, Point] | tuple[()]]
+
+
 def _tangent_toward(padded: EllipseArray, cluster: Sequence[int], p: Point, base: Point,
-                    sign: float) -> Point | None:
+                    sign: float, cache: TangentCache) -> Point | None:
     """The tangent point, over every ellipse of ``cluster``, whose ray from ``p`` turns
     farthest from the direction ``p -> base`` to the side ``sign`` (+1 left, -1 right)."""
     bx, by = base[0] - p[0], base[1] - p[1]
     best: Point | None = None
     best_angle = -math.inf
     for j in cluster:
-        tp = padded.tangent_points(j, p)
+        tp = cache.get((j, p))
+        if tp is None:
+            tp = cache[(j, p)] = padded.tangent_points(j, p)
         if not tp:
             return None
         t = tp[0] if sign > 0 else tp[1]
@@ -152,7 +157,7 @@ def _tangent_toward(padded: EllipseArray, cluster: Sequence[int], p: Point, base
 
 
 def side_waypoint(padded: EllipseArray, cluster: Sequence[int], o: Point, d: Point,
-                  side: int) -> Point | None:
+                  side: int, cache: TangentCache | None = None) -> Point | None:
     """The waypoint F of the sub-path round ``cluster`` on one side of OD.
 
     ``side`` is 0 for left of ``O -> D`` and 1 for right. The origin-tangent is the one,
@@ -161,9 +166,10 @@ def side_waypoint(padded: EllipseArray, cluster: Sequence[int], o: Point, d: Poi
     be drawn (O or D inside a padded obstacle).
     """
     sign = 1.0 if side == 0 else -1.0
+    memo: TangentCache = {} if cache is None else cache
     # From D, the side "left of OD" is the right of the ray D -> O.
-    t_o = _tangent_toward(padded, cluster, o, d, sign)
-    t_d = _tangent_toward(padded, cluster, d, o, -sign)
+    t_o = _tangent_toward(padded, cluster, o, d, sign, memo)
+    t_d = _tangent_toward(padded, cluster, d, o, -sign, memo)
     if t_o is None or t_d is None:
         return None
     odx, ody = d[0] - o[0], d[1] - o[1]
@@ -189,12 +195,15 @@ def side_waypoint(padded: EllipseArray, cluster: Sequence[int], o: Point, d: Poi
 
 
 def side_candidate(exact: EllipseArray, padded: EllipseArray, k: int, o: Point, d: Point,
-                   side: int, bounds_m: Bounds | None) -> Point | None:
+                   side: int, bounds_m: Bounds | None,
+                   cache: TangentCache | None = None) -> Point | None:
     """A feasible waypoint for one side, growing the cluster round ``k`` with each
-    obstacle the waypoint falls into (overlapping obstacles), or None."""
+    obstacle the waypoint falls into (overlapping obstacles), or None. ``cache`` keeps
+    tangent points from O and D between calls for the same O and D."""
     cluster = [k]
+    memo: TangentCache = {} if cache is None else cache
     for _ in range(MAX_CLUSTER):
-        f = side_waypoint(padded, cluster, o, d, side)
+        f = side_waypoint(padded, cluster, o, d, side, memo)
         if f is None or not (math.isfinite(f[0]) and math.isfinite(f[1])):
             return None
         if bounds_m is not None and not (
@@ -285,7 +294,9 @@ def plan(
         if state in seen:
             return _no_path(f"SETG-TG cycles at obstacle {k}", iterations)
         seen.add(state)
-        sides = [side_candidate(exact, padded, k, o, d, side, bounds_m) for side in (0, 1)]
+        memo: TangentCache = {}
+        sides = [side_candidate(exact, padded, k, o, d, side, bounds_m, memo)
+                 for side in (0, 1)]
         ok = [p is not None for p in sides]
         if not any(ok):
             return _no_path(f"SETG-TG dead end at obstacle {k}: both sub-paths infeasible",
