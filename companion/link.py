@@ -391,6 +391,7 @@ class _Datagram(asyncio.DatagramProtocol):
 
     def datagram_received(self, data: bytes, addr: tuple[str | Any, int]) -> None:
         self.link._peer = addr
+        self.link._new_datagram()
         self.link._on_bytes(data)
 
     def error_received(self, exc: Exception) -> None:
@@ -609,6 +610,19 @@ class Link:
             self._failure = LinkError(f"link {self.url} lost: connection closed{reason}")
             for sub in list(self._subs):
                 sub._push(None)
+
+    def _new_datagram(self) -> None:
+        """A UDP datagram holds whole frames: drop what a previous one left unfinished.
+
+        Otherwise a truncated (or hostile) datagram's partial frame would swallow the start
+        of the next datagram — a valid frame from the vehicle — and both would be lost.
+        """
+        mav = self._mav
+        if mav.buf_len() > 0:
+            self._stats.bad_frames += 1
+            mav.buf = bytearray()
+            mav.buf_index = 0
+            mav.expected_length = _wire.HEADER_LEN_V1 + 2
 
     def _on_bytes(self, data: bytes) -> None:
         self._stats.bytes_received += len(data)
