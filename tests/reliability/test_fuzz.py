@@ -9,6 +9,7 @@ mode), and the stub counted no internal error. The number of frames tried is pri
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import time
 from pathlib import Path
 
@@ -119,3 +120,30 @@ async def fuzz_companion(rigs, tmp: Path, flavour: str) -> None:  # type: ignore
 
 async def test_fuzzing_the_companion_changes_nothing(rigs, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
     await asyncio.gather(*(fuzz_companion(rigs, tmp_path / f, f) for f in FLAVOURS))
+
+
+async def test_a_truncated_datagram_does_not_swallow_the_next_one() -> None:
+    """Found by the companion fuzz run: over UDP a partial frame left by one datagram ate
+    the start of the next (valid) one, so hostile datagrams destroyed real traffic."""
+    import socket
+
+    from pymavlink.dialects.v20 import ardupilotmega as mav
+
+    from tests.integration.conftest import free_udp_port
+
+    port = free_udp_port()
+    codec = mav.MAVLink(None, srcSystem=1, srcComponent=1)
+    beat = bytes(mav.MAVLink_heartbeat_message(1, 12, 0, 0, 4, 3).pack(codec))
+    async with await Link.open(LinkConfig(url=f"udpin:127.0.0.1:{port}", tlog_path=None)) as link:
+        with link.subscribe(m.Heartbeat, source=(1, 1)) as sub, \
+                socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+            for _ in range(20):
+                s.sendto(beat[:7], ("127.0.0.1", port))  # a cut-off frame ...
+                s.sendto(beat, ("127.0.0.1", port))  # ... then a whole one
+            got = 0
+            with contextlib.suppress(TimeoutError):
+                while got < 20:
+                    await sub.get(1.0)
+                    got += 1
+        assert got == 20, f"only {got} of 20 heartbeats decoded"
+        assert link.stats().bad_frames >= 20
