@@ -85,7 +85,11 @@ async def test_fuzzing_the_stub_changes_nothing(rigs, tmp_path: Path) -> None:  
 
 async def fuzz_companion(rigs, tmp: Path, flavour: str) -> None:  # type: ignore[no-untyped-def]
     tmp.mkdir()
-    rig = start_rig(tmp, flavour, speedup=5)
+    # Speedup 1: the stub's protocol timers are the real ones (ArduPilot gives an upload up
+    # after 8 s). At speedup 5 they are 5x shorter, and the fuzz (6000 datagrams/s through
+    # an in-process relay thread, sharing the GIL with the companion's loop) delayed the
+    # companion's answers past them now and then.
+    rig = start_rig(tmp, flavour, speedup=1)
     rigs.append(rig)
     mission = old_mission_items(flavour)
     async with await Link.open(LinkConfig(url=rig.lossy_url, tlog_path=None)) as link:
