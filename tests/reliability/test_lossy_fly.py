@@ -12,14 +12,10 @@ two legs it holds in the unknown world and loiter at their end, which is what "k
 flying its last mission" looks like there. (10 s of simulated time at speedup 20 would be
 0.5 s of wall time, below any sensible link-loss threshold.)
 
-Finding (reported, not fixed here): in the unknown world the last accepted mission ends
-with a loiter at the last planned point, at the edge of what has been sensed; a vehicle
-left alone there circles one turn radius around it, and that circle can reach an obstacle
-nobody has sensed yet (seen in the ArduPilot flavour: unknown_obstacles[3] entered by
-~140 m when the cut starts after 2.5 km). With the link up the route is extended long
-before the vehicle gets there. The cut test therefore checks that any intrusion happened
-during the cut, into an obstacle not sensed before it; the 10%-loss test requires a
-collision-free track.
+The unknown world's last accepted mission ends with a loiter at the last planned point;
+that point is chosen so that the loiter circle stays clear of everything sensed
+(``mission.detg_tg.hold_point``; an earlier version loitered into an obstacle nobody had
+sensed yet, by ~140 m, during the cut). Both tests require a collision-free track.
 """
 
 from __future__ import annotations
@@ -115,20 +111,12 @@ async def fly_with_cut(rigs, tmp: Path, flavour: str) -> None:  # type: ignore[n
           f"min clearance {report['clearance']['min_clearance_m']:.0f} m")
     assert rc == 0, out
     assert report["internal_errors"] == 0 and report["goal"]["reached"], out
-    # Known limit (see the module docstring): flying blind past the end of the unknown
-    # world's two-leg horizon, the vehicle loiters at the last planned point, whose loiter
-    # circle is not checked against obstacles nobody has sensed yet. Any intrusion must be
-    # that: during the cut, into one of the world's unknown obstacles.
+    # The unknown world's last mission ends in a loiter placed clear of the known
+    # obstacles with room for the circle (mission.detg_tg.hold_point), so flying blind the
+    # vehicle may not enter anything either.
     clr = report["clearance"]
-    for o in clr["obstacles"] + clr["unknown_obstacles"]:
-        if not o["entered"]:
-            continue
-        t_in = o["min_clearance_at"]["t_s"]
-        print(f"  FINDING: {o['label']} entered by {-o['min_clearance_m']:.0f} m at "
-              f"t={t_in:.0f} s simulated, while the link was cut "
-              f"({before['sim_time_s']:.0f}..{during['sim_time_s']:.0f} s)")
-        assert before["sim_time_s"] <= t_in <= during["sim_time_s"] + 5.0, (o, out)
-        assert o["label"].startswith("unknown_obstacles"), o
+    entered = [o for o in clr["obstacles"] + clr["unknown_obstacles"] if o["entered"]]
+    assert not entered, (entered, out)
     # the companion noticed, and said so
     assert "link lost: no position for 2 s" in out, out
     assert "link back after" in out, out
