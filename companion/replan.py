@@ -569,6 +569,8 @@ class Flight:
         self.t_start = link.now_s()
         self._last_progress = -math.inf
         self._retry_after = -math.inf
+        # The replan being uploaded; positions keep being read and sensed meanwhile.
+        self._uploading: asyncio.Task[None] | None = None
 
     def say(self, text: str) -> None:
         log.info("%s", text)
@@ -751,6 +753,7 @@ class Flight:
         try:
             await self._monitor()
         finally:
+            await self._settle_upload()
             self.report.wall_s = link.now_s() - self.t_start
             self.report.sensed = [s.label for s in self.keeper.sensed]
             self.report.unsensed = [o.label for o in self.world.unknown_obstacles
@@ -806,6 +809,14 @@ class Flight:
         if new:
             self.say(f"\nsensed {', '.join(new)} at ({local[0]:.0f}, {local[1]:.0f}) m")
         self._progress_line(now, local, seq)
+        if self._uploading is not None:
+            if not self._uploading.done():
+                # A replan is being uploaded (slow on a lossy link): keep sensing; obstacles
+                # learnt now stay fresh and are checked against the new route once it is
+                # accepted.
+                return False
+            uploading, self._uploading = self._uploading, None
+            uploading.result()  # an unexpected error of the upload ends the flight here
         if self._finished(local, seq):
             return await self._finish(local)
         if self.mission.in_takeoff_seq == seq or now < self._retry_after:
@@ -821,8 +832,14 @@ class Flight:
                               decision.message)
             self._retry_after = now + 1.0
             return False
-        await self.apply(decision, local, pos.time_boot_s)
+        self._uploading = asyncio.create_task(self.apply(decision, local, pos.time_boot_s))
         return False
+
+    async def _settle_upload(self) -> None:
+        """Let a replan's upload finish (never cut a transfer short) when the flight ends."""
+        uploading, self._uploading = self._uploading, None
+        if uploading is not None:
+            await uploading
 
     async def _finish(self, pos_m: Point) -> bool:
         self.report.reached_goal = True
