@@ -25,7 +25,8 @@ from numpy.typing import NDArray
 
 from mission.geometry import Ellipse, EllipseArray, FloatArray, Point
 
-__all__ = ["distance_to_ellipses", "polyline_distance_m", "sensed_mask"]
+__all__ = ["distance_to_ellipses", "outside_distance_local", "polyline_distance_m",
+           "sensed_mask"]
 
 _BISECT = 80
 _GOLDEN = 60
@@ -60,21 +61,29 @@ def _distance(cx: FloatArray, cy: FloatArray, cos: FloatArray, sin: FloatArray,
     dy = py - cy
     y0 = np.abs(dx * cos + dy * sin)
     y1 = np.abs(dy * cos - dx * sin)
-    e0, e1 = a, b
-    g = (y0 / e0) ** 2 + (y1 / e1) ** 2 - 1.0
-    outside = g > 0.0
+    outside = (y0 / a) ** 2 + (y1 / b) ** 2 - 1.0 > 0.0
+    return np.asarray(np.where(outside, outside_distance_local(y0, y1, a, b), 0.0))
+
+
+def outside_distance_local(y0: FloatArray, y1: FloatArray, a: FloatArray,
+                           b: FloatArray) -> FloatArray:
+    """Distance from points outside ellipses, given in the ellipses' own axes as
+    ``(|x|, |y|) = (y0, y1)``, to ellipses of semi-axes ``(a, b)`` (broadcast together).
+
+    The closest point is ``x_i = e_i^2 y_i / (t + e_i^2)`` with ``t`` the root of the
+    decreasing ``F(t) = sum (e_i y_i / (t + e_i^2))^2 - 1`` on ``[0, |e y|]`` (Eberly),
+    found by bisection.
+    """
     lo = np.zeros_like(y0)
-    hi = np.sqrt((e0 * y0) ** 2 + (e1 * y1) ** 2)
+    hi = np.sqrt((a * y0) ** 2 + (b * y1) ** 2)
     for _ in range(_BISECT):
         mid = 0.5 * (lo + hi)
-        f = (e0 * y0 / (mid + e0 * e0)) ** 2 + (e1 * y1 / (mid + e1 * e1)) ** 2 - 1.0
+        f = (a * y0 / (mid + a * a)) ** 2 + (b * y1 / (mid + b * b)) ** 2 - 1.0
         pos = f > 0.0
         lo = np.where(pos, mid, lo)
         hi = np.where(pos, hi, mid)
     t = 0.5 * (lo + hi)
-    x0 = e0 * e0 * y0 / (t + e0 * e0)
-    x1 = e1 * e1 * y1 / (t + e1 * e1)
-    return np.asarray(np.where(outside, np.hypot(x0 - y0, x1 - y1), 0.0))
+    return np.asarray(np.hypot(a * a * y0 / (t + a * a) - y0, b * b * y1 / (t + b * b) - y1))
 
 
 def polyline_distance_m(ellipses: EllipseArray | Sequence[Ellipse], points_m: FloatArray) -> float:

@@ -25,13 +25,13 @@ from numpy.typing import NDArray
 from mission.baselines._common import Bounds, drop_collinear, finish, no_path
 from mission.geometry import Ellipse, EllipseArray, FloatArray, Point
 from mission.result import PlanResult
+from mission.sensing import outside_distance_local
 
 __all__ = ["BLOCK_MARGIN", "AStarParams", "blocked_mask", "plan"]
 
 #: Safety factor on the node blocking distance.
 BLOCK_MARGIN = 1.01
 _SQRT2 = math.sqrt(2.0)
-_BISECT = 64
 
 
 @dataclass(frozen=True, slots=True)
@@ -79,30 +79,11 @@ def blocked_mask(obstacles: Sequence[Ellipse], x_m: NDArray[np.float64],
         y1 = np.concatenate([t[1] for t in ring_local])
         ea = np.concatenate([np.full(len(t[0]), t[2]) for t in ring_local])
         eb = np.concatenate([np.full(len(t[0]), t[3]) for t in ring_local])
-        near = _outside_distance(y0, y1, ea, eb) < grow_m
+        near = outside_distance_local(y0, y1, ea, eb) < grow_m
         jj = np.concatenate([t[0] for t in ring_idx])
         ii = np.concatenate([t[1] for t in ring_idx])
         mask[jj[near], ii[near]] = True
     return mask
-
-
-def _outside_distance(y0: FloatArray, y1: FloatArray, a: FloatArray,
-                      b: FloatArray) -> FloatArray:
-    """Distance from outside points (|local coordinates| y0, y1) to ellipses (a, b).
-
-    The closest point is ``x_i = e_i^2 y_i / (t + e_i^2)`` with ``t`` the root of the
-    decreasing ``F(t) = sum (e_i y_i / (t + e_i^2))^2 - 1`` on ``[0, |e y|]`` (Eberly).
-    """
-    lo = np.zeros_like(y0)
-    hi = np.sqrt((a * y0) ** 2 + (b * y1) ** 2)
-    for _ in range(_BISECT):
-        mid = 0.5 * (lo + hi)
-        f = (a * y0 / (mid + a * a)) ** 2 + (b * y1 / (mid + b * b)) ** 2 - 1.0
-        pos = f > 0.0
-        lo = np.where(pos, mid, lo)
-        hi = np.where(pos, hi, mid)
-    t = 0.5 * (lo + hi)
-    return np.asarray(np.hypot(a * a * y0 / (t + a * a) - y0, b * b * y1 / (t + b * b) - y1))
 
 
 def _joins(exact: EllipseArray, p: Point, x: NDArray[np.float64], y: NDArray[np.float64],
