@@ -285,6 +285,14 @@ def curve_clearance(path: SmoothedPath, obstacles: EllipseArray, *,
     vals_all = np.where(use_sample, sampled, refined)
     t_all = np.where(use_sample, tau[samples], t_best)
     j = int(np.argmin(vals_all))
+    # The search is local: never report more clearance than a sample of the caller's own
+    # path shows for that obstacle.
+    own = ellipse_distance(path.points_m, obstacles, np.full(len(path.points_m), ks[j]))
+    i_own = int(np.argmin(own))
+    if own[i_own] < vals_all[j]:
+        vals_all = vals_all.copy()
+        t_all = t_all.copy()
+        vals_all[j], t_all[j] = own[i_own], path.tau[i_own]
     at = _curve_points(curve, t_all[j:j + 1])[0]
     # Index of the nearest sample of the (caller's) path.
     near = int(np.clip(np.searchsorted(path.tau, t_all[j]), 0, len(path.tau) - 1))
