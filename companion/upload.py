@@ -42,6 +42,7 @@ fails the error says so: the vehicle's mission must then be treated as unknown.
 
 from __future__ import annotations
 
+import abc
 import asyncio
 import logging
 import time
@@ -104,7 +105,7 @@ class _Phase(Enum):
     FAILED = "failed"
 
 
-class _Machine:
+class _Machine(abc.ABC):
     """What the two machines share: addressing, deadline, retry and DENIED bookkeeping."""
 
     def __init__(self, *, mission_type: int, target: tuple[int, int], own: tuple[int, int],
@@ -157,14 +158,17 @@ class _Machine:
         self.phase = _Phase.DONE
         self.deadline_s = None
 
+    @abc.abstractmethod
     def _awaited(self) -> str:
-        raise NotImplementedError
+        """What the machine waits for now (named in timeout messages)."""
 
+    @abc.abstractmethod
     def _restart(self, now_s: float) -> list[m.Message]:
-        raise NotImplementedError
+        """The messages that start the transfer (again, after a DENIED back-off)."""
 
+    @abc.abstractmethod
     def _step(self) -> str:
-        raise NotImplementedError
+        """The current step (named in error reports)."""
 
     def _on_denied(self, now_s: float, what: str) -> list[m.Message]:
         self.denied += 1
