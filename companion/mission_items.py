@@ -116,6 +116,9 @@ class MissionOptions:
     takeoff: bool = True
     finish: Finish | None = None
     loiter_radius_m: float | None = None
+    #: Centre of the finish loiter (local metres); None: the route's last point.
+    loiter_center_m: tuple[float, float] | None = None
+    loiter_clockwise: bool = True
 
 
 # -- mission -------------------------------------------------------------------------------
@@ -172,8 +175,12 @@ def build_mission(route_m: FloatArray, frame: LocalFrame, vehicle: VehicleProfil
         radius = options.loiter_radius_m
         if radius is None:
             radius = vehicle.min_turn_radius_m or vehicle.acceptance_radius_m
-        items.append(_position_item(len(items), MavCmd.NAV_LOITER_UNLIM, goal_lat, goal_lon,
-                                    alt, p3=float(radius)))
+        lat, lon = goal_lat, goal_lon
+        if options.loiter_center_m is not None:
+            lat, lon = frame.to_latlon(*options.loiter_center_m)
+        # param3: radius, positive clockwise, negative counter-clockwise (both autopilots)
+        p3 = float(radius) if options.loiter_clockwise else -float(radius)
+        items.append(_position_item(len(items), MavCmd.NAV_LOITER_UNLIM, lat, lon, alt, p3=p3))
     elif finish is Finish.LAND:
         items.append(_position_item(len(items), MavCmd.NAV_LAND, goal_lat, goal_lon, 0.0))
     elif finish is Finish.RTL:

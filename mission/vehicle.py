@@ -34,6 +34,12 @@ class VehicleProfile:
     sensor_range_m: float = 10_000.0
     leg_limit_m: float = 3_000.0
 
+    @property
+    def loiter_radius_m(self) -> float:
+        """The orbit a fixed wing is told to hold (NAV_LOITER_UNLIM param3): 1.25 turn
+        radii, the smallest circle it holds with room to correct; 0 for a multirotor."""
+        return 1.25 * self.min_turn_radius_m if self.type is VehicleType.FIXED_WING else 0.0
+
 
 #: The paper's section V.C fixed-wing figures.
 DEFAULT_VEHICLE = VehicleProfile()
