@@ -122,6 +122,7 @@ def report_json(world: World, report: FlightReport) -> dict[str, Any]:
         "time_scale": num(report.time_scale),
         "flown_m": num(report.flown_m),
         "link_losses": report.link_losses,
+        "mode_recoveries": report.mode_recoveries,
         "sensed": report.sensed,
         "never_sensed": report.unsensed,
         "initial_route_m": [[round(x, 3), round(y, 3)] for x, y in report.initial_route_m],

@@ -658,7 +658,10 @@ class Link:
         packet = m.Packet(msg, header.srcSystem, header.srcComponent, wire.get_signed(), now)
         log.debug("<- %d/%d %s", header.srcSystem, header.srcComponent, msg)
         vehicle = self._vehicle
-        if vehicle is not None and header.srcSystem == vehicle.system_id:
+        if (vehicle is not None and header.srcSystem == vehicle.system_id
+                and header.srcComponent == vehicle.component_id):
+            # only the autopilot's own: a camera or gimbal of the same system sends
+            # heartbeats (custom_mode 0) and status of its own
             self._latest[type(msg)] = packet
             if isinstance(msg, m.Heartbeat) and header.srcComponent == vehicle.component_id:
                 self._vehicle_heartbeat_s = now
@@ -713,7 +716,8 @@ class Link:
                     return packet
 
     def latest(self, kind: type[Any]) -> m.Packet | None:
-        """The last packet of this message type from the vehicle's system, if any."""
+        """The last packet of this message type from the vehicle (the autopilot's system
+        and component id), if any."""
         return self._latest.get(kind)
 
     # -- the vehicle --------------------------------------------------------------------------

@@ -63,11 +63,12 @@ nothing half-written is ever flown. Replanning resumes when positions come back;
 from __future__ import annotations
 
 import asyncio
+import itertools
 import logging
 import math
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from enum import Enum
 
 import numpy as np
@@ -78,6 +79,7 @@ from companion.commands import command_long, require_accepted
 from companion.errors import CompanionError, LinkError, LinkTimeoutError, MissionUploadError
 from companion.frames import LocalFrame, e7_to_deg
 from companion.link import Link
+from companion.messages import Flavour
 from companion.mission_items import (
     Finish,
     HomeLocation,
@@ -87,6 +89,7 @@ from companion.mission_items import (
     item_mismatches,
     with_current,
 )
+from companion.modes import FlightMode, flight_mode
 from companion.sensor import SensedObstacle, Sensor
 from companion.upload import MissionClient, replace_mission
 from mission.detg_tg import (
@@ -97,6 +100,7 @@ from mission.detg_tg import (
     replan,
 )
 from mission.geometry import Ellipse, EllipseArray, FloatArray, Point, path_length_m
+from mission.loiter import Loiter, tangent_loiter
 from mission.planner import plan_route
 from mission.vehicle import VehicleProfile, VehicleType
 from mission.world import World
@@ -121,6 +125,12 @@ CMD_COMPONENT_ARM_DISARM = 400
 _LANDED_ON_GROUND = 1
 _SAFETY_ARMED = 128
 _MIN_COURSE_SPEED_MPS = 2.0
+#: DO_SET_MISSION_CURRENT after an in-flight upload: short attempts, the item worked out
+#: again before each (Flight._make_current); 12 x 0.5 s, the 6 s of 4 x 1.5 s before.
+_SET_CURRENT_ATTEMPTS = 12
+_SET_CURRENT_TIMEOUT_S = 0.5
+#: how long a mode change waits for the autopilot's word that its mission ended
+_MODE_GRACE_S = 1.5
 
 
 class Strategy(Enum):
@@ -176,8 +186,11 @@ class RouteKeeper:
     """
 
     def __init__(self, world: World, vehicle: VehicleProfile, *, strategy: Strategy,
-                 start_m: Point, detour_limit: float | None = None) -> None:
+                 start_m: Point, detour_limit: float | None = None,
+                 sensor_range_m: float | None = None) -> None:
         self.world = world
+        self.sensor_range_m = (vehicle.sensor_range_m if sensor_range_m is None
+                               else float(sensor_range_m))
         self.detour_limit = detour_limit
         self.vehicle = vehicle
         self.strategy = strategy.resolve(world)
@@ -236,9 +249,10 @@ class RouteKeeper:
         ms = (time.perf_counter() - t0) * 1e3
         if not step.ok:
             return ReplanFailure("initial", step.message, ())
-        route = [self.start_m, *_pts(step.waypoints_m)]
-        return Decision("initial", tuple(route), (), ms, step.planner,
-                        is_pa=tuple([True] * len(route)))
+        route, flags, note = self._holdable([self.start_m, *_pts(step.waypoints_m)],
+                                            [True] * (1 + len(step.waypoints_m)))
+        return Decision("initial", tuple(route), (), ms, step.planner, note,
+                        is_pa=tuple(flags))
 
     def accept(self, decision: Decision) -> None:
         """The vehicle now flies ``decision.route_m``."""
@@ -247,6 +261,52 @@ class RouteKeeper:
         # The new route is verified against everything known when it was planned; only
         # obstacles learnt after that can conflict with it.
         self._fresh = [k for k in self._fresh if k >= self._planned_with]
+
+    # -- holding --------------------------------------------------------------------------
+    def loiter_for(self, route: Sequence[Point]) -> Loiter | None:
+        """The fixed wing's finish orbit for ``route`` (:func:`mission.loiter.tangent_loiter`
+        through its end, tangent to the last leg, or up to two loiter radii further on),
+        clear of every known obstacle; in the unknown world also inside what the sensor
+        has seen from ``route[0]`` (its range less ``r_safe``, as sensing measures to the
+        real outline). None for a multirotor or when no side is clear."""
+        radius = self.vehicle.loiter_radius_m
+        if self.vehicle.type is not VehicleType.FIXED_WING or radius <= 0.0:
+            return None
+        unknown = self.strategy is Strategy.UNKNOWN
+        return tangent_loiter(route, self._known, radius_m=radius, bounds_m=self.world.bounds_m,
+                              sensed_from_m=route[0] if unknown else None,
+                              sensed_radius_m=self.sensor_range_m - self.world.r_safe_m,
+                              max_extension_m=2.0 * radius)
+
+    def _holdable(self, route: list[Point], flags: list[bool]
+                  ) -> tuple[list[Point], list[bool], str]:
+        """The unknown world's new route, cut back so that a fixed wing can hold at its end.
+
+        If the next legs are late (a slow link) the vehicle flies to the end of what it has
+        and orbits there, so that orbit must be clear. When no tangent orbit at the route's
+        end is, the route is cut at the last point back along its legs (every quarter loiter
+        radius) where one is; the planner forgets the points cut off and goes on from the
+        cut. Unchanged when the end is the goal, or nothing better is found.
+        """
+        if (self._planner is None or len(route) < 2 or self.vehicle.type is not
+                VehicleType.FIXED_WING or math.dist(route[-1], self.world.goal_m) <= 1e-6
+                or self.loiter_for(route) is not None):
+            return route, flags, ""
+        step = max(self.vehicle.loiter_radius_m / 4.0, 1.0)
+        for i in range(len(route) - 1, 0, -1):
+            a, b = route[i - 1], route[i]
+            n = max(1, math.ceil(math.dist(a, b) / step))
+            for k in range(1, n):
+                t = 1.0 - k / n
+                p = (a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1]))
+                if self.loiter_for([route[0], *route[1:i], p]) is None:
+                    continue
+                self._planner.discard_unflown(sum(flags[i:]))
+                cut = math.dist(p, route[-1])
+                # the cut point is not one of the planner's points (it plans on from it)
+                return ([*route[:i], p], [*flags[:i], False],
+                        f"cut back {cut:.0f} m to a clear holding orbit")
+        return route, flags, ""
 
     # -- decisions ------------------------------------------------------------------------
     def _lead(self, pos: Point, heading_rad: float | None, lead_m: float) -> Point | None:
@@ -290,8 +350,12 @@ class RouteKeeper:
             # At the end of the mission. In the unknown world that is the loiter at the last
             # planned point (the vehicle got there before the next legs were uploaded, e.g.
             # after a link outage): carry on from there.
+            # Planned from where the vehicle is (its orbit may have taken it anywhere round
+            # the loiter circle), not from the route's end: the way back onto the route
+            # would be an unverified leg.
             if self._planner is not None and not self._planner.done:
-                return self._extend(pos, len(self.route))
+                return self._replan(pos, heading_rad, len(self.route), lead_m,
+                                    reason="extend")
             return None
         if self._fresh:
             fresh = EllipseArray([self._known[k] for k in self._fresh])
@@ -316,7 +380,7 @@ class RouteKeeper:
         return tuple(s.label for s in self.sensed[-3:]) if self.sensed else ()
 
     def _replan(self, vehicle_pos: Point, heading_rad: float | None, r: int,
-                lead_m: float) -> Decision | ReplanFailure:
+                lead_m: float, *, reason: str = "conflict") -> Decision | ReplanFailure:
         t0 = time.perf_counter()
         self._planned_with = len(self._known)
         exact = EllipseArray(self._known)
@@ -324,8 +388,11 @@ class RouteKeeper:
         pos = self._origin(vehicle_pos, r)
         # What triggered it: the new obstacles that the planned remaining route enters.
         pts = np.array([self.on_route(vehicle_pos, r), *ahead])
-        hits = exact.segments_hit_matrix(pts[:-1], pts[1:]).any(axis=0)
-        trigger = tuple(self.known_labels[k] for k in np.flatnonzero(hits) if k in self._fresh)
+        trigger: tuple[str, ...] = ()
+        if len(pts) > 1:
+            hits = exact.segments_hit_matrix(pts[:-1], pts[1:]).any(axis=0)
+            trigger = tuple(self.known_labels[k] for k in np.flatnonzero(hits)
+                            if k in self._fresh)
         turn_r = self.vehicle.min_turn_radius_m if self.vehicle.type is VehicleType.FIXED_WING \
             else 0.0
         if self._planner is None:
@@ -346,7 +413,7 @@ class RouteKeeper:
         start = anchor if anchor is not None else pos
         step = planner.next_waypoints(start, legs=2)
         if not step.ok:
-            return ReplanFailure("conflict", step.message, trigger)
+            return ReplanFailure(reason, step.message, trigger)
         legs = _pts(step.waypoints_m)
         route = [pos, *([start] if anchor is not None else []), *legs]
         flags = [True] * len(route)
@@ -362,8 +429,10 @@ class RouteKeeper:
                 route = [*head, *tpts]
                 flags = [True] * len(head) + [True] + [False] * extra + [True] * len(legs)
                 note = f"{note}; {tnote}" if note else tnote
+        route, flags, cut = self._holdable(route, flags)
+        note = "; ".join(x for x in (note, cut) if x)
         ms = (time.perf_counter() - t0) * 1e3
-        return Decision("conflict", tuple(route), trigger, ms, step.planner, note,
+        return Decision(reason, tuple(route), trigger, ms, step.planner, note,
                         anchor is not None, tuple(flags))
 
     def _extend(self, pos: Point, r: int) -> Decision | ReplanFailure:
@@ -375,9 +444,11 @@ class RouteKeeper:
         if not step.ok:
             return ReplanFailure("extend", step.message, ())
         legs = _pts(step.waypoints_m)
-        route = [pos, *self.route[r:], *legs]
-        flags = [True, *self.is_pa[r:], *([True] * len(legs))]
-        return Decision("extend", tuple(route), (), ms, step.planner, "", False, tuple(flags))
+        route, flags, note = self._holdable([pos, *self.route[r:], *legs],
+                                            [True, *self.is_pa[r:], *([True] * len(legs))])
+        ms = (time.perf_counter() - t0) * 1e3
+        return Decision("extend", tuple(route), (), ms, step.planner, note, False,
+                        tuple(flags))
 
 
 # ---------------------------------------------------------------------------------------
@@ -451,6 +522,8 @@ class FlightReport:
     wall_s: float = 0.0
     time_scale: float = 1.0
     link_losses: int = 0
+    #: times the vehicle was taken back into AUTO after its mission ran out (module notes)
+    mode_recoveries: int = 0
 
     @property
     def flown_m(self) -> float:
@@ -569,6 +642,10 @@ class Flight:
         self.t_start = link.now_s()
         self._last_progress = -math.inf
         self._retry_after = -math.inf
+        self._closest_goal_m = math.inf
+        self._seen_mission_mode = False
+        self._left_mode_since: float | None = None
+        self._mission_ended_seen = False
         # The replan being uploaded; positions keep being read and sensed meanwhile.
         self._uploading: asyncio.Task[None] | None = None
 
@@ -579,24 +656,47 @@ class Flight:
 
     # -- mission building -----------------------------------------------------------------
     def _items(self, route: Sequence[Point], *, takeoff: bool) -> tuple[m.MissionItem, ...]:
+        """The mission for ``route`` (``route[0]`` where it was planned from), ending in the
+        finish item; a loiter where its circle is clear (:meth:`_loiter_options`)."""
         finish = self.finish
         if math.dist(route[-1], self.world.goal_m) > 1e-6:
             finish = Finish.LOITER  # hold at the end of a partial route, never land there
         pts = list(route)
+        options = MissionOptions(takeoff=takeoff, finish=finish)
         if finish is Finish.LOITER:
-            # The loiter circle must be clear too: a tangent waypoint lies on an inflated
-            # outline, so hold where the whole circle is clear (mission.detg_tg.hold_point).
-            radius = _hold_radius_m(self.vehicle)
-            known = self.keeper.known if self.keeper is not None else self.world.inflated()
-            hold = hold_point(route, known, radius_m=radius, bounds_m=self.world.bounds_m)
-            if hold is None:
-                log.warning("no point on the route where a %.0f m loiter circle is clear; "
-                            "loitering at its end", radius)
-            elif math.dist(hold, route[-1]) > 1e-6:
+            options, hold = self._loiter_options(route, options)
+            if hold is not None:
                 pts.append(hold)
-        items = build_mission(np.array(pts), self.frame, self.vehicle,
-                              MissionOptions(takeoff=takeoff, finish=finish))
+        items = build_mission(np.array(pts), self.frame, self.vehicle, options)
         return for_vehicle(items, self.flavour, self.home)
+
+    def _loiter_options(self, route: Sequence[Point], options: MissionOptions
+                        ) -> tuple[MissionOptions, Point | None]:
+        """Where the finish loiter goes. A tangent-graph route ends on an inflated outline,
+        so a loiter centred there would circle into the obstacle. A fixed wing orbits on a
+        circle through the end point, tangent to the last leg, on a side where the circle
+        is clear — or, when neither is, through a point further on along the last leg
+        (up to two loiter radii; that point is returned and becomes a waypoint)
+        (:func:`mission.loiter.tangent_loiter`; in the unknown world all of it inside
+        what the sensor has seen from ``route[0]``). Otherwise (a multirotor, or no side
+        clear) the vehicle holds at the first point back along the route where the disc it
+        may use settling is clear (:func:`mission.detg_tg.hold_point`), which is returned
+        to be appended to the route."""
+        known = self.keeper.known if self.keeper is not None else self.world.inflated()
+        loiter = self.keeper.loiter_for(route) if self.keeper is not None else None
+        if loiter is not None:
+            entry = loiter.entry_m if math.dist(loiter.entry_m, route[-1]) > 1e-6 else None
+            return replace(options, loiter_radius_m=loiter.radius_m,
+                           loiter_center_m=loiter.center_m,
+                           loiter_clockwise=loiter.clockwise), entry
+        radius = _hold_radius_m(self.vehicle)
+        hold = hold_point(route, known, radius_m=radius, bounds_m=self.world.bounds_m)
+        if hold is None:
+            self.say(f"warning: no clear place to hold at the end of the route (no clear "
+                     f"tangent orbit, no {radius:.0f} m disc on the route); the vehicle "
+                     f"loiters at its end if the next upload is late")
+            return options, None
+        return options, hold if math.dist(hold, route[-1]) > 1e-6 else None
 
     async def upload_initial(self, decision: Decision) -> None:
         assert self.keeper is not None
@@ -633,33 +733,13 @@ class Flight:
         self.mission = new
         self.keeper.accept(decision)
         self.report.routes_m.append(list(decision.route_m))
-        target = first
-        route = decision.route_m
-        latest = link.latest(m.GlobalPositionInt)
-        if len(route) > 2 and latest is not None and isinstance(latest.message,
-                                                                m.GlobalPositionInt):
-            # The vehicle kept flying while we planned and uploaded: if it has already
-            # reached or passed the first new item, continue with the next one instead of
-            # sending it back (a fixed wing would fly a loop for it).
-            now = self.frame.to_local(e7_to_deg(latest.message.lat),
-                                      e7_to_deg(latest.message.lon))
-            a, b = route[0], route[1]
-            along = (now[0] - b[0]) * (b[0] - a[0]) + (now[1] - b[1]) * (b[1] - a[1])
-            if math.dist(now, b) <= self.vehicle.acceptance_radius_m or along > 0.0:
-                target = first + 1
+        target = first + self._passed_items(decision.route_m)
         confirmed = False
-        try:
-            if self.flavour.has_home_at_seq0 or target != first:
-                await self.client.set_current(target, confirm=True)
-                confirmed = True
-            else:
-                confirmed = await _wait_current(link, target, 1.0)
-                if not confirmed:
-                    await self.client.set_current(target, confirm=True)
-                    confirmed = True
-        except (MissionUploadError, LinkError) as exc:
-            self.say(f"warning: new mission uploaded but the current item was not confirmed: "
-                     f"{exc}")
+        if not self.flavour.has_home_at_seq0 and target == first:
+            # PX4 takes the current flag of the upload
+            confirmed = await _wait_current(link, target, 1.0)
+        if not confirmed:
+            target, confirmed = await self._make_current(first, decision.route_m)
         t_cur = link.now_s()
         verify_ms = 0.0
         if self.options.verify_replans:
@@ -688,6 +768,49 @@ class Flight:
                  f"{rec.plan_ms:.1f} ms, ACK {rec.ack_ms:.0f} ms, current item {target} "
                  f"confirmed {rec.current_ms:.0f} ms, {len(items)} items, {decision.planner}"
                  + (f"; {decision.note}" if decision.note else ""))
+
+    async def _make_current(self, first: int, route: Sequence[Point]) -> tuple[int, bool]:
+        """Make the first item of the new route the vehicle has not passed current (vehicle
+        seq ``first`` is ``route[1]``); (the item, confirmed). Every attempt works the item
+        out again from the latest position — on a lossy link a lost command or ACK costs an
+        attempt's timeout, which at a SITL speed-up is hundreds of metres of flight — and
+        the attempts are short (the command is idempotent) so a lost one costs little."""
+        target = first
+        for _ in range(_SET_CURRENT_ATTEMPTS):
+            target = first + self._passed_items(route)
+            try:
+                await self.client.set_current(target, timeout_s=_SET_CURRENT_TIMEOUT_S,
+                                              retries=0, confirm=True)
+                return target, True
+            except LinkTimeoutError:
+                continue
+            except (MissionUploadError, LinkError) as exc:
+                self.say(f"warning: new mission uploaded but item {target} was not made "
+                         f"current: {exc}")
+                return target, False
+        self.say(f"warning: new mission uploaded but item {target} was not confirmed "
+                 f"current after {_SET_CURRENT_ATTEMPTS} attempts of "
+                 f"{_SET_CURRENT_TIMEOUT_S:g} s")
+        return target, False
+
+    def _passed_items(self, route: Sequence[Point]) -> int:
+        """How many of the new route's items (``route[1:]``) the vehicle has reached or
+        passed since the route was planned from ``route[0]``: it kept flying while we
+        planned and uploaded (seconds on a lossy link, and far more of flight at a SITL
+        speed-up), and sending it back to an item behind it would make a fixed wing turn
+        round — through whatever it has just flown past. ``len(route) - 1`` when it passed
+        them all: the finish (or hold) item is next."""
+        latest = self.link.latest(m.GlobalPositionInt)
+        if latest is None or not isinstance(latest.message, m.GlobalPositionInt):
+            return 0
+        now = self.frame.to_local(e7_to_deg(latest.message.lat), e7_to_deg(latest.message.lon))
+        passed = 0
+        for a, b in itertools.pairwise(route):
+            along = (now[0] - b[0]) * (b[0] - a[0]) + (now[1] - b[1]) * (b[1] - a[1])
+            if math.dist(now, b) > self.vehicle.acceptance_radius_m and along <= 0.0:
+                break
+            passed += 1
+        return passed
 
     def _log_failure(self, reason: str, trigger: tuple[str, ...], pos_m: Point, boot_s: float,
                      plan_ms: float, message: str) -> None:
@@ -723,9 +846,12 @@ class Flight:
         if not self.keeper.at_goal_route:
             return False
         r = self.mission.target_index(seq)
-        near = math.dist(pos_m, self.world.goal_m) <= max(
-            3.0 * self.vehicle.acceptance_radius_m, self.vehicle.min_turn_radius_m * 1.5)
-        return r >= len(self.mission.route) and near
+        # The autopilot moves on from the goal waypoint when it passes its finish line,
+        # which a fixed wing may do well to the side of it; the goal counts as reached once
+        # the vehicle has also been within the acceptance radius of it (the finish orbit
+        # passes through it, mission.loiter).
+        return r >= len(self.mission.route) and self._closest_goal_m <= (
+            self.vehicle.acceptance_radius_m)
 
     async def run(self) -> FlightReport:
         link, opts = self.link, self.options
@@ -735,7 +861,8 @@ class Flight:
         start = self.frame.to_local(state.position.lat_deg, state.position.lon_deg)
         self.home = _home(link, self.frame, start)
         self.keeper = RouteKeeper(self.world, self.vehicle, strategy=opts.strategy,
-                                  start_m=start, detour_limit=opts.detour_limit)
+                                  start_m=start, detour_limit=opts.detour_limit,
+                                  sensor_range_m=self.sensor.range_m)
         self.report.strategy = self.keeper.strategy.value
         self.keeper.learn(self.sensor.sense(start))
         first = self.keeper.initial_route()
@@ -805,10 +932,15 @@ class Flight:
         seq = seq if seq is not None else 0
         self.report.track.append(TrackPoint(now - self.t_start, pos.time_boot_s, local[0],
                                             local[1], pos.rel_alt_m, seq))
+        self._closest_goal_m = min(self._closest_goal_m, math.dist(local, self.world.goal_m))
         new = self.keeper.learn(self.sensor.sense(local))
         if new:
             self.say(f"\nsensed {', '.join(new)} at ({local[0]:.0f}, {local[1]:.0f}) m")
         self._progress_line(now, local, seq)
+        self._note_mission_end()
+        mode = self._mode()
+        if mode is not None and mode.mission:
+            self._seen_mission_mode = True
         if self._uploading is not None:
             if not self._uploading.done():
                 # A replan is being uploaded (slow on a lossy link): keep sensing; obstacles
@@ -817,6 +949,18 @@ class Flight:
                 return False
             uploading, self._uploading = self._uploading, None
             uploading.result()  # an unexpected error of the upload ends the flight here
+        if (mode is not None and not mode.mission and self._seen_mission_mode
+                and now >= self._retry_after
+                and not (mode.rtl and self.mission.items
+                         and self.mission.items[-1].command == m.MavCmd.NAV_RETURN_TO_LAUNCH)):
+            # The autopilot's "mission complete" text and its heartbeat in the new mode come
+            # in either order: give the evidence a moment before deciding whose change it was.
+            if self._left_mode_since is None:
+                self._left_mode_since = now
+            if self._mission_ended_seen or now - self._left_mode_since >= _MODE_GRACE_S:
+                self._uploading = asyncio.create_task(self._left_mission_mode(mode))
+            return False
+        self._left_mode_since = None
         if self._finished(local, seq):
             return await self._finish(local)
         if self.mission.in_takeoff_seq == seq or now < self._retry_after:
@@ -834,6 +978,66 @@ class Flight:
             return False
         self._uploading = asyncio.create_task(self.apply(decision, local, pos.time_boot_s))
         return False
+
+    # -- the flight mode -------------------------------------------------------------------
+    def _mode(self) -> FlightMode | None:
+        packet = self.link.latest(m.Heartbeat)
+        if packet is None or not isinstance(packet.message, m.Heartbeat):
+            return None
+        return flight_mode(self.flavour, packet.message.type, packet.message.custom_mode)
+
+    def _note_mission_end(self) -> None:
+        """Remember whether the vehicle said it finished its mission: MISSION_ITEM_REACHED
+        for the last item, or ArduPlane's "Mission complete" (either may be lost)."""
+        assert self.mission is not None
+        reached = self.link.latest(m.MissionItemReached)
+        if (reached is not None and isinstance(reached.message, m.MissionItemReached)
+                and reached.message.seq >= len(self.mission.items) - 1):
+            self._mission_ended_seen = True
+        text = self.link.latest(m.StatusText)
+        if (text is not None and isinstance(text.message, m.StatusText)
+                and "mission complete" in text.message.text.lower()):
+            self._mission_ended_seen = True
+
+    async def _left_mission_mode(self, mode: FlightMode) -> None:
+        """The vehicle is no longer in its mission mode.
+
+        ArduPlane switches to RTL when its mission runs out — which happens when a new
+        mission was uploaded but not yet made current (it flies its cached item, then the
+        new mission's next one; past the new mission's end it is finished). That was our
+        doing: the companion makes the item ahead of the vehicle current and starts the
+        mission again (MAV_CMD_MISSION_START), confirmed from HEARTBEAT. Any other mode
+        change — the pilot's switch, a failsafe — is not ours to undo: the flight ends
+        with an error and the companion commands nothing more.
+        """
+        assert self.mission is not None
+        if not (mode.rtl and self._mission_ended_seen and self.flavour is Flavour.ARDUPILOT):
+            raise CompanionError(
+                f"the vehicle left its mission for {mode.describe()} without finishing it: "
+                f"the pilot or a failsafe has it; the companion stops commanding it")
+        self.say(f"\nthe vehicle went to {mode.describe()} at the end of its mission (the new "
+                 f"mission was not current yet); taking it back into AUTO")
+        first = self.mission.vehicle_seq(1)
+        target, confirmed = await self._make_current(first, self.mission.route)
+        try:
+            ack = await command_long(self.link, CMD_MISSION_START, 0.0, 0.0,
+                                     what="MISSION_START")
+        except LinkError as exc:
+            self.say(f"warning: could not restart the mission: {exc}; trying again")
+            self._retry_after = self.link.now_s() + 1.0
+            return
+        require_accepted(ack, "MISSION_START")
+        deadline = self.link.now_s() + 5.0
+        while self.link.now_s() < deadline:
+            now_mode = self._mode()
+            if now_mode is not None and now_mode.mission:
+                self._mission_ended_seen = False
+                self.report.mode_recoveries += 1
+                self.say(f"back in AUTO, flying item {target}"
+                         + ("" if confirmed else " (not confirmed)"))
+                return
+            await asyncio.sleep(0.05)
+        raise CompanionError("the vehicle did not return to AUTO within 5 s of MISSION_START")
 
     async def _settle_upload(self) -> None:
         """Let a replan's upload finish (never cut a transfer short) when the flight ends."""

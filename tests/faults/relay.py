@@ -72,6 +72,8 @@ class Faults:
     jitter_s: float = 0.0
     cut: bool = False
     reorder_hold_s: float = 0.05
+    #: message ids whose every frame is dropped (e.g. 76: COMMAND_LONG)
+    drop_ids: frozenset[int] = frozenset()
 
     def __post_init__(self) -> None:
         for name in ("drop", "duplicate", "reorder"):
@@ -331,7 +333,12 @@ class Relay:
         if faults.clean and d._held is None:
             self._send(name, data)
             return
-        rng = d.rng(frame_msgid(data))
+        msgid = frame_msgid(data)
+        if msgid in faults.drop_ids:
+            with self._lock:
+                d.stats.dropped += 1
+            return
+        rng = d.rng(msgid)
         # draw every number on every datagram, so one fault's rate does not shift another's
         u_drop, u_dup, u_reorder, u_delay = (rng.random() for _ in range(4))
         if u_drop < faults.drop:

@@ -27,8 +27,9 @@ from typing import Any
 
 import pytest
 
+from companion.commands import command_long
 from tests.faults.relay import Faults
-from tests.reliability.harness import REPO, StubRig, run_fly, start_rig
+from tests.reliability.harness import REPO, StubRig, clean_client, run_fly, start_rig
 
 pytestmark = [pytest.mark.sitl, pytest.mark.timeout(100)]
 
@@ -133,3 +134,76 @@ async def fly_with_cut(rigs, tmp: Path, flavour: str) -> None:  # type: ignore[n
 
 async def test_fly_resumes_after_a_10_s_link_cut(rigs, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
     await asyncio.gather(*(fly_with_cut(rigs, tmp_path / f, f) for f in FLAVOURS))
+
+
+def _statustext_from_vehicle(text: str) -> bytes:
+    """A STATUSTEXT frame as the autopilot (1/1) sends it."""
+    from pymavlink.dialects.v20 import common as mavlink
+
+    mav = mavlink.MAVLink(None, srcSystem=1, srcComponent=1)
+    mav.robust_parsing = True
+    return bytes(mav.statustext_encode(6, text.encode()).pack(mav))
+
+
+async def _fly_until_flown(rig: StubRig, tmp: Path, metres: float):  # type: ignore[no-untyped-def]
+    world = WORLDS / "sitl_unknown_dense.yaml"
+    fly = asyncio.create_task(run_fly(rig, tmp, world, timeout_s=80))
+    deadline = time.monotonic() + 60.0
+    while rig.report()["distance_flown_m"] < metres:
+        assert not fly.done(), (await fly)[1]
+        assert time.monotonic() < deadline, "the vehicle never got going"
+        await asyncio.sleep(0.05)
+    return fly
+
+
+async def _set_mode_rtl(rig: StubRig, *, text: str = "") -> None:
+    """What a pilot's mode switch (or ArduPlane at a mission's end) does: mode RTL (11),
+    with ``text`` sent as the autopilot's STATUSTEXT at once."""
+    async with clean_client(rig) as client:
+        ack = await command_long(client.link, 176, 1.0, 11.0, what="DO_SET_MODE RTL")
+        assert ack.result == 0, ack
+    if text:
+        rig.relay.inject("a2b", _statustext_from_vehicle(text))
+
+
+async def test_fly_takes_arduplane_out_of_its_mission_end_rtl(rigs, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
+    """ArduPlane switches to RTL when its mission runs out, e.g. after an in-flight upload
+    whose DO_SET_MISSION_CURRENT was lost (it flies its cached item, then the new mission's
+    next seq, and past the new mission's end it is finished; INTEROP §7), and says
+    "Mission complete, changing mode to RTL". That event is reproduced here as ArduPlane
+    makes it — the mode changed to RTL and that STATUSTEXT from the autopilot — because
+    which seq a lost command leaves the plane on depends on the mission's numbering at that
+    moment. The companion must make the item ahead current, restart the mission and fly on
+    to the goal."""
+    rig = start_rig(tmp_path, "ardupilot", speedup=20, world=WORLDS / "sitl_unknown_dense.yaml",
+                    vehicle=FLY_VEHICLE)
+    rigs.append(rig)
+    fly = await _fly_until_flown(rig, tmp_path, 2000.0)
+    await _set_mode_rtl(rig, text="Mission complete, changing mode to RTL")
+    rc, out, track = await fly
+    report = rig.final_report()
+    print(f"\n[ardupilot mission ran out -> RTL] recoveries {track.get('mode_recoveries')}; "
+          f"goal {report['goal']['reached']}; min clearance "
+          f"{report['clearance']['min_clearance_m']:.0f} m")
+    assert rc == 0, out
+    assert "taking it back into AUTO" in out and "back in AUTO" in out, out
+    assert track["mode_recoveries"] == 1
+    assert report["goal"]["reached"] and report["final_state"]["mode"] == "MISSION", out
+
+
+async def test_fly_stands_down_when_the_pilot_switches_to_rtl(rigs, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
+    """A mode change the mission did not cause (the pilot's switch, a failsafe) is not the
+    companion's to undo: it says so, ends with an error, and the vehicle stays in RTL."""
+    rig = start_rig(tmp_path, "ardupilot", speedup=20, world=WORLDS / "sitl_unknown_dense.yaml",
+                    vehicle=FLY_VEHICLE)
+    rigs.append(rig)
+    fly = await _fly_until_flown(rig, tmp_path, 2000.0)
+    await _set_mode_rtl(rig)
+    rc, out, track = await fly
+    await asyncio.sleep(0.5)
+    report = rig.final_report()
+    assert rc != 0, out
+    assert "left its mission for RTL without finishing it" in out, out
+    assert "taking it back into AUTO" not in out, out
+    assert track["mode_recoveries"] == 0
+    assert report["final_state"]["mode"] == "RTL", report["final_state"]

@@ -198,3 +198,52 @@ def test_default_vehicle_meets_the_lookahead_condition() -> None:
     # R >= 2 l makes the two-leg lookahead safe (mission.detg_tg notes).
     assert DEFAULT_VEHICLE.sensor_range_m >= 2 * DEFAULT_VEHICLE.leg_limit_m
     assert SHORT.sensor_range_m >= 2 * SHORT.leg_limit_m
+
+
+def test_every_unknown_world_route_ends_where_a_fixed_wing_can_orbit() -> None:
+    """Flown point by point through the SITL unknown world (every 100 m: sense, decide,
+    accept), every route the keeper hands out ends at the goal or where the fixed wing's
+    finish orbit is clear of everything known and inside what was sensed — cut back along
+    its legs when the planner's last point has no room (the vehicle orbits there when the
+    next legs are late)."""
+    import math
+    from pathlib import Path
+
+    from companion.config import load_vehicle, load_world
+    from mission.geometry import Point
+
+    repo = Path(__file__).resolve().parents[3]
+    w = load_world(repo / "configs" / "worlds" / "sitl_unknown_dense.yaml")
+    v = load_vehicle(repo / "configs" / "vehicles" / "fixed_wing_short_sensor.yaml")
+    sensor = SimulatedSensor(w, v.sensor_range_m)
+    k = RouteKeeper(w, v, strategy=Strategy.UNKNOWN, start_m=w.start_m)
+    k.learn(sensor.sense(w.start_m))
+    first = k.initial_route()
+    assert isinstance(first, Decision)
+    k.accept(first)
+    pos: Point = w.start_m
+    routes, notes = [first.route_m], [first.note]
+    r = 1
+    for _ in range(2000):
+        if k.at_goal_route and r >= len(k.route):
+            break
+        tgt = k.route[r]
+        heading = math.atan2(tgt[1] - pos[1], tgt[0] - pos[0])
+        s = min(100.0, math.dist(pos, tgt))
+        pos = (pos[0] + s * math.cos(heading), pos[1] + s * math.sin(heading))
+        if math.dist(pos, tgt) < 1e-6:
+            r += 1
+        k.learn(sensor.sense(pos))
+        d = k.decide(pos, heading, r)
+        assert not isinstance(d, ReplanFailure), d
+        if d is not None:
+            k.accept(d)
+            routes.append(d.route_m)
+            notes.append(d.note)
+            r = 1
+    assert math.dist(pos, w.goal_m) < 1e-6, "the goal was not reached"
+    assert len(routes) > 10
+    for route in routes:
+        assert math.dist(route[-1], w.goal_m) < 1e-6 or k.loiter_for(list(route)) is not None
+        assert EllipseArray(list(k.known)).polyline_min_value(np.array(route)) >= 1.0
+    assert any("cut back" in n for n in notes)
