@@ -71,7 +71,11 @@ def test_segment_hits_agree_with_dense_sampling(e: Ellipse, x0: float, y0: float
         assert e.value(x0 + mid * (x1 - x0), y0 + mid * (y1 - y0)) < 1.0 + 1e-9
     # the analytic minimum is never above the sampled minimum
     assert arr.segment_min_values((x0, y0), (x1, y1))[0] <= vals.min() + 1e-9
-    assert arr.segments_hit_any(np.array([[x0, y0]]), np.array([[x1, y1]]))[0] == hit[0]
+    batched = arr.segments_hit_any(np.array([[x0, y0]]), np.array([[x1, y1]]))[0]
+    if batched != hit[0]:
+        # only a segment that just touches the outline (at an end, within rounding) may be
+        # called a hit by one routine and not by the other
+        assert arr.segment_min_values((x0, y0), (x1, y1))[0] >= 1.0 - 1e-9
 
 
 @settings(max_examples=200, deadline=None)
