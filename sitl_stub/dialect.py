@@ -101,6 +101,17 @@ def new_codec(sysid: int, compid: int = AUTOPILOT_COMPID) -> Any:
     return codec
 
 
+def drop_partial_frame(codec: Any) -> bool:
+    """Forget a frame the parser has only begun (a UDP datagram holds whole frames, so what
+    a truncated one leaves must not swallow the start of the next). True if there was one."""
+    if codec.buf_len() <= 0:
+        return False
+    codec.buf = bytearray()
+    codec.buf_index = 0
+    codec.expected_length = mavlink.HEADER_LEN_V1 + 2
+    return True
+
+
 def statustext(severity: int, text: str) -> MavMessage:
     """A STATUSTEXT message (text cut to the field's 50 characters)."""
     return mavlink.MAVLink_statustext_message(severity, text.encode("ascii", "replace")[:50], 0, 0)

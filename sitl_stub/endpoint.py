@@ -25,7 +25,7 @@ import socket
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from sitl_stub.dialect import MavMessage, new_codec
+from sitl_stub.dialect import MavMessage, drop_partial_frame, new_codec
 from sitl_stub.errors import LinkError
 
 __all__ = ["Channel", "Endpoints", "LinkSpec", "parse_url"]
@@ -85,6 +85,7 @@ class Channel:
         self._send = send
         self.has_peer = False
         self.closed = False
+        self.partial_frames_dropped = 0
 
     def send(self, msg: MavMessage) -> None:
         """Encode and send one message (dropped while there is nobody to send to)."""
@@ -92,8 +93,12 @@ class Channel:
             return
         self._send(msg.pack(self.codec))
 
-    def feed(self, data: bytes) -> list[MavMessage]:
-        """Parse received bytes; malformed frames are dropped."""
+    def feed(self, data: bytes, *, datagram: bool = False) -> list[MavMessage]:
+        """Parse received bytes; malformed frames are dropped. A UDP ``datagram`` starts
+        with an empty parser: a frame cut short in the previous one is dropped, not
+        completed with this one's bytes (which would lose a valid frame too)."""
+        if datagram and drop_partial_frame(self.codec):
+            self.partial_frames_dropped += 1
         msgs = self.codec.parse_buffer(data) or []
         return [m for m in msgs if m.get_type() != "BAD_DATA"]
 
@@ -145,7 +150,7 @@ class _Udp:
                 self.peers.append(addr)
                 del self.peers[:-_MAX_UDP_PEERS]
                 self.channel.has_peer = True
-            out.extend(self.channel.feed(data))
+            out.extend(self.channel.feed(data, datagram=True))
         return out
 
     def close(self) -> None:

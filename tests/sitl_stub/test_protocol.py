@@ -685,3 +685,21 @@ def test_ardupilot_plane_switches_to_rtl_at_mission_end(stub_factory: StubFactor
     gcs.expect("HEARTBEAT", 2.0, cond=lambda m: m.custom_mode == 11)
     report = s.report()
     assert report["mission"]["last_item_reached"] and report["mission"]["last_position_reached"]
+
+
+def test_a_truncated_datagram_does_not_swallow_the_next_one(shared_stub: Stub) -> None:
+    """Over UDP a datagram holds whole frames: a frame cut short in one datagram must not be
+    completed with the next datagram's bytes (the companion had this bug; found by fuzzing)."""
+    s = shared_stub
+    gcs = s.gcs
+    assert gcs.peer is not None
+    s.gcs.flush()
+    answered = 0
+    for i in range(20):
+        req = mavlink.MAVLink_command_long_message(1, 1, 512, 0, 148, 0, 0, 0, 0, 0, 0)
+        frame = req.pack(gcs.codec)
+        gcs.sock.sendto(frame[:7], gcs.peer)  # a cut-off frame ...
+        gcs.sock.sendto(frame, gcs.peer)  # ... then a whole one
+        if gcs.recv("COMMAND_ACK", 1.0, lambda m: m.command == 512) is not None:
+            answered += 1
+    assert answered == 20, f"only {answered} of 20 requests answered"
