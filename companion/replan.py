@@ -116,6 +116,7 @@ __all__ = [
     "Strategy",
     "TrackPoint",
     "fly",
+    "record_position",
 ]
 
 log = logging.getLogger(__name__)
@@ -129,6 +130,9 @@ _MIN_COURSE_SPEED_MPS = 2.0
 #: again before each (Flight._make_current); 12 x 0.5 s, the 6 s of 4 x 1.5 s before.
 _SET_CURRENT_ATTEMPTS = 12
 _SET_CURRENT_TIMEOUT_S = 0.5
+#: the flight record keeps a position every this many metres / vehicle seconds (Flight._record)
+_TRACK_SPACING_M = 25.0
+_TRACK_PERIOD_S = 5.0
 #: how long a mode change waits for the autopilot's word that its mission ended
 _MODE_GRACE_S = 1.5
 
@@ -570,6 +574,28 @@ class _Clock:
             self.scale = max(0.1, (boot_s - b0) / (now_s - t0))
 
 
+def record_position(track: list[TrackPoint], point: TrackPoint) -> None:
+    """Add a reported position to a flight record, thinned: the latest position is always
+    the last entry, and it stays when the next one arrives if it lies ``_TRACK_SPACING_M``
+    from the entry before, is ``_TRACK_PERIOD_S`` of vehicle time later, or the item flown
+    to changes (10 Hz positions at 20 m/s were ~8 MB per flight hour; about a tenth now).
+
+    >>> track: list[TrackPoint] = []
+    >>> for i in range(101):
+    ...     record_position(track, TrackPoint(i / 10, i / 10, 2.0 * i, 0.0, 100.0, 1))
+    >>> [p.x_m for p in track]
+    [0.0, 26.0, 52.0, 78.0, 104.0, 130.0, 156.0, 182.0, 200.0]
+    """
+    if len(track) >= 2:
+        kept, last = track[-2], track[-1]
+        if (last.seq == kept.seq == point.seq
+                and math.hypot(last.x_m - kept.x_m, last.y_m - kept.y_m) < _TRACK_SPACING_M
+                and last.boot_s - kept.boot_s < _TRACK_PERIOD_S):
+            track[-1] = point
+            return
+    track.append(point)
+
+
 def _hold_radius_m(vehicle: VehicleProfile) -> float:
     """How far from a loiter point the vehicle may stray while it settles into the loiter:
     a fixed wing passing the point must turn round onto its orbit (observed on the SITL
@@ -930,8 +956,8 @@ class Flight:
         local = self.frame.to_local(pos.lat_deg, pos.lon_deg)
         seq = _current_seq(link)
         seq = seq if seq is not None else 0
-        self.report.track.append(TrackPoint(now - self.t_start, pos.time_boot_s, local[0],
-                                            local[1], pos.rel_alt_m, seq))
+        record_position(self.report.track, TrackPoint(
+            now - self.t_start, pos.time_boot_s, local[0], local[1], pos.rel_alt_m, seq))
         self._closest_goal_m = min(self._closest_goal_m, math.dist(local, self.world.goal_m))
         new = self.keeper.learn(self.sensor.sense(local))
         if new:
