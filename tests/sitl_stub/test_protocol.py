@@ -695,7 +695,7 @@ def test_a_truncated_datagram_does_not_swallow_the_next_one(shared_stub: Stub) -
     assert gcs.peer is not None
     s.gcs.flush()
     answered = 0
-    for i in range(20):
+    for _ in range(20):
         req = mavlink.MAVLink_command_long_message(1, 1, 512, 0, 148, 0, 0, 0, 0, 0, 0)
         frame = req.pack(gcs.codec)
         gcs.sock.sendto(frame[:7], gcs.peer)  # a cut-off frame ...
