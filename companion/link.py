@@ -390,8 +390,11 @@ class _Datagram(asyncio.DatagramProtocol):
         self.link = link
 
     def datagram_received(self, data: bytes, addr: tuple[str | Any, int]) -> None:
-        self.link._peer = addr
-        self.link._new_datagram()
+        link = self.link
+        link._datagram_addr = addr
+        if not link._peer_locked:
+            link._peer = addr  # answer whoever spoke, until the vehicle has
+        link._new_datagram()
         self.link._on_bytes(data)
 
     def error_received(self, exc: Exception) -> None:
@@ -433,6 +436,11 @@ class Link:
         self._transport: asyncio.BaseTransport | None = None
         self._server: asyncio.Server | None = None
         self._peer: tuple[str | Any, int] | None = None
+        # udpin: where the last datagram came from; once the identified vehicle has sent
+        # one, replies go to the vehicle's address only (a stray datagram from elsewhere
+        # no longer redirects them)
+        self._datagram_addr: tuple[str | Any, int] | None = None
+        self._peer_locked = False
         self._failure: LinkError | None = None
         self._heartbeat_task: asyncio.Task[None] | None = None
         self._vehicle: VehicleInfo | None = None
@@ -660,6 +668,8 @@ class Link:
         vehicle = self._vehicle
         if (vehicle is not None and header.srcSystem == vehicle.system_id
                 and header.srcComponent == vehicle.component_id):
+            if self._datagram_addr is not None:
+                self._peer, self._peer_locked = self._datagram_addr, True
             # only the autopilot's own: a camera or gimbal of the same system sends
             # heartbeats (custom_mode 0) and status of its own
             self._latest[type(msg)] = packet

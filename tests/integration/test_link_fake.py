@@ -138,3 +138,48 @@ async def test_set_current_is_confirmed_by_mission_current(fake) -> None:  # typ
         assert fv.current_seq == 3
         progress = await anext(telemetry.mission_progress(link))
         assert progress.seq == 3
+
+
+async def test_udpin_answers_the_vehicle_not_a_stray_sender() -> None:
+    """A udpin link answers whoever spoke until the vehicle has; after that only the
+    vehicle's address — a datagram from elsewhere (a stray GCS, garbage) must not redirect
+    the companion's commands away from the vehicle, and a gimbal of the same system must
+    not stand in for the autopilot's heartbeat."""
+    from pymavlink.dialects.v20 import ardupilotmega as mav
+
+    from companion import messages as m
+    from tests.integration.conftest import free_udp_port
+
+    port = free_udp_port()
+    vehicle_codec = mav.MAVLink(None, srcSystem=1, srcComponent=1)
+    beat = bytes(mav.MAVLink_heartbeat_message(1, 3, 0, 10, 4, 3).pack(vehicle_codec))
+    gimbal_codec = mav.MAVLink(None, srcSystem=1, srcComponent=154)
+    gimbal_beat = bytes(mav.MAVLink_heartbeat_message(26, 8, 0, 0, 4, 3).pack(gimbal_codec))
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as vehicle, \
+            socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as stray:
+        vehicle.bind(("127.0.0.1", 0))
+        stray.bind(("127.0.0.1", 0))
+        vehicle.settimeout(2.0)
+        stray.settimeout(0.5)
+        async with await Link.open(LinkConfig(url=f"udpin:127.0.0.1:{port}",
+                                              tlog_path=None)) as link:
+            waiting = asyncio.create_task(link.wait_vehicle(5.0))
+            for _ in range(30):
+                vehicle.sendto(beat, ("127.0.0.1", port))
+                await asyncio.sleep(0.02)
+                if waiting.done():
+                    break
+            await waiting
+            vehicle.sendto(beat, ("127.0.0.1", port))  # the vehicle speaks after identification
+            await asyncio.sleep(0.1)
+            stray.sendto(b"\xfd\x09garbage", ("127.0.0.1", port))
+            stray.sendto(gimbal_beat, ("127.0.0.1", port))
+            await asyncio.sleep(0.1)
+            link.send(m.CommandLong(1, 1, 512, 0, 148.0, 0, 0, 0, 0, 0, 0))
+            got = await asyncio.to_thread(vehicle.recvfrom, 65536)
+            assert got[0], "nothing reached the vehicle"
+            with pytest.raises(TimeoutError):
+                await asyncio.to_thread(stray.recvfrom, 65536)
+            beat_now = link.latest(m.Heartbeat)
+            assert beat_now is not None and beat_now.src_component == 1
+            assert isinstance(beat_now.message, m.Heartbeat) and beat_now.message.custom_mode == 10
