@@ -62,6 +62,7 @@ __all__ = [
     "validate_items",
     "verify_fence_contains",
     "with_current",
+    "with_fillers",
 ]
 
 #: Vertices per fence polygon (overshoot 1/cos(π/24) - 1 = 0.86 % of the axes).
@@ -187,6 +188,21 @@ def build_mission(route_m: FloatArray, frame: LocalFrame, vehicle: VehicleProfil
         items.append(MissionItem(seq=len(items), frame=int(MavFrame.MISSION),
                                  command=int(MavCmd.NAV_RETURN_TO_LAUNCH)))
     return tuple(items)
+
+
+def with_fillers(items: Sequence[MissionItem], seq: int, count: int) -> tuple[MissionItem, ...]:
+    """The items with ``count`` copies of item ``seq`` in front of it (renumbered), so that
+    it moves to ``seq + count``.
+
+    >>> from companion.messages import MissionItem
+    >>> its = [MissionItem(seq=i, frame=3, command=16, x=i) for i in range(3)]
+    >>> [(i.seq, i.x) for i in with_fillers(its, 1, 2)]
+    [(0, 0), (1, 1), (2, 1), (3, 1), (4, 2)]
+    """
+    if not 0 <= seq < len(items) or count < 0:
+        raise ValueError(f"cannot put {count} fillers before item {seq} of {len(items)}")
+    out = [*items[:seq], *([items[seq]] * count), *items[seq:]]
+    return tuple(replace(it, seq=k) for k, it in enumerate(out))
 
 
 def with_current(items: Sequence[MissionItem], seq: int) -> tuple[MissionItem, ...]:

@@ -88,6 +88,7 @@ from companion.mission_items import (
     for_vehicle,
     item_mismatches,
     with_current,
+    with_fillers,
 )
 from companion.modes import FlightMode, flight_mode
 from companion.sensor import SensedObstacle, Sensor
@@ -133,6 +134,8 @@ _SET_CURRENT_TIMEOUT_S = 0.5
 #: the flight record keeps a position every this many metres / vehicle seconds (Flight._record)
 _TRACK_SPACING_M = 25.0
 _TRACK_PERIOD_S = 5.0
+#: most filler items put in front of an extension to keep its numbering (Flight._aligned_fillers)
+_MAX_FILLERS = 16
 #: how long a mode change waits for the autopilot's word that its mission ended
 _MODE_GRACE_S = 1.5
 
@@ -543,15 +546,16 @@ class _Mission:
     takeoff: bool
     home_shift: int
     items: tuple[m.MissionItem, ...]
+    fillers: int = 0  # copies of route[1]'s item in front of it (Flight._aligned_fillers)
 
     def target_index(self, vehicle_seq: int) -> int:
-        plan_seq = vehicle_seq - self.home_shift
+        plan_seq = vehicle_seq - self.home_shift - self.fillers
         if self.takeoff and plan_seq <= 0:
             return 1
         return max(1, min(plan_seq - (1 if self.takeoff else 0) + 1, len(self.route)))
 
     def vehicle_seq(self, route_index: int) -> int:
-        return route_index - 1 + (1 if self.takeoff else 0) + self.home_shift
+        return route_index - 1 + (1 if self.takeoff else 0) + self.home_shift + self.fillers
 
     @property
     def in_takeoff_seq(self) -> int | None:
@@ -743,7 +747,10 @@ class Flight:
         link = self.link
         t0 = link.now_s()
         items = self._items(decision.route_m, takeoff=False)
-        first = self.home_shift  # vehicle seq of route[1]
+        pad = self._aligned_fillers(decision, items)
+        if pad:
+            items = with_fillers(items, self.home_shift, pad)
+        first = self.home_shift + pad  # vehicle seq of route[1]
         if not self.flavour.has_home_at_seq0:
             items = with_current(items, first)
         previous = self.mission.items
@@ -755,14 +762,15 @@ class Flight:
             self._retry_after = link.now_s() + 1.0
             return
         t_ack = link.now_s()
-        new = _Mission(list(decision.route_m), False, self.home_shift, items)
+        new = _Mission(list(decision.route_m), False, self.home_shift, items, pad)
         self.mission = new
         self.keeper.accept(decision)
         self.report.routes_m.append(list(decision.route_m))
         target = first + self._passed_items(decision.route_m)
         confirmed = False
-        if not self.flavour.has_home_at_seq0 and target == first:
-            # PX4 takes the current flag of the upload
+        if (not self.flavour.has_home_at_seq0 or pad) and target == first:
+            # PX4 takes the current flag of the upload; on ArduPilot the aligned mission
+            # goes on from the item the vehicle is flying to
             confirmed = await _wait_current(link, target, 1.0)
         if not confirmed:
             target, confirmed = await self._make_current(first, decision.route_m)
@@ -794,6 +802,30 @@ class Flight:
                  f"{rec.plan_ms:.1f} ms, ACK {rec.ack_ms:.0f} ms, current item {target} "
                  f"confirmed {rec.current_ms:.0f} ms, {len(items)} items, {decision.planner}"
                  + (f"; {decision.note}" if decision.note else ""))
+
+    def _aligned_fillers(self, decision: Decision, items: Sequence[m.MissionItem]) -> int:
+        """How many filler items put the new route's first item at the vehicle's current seq.
+
+        ArduPilot keeps flying its cached item after an in-flight upload, then takes the
+        *new* mission's next seq (INTEROP §7). A leg extension starts with the very item the
+        vehicle flies to; numbered at the same seq, that hybrid is the new mission itself,
+        so no DO_SET_MISSION_CURRENT is needed (a lost one made the plane skip or run out
+        of items; a set one restarts the leg from wherever the plane is, which near a
+        tangent point cuts the safety margin). The fillers are copies of that first item.
+        0 when not applicable (PX4, a conflict replan, another item, more than
+        ``_MAX_FILLERS``)."""
+        if (not self.flavour.has_home_at_seq0 or decision.reason != "extend"
+                or self.mission is None or len(items) <= self.home_shift):
+            return 0
+        seq = _current_seq(self.link)
+        if seq is None or not 0 <= seq < len(self.mission.items):
+            return 0
+        pad = seq - self.home_shift
+        cached, first = self.mission.items[seq], items[self.home_shift]
+        if not 0 < pad <= _MAX_FILLERS or (cached.command, cached.x, cached.y) != (
+                first.command, first.x, first.y):
+            return 0
+        return pad
 
     async def _make_current(self, first: int, route: Sequence[Point]) -> tuple[int, bool]:
         """Make the first item of the new route the vehicle has not passed current (vehicle

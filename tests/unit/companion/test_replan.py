@@ -247,3 +247,10 @@ def test_every_unknown_world_route_ends_where_a_fixed_wing_can_orbit() -> None:
         assert math.dist(route[-1], w.goal_m) < 1e-6 or k.loiter_for(list(route)) is not None
         assert EllipseArray(list(k.known)).polyline_min_value(np.array(route)) >= 1.0
     assert any("cut back" in n for n in notes)
+
+
+def test_fillers_shift_the_mapping() -> None:
+    route = [(0.0, 0.0), (1.0, 0.0), (2.0, 0.0)]
+    mission = _Mission(route, False, 1, (), 3)  # home, 3 fillers, route[1] at seq 4
+    assert mission.vehicle_seq(1) == 4 and mission.vehicle_seq(2) == 5
+    assert [mission.target_index(s) for s in (1, 2, 3, 4, 5, 6)] == [1, 1, 1, 1, 2, 3]
