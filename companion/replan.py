@@ -207,6 +207,7 @@ class RouteKeeper:
         self.sensed: list[SensedObstacle] = []
         self.route: list[Point] = []
         self.is_pa: list[bool] = []
+        self.hold: Loiter | None = None
         self._fresh: list[int] = []  # indices into known learnt since the route was accepted
         self._planned_with = 0  # how many obstacles were known when the route was planned
         self._planner: UnknownWorldPlanner | None = None
@@ -261,9 +262,11 @@ class RouteKeeper:
         return Decision("initial", tuple(route), (), ms, step.planner, note,
                         is_pa=tuple(flags))
 
-    def accept(self, decision: Decision) -> None:
-        """The vehicle now flies ``decision.route_m``."""
+    def accept(self, decision: Decision, *, hold: Loiter | None = None) -> None:
+        """The vehicle now flies ``decision.route_m``, and orbits ``hold`` at its end (a fixed
+        wing's finish orbit as uploaded; None: it holds at the route's end)."""
         self.route = list(decision.route_m)
+        self.hold = hold
         self.is_pa = list(decision.is_pa) if decision.is_pa else [True] * len(self.route)
         # The new route is verified against everything known when it was planned; only
         # obstacles learnt after that can conflict with it.
@@ -357,12 +360,8 @@ class RouteKeeper:
             # At the end of the mission. In the unknown world that is the loiter at the last
             # planned point (the vehicle got there before the next legs were uploaded, e.g.
             # after a link outage): carry on from there.
-            # Planned from where the vehicle is (its orbit may have taken it anywhere round
-            # the loiter circle), not from the route's end: the way back onto the route
-            # would be an unverified leg.
             if self._planner is not None and not self._planner.done:
-                return self._replan(pos, heading_rad, len(self.route), lead_m,
-                                    reason="extend")
+                return self._extend_from_hold(pos, heading_rad, lead_m)
             return None
         if self._fresh:
             fresh = EllipseArray([self._known[k] for k in self._fresh])
@@ -441,6 +440,33 @@ class RouteKeeper:
         ms = (time.perf_counter() - t0) * 1e3
         return Decision(reason, tuple(route), trigger, ms, step.planner, note,
                         anchor is not None, tuple(flags))
+
+    def _extend_from_hold(self, pos: Point, heading_rad: float | None,
+                          lead_m: float) -> Decision | ReplanFailure:
+        """The next legs for a vehicle at the end of its mission.
+
+        A fixed wing orbits its finish circle, whose whole disc is clear: the next legs go
+        on from the orbit's entry point, and the way there from anywhere on the orbit is a
+        chord of the disc (checked all the same). A multirotor, a vehicle that has strayed
+        from its orbit, or a blocked chord: Algorithm 2 re-anchored at the vehicle.
+        """
+        assert self._planner is not None
+        hold = self.hold
+        if hold is not None and not (self._known and EllipseArray(self._known).first_hit(
+                pos, hold.entry_m) >= 0):
+            t0 = time.perf_counter()
+            self._planned_with = len(self._known)
+            step = self._planner.next_waypoints(hold.entry_m, legs=2)
+            ms = (time.perf_counter() - t0) * 1e3
+            if not step.ok:
+                return ReplanFailure("extend", step.message, ())
+            legs = _pts(step.waypoints_m)
+            route, flags, note = self._holdable([pos, hold.entry_m, *legs],
+                                                [True] * (2 + len(legs)))
+            note = "; ".join(x for x in ("from the holding orbit", note) if x)
+            return Decision("extend", tuple(route), (), ms, step.planner, note, False,
+                            tuple(flags))
+        return self._replan(pos, heading_rad, len(self.route), lead_m, reason="extend")
 
     def _extend(self, pos: Point, r: int) -> Decision | ReplanFailure:
         assert self._planner is not None
@@ -685,23 +711,26 @@ class Flight:
             self.progress(text)
 
     # -- mission building -----------------------------------------------------------------
-    def _items(self, route: Sequence[Point], *, takeoff: bool) -> tuple[m.MissionItem, ...]:
+    def _items(self, route: Sequence[Point], *, takeoff: bool
+               ) -> tuple[tuple[m.MissionItem, ...], Loiter | None]:
         """The mission for ``route`` (``route[0]`` where it was planned from), ending in the
-        finish item; a loiter where its circle is clear (:meth:`_loiter_options`)."""
+        finish item — a loiter where its circle is clear (:meth:`_loiter_options`) — and
+        the fixed wing's finish orbit when it has one."""
         finish = self.finish
         if math.dist(route[-1], self.world.goal_m) > 1e-6:
             finish = Finish.LOITER  # hold at the end of a partial route, never land there
         pts = list(route)
         options = MissionOptions(takeoff=takeoff, finish=finish)
+        loiter = None
         if finish is Finish.LOITER:
-            options, hold = self._loiter_options(route, options)
+            options, hold, loiter = self._loiter_options(route, options)
             if hold is not None:
                 pts.append(hold)
         items = build_mission(np.array(pts), self.frame, self.vehicle, options)
-        return for_vehicle(items, self.flavour, self.home)
+        return for_vehicle(items, self.flavour, self.home), loiter
 
     def _loiter_options(self, route: Sequence[Point], options: MissionOptions
-                        ) -> tuple[MissionOptions, Point | None]:
+                        ) -> tuple[MissionOptions, Point | None, Loiter | None]:
         """Where the finish loiter goes. A tangent-graph route ends on an inflated outline,
         so a loiter centred there would circle into the obstacle. A fixed wing orbits on a
         circle through the end point, tangent to the last leg, on a side where the circle
@@ -718,22 +747,22 @@ class Flight:
             entry = loiter.entry_m if math.dist(loiter.entry_m, route[-1]) > 1e-6 else None
             return replace(options, loiter_radius_m=loiter.radius_m,
                            loiter_center_m=loiter.center_m,
-                           loiter_clockwise=loiter.clockwise), entry
+                           loiter_clockwise=loiter.clockwise), entry, loiter
         radius = _hold_radius_m(self.vehicle)
         hold = hold_point(route, known, radius_m=radius, bounds_m=self.world.bounds_m)
         if hold is None:
             self.say(f"warning: no clear place to hold at the end of the route (no clear "
                      f"tangent orbit, no {radius:.0f} m disc on the route); the vehicle "
                      f"loiters at its end if the next upload is late")
-            return options, None
-        return options, hold if math.dist(hold, route[-1]) > 1e-6 else None
+            return options, None, None
+        return options, hold if math.dist(hold, route[-1]) > 1e-6 else None, None
 
     async def upload_initial(self, decision: Decision) -> None:
         assert self.keeper is not None
-        items = self._items(decision.route_m, takeoff=True)
+        items, loiter = self._items(decision.route_m, takeoff=True)
         rep = await replace_mission(self.client, items, verify=True)
         self.mission = _Mission(list(decision.route_m), True, self.home_shift, items)
-        self.keeper.accept(decision)
+        self.keeper.accept(decision, hold=loiter)
         self.report.initial_route_m = list(decision.route_m)
         self.report.routes_m.append(list(decision.route_m))
         self.say(f"mission: {len(items)} items uploaded in {rep.upload.duration_s:.3f} s, "
@@ -746,7 +775,7 @@ class Flight:
         assert self.keeper is not None and self.mission is not None
         link = self.link
         t0 = link.now_s()
-        items = self._items(decision.route_m, takeoff=False)
+        items, loiter = self._items(decision.route_m, takeoff=False)
         pad = self._aligned_fillers(decision, items)
         if pad:
             items = with_fillers(items, self.home_shift, pad)
@@ -764,7 +793,7 @@ class Flight:
         t_ack = link.now_s()
         new = _Mission(list(decision.route_m), False, self.home_shift, items, pad)
         self.mission = new
-        self.keeper.accept(decision)
+        self.keeper.accept(decision, hold=loiter)
         self.report.routes_m.append(list(decision.route_m))
         target = first + self._passed_items(decision.route_m)
         confirmed = False

@@ -12,10 +12,11 @@ L1 ``update_loiter``, PX4's loiter setpoint) holds the circle from there. Of the
 route ends, one side or the other was clear at every one.
 
 :func:`tangent_loiter` picks that circle: at the end of the route (or, when neither side
-is clear there, a little further on along the last leg's line), on the clearer side,
-checked against every known (inflated) obstacle with the analytic ellipse inequality,
-inside the bounds and — when the caller passes what has been sensed from where — inside
-the region a sensor of range ``R`` has already seen, so an obstacle nobody has sensed yet
+is clear there, a little further on along the last leg's line), on the clearer side. The
+whole disc is checked against every known (inflated) obstacle with the analytic ellipse
+inequality — leaving the orbit, the aircraft flies a chord of it back to the entry point —
+inside the bounds and, when the caller passes what has been sensed from where, inside the
+region a sensor of range ``R`` has already seen, so an obstacle nobody has sensed yet
 cannot lie across it.
 """
 
@@ -98,9 +99,10 @@ def tangent_loiter(route_m: FloatArray | Sequence[Point], obstacles: Sequence[El
     ``max_extension_m``, in steps of a tenth of the radius, while that straight extension
     is clear): the first entry point with a clear side.
 
-    Clear means: the circle keeps at least ``margin_m`` from every obstacle (inflated
-    outlines, which the route itself touches), stays inside ``bounds_m``, and — with
-    ``sensed_from_m`` — the circle and the extension lie within ``sensed_radius_m`` of it.
+    Clear means: no obstacle enters the disc (nor comes within ``margin_m`` of the circle;
+    inflated outlines, which the route itself touches), it stays inside ``bounds_m``, and,
+    with ``sensed_from_m``, the circle and the extension lie within ``sensed_radius_m``
+    of it.
     Of two clear sides the one further from the obstacles (larger eq. 2 value). None when
     nothing is clear, or the route has no last leg.
 
@@ -143,6 +145,14 @@ def tangent_loiter(route_m: FloatArray | Sequence[Point], obstacles: Sequence[El
     return None
 
 
+def _encloses_one(arr: EllipseArray, center_m: Point, radius_m: float) -> bool:
+    """Whether an obstacle lies inside the circle (one that does not cross it has its
+    centre inside then). The whole disc must be clear: leaving the orbit, the aircraft flies
+    a chord of it back to the entry point (``companion.replan``)."""
+    return bool(len(arr)) and bool(np.any(np.hypot(arr.cx - center_m[0], arr.cy - center_m[1])
+                                          < radius_m))
+
+
 def _extension_clear(grown: EllipseArray, end: Point, entry: Point, bounds_m: Bounds | None,
                      sensed_from_m: Point | None, sensed_radius_m: float) -> bool:
     if bounds_m is not None and not (bounds_m[0] <= entry[0] <= bounds_m[2]
@@ -170,7 +180,8 @@ def _best_side(arr: EllipseArray, grown: EllipseArray, entry: Point, heading: Po
                                           > sensed_radius_m):
             continue
         start = math.atan2(entry[1] - center[1], entry[0] - center[0])
-        if circle_enters(grown, center, radius_m, start):
+        if circle_enters(grown, center, radius_m, start) or _encloses_one(grown, center,
+                                                                          radius_m):
             continue
         value = arr.polyline_min_value(circle_points(center, radius_m, start_rad=start)) \
             if len(arr) else math.inf

@@ -58,7 +58,9 @@ def test_a_returned_orbit_is_tangent_clear_and_inside(world, radius_m: float,  #
                 inside = (BOUNDS[0] <= c[0] - radius_m and c[0] + radius_m <= BOUNDS[2]
                           and BOUNDS[1] <= c[1] - radius_m and c[1] + radius_m <= BOUNDS[3])
                 start = math.atan2(y1 - c[1], x1 - c[0])
-                assert not inside or circle_enters(EllipseArray(obstacles), c, radius_m, start)
+                enclosed = any(math.dist((e.cx_m, e.cy_m), c) < radius_m for e in obstacles)
+                assert not inside or enclosed or circle_enters(EllipseArray(obstacles), c,
+                                                               radius_m, start)
         return
     ex, ey = lo.entry_m
     # the entry is on the last leg's line, at or beyond its end, and the way there is clear
@@ -72,8 +74,10 @@ def test_a_returned_orbit_is_tangent_clear_and_inside(world, radius_m: float,  #
     assert abs((ex - cx) * ux + (ey - cy) * uy) < 1e-6
     cross = ux * (cy - ey) - uy * (cx - ex)  # > 0: centre on the left (counter-clockwise)
     assert (cross < 0) == lo.clockwise
-    # clear by eq. 2 (sampled every ~6 cm on a 400 m circle), inside bounds and sensed area
+    # clear by eq. 2 (sampled every ~6 cm on a 400 m circle), no obstacle inside the disc,
+    # inside bounds and sensed area
     assert dense_min_value(obstacles, lo.center_m, radius_m) >= 1.0 - 1e-9
+    assert all(math.dist((e.cx_m, e.cy_m), lo.center_m) >= radius_m for e in obstacles)
     assert BOUNDS[0] <= cx - radius_m and cx + radius_m <= BOUNDS[2]
     assert BOUNDS[1] <= cy - radius_m and cy + radius_m <= BOUNDS[3]
     assert math.dist(lo.center_m, route[0]) + radius_m <= sensed_m + 1e-6
