@@ -63,7 +63,6 @@ nothing half-written is ever flown. Replanning resumes when positions come back;
 from __future__ import annotations
 
 import asyncio
-import itertools
 import logging
 import math
 import time
@@ -116,6 +115,7 @@ __all__ = [
     "RouteKeeper",
     "Strategy",
     "TrackPoint",
+    "first_not_passed",
     "fly",
     "record_position",
 ]
@@ -330,6 +330,15 @@ class RouteKeeper:
         if len(exact) and (exact.first_hit(pos, a) >= 0 or exact.containing(*a).any()):
             return None
         return a
+
+    def target_ahead(self, position_m: Point, target_index: int, acceptance_m: float) -> int:
+        """The target index corrected for items the vehicle has already passed: the
+        vehicle's MISSION_CURRENT comes at 1 Hz and on change, and a lost one leaves the
+        companion a second behind (hundreds of metres at a SITL speed-up); a replan built
+        from a passed item would send the vehicle back to it. An item counts as passed when
+        the vehicle is within ``acceptance_m`` of it or beyond the line through it square
+        to its leg (the fixed-wing rule of both autopilots)."""
+        return first_not_passed(self.route, position_m, max(1, target_index), acceptance_m)
 
     def on_route(self, position_m: Point, target_index: int) -> Point:
         """The vehicle's position projected onto the leg it flies (``route[r-1] -> route[r]``):
@@ -602,6 +611,26 @@ class _Clock:
         b0, t0 = self._samples[0]
         if now_s - t0 > 0.5 and boot_s > b0:
             self.scale = max(0.1, (boot_s - b0) / (now_s - t0))
+
+
+def first_not_passed(route: Sequence[Point], position_m: Point, start: int,
+                     acceptance_m: float) -> int:
+    """The first index ``i >= start`` of ``route`` whose point the vehicle at ``position_m``
+    has not reached (within ``acceptance_m``) nor passed (beyond the line through it square
+    to the leg ``route[i-1] -> route[i]``, the fixed-wing rule of both autopilots);
+    ``len(route)`` when it passed them all.
+
+    >>> first_not_passed([(0.0, 0.0), (10.0, 0.0), (20.0, 0.0)], (12.0, 1.0), 1, 1.0)
+    2
+    """
+    i = start
+    while i < len(route):
+        a, b = route[i - 1], route[i]
+        along = (position_m[0] - b[0]) * (b[0] - a[0]) + (position_m[1] - b[1]) * (b[1] - a[1])
+        if math.dist(position_m, b) > acceptance_m and along <= 0.0:
+            break
+        i += 1
+    return i
 
 
 def record_position(track: list[TrackPoint], point: TrackPoint) -> None:
@@ -891,13 +920,7 @@ class Flight:
         if latest is None or not isinstance(latest.message, m.GlobalPositionInt):
             return 0
         now = self.frame.to_local(e7_to_deg(latest.message.lat), e7_to_deg(latest.message.lon))
-        passed = 0
-        for a, b in itertools.pairwise(route):
-            along = (now[0] - b[0]) * (b[0] - a[0]) + (now[1] - b[1]) * (b[1] - a[1])
-            if math.dist(now, b) > self.vehicle.acceptance_radius_m and along <= 0.0:
-                break
-            passed += 1
-        return passed
+        return first_not_passed(route, now, 1, self.vehicle.acceptance_radius_m) - 1
 
     def _log_failure(self, reason: str, trigger: tuple[str, ...], pos_m: Point, boot_s: float,
                      plan_ms: float, message: str) -> None:
@@ -1053,7 +1076,8 @@ class Flight:
         if self.mission.in_takeoff_seq == seq or now < self._retry_after:
             return False
         heading = _course(pos)
-        r = self.mission.target_index(seq)
+        r = self.keeper.target_ahead(local, self.mission.target_index(seq),
+                                     self.vehicle.acceptance_radius_m)
         decision = self.keeper.decide(local, heading, r, lead_m=self._lead_m(
             pos.ground_speed_mps))
         if decision is None:
