@@ -455,34 +455,22 @@ class RouteKeeper:
         """The next legs for a vehicle at the end of its mission.
 
         A fixed wing orbits its finish circle, whose whole disc is clear: the next legs go
-        on from the route's end (where Algorithm 2 stopped), or from the orbit's entry point,
-        the way there from the orbit checked clear (to the entry it is a chord of the clear
-        disc). A multirotor, or both ways blocked: Algorithm 2 re-anchored at the vehicle.
+        on from the orbit's entry point, and the way there from anywhere on the orbit is a
+        chord of the disc (checked all the same). A multirotor, a vehicle that has strayed
+        from its orbit, or a blocked chord: Algorithm 2 re-anchored at the vehicle.
         """
         assert self._planner is not None
         hold = self.hold
-        exact = EllipseArray(self._known)
-
-        def clear(a: Point, b: Point) -> bool:
-            return len(exact) == 0 or exact.first_hit(a, b) < 0
-
-        # Algorithm 2 goes on from its last point, the route's end (the orbit's entry, or
-        # the start of the straight extension to it); from the entry when the way to the
-        # end is blocked (the extension was built for going forward, not back).
-        anchor = None
-        if hold is not None:
-            end = self.route[-1]
-            anchor = end if clear(pos, end) else hold.entry_m if clear(pos, hold.entry_m) \
-                else None
-        if anchor is not None:
+        if hold is not None and not (self._known and EllipseArray(self._known).first_hit(
+                pos, hold.entry_m) >= 0):
             t0 = time.perf_counter()
             self._planned_with = len(self._known)
-            step = self._planner.next_waypoints(anchor, legs=2)
+            step = self._planner.next_waypoints(hold.entry_m, legs=2)
             ms = (time.perf_counter() - t0) * 1e3
             if not step.ok:
                 return ReplanFailure("extend", step.message, ())
             legs = _pts(step.waypoints_m)
-            route, flags, note = self._holdable([pos, anchor, *legs],
+            route, flags, note = self._holdable([pos, hold.entry_m, *legs],
                                                 [True] * (2 + len(legs)))
             note = "; ".join(x for x in ("from the holding orbit", note) if x)
             return Decision("extend", tuple(route), (), ms, step.planner, note, False,
