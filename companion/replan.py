@@ -48,6 +48,21 @@ After that the mission is downloaded and compared (off the critical path). Each 
 logged: time, trigger, planning time, time until the vehicle's MISSION_ACK, until
 MISSION_CURRENT confirmed the new item.
 
+**Slow links** (a lost message costs 0.5-1.5 s; at a SITL speed-up of 20 that is hundreds
+of metres of flight). The item made current after an upload is the first one the vehicle
+has not passed, worked out again before each short set-current attempt; items passed since
+the last MISSION_CURRENT are skipped before deciding (:func:`first_not_passed`). On
+ArduPilot a leg extension keeps the seq of the item the plane flies to (filler copies in
+front), so its cached-item hybrid is the new mission and needs no set-current. A fixed
+wing's finish orbit passes through the route's end, tangent to its last leg, with its whole
+disc clear (:mod:`mission.loiter`); unknown-world routes are cut back to where one exists;
+at the end of a mission the next legs go on from the orbit's entry point.
+
+**Flight modes.** ArduPlane switches to RTL when its mission runs out (the hybrid above,
+past the new mission's end); the companion makes the item ahead current and restarts the
+mission. Any other change away from the mission mode is the pilot's or a failsafe's: the
+flight ends with an error and nothing more is commanded.
+
 **Link loss.** No GLOBAL_POSITION_INT for ``link_loss_s``: the companion says so and does
 nothing to the vehicle — it flies the mission it last *accepted*, which is always complete
 (to the goal with the finish item, or in the unknown world to the last planned point with a
@@ -482,7 +497,6 @@ class RouteKeeper:
         t0 = time.perf_counter()
         self._planned_with = len(self._known)
         step = self._planner.next_waypoints(self.route[-1], legs=1)
-        ms = (time.perf_counter() - t0) * 1e3
         if not step.ok:
             return ReplanFailure("extend", step.message, ())
         legs = _pts(step.waypoints_m)
