@@ -742,6 +742,7 @@ class Flight:
         self._last_progress = -math.inf
         self._retry_after = -math.inf
         self._closest_goal_m = math.inf
+        self._finish_item_since_s: float | None = None
         self._seen_mission_mode = False
         self._left_mode_since: float | None = None
         self._mission_ended_seen = False
@@ -965,17 +966,25 @@ class Flight:
                       f"replans {sum(1 for r in self.report.replans if r.ok)}  sensed "
                       f"{len(self.keeper.sensed)}  x{self.clock.scale:.0f}")
 
-    def _finished(self, pos_m: Point, seq: int) -> bool:
+    def _finished(self, pos_m: Point, seq: int, boot_s: float) -> bool:
+        """The autopilot has moved on from the goal waypoint (to the finish item), and the
+        vehicle has been within the acceptance radius of the goal — or, since a fixed wing
+        moves on when it passes the waypoint's finish line, possibly well to the side of it,
+        has flown one full finish orbit since (its circle passes through the goal or the
+        straight extension beyond it, :mod:`mission.loiter`; the message gives the closest
+        approach)."""
         assert self.mission is not None and self.keeper is not None
-        if not self.keeper.at_goal_route:
+        if not self.keeper.at_goal_route or self.mission.target_index(seq) < len(
+                self.mission.route):
+            self._finish_item_since_s = None
             return False
-        r = self.mission.target_index(seq)
-        # The autopilot moves on from the goal waypoint when it passes its finish line,
-        # which a fixed wing may do well to the side of it; the goal counts as reached once
-        # the vehicle has also been within the acceptance radius of it (the finish orbit
-        # passes through it, mission.loiter).
-        return r >= len(self.mission.route) and self._closest_goal_m <= (
-            self.vehicle.acceptance_radius_m)
+        if self._finish_item_since_s is None:
+            self._finish_item_since_s = boot_s
+        if self._closest_goal_m <= self.vehicle.acceptance_radius_m:
+            return True
+        radius = max(self.vehicle.loiter_radius_m, self.vehicle.acceptance_radius_m)
+        orbit_s = 2.0 * math.pi * radius / max(self.vehicle.cruise_speed_mps, 0.1)
+        return boot_s - self._finish_item_since_s >= orbit_s
 
     async def run(self) -> FlightReport:
         link, opts = self.link, self.options
@@ -1085,7 +1094,7 @@ class Flight:
                 self._uploading = asyncio.create_task(self._left_mission_mode(mode))
             return False
         self._left_mode_since = None
-        if self._finished(local, seq):
+        if self._finished(local, seq, pos.time_boot_s):
             return await self._finish(local)
         if self.mission.in_takeoff_seq == seq or now < self._retry_after:
             return False
@@ -1173,7 +1182,8 @@ class Flight:
     async def _finish(self, pos_m: Point) -> bool:
         self.report.reached_goal = True
         self.report.message = (f"goal reached ({self.finish.value} there) after "
-                               f"{self.link.now_s() - self.t_start:.1f} s")
+                               f"{self.link.now_s() - self.t_start:.1f} s, closest approach "
+                               f"{self._closest_goal_m:.0f} m")
         self.say(f"\n{self.report.message}")
         if self.finish is Finish.LAND:
             await self._wait_landed()
