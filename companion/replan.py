@@ -746,6 +746,7 @@ class Flight:
         self._seen_mission_mode = False
         self._left_mode_since: float | None = None
         self._mission_ended_seen = False
+        self._mission_since_s = -math.inf  # when the upload of the mission it holds began
         # The replan being uploaded; positions keep being read and sensed meanwhile.
         self._uploading: asyncio.Task[None] | None = None
 
@@ -806,6 +807,7 @@ class Flight:
         items, loiter = self._items(decision.route_m, takeoff=True)
         rep = await replace_mission(self.client, items, verify=True)
         self.mission = _Mission(list(decision.route_m), True, self.home_shift, items)
+        self._mission_since_s, self._mission_ended_seen = self.link.now_s(), False
         self.keeper.accept(decision, hold=loiter)
         self.report.initial_route_m = list(decision.route_m)
         self.report.routes_m.append(list(decision.route_m))
@@ -837,6 +839,9 @@ class Flight:
         t_ack = link.now_s()
         new = _Mission(list(decision.route_m), False, self.home_shift, items, pad)
         self.mission = new
+        # from the upload's start: the vehicle may finish the mission it holds (and the
+        # hybrid of both) before our ACK arrives, or while a lost ACK is settled
+        self._mission_since_s, self._mission_ended_seen = t0, False
         self.keeper.accept(decision, hold=loiter)
         self.report.routes_m.append(list(decision.route_m))
         target = first + self._passed_items(decision.route_m)
@@ -1121,16 +1126,21 @@ class Flight:
         return flight_mode(self.flavour, packet.message.type, packet.message.custom_mode)
 
     def _note_mission_end(self) -> None:
-        """Remember whether the vehicle said it finished its mission: MISSION_ITEM_REACHED
-        for the last item, or ArduPlane's "Mission complete" (either may be lost)."""
+        """Remember whether the vehicle said it finished the mission it holds now: since
+        that mission was accepted, MISSION_ITEM_REACHED for a seq at or past its last item
+        (the cached item of the hybrid may lie past it), or ArduPlane's "Mission complete"
+        (either may be lost). Older messages are about older missions (ours grow and
+        shrink) and must not turn the pilot's RTL into one we undo."""
         assert self.mission is not None
+        since = self._mission_since_s
         reached = self.link.latest(m.MissionItemReached)
         if (reached is not None and isinstance(reached.message, m.MissionItemReached)
+                and reached.time_s >= since
                 and reached.message.seq >= len(self.mission.items) - 1):
             self._mission_ended_seen = True
         text = self.link.latest(m.StatusText)
         if (text is not None and isinstance(text.message, m.StatusText)
-                and "mission complete" in text.message.text.lower()):
+                and text.time_s >= since and "mission complete" in text.message.text.lower()):
             self._mission_ended_seen = True
 
     async def _left_mission_mode(self, mode: FlightMode) -> None:
