@@ -29,7 +29,8 @@ MULTIROTOR = profile_from_mapping(
 )
 
 
-def make(flavour: Flavour, profile: VehicleProfile = DEFAULT_PROFILE) -> Autopilot:
+def make(flavour: Flavour, profile: VehicleProfile = DEFAULT_PROFILE, *,
+         warmup_s: float = 0.0, boot_s: float = 0.0) -> Autopilot:
     traits = traits_for(flavour)
     store = MissionStore(traits, fixed_wing=profile.is_fixed_wing)
     return Autopilot(
@@ -39,8 +40,8 @@ def make(flavour: Flavour, profile: VehicleProfile = DEFAULT_PROFILE) -> Autopil
         store=store,
         start_xy_m=(0.0, 0.0),
         initial_heading_rad=0.0,
-        warmup_s=0.0,
-        boot_s=0.0,
+        warmup_s=warmup_s,
+        boot_s=boot_s,
     )
 
 
@@ -228,18 +229,7 @@ def test_commands_land_rtl_and_disarm_rules_on_a_multirotor() -> None:
 
 
 def test_ardupilot_mode_change_during_boot_is_reverted() -> None:
-    traits = traits_for(Flavour.ARDUPILOT)
-    store = MissionStore(traits, fixed_wing=True)
-    ap = Autopilot(
-        traits=traits,
-        profile=DEFAULT_PROFILE,
-        frame=FRAME,
-        store=store,
-        start_xy_m=(0.0, 0.0),
-        initial_heading_rad=0.0,
-        warmup_s=10.0,
-        boot_s=3.0,
-    )
+    ap = make(Flavour.ARDUPILOT, warmup_s=10.0, boot_s=3.0)
     assert ap.request_mode(FlightMode.HOLD) == 0 and ap.mode is FlightMode.HOLD
     assert cmd(ap, 400, 1) == 4  # FAILED during warm-up
     assert cmd(ap, 400, 1, 21196) == 0  # forced arming is allowed
