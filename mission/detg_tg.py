@@ -36,7 +36,10 @@ Decisions for what the paper leaves open:
   flies along them (still limited to ``l``, still re-checked as obstacles appear). The step
   says ``planner="optimal (fallback: <reason>)"``.
 * **Re-anchoring.** A position that differs from ``Pa[-1]`` (the in-flight loop replanning
-  from where the vehicle really is) is appended to ``Pa`` and planning continues from it.
+  from where the vehicle really is) is appended to ``Pa`` and Algorithm 2 starts again
+  from it: ``Ca`` goes back to the goal alone and the rules pick the tangents anew. (Kept
+  candidates were chosen from the old origin; a vehicle re-anchored beyond one was sent
+  back to it — a reversal next to an obstacle.)
 * **Lookahead.** ``legs=2`` returns the next two legs computed with the obstacles known now.
   With ``R >= 2 l`` this loses nothing: an obstacle that meets a leg starting at ``T_k`` is
   within ``l`` of ``T_k``, hence within ``2 l <= R`` of every point of the leg that ends
@@ -105,6 +108,7 @@ __all__ = [
     "first_conflict",
     "hold_point",
     "replan",
+    "turn_arc_points",
 ]
 
 #: Turns from the heading larger than this are flown as explicit arc waypoints.
@@ -253,11 +257,16 @@ def _no_replan(message: str) -> Replan:
     return Replan(ReplanStatus.NO_PATH, _readonly([]), message=message)
 
 
-def _arc_points(start: Point, heading_rad: float, target: Point, radius_m: float,
-                left: bool) -> list[Point] | None:
+def turn_arc_points(start: Point, heading_rad: float, target: Point, radius_m: float,
+                    left: bool, *, step_rad: float = ARC_STEP_RAD) -> list[Point] | None:
     """Waypoints of a turn of ``radius_m`` from ``start`` (course ``heading_rad``) until the
-    vehicle faces ``target``: the arc's intermediate points and its exit point (``start``
-    excluded). None when ``target`` is inside that turning circle."""
+    vehicle faces ``target``: the arc's intermediate points, at most ``step_rad`` apart, and
+    its exit point (``start`` excluded). None when ``target`` is inside that turning circle.
+
+    >>> [tuple(round(c, 6) + 0.0 for c in p) for p in turn_arc_points(
+    ...     (0.0, 0.0), 0.0, (-5.0, 2.0), 1.0, True, step_rad=math.pi / 2)]
+    [(1.0, 1.0), (0.0, 2.0)]
+    """
     sgn = 1.0 if left else -1.0
     hx, hy = math.cos(heading_rad), math.sin(heading_rad)
     cx, cy = start[0] - sgn * hy * radius_m, start[1] + sgn * hx * radius_m
@@ -269,7 +278,7 @@ def _arc_points(start: Point, heading_rad: float, target: Point, radius_m: float
     phi_exit = math.atan2(wy, wx) - sgn * beta
     phi0 = math.atan2(start[1] - cy, start[0] - cx)
     sweep = (sgn * (phi_exit - phi0)) % (2.0 * math.pi)
-    n = max(1, math.ceil(sweep / ARC_STEP_RAD - 1e-9))
+    n = max(1, math.ceil(sweep / step_rad - 1e-9))
     return [(cx + radius_m * math.cos(phi0 + sgn * sweep * i / n),
              cy + radius_m * math.sin(phi0 + sgn * sweep * i / n)) for i in range(1, n + 1)]
 
@@ -308,7 +317,7 @@ def departure_turn(
         pts[1][0] - pts[0][0])
     prefer_left = cross >= 0.0
     for left in (prefer_left, not prefer_left):
-        arc = _arc_points(pts[0], heading_rad, pts[1], turn_radius_m, left)
+        arc = turn_arc_points(pts[0], heading_rad, pts[1], turn_radius_m, left)
         if arc is None:
             continue
         head = [pts[0], *arc]
@@ -563,6 +572,10 @@ class UnknownWorldPlanner:
         if math.dist(pos, st.pa[-1]) > _SAME_POINT_M:
             st.pa.append(pos)
             st.seen.clear()
+            # Candidates were chosen from the old origin and may lie behind the new one
+            # (the vehicle flew past them, or is re-anchored ahead of them): Algorithm 2
+            # starts again from here, its rules picking the tangents anew.
+            st.ca, st.ba = [self._goal], []
         exact = EllipseArray(self._known)
         problem = endpoint_problem(exact, pos, self._goal, None)
         if problem:

@@ -233,6 +233,23 @@ def test_reanchoring_continues_from_the_given_position() -> None:
     assert math.dist(tuple(s.waypoints_m[0]), (3.0, 1.0)) == pytest.approx(3.0)
 
 
+def test_reanchoring_past_a_candidate_does_not_turn_back_to_it() -> None:
+    # Seen in a lossy flight: the vehicle was re-anchored 750 m beyond the tangent point the
+    # planner was steering for, and the next leg led back to it (a reversal at a fixed
+    # wing's turn radius from an obstacle). Algorithm 2 starts again at a new anchor.
+    obstacle = Ellipse(50.0, 0.0, 10.0, 10.0)
+    p = UnknownWorldPlanner((0.0, 0.0), (100.0, 0.0), leg_limit_m=20.0)
+    p.next_waypoints((0.0, 0.0), [obstacle])
+    tangent = tuple(p.candidates_m[-1])
+    assert 40.0 < tangent[0] < 60.0  # steering for a tangent point of the obstacle
+    anchor = (tangent[0] + 15.0, tangent[1] + 3.0)
+    s = p.next_waypoints(anchor, [])
+    assert s.ok
+    nxt = tuple(s.waypoints_m[0])
+    assert nxt[0] > anchor[0]  # onwards to the goal, not back to the old tangent point
+    assert p.candidates_m[0].tolist() == [100.0, 0.0]
+
+
 def test_stale_candidates_are_dropped() -> None:
     p = UnknownWorldPlanner((0.0, 0.0), (20.0, 0.0), leg_limit_m=50.0)
     p.next_waypoints((0.0, 0.0), [Ellipse(10.0, 0.0, 2.0, 2.0)])
