@@ -59,6 +59,7 @@ __all__ = [
     "item_mismatches",
     "resample_curve",
     "route_of_items",
+    "tail_fillers",
     "validate_items",
     "verify_fence_contains",
     "with_current",
@@ -203,6 +204,30 @@ def with_fillers(items: Sequence[MissionItem], seq: int, count: int) -> tuple[Mi
         raise ValueError(f"cannot put {count} fillers before item {seq} of {len(items)}")
     out = [*items[:seq], *([items[seq]] * count), *items[seq:]]
     return tuple(replace(it, seq=k) for k, it in enumerate(out))
+
+
+def tail_fillers(items: Sequence[MissionItem], current_seq: int, *, max_count: int) -> int:
+    """How many copies of the final orbit (NAV_LOITER_UNLIM) an ArduPilot mission uploaded
+    in flight needs so that it goes on past ``current_seq``, at most ``max_count``.
+
+    ArduPilot flies its cached item after an upload and then the *new* mission's next seq
+    (INTEROP §7). A new mission that ends sooner (a route cut back to a clear holding
+    orbit) has no such item if the DO_SET_MISSION_CURRENT was lost: the mission is over and
+    ArduPlane goes to RTL — a turn for home wherever it is. With the copies it orbits the
+    new route's finish instead. 0 when the mission is long enough or does not end in an
+    orbit.
+
+    >>> from companion.messages import MissionItem
+    >>> its = [MissionItem(seq=i, frame=3, command=16) for i in range(3)]
+    >>> its.append(MissionItem(seq=3, frame=3, command=17))
+    >>> tail_fillers(its, 7, max_count=16), tail_fillers(its, 2, max_count=16)
+    (5, 0)
+    >>> tail_fillers(its[:3], 7, max_count=16)
+    0
+    """
+    if not items or items[-1].command != MavCmd.NAV_LOITER_UNLIM:
+        return 0
+    return max(0, min(current_seq + 2 - len(items), max_count))
 
 
 def with_current(items: Sequence[MissionItem], seq: int) -> tuple[MissionItem, ...]:

@@ -101,6 +101,7 @@ from companion.mission_items import (
     build_mission,
     for_vehicle,
     item_mismatches,
+    tail_fillers,
     with_current,
     with_fillers,
 )
@@ -117,6 +118,7 @@ from mission.detg_tg import (
 from mission.geometry import Ellipse, EllipseArray, FloatArray, Point, path_length_m
 from mission.loiter import Loiter, tangent_loiter
 from mission.planner import plan_route
+from mission.turns import fly_over_arc, flyable_turns
 from mission.vehicle import VehicleProfile, VehicleType
 from mission.world import World
 
@@ -333,6 +335,22 @@ class RouteKeeper:
                         f"cut back {cut:.0f} m to a clear holding orbit")
         return route, flags, ""
 
+    def _turns(self, route: list[Point], flags: list[bool], heading_rad: float | None
+               ) -> tuple[list[Point], list[bool], str, int]:
+        """A fixed wing's sharp turns (from its course onto the first leg, and at every
+        waypoint) checked and, where the autopilot's own turn could run into an obstacle or
+        is a near-reversal, anticipated or flown as explicit arcs
+        (:func:`mission.turns.flyable_turns`); added points are not the planner's (flag
+        False), a fillet's end stands for the waypoint it replaces."""
+        if self.vehicle.type is not VehicleType.FIXED_WING or len(route) < 2:
+            return route, flags, "", 0
+        t = flyable_turns(route, self._known, turn_radius_m=self.vehicle.min_turn_radius_m,
+                          heading_rad=heading_rad, bounds_m=self.world.bounds_m)
+        if not t.changed:
+            return route, flags, t.note, t.blocked
+        return (_pts(t.route_m), [k >= 0 and flags[k] for k in t.source], t.note,
+                t.blocked)
+
     # -- decisions ------------------------------------------------------------------------
     def _lead(self, pos: Point, heading_rad: float | None, lead_m: float) -> Point | None:
         if heading_rad is None or lead_m <= 0.0:
@@ -354,6 +372,40 @@ class RouteKeeper:
         the vehicle is within ``acceptance_m`` of it or beyond the line through it square
         to its leg (the fixed-wing rule of both autopilots)."""
         return first_not_passed(self.route, position_m, max(1, target_index), acceptance_m)
+
+    def transition_ok(self, position_m: Point, heading_rad: float | None,
+                      target_index: int) -> bool:
+        """Whether the vehicle at ``position_m`` on course ``heading_rad`` can be sent
+        straight on to ``route[target_index]``: that leg and, for a fixed wing, its own
+        turns onto it and at the next waypoint (:func:`mission.turns.flyable_turns` changes
+        nothing) clear of every known obstacle by at least half of ``r_safe``. A new route
+        is planned for where the vehicle was; it takes effect where the vehicle is —
+        seconds later on a lossy link, kilometres at a SITL speed-up. (Half the margin:
+        this is a choice between the route and another upload while the vehicle flies on;
+        the routes themselves keep the whole of it.)"""
+        r = target_index
+        if not self.route or r >= len(self.route) or r < 1:
+            return True
+        pos = (float(position_m[0]), float(position_m[1]))
+        half = [e.inflated(-0.5 * self.world.r_safe_m) for e in self._known]
+        exact = EllipseArray(half)
+        if len(exact) and not exact.containing(*pos).any() and exact.first_hit(
+                pos, self.route[r]) >= 0:
+            return False
+        if self.vehicle.type is not VehicleType.FIXED_WING or heading_rad is None:
+            return True
+        t = flyable_turns([pos, *self.route[r:r + 2]], half,
+                          turn_radius_m=self.vehicle.min_turn_radius_m,
+                          heading_rad=heading_rad, bounds_m=self.world.bounds_m)
+        return not (t.changed or t.blocked)
+
+    def rebase(self, position_m: Point, heading_rad: float | None, target_index: int, *,
+               lead_m: float = 0.0) -> Decision | ReplanFailure:
+        """A new route from the vehicle's pose now (its lead point, turn and all): what
+        follows a route whose :meth:`transition_ok` failed when it was to take effect."""
+        pos = (float(position_m[0]), float(position_m[1]))
+        r = max(1, min(target_index, len(self.route)))
+        return self._replan(pos, heading_rad, r, lead_m, reason="transition")
 
     def on_route(self, position_m: Point, target_index: int) -> Point:
         """The vehicle's position projected onto the leg it flies (``route[r-1] -> route[r]``):
@@ -395,7 +447,7 @@ class RouteKeeper:
             self._fresh = []
         if (self._planner is not None and not self._planner.done
                 and r >= len(self.route) - 1):
-            return self._extend(pos, r)
+            return self._extend(pos, heading_rad, r)
         return None
 
     def _origin(self, pos: Point, r: int) -> Point:
@@ -429,50 +481,90 @@ class RouteKeeper:
             rp = replan(pos, ahead, self._known, bounds_m=self.world.bounds_m,
                         heading_rad=heading_rad, turn_radius_m=turn_r, lead_m=lead_m,
                         detour_limit=self.detour_limit)
-            ms = (time.perf_counter() - t0) * 1e3
             if not rp.ok:
-                return ReplanFailure("conflict", rp.message, trigger)
-            route = _pts(rp.route_m)
+                return ReplanFailure(reason, rp.message, trigger)
+            route, flags, tnote, _ = self._turns(_pts(rp.route_m),
+                                                 [True] * len(rp.route_m), heading_rad)
+            ms = (time.perf_counter() - t0) * 1e3
             lead = rp.heading_note.startswith("lead point")
-            return Decision("conflict", tuple(route), trigger, ms, ", ".join(rp.planner),
-                            rp.heading_note, lead, tuple([True] * len(route)))
+            note = "; ".join(x for x in (rp.heading_note, tnote) if x)
+            return Decision(reason, tuple(route), trigger, ms, ", ".join(rp.planner),
+                            note, lead, tuple(flags))
         # Unknown world: re-anchor Algorithm 2 at the vehicle (or its lead point).
         planner = self._planner
         planner.discard_unflown(sum(self.is_pa[r:]))
+        # No further ahead than R - l: the first leg from the lead point must lie in what
+        # the sensor has seen from here (a lead of 2 x a latency EMA swollen by one slow
+        # upload was 1.6 km at a SITL speed-up of 20, past the 1.5 km sensor range).
+        lead_m = min(lead_m, max(0.0, self.sensor_range_m - self.vehicle.leg_limit_m))
         anchor = self._lead(pos, heading_rad, lead_m)
+        built = self._reanchored(pos, heading_rad, anchor)
+        if anchor is not None and (isinstance(built, str) or built[4]):
+            # From the lead point the next legs turn back with no clear way round (a lead
+            # along the course, while the way on lies behind): plan from the vehicle and
+            # turn there instead, if that is better.
+            if not isinstance(built, str):
+                planner.discard_unflown(sum(built[1][1:]))
+            alt = self._reanchored(pos, heading_rad, None)
+            if not isinstance(alt, str) and (isinstance(built, str) or alt[4] < built[4]):
+                built, anchor = alt, None
+            elif not isinstance(built, str):
+                if not isinstance(alt, str):
+                    planner.discard_unflown(sum(alt[1][1:]))
+                built = self._reanchored(pos, heading_rad, anchor)  # as it was
+        if isinstance(built, str):
+            return ReplanFailure(reason, built, trigger)
+        route, flags, note, planner_name, _blocked = built
+        route, flags, cut = self._holdable(route, flags)
+        note = "; ".join(x for x in (note, cut) if x)
+        ms = (time.perf_counter() - t0) * 1e3
+        return Decision(reason, tuple(route), trigger, ms, planner_name, note,
+                        anchor is not None, tuple(flags))
+
+    def _reanchored(self, pos: Point, heading_rad: float | None, anchor: Point | None
+                    ) -> tuple[list[Point], list[bool], str, str, int] | str:
+        """Algorithm 2's next two legs from ``anchor`` (a lead point) or the vehicle, with
+        the vehicle's turn onto them and their sharp turns made flyable: (route, planner
+        flags, note, planner, turns blocked on both sides), or the planner's failure."""
+        assert self._planner is not None
+        turn_r = self.vehicle.min_turn_radius_m if self.vehicle.type is VehicleType.FIXED_WING \
+            else 0.0
         start = anchor if anchor is not None else pos
-        step = planner.next_waypoints(start, legs=2)
+        step = self._planner.next_waypoints(start, legs=2)
         if not step.ok:
-            return ReplanFailure(reason, step.message, trigger)
+            return step.message
         legs = _pts(step.waypoints_m)
         route = [pos, *([start] if anchor is not None else []), *legs]
         flags = [True] * len(route)
         note = "lead point" if anchor is not None else ""
+        blocked = 0
         if heading_rad is not None and turn_r > 0.0 and legs:
             turned, tnote = departure_turn(route[1:] if anchor is not None else route,
                                            heading_rad, self._known, turn_radius_m=turn_r,
                                            bounds_m=self.world.bounds_m)
             tpts = _pts(turned)
+            blocked += "not possible" in tnote
             if tnote.startswith("turn arc") and tpts[-len(legs):] == legs:
                 head = [pos] if anchor is not None else []
                 extra = len(tpts) - len(legs) - 1
                 route = [*head, *tpts]
                 flags = [True] * len(head) + [True] + [False] * extra + [True] * len(legs)
                 note = f"{note}; {tnote}" if note else tnote
-        route, flags, cut = self._holdable(route, flags)
-        note = "; ".join(x for x in (note, cut) if x)
-        ms = (time.perf_counter() - t0) * 1e3
-        return Decision(reason, tuple(route), trigger, ms, step.planner, note,
-                        anchor is not None, tuple(flags))
+        route, flags, tnote, tblocked = self._turns(route, flags, heading_rad)
+        note = "; ".join(x for x in (note, tnote) if x)
+        return route, flags, note, step.planner, blocked + tblocked
 
     def _extend_from_hold(self, pos: Point, heading_rad: float | None,
                           lead_m: float) -> Decision | ReplanFailure:
         """The next legs for a vehicle at the end of its mission.
 
         A fixed wing orbits its finish circle, whose whole disc is clear: the next legs go
-        on from the orbit's entry point, and the way there from anywhere on the orbit is a
-        chord of the disc (checked all the same). A multirotor, a vehicle that has strayed
-        from its orbit, or a blocked chord: Algorithm 2 re-anchored at the vehicle.
+        on from the orbit's entry point. The vehicle flies on round the orbit until it faces
+        the first new waypoint and leaves it there (arc waypoints at the loiter radius, in
+        the orbit's direction, checked like every turn) — not back to the entry, which is
+        a reversal as often as not; when that way is blocked, the chord to the entry (a
+        chord of the clear disc, checked all the same). A multirotor, a vehicle that has
+        strayed from its orbit, or a blocked chord: Algorithm 2 re-anchored at the vehicle.
         """
         assert self._planner is not None
         hold = self.hold
@@ -481,18 +573,30 @@ class RouteKeeper:
             t0 = time.perf_counter()
             self._planned_with = len(self._known)
             step = self._planner.next_waypoints(hold.entry_m, legs=2)
-            ms = (time.perf_counter() - t0) * 1e3
             if not step.ok:
                 return ReplanFailure("extend", step.message, ())
             legs = _pts(step.waypoints_m)
-            route, flags, note = self._holdable([pos, hold.entry_m, *legs],
-                                                [True] * (2 + len(legs)))
-            note = "; ".join(x for x in ("from the holding orbit", note) if x)
+            exit_arc = None if heading_rad is None or not legs else fly_over_arc(
+                EllipseArray(self._known), pos, heading_rad, legs[0], hold.radius_m,
+                not hold.clockwise, self.world.bounds_m)
+            if exit_arc is not None:
+                # the entry is the planner's, flown already in effect: the arc replaces it
+                route, flags = [pos, *exit_arc, *legs], [True, *([False] * len(exit_arc)),
+                                                         *([True] * len(legs))]
+                how = "round the holding orbit"
+            else:
+                route, flags = [pos, hold.entry_m, *legs], [True] * (2 + len(legs))
+                how = "from the holding orbit's entry"
+            route, flags, tnote, _ = self._turns(route, flags, heading_rad)
+            route, flags, note = self._holdable(route, flags)
+            note = "; ".join(x for x in (how, tnote, note) if x)
+            ms = (time.perf_counter() - t0) * 1e3
             return Decision("extend", tuple(route), (), ms, step.planner, note, False,
                             tuple(flags))
         return self._replan(pos, heading_rad, len(self.route), lead_m, reason="extend")
 
-    def _extend(self, pos: Point, r: int) -> Decision | ReplanFailure:
+    def _extend(self, pos: Point, heading_rad: float | None, r: int
+                ) -> Decision | ReplanFailure:
         assert self._planner is not None
         t0 = time.perf_counter()
         self._planned_with = len(self._known)
@@ -500,8 +604,11 @@ class RouteKeeper:
         if not step.ok:
             return ReplanFailure("extend", step.message, ())
         legs = _pts(step.waypoints_m)
-        route, flags, note = self._holdable([pos, *self.route[r:], *legs],
-                                            [True, *self.is_pa[r:], *([True] * len(legs))])
+        route, flags, tnote, _ = self._turns(
+            [pos, *self.route[r:], *legs], [True, *self.is_pa[r:], *([True] * len(legs))],
+            heading_rad)
+        route, flags, note = self._holdable(route, flags)
+        note = "; ".join(x for x in (tnote, note) if x)
         ms = (time.perf_counter() - t0) * 1e3
         return Decision("extend", tuple(route), (), ms, step.planner, note, False,
                         tuple(flags))
@@ -749,6 +856,7 @@ class Flight:
         self._mission_since_s = -math.inf  # when the upload of the mission it holds began
         # The replan being uploaded; positions keep being read and sensed meanwhile.
         self._uploading: asyncio.Task[None] | None = None
+        self._rebase_due = False  # the last upload could not take effect from where it was
 
     def say(self, text: str) -> None:
         log.info("%s", text)
@@ -825,6 +933,9 @@ class Flight:
         pad = self._aligned_fillers(decision, items)
         if pad:
             items = with_fillers(items, self.home_shift, pad)
+        tail = self._tail_fillers(items)
+        if tail:
+            items = with_fillers(items, len(items) - 1, tail)
         first = self.home_shift + pad  # vehicle seq of route[1]
         if not self.flavour.has_home_at_seq0:
             items = with_current(items, first)
@@ -846,11 +957,22 @@ class Flight:
         self.report.routes_m.append(list(decision.route_m))
         target = first + self._passed_items(decision.route_m)
         confirmed = False
-        if (not self.flavour.has_home_at_seq0 or pad) and target == first:
+        pose = self._latest_pose()
+        if (decision.reason != "transition" and pose is not None
+                and not self.keeper.transition_ok(pose[0], pose[1], new.target_index(target))):
+            # Planned for where the vehicle was: from where it is now the way to the item
+            # is blocked or its turn is not the autopilot's to fly. Leave the vehicle on what
+            # it flies (on ArduPilot the cached item) and plan again from here at once —
+            # once: a route planned that way is made current as it is (no thrashing).
+            self._rebase_due = True
+            self.say(f"new mission uploaded; item {target} not made current: the vehicle at "
+                     f"({pose[0][0]:.0f}, {pose[0][1]:.0f}) m cannot turn onto it clear of "
+                     f"the obstacles; replanning from there")
+        elif (not self.flavour.has_home_at_seq0 or pad) and target == first:
             # PX4 takes the current flag of the upload; on ArduPilot the aligned mission
             # goes on from the item the vehicle is flying to
             confirmed = await _wait_current(link, target, 1.0)
-        if not confirmed:
+        if not confirmed and not self._rebase_due:
             target, confirmed = await self._make_current(first, decision.route_m)
         t_cur = link.now_s()
         verify_ms = 0.0
@@ -905,6 +1027,22 @@ class Flight:
             return 0
         return pad
 
+    def _tail_fillers(self, items: Sequence[m.MissionItem]) -> int:
+        """Copies of the final orbit that keep an ArduPilot mission going past the vehicle's
+        cached seq (:func:`companion.mission_items.tail_fillers`); 0 on PX4. The cached
+        item is one of the mission it holds, so its last seq bounds it: MISSION_CURRENT
+        comes at 1 Hz and may be lost, and a stale one let a cut-back mission end under a
+        plane that then went to RTL."""
+        if not self.flavour.has_home_at_seq0 or self.mission is None:
+            return 0
+        held = self.mission.items
+        n = len(held)  # without its own copies of the orbit (one may have been jumped to)
+        while n >= 2 and (held[n - 1].command, held[n - 1].x, held[n - 1].y) == (
+                held[n - 2].command, held[n - 2].x, held[n - 2].y):
+            n -= 1
+        seq = max(_current_seq(self.link) or 0, n if n < len(held) else n - 1)
+        return tail_fillers(items, seq, max_count=_MAX_FILLERS)
+
     async def _make_current(self, first: int, route: Sequence[Point]) -> tuple[int, bool]:
         """Make the first item of the new route the vehicle has not passed current (vehicle
         seq ``first`` is ``route[1]``); (the item, confirmed). Every attempt works the item
@@ -928,6 +1066,14 @@ class Flight:
                  f"current after {_SET_CURRENT_ATTEMPTS} attempts of "
                  f"{_SET_CURRENT_TIMEOUT_S:g} s")
         return target, False
+
+    def _latest_pose(self) -> tuple[Point, float | None] | None:
+        """The vehicle's latest local position and course (None before any position)."""
+        latest = self.link.latest(m.GlobalPositionInt)
+        if latest is None or not isinstance(latest.message, m.GlobalPositionInt):
+            return None
+        pos = telemetry.Position.from_message(latest.message, latest.time_s)
+        return self.frame.to_local(pos.lat_deg, pos.lon_deg), _course(pos)
 
     def _passed_items(self, route: Sequence[Point]) -> int:
         """How many of the new route's items (``route[1:]``) the vehicle has reached or
@@ -1106,8 +1252,13 @@ class Flight:
         heading = _course(pos)
         r = self.keeper.target_ahead(local, self.mission.target_index(seq),
                                      self.vehicle.acceptance_radius_m)
-        decision = self.keeper.decide(local, heading, r, lead_m=self._lead_m(
-            pos.ground_speed_mps))
+        lead_m = self._lead_m(pos.ground_speed_mps)
+        if self._rebase_due:
+            self._rebase_due = False
+            decision: Decision | ReplanFailure | None = self.keeper.rebase(
+                local, heading, r, lead_m=lead_m)
+        else:
+            decision = self.keeper.decide(local, heading, r, lead_m=lead_m)
         if decision is None:
             return False
         if isinstance(decision, ReplanFailure):

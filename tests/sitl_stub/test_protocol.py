@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import itertools
 import math
+from dataclasses import replace
 
 import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
@@ -586,6 +587,41 @@ def test_ardupilot_hybrid_when_current_is_not_set(stub_factory: StubFactory) -> 
     assert min(math.dist(p, (0, 3000)) for p in pts) > 500  # the new item 2 never
     assert min(math.dist(p, (4000, 1500)) for p in pts) < 60  # then the new item 3
     assert report["mission"]["last_item_reached"]
+
+
+@pytest.mark.parametrize("padded", [False, True])
+def test_ardupilot_hybrid_past_the_end_of_a_shorter_mission(stub_factory: StubFactory,
+                                                            padded: bool) -> None:
+    """A new mission shorter than the seq the plane flies to, and no set-current: once the
+    cached item is reached there is no next item — ArduPlane's mission is complete and it
+    goes to RTL. With copies of the new mission's final orbit up to that seq (what the
+    companion uploads, companion.mission_items.tail_fillers) it orbits there instead."""
+    s = stub_factory("ardupilot", speedup=200.0)
+    gcs = s.gcs
+    old = mission("ardupilot", [(1000, 0), (2000, 0), (3000, 0), (4000, 0)])
+    assert gcs.upload(old) == ACCEPTED
+    assert gcs.command(400, 1) == MAV_RESULT_ACCEPTED
+    assert gcs.command(176, 1, 10) == MAV_RESULT_ACCEPTED
+    gcs.expect("MISSION_ITEM_REACHED", 10.0, cond=lambda m: m.seq == 3)  # on to seq 4
+    orbit = waypoint(3, 2000, 1500, command=17, params=(0, 0, 250.0, math.nan))
+    new = [*mission("ardupilot", [(2000, 1000)]), orbit]  # home, takeoff, wp, orbit: 4
+    if padded:
+        new += [replace(orbit, seq=k) for k in range(4, 6)]  # past seq 4
+    assert gcs.upload(new) == ACCEPTED
+    gcs.flush()
+    if not padded:
+        gcs.expect("STATUSTEXT", 10.0,
+                   cond=lambda m: m.text == "Mission complete, changing mode to RTL")
+        return
+    gcs.expect("MISSION_ITEM_REACHED", 10.0, cond=lambda m: m.seq == 4)
+    gcs.expect("MISSION_CURRENT", 2.0, cond=lambda m: m.seq == 5)
+    inbox = gcs.collect(2.0)  # 400 s simulated: onto the circle and round it
+    assert not any(m.get_type() == "STATUSTEXT" and "RTL" in m.text for m in inbox)
+    s.stop()
+    track = s.track_path.read_text().splitlines()[1:]
+    pts = [(float(r.split(",")[1]), float(r.split(",")[2])) for r in track[-40:]]
+    assert max(abs(math.dist(p, (2000, 1500)) - 250.0) for p in pts) < 10.0
+    assert s.report()["final_state"]["mode"] == "MISSION"
 
 
 def test_px4_in_flight_reupload_is_taken_up_at_once(stub_factory: StubFactory) -> None:

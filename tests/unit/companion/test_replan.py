@@ -19,7 +19,8 @@ from companion.replan import (
 )
 from companion.sensor import SimulatedSensor
 from mission.geometry import EllipseArray
-from mission.vehicle import DEFAULT_VEHICLE, VehicleProfile
+from mission.turns import flyable_turns
+from mission.vehicle import DEFAULT_VEHICLE, VehicleProfile, VehicleType
 from mission.world import World, world_from_mapping
 
 SHORT = VehicleProfile(sensor_range_m=1500.0, leg_limit_m=500.0)
@@ -246,7 +247,63 @@ def test_every_unknown_world_route_ends_where_a_fixed_wing_can_orbit() -> None:
     for route in routes:
         assert math.dist(route[-1], w.goal_m) < 1e-6 or k.loiter_for(list(route)) is not None
         assert EllipseArray(list(k.known)).polyline_min_value(np.array(route)) >= 1.0
+        # and no turn is left to the autopilot that it cannot fly clear (mission.turns)
+        t = flyable_turns(route, list(k.known), turn_radius_m=v.min_turn_radius_m,
+                          bounds_m=w.bounds_m)
+        assert not t.changed and t.blocked == 0, route
     assert any("cut back" in n for n in notes)
+
+
+# -- fixed-wing turns: the holding orbit, and a route that takes effect late -----------------------
+FIXED_WING = VehicleProfile(type=VehicleType.FIXED_WING, min_turn_radius_m=200.0,
+                            sensor_range_m=1500.0, leg_limit_m=500.0)
+
+
+def test_a_fixed_wing_leaves_its_holding_orbit_where_it_faces_the_next_leg() -> None:
+    import math
+
+    k = _keeper(_world([], [POPUP]), FIXED_WING)
+    hold = k.loiter_for(k.route)
+    assert hold is not None
+    k.accept(Decision("initial", tuple(k.route), (), 0.0, "detg-tg"), hold=hold)
+    # Half-way round the orbit, flying its direction, when the next legs come.
+    cx, cy = hold.center_m
+    ang = math.atan2(hold.entry_m[1] - cy, hold.entry_m[0] - cx) + math.pi
+    pos = (cx + hold.radius_m * math.cos(ang), cy + hold.radius_m * math.sin(ang))
+    heading = ang + (-math.pi / 2 if hold.clockwise else math.pi / 2)
+    d = k.decide(pos, heading, len(k.route))
+    assert isinstance(d, Decision) and d.reason == "extend"
+    assert "round the holding orbit" in d.note
+    route = np.array(d.route_m)
+    arc = route[1:-2]
+    assert len(arc) >= 1
+    assert np.allclose(np.hypot(arc[:, 0] - cx, arc[:, 1] - cy), hold.radius_m)
+    assert d.is_pa[1:1 + len(arc)] == (False,) * len(arc)
+    t = flyable_turns(d.route_m, list(k.known), turn_radius_m=200.0, heading_rad=heading)
+    assert not t.changed and t.blocked == 0
+
+
+def test_a_late_route_is_checked_from_where_the_vehicle_is() -> None:
+    import math
+
+    w = _world([{"center": [3000, 2600], "a": 300, "b": 250}], [])
+    k = _keeper(w, FIXED_WING)
+    assert k.route == [(500.0, 3000.0), (9500.0, 3000.0)]
+    assert k.transition_ok((2000.0, 3000.0), 0.0, 1)  # on its leg
+    # Just above the obstacle, heading south-west: the way to the goal needs a left turn
+    # of 135 deg, whose short side runs into the obstacle below.
+    assert not k.transition_ok((2900.0, 3000.0), -3 * math.pi / 4, 1)
+    assert k.transition_ok((2900.0, 3000.0), 3 * math.pi / 4, 1)  # north-west: clear
+    # South of the obstacle: the straight to the goal is clear, but not from further west.
+    assert k.transition_ok((2500.0, 2000.0), 0.0, 1)
+    assert not k.transition_ok((2500.0, 2500.0), 0.0, 1)  # the straight crosses it
+    d = k.rebase((2900.0, 3000.0), -3 * math.pi / 4, 1, lead_m=100.0)
+    assert isinstance(d, Decision) and d.reason == "transition"
+    assert d.route_m[0] == (2900.0, 3000.0) and d.route_m[-1] == (9500.0, 3000.0)
+    assert EllipseArray(list(k.known)).polyline_min_value(np.array(d.route_m)) >= 1.0
+    t = flyable_turns(d.route_m, list(k.known), turn_radius_m=200.0,
+                      heading_rad=-3 * math.pi / 4)
+    assert not t.changed and t.blocked == 0
 
 
 def test_fillers_shift_the_mapping() -> None:
