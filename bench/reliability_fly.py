@@ -36,7 +36,7 @@ async def one(flavour: str, seed: int, speedup: float, loss: float, tmp: Path) -
     rig = start_rig(tmp, flavour, a2b=Faults(drop=loss), b2a=Faults(drop=loss), seed=seed,
                     speedup=speedup, world=WORLD, vehicle=VEHICLE)
     try:
-        rc, _out, track = await run_fly(rig, tmp, WORLD, timeout_s=150)
+        rc, out, track = await run_fly(rig, tmp, WORLD, timeout_s=150)
         report = rig.final_report()
     finally:
         rig.stop()
@@ -50,7 +50,9 @@ async def one(flavour: str, seed: int, speedup: float, loss: float, tmp: Path) -
             "failed_replans": sum(1 for r in replans if not r["ok"]),
             "mode_recoveries": track.get("mode_recoveries", 0),
             "internal_errors": report["internal_errors"],
-            "clean": bool(report["goal"]["reached"]) and not entered and rc == 0}
+            "clean": bool(report["goal"]["reached"]) and not entered and rc == 0,
+            # the companion's last words, for a run that is not clean
+            "last_lines": out.strip().splitlines()[-3:]}
 
 
 def _seeds(text: str) -> list[int]:
