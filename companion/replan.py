@@ -196,6 +196,24 @@ class ReplanFailure:
     trigger: tuple[str, ...]
 
 
+@dataclass(frozen=True)
+class _Legs:
+    """A re-anchored route (RouteKeeper._reanchored): points from the vehicle's position,
+    which are the planner's, the replan note, the planner, and how many turns on it were
+    left blocked on both sides."""
+
+    route: list[Point]
+    flags: list[bool]
+    note: str
+    planner: str
+    blocked: int
+
+    @property
+    def planner_points(self) -> int:
+        """How many points this added to the planner's ``Pa`` (all but the position)."""
+        return sum(self.flags[1:])
+
+
 def _pts(arr: FloatArray | Sequence[Point]) -> list[Point]:
     return [(float(x), float(y)) for x, y in np.asarray(arr, dtype=float).reshape(-1, 2)]
 
@@ -499,33 +517,33 @@ class RouteKeeper:
         lead_m = min(lead_m, max(0.0, self.sensor_range_m - self.vehicle.leg_limit_m))
         anchor = self._lead(pos, heading_rad, lead_m)
         built = self._reanchored(pos, heading_rad, anchor)
-        if anchor is not None and (isinstance(built, str) or built[4]):
+        if anchor is not None and (isinstance(built, str) or built.blocked):
             # From the lead point the next legs turn back with no clear way round (a lead
             # along the course, while the way on lies behind): plan from the vehicle and
             # turn there instead, if that is better.
             if not isinstance(built, str):
-                planner.discard_unflown(sum(built[1][1:]))
+                planner.discard_unflown(built.planner_points)
             alt = self._reanchored(pos, heading_rad, None)
-            if not isinstance(alt, str) and (isinstance(built, str) or alt[4] < built[4]):
+            if not isinstance(alt, str) and (isinstance(built, str)
+                                             or alt.blocked < built.blocked):
                 built, anchor = alt, None
             elif not isinstance(built, str):
                 if not isinstance(alt, str):
-                    planner.discard_unflown(sum(alt[1][1:]))
+                    planner.discard_unflown(alt.planner_points)
                 built = self._reanchored(pos, heading_rad, anchor)  # as it was
         if isinstance(built, str):
             return ReplanFailure(reason, built, trigger)
-        route, flags, note, planner_name, _blocked = built
-        route, flags, cut = self._holdable(route, flags)
-        note = "; ".join(x for x in (note, cut) if x)
+        route, flags, cut = self._holdable(built.route, built.flags)
+        note = "; ".join(x for x in (built.note, cut) if x)
         ms = (time.perf_counter() - t0) * 1e3
-        return Decision(reason, tuple(route), trigger, ms, planner_name, note,
+        return Decision(reason, tuple(route), trigger, ms, built.planner, note,
                         anchor is not None, tuple(flags))
 
     def _reanchored(self, pos: Point, heading_rad: float | None, anchor: Point | None
-                    ) -> tuple[list[Point], list[bool], str, str, int] | str:
+                    ) -> _Legs | str:
         """Algorithm 2's next two legs from ``anchor`` (a lead point) or the vehicle, with
-        the vehicle's turn onto them and their sharp turns made flyable: (route, planner
-        flags, note, planner, turns blocked on both sides), or the planner's failure."""
+        the vehicle's turn onto them and their sharp turns made flyable, or the planner's
+        failure."""
         assert self._planner is not None
         turn_r = self.vehicle.min_turn_radius_m if self.vehicle.type is VehicleType.FIXED_WING \
             else 0.0
@@ -552,7 +570,7 @@ class RouteKeeper:
                 note = f"{note}; {tnote}" if note else tnote
         route, flags, tnote, tblocked = self._turns(route, flags, heading_rad)
         note = "; ".join(x for x in (note, tnote) if x)
-        return route, flags, note, step.planner, blocked + tblocked
+        return _Legs(route, flags, note, step.planner, blocked + tblocked)
 
     def _extend_from_hold(self, pos: Point, heading_rad: float | None,
                           lead_m: float) -> Decision | ReplanFailure:
