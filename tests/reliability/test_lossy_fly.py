@@ -58,8 +58,11 @@ def check_flight(flavour: str, report: dict[str, Any], out: str) -> None:
 async def fly_with_loss(rigs, tmp: Path, flavour: str) -> None:  # type: ignore[no-untyped-def]
     tmp.mkdir()
     world = WORLDS / "default_popup.yaml"
+    # Speed-up 10: a lost COMMAND_ACK costs the companion 1.5 s of wall clock, and at 50x
+    # that was 1.5 km of the 2.15 km route — once in CI the plane had flown the whole of it
+    # before the companion's MISSION_START was confirmed, and no pop-up replan happened.
     rig = start_rig(tmp, flavour, a2b=Faults(drop=0.1), b2a=Faults(drop=0.1), seed=3,
-                    speedup=50, world=world, vehicle=FLY_VEHICLE)
+                    speedup=10, world=world, vehicle=FLY_VEHICLE)
     rigs.append(rig)
     rc, out, track = await run_fly(rig, tmp, world, timeout_s=60)
     report = rig.final_report()
