@@ -38,6 +38,7 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import logging
+import socket
 import struct
 import time
 from collections.abc import AsyncIterator, Callable
@@ -55,6 +56,7 @@ from companion.errors import ConfigError, LinkError, LinkTimeoutError
 __all__ = [
     "COMPANION_COMPONENT_ID",
     "DEFAULT_URL",
+    "UDP_RECEIVE_BUFFER_BYTES",
     "Endpoint",
     "Link",
     "LinkConfig",
@@ -75,6 +77,8 @@ _SILENCE_NOTE_S = 1.2
 _MSG_ID_RADIO_STATUS = 109
 #: Seconds from the Unix epoch to the MAVLink signing epoch (2015-01-01 UTC).
 _SIGNING_EPOCH_S = 1_420_070_400
+#: SO_RCVBUF asked for on UDP links (see :meth:`Link._grow_receive_buffer`).
+UDP_RECEIVE_BUFFER_BYTES = 4 << 20
 #: HEARTBEAT types that are never a vehicle (GCS, onboard controller, gimbal, ADSB, ...).
 _NOT_VEHICLE_TYPES = frozenset({6, 18, 26, 27, 30, 31, 32, 33, 34, 35, 36})
 
@@ -446,6 +450,8 @@ class Link:
         self._vehicle: VehicleInfo | None = None
         self._vehicle_heartbeat_s: float | None = None
         self._opened_s = self._loop.time()
+        #: The UDP socket receive buffer the kernel granted (0 for TCP or before opening).
+        self.receive_buffer_bytes = 0
         self._tlog = _Tlog(config.tlog_path) if config.tlog_path is not None else None
         if config.signing_key is not None:
             signing = self._mav.signing
@@ -498,15 +504,42 @@ class Link:
             transport, _ = await self._loop.create_datagram_endpoint(
                 lambda: _Datagram(self), local_addr=(ep.host, ep.port))
             self._transport = transport
+            self._grow_receive_buffer(transport)
         elif ep.scheme is Scheme.UDPOUT:
             transport, _ = await self._loop.create_datagram_endpoint(
                 lambda: _Datagram(self), remote_addr=(ep.host, ep.port))
             self._transport = transport
             self._peer = (ep.host, ep.port)
+            self._grow_receive_buffer(transport)
         elif ep.scheme is Scheme.TCP:
             await self._loop.create_connection(lambda: _Stream(self), ep.host, ep.port)
         else:
             self._server = await self._loop.create_server(lambda: _Stream(self), ep.host, ep.port)
+
+    def _grow_receive_buffer(self, transport: asyncio.BaseTransport) -> None:
+        """Ask for a :data:`UDP_RECEIVE_BUFFER_BYTES` socket receive buffer.
+
+        The kernel's default (about 200 kB, a few hundred small datagrams) is what a
+        vehicle streaming telemetry at a SITL speed-up fills while this process waits for
+        a core; the datagrams after that are dropped — a lost MISSION_ACK costs a 1.5 s
+        timeout. Linux caps the request at ``net.core.rmem_max``; the size granted is
+        in :attr:`receive_buffer_bytes` and logged.
+        """
+        sock = transport.get_extra_info("socket")
+        if sock is None:
+            return
+        try:
+            sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, UDP_RECEIVE_BUFFER_BYTES)
+            self.receive_buffer_bytes = int(sock.getsockopt(socket.SOL_SOCKET,
+                                                            socket.SO_RCVBUF))
+        except OSError as exc:
+            log.warning("%s: cannot set the UDP receive buffer: %s", self.url, exc)
+            return
+        level = logging.INFO if self.receive_buffer_bytes >= UDP_RECEIVE_BUFFER_BYTES \
+            else logging.WARNING
+        log.log(level, "%s: UDP receive buffer %d kB (asked for %d kB%s)", self.url,
+                self.receive_buffer_bytes // 1024, UDP_RECEIVE_BUFFER_BYTES // 1024,
+                "" if level == logging.INFO else "; raise net.core.rmem_max for more")
 
     async def close(self) -> None:
         """Stop the heartbeat, close the transport and the tlog (idempotent)."""

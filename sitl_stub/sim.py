@@ -1,10 +1,20 @@
 """The main loop: fixed simulated time step, wall-clock pacing, message dispatch.
 
-Simulated time advances in steps of ``dt_s`` and is paced to ``speedup`` x wall time; when
-the machine cannot keep up, the loop runs as fast as it can (the achieved speedup is in the
-report). Between steps the sockets are polled and every received message is handled at the
-current simulated time. Everything the autopilot does is a function of simulated time only,
-so a run is deterministic given the same input at the same simulated times.
+Simulated time advances in steps of ``dt_s`` and is paced to ``speedup`` x wall time. After
+every step the sockets are polled (without waiting) and every received message is handled
+at the current simulated time, so a request is answered within one step's work, however
+far behind the loop is. Everything the autopilot does is a function of simulated time
+only, so a run is deterministic given the same input at the same simulated times.
+
+Pacing when the process is starved (a busy machine, or a speed-up beyond what one core
+does): simulated time never jumps and never runs faster than ``speedup``. A backlog of at
+most :data:`MAX_BACKLOG_WALL_S` of wall time (the scheduler's usual hiccups) is caught
+up; beyond that the owed time is dropped, so the vehicle's clock runs *slower* than
+requested while starved, as a lock-stepped SITL does, instead of catching up in a burst —
+a burst is a vehicle flying several times faster for a moment and a flood of telemetry
+that overruns its peers' receive buffers. The achieved speed-up (simulated / wall time)
+and the wall time dropped are in the report (``speedup``, ``pacing``); a client reads the
+vehicle's time scale from ``time_boot_ms``.
 
 Telemetry rates, warm-up and boot times are simulated time. The mission-protocol timers
 (re-request, upload timeout) are simulated time too, but stretched by
@@ -67,8 +77,10 @@ _MISSION_MESSAGES = frozenset(
         "MISSION_CLEAR_ALL",
     }
 )
-_MAX_STEPS_PER_POLL = 40
-_LAG_RESET_WALL_S = 0.5
+#: Wall seconds of owed simulation caught up after a stall; more is dropped (module notes).
+MAX_BACKLOG_WALL_S = 0.02
+#: Longest wait for input while no step is due (keeps the report and stop flag responsive).
+_MAX_WAIT_S = 0.05
 _INT32_MAX = 2**31 - 1
 
 # MAV_CMD handled here because they concern a link rather than the vehicle
@@ -138,6 +150,8 @@ class Simulation:
         self._snapshots = 0
         self._mission_key: tuple[int, int, int, int] | None = None
         self._wall_start = time.monotonic()
+        self._starved_count = 0
+        self._starved_wall_s = 0.0
         log.info(
             "%s %s stub, sysid %d, warm-up %.1f s, boot %.1f s, speedup %g, dt %.3f s",
             cfg.flavour.value,
@@ -162,31 +176,21 @@ class Simulation:
         wall0, sim0 = time.monotonic(), self.t_s
         next_report = time.monotonic() + cfg.report_period_s
         self.write_outputs(final=False, track=False)  # a first snapshot right away
-        lag_warned = False
         try:
             while not should_stop():
                 now = time.monotonic()
-                target = sim0 + (now - wall0) * cfg.speedup
-                n = 0
-                while self.t_s + dt <= target + 1e-9 and n < _MAX_STEPS_PER_POLL:
+                behind_s = (sim0 + (now - wall0) * cfg.speedup - self.t_s) / cfg.speedup
+                if behind_s > MAX_BACKLOG_WALL_S:
+                    # starved: drop what is owed beyond the backlog instead of bursting
+                    self._note_starved(behind_s - MAX_BACKLOG_WALL_S)
+                    wall0 += behind_s - MAX_BACKLOG_WALL_S
+                    behind_s = MAX_BACKLOG_WALL_S
+                step_due = behind_s * cfg.speedup + 1e-9 >= dt
+                if step_due:
                     self._step()
-                    n += 1
-                if (target - self.t_s) / cfg.speedup > _LAG_RESET_WALL_S:
-                    if not lag_warned:
-                        log.warning(
-                            "cannot keep up with speedup %g; running as fast as possible",
-                            cfg.speedup,
-                        )
-                        lag_warned = True
-                    wall0, sim0 = now, self.t_s
-                wait = (
-                    0.0
-                    if n >= _MAX_STEPS_PER_POLL
-                    else max(0.0, (self.t_s + dt - target) / cfg.speedup)
-                )
-                for channel, msg in self.endpoints.poll(min(wait, 0.05)):
+                wait = 0.0 if step_due else min(_MAX_WAIT_S, dt / cfg.speedup - behind_s)
+                for channel, msg in self.endpoints.poll(wait):
                     self._handle(channel, msg)
-                self._broadcast_changes()
                 if flush_requested():
                     self.write_outputs(final=False, track=True)
                 if cfg.report_period_s > 0 and time.monotonic() >= next_report:
@@ -196,22 +200,36 @@ class Simulation:
             self.endpoints.close()
         self.write_outputs(final=True, track=True)
 
+    def _note_starved(self, dropped_wall_s: float) -> None:
+        if self._starved_count == 0:
+            log.warning(
+                "cannot hold speedup %g (starved %.0f ms): simulated time runs slower, "
+                "it does not catch up; the achieved speedup is in the report",
+                self.cfg.speedup,
+                1000.0 * (dropped_wall_s + MAX_BACKLOG_WALL_S),
+            )
+        self._starved_count += 1
+        self._starved_wall_s += dropped_wall_s
+
     def write_outputs(self, *, final: bool, track: bool) -> None:
         """Write the report (and the track) where configured."""
         wall = time.monotonic() - self._wall_start
         self._snapshots += 1
         if self.cfg.report_path is not None:
-            write_json_atomic(
-                self.cfg.report_path,
-                self.recorder.report(
-                    self.ap,
-                    final=final,
-                    wall_s=wall,
-                    speedup=self.cfg.speedup,
-                    internal_errors=self.internal_errors,
-                    snapshot=self._snapshots,
-                ),
+            report = self.recorder.report(
+                self.ap,
+                final=final,
+                wall_s=wall,
+                speedup=self.cfg.speedup,
+                internal_errors=self.internal_errors,
+                snapshot=self._snapshots,
             )
+            report["pacing"] = {
+                "max_backlog_wall_s": MAX_BACKLOG_WALL_S,
+                "starved": self._starved_count,
+                "dropped_wall_s": round(self._starved_wall_s, 3),
+            }
+            write_json_atomic(self.cfg.report_path, report)
         if track and self.cfg.track_path is not None:
             self.recorder.write_track(self.cfg.track_path)
 
