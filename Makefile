@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test lint unit sitl bench clean
+.PHONY: demo test test-loaded lint unit sitl bench clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
@@ -21,6 +21,18 @@ lint: $(STAMP)
 
 test: lint
 	$(BIN)/python -m pytest -q
+
+# `make test` with two CPU-burning processes beside it (a busy 2-core machine); the hogs
+# are killed however the run ends (trap), and the status is make test's.
+test-loaded: $(STAMP)
+	@$(PY) -c 'while True: pass' & h1=$$!; \
+	$(PY) -c 'while True: pass' & h2=$$!; \
+	trap 'kill $$h1 $$h2 2>/dev/null' EXIT; \
+	trap 'exit 130' INT TERM HUP; \
+	echo "test-loaded: CPU hogs $$h1 $$h2; load average $$(cut -d' ' -f1-3 /proc/loadavg)"; \
+	$(MAKE) --no-print-directory test; status=$$?; \
+	echo "test-loaded: make test exited $$status; load average $$(cut -d' ' -f1-3 /proc/loadavg)"; \
+	exit $$status
 
 unit: $(STAMP)
 	$(BIN)/python -m pytest -q -m "not sitl"

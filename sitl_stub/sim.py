@@ -8,8 +8,8 @@ only, so a run is deterministic given the same input at the same simulated times
 
 Pacing when the process is starved (a busy machine, or a speed-up beyond what one core
 does): simulated time never jumps and never runs faster than ``speedup``. A backlog of at
-most :data:`MAX_BACKLOG_WALL_S` of wall time (the scheduler's usual hiccups) is caught
-up; beyond that the owed time is dropped, so the vehicle's clock runs *slower* than
+most :data:`MAX_BACKLOG_WALL_S` of wall time (the scheduler's usual hiccups; at least two
+step) is caught up; beyond that the owed time is dropped, so the vehicle's clock runs *slower* than
 requested while starved, as a lock-stepped SITL does, instead of catching up in a burst —
 a burst is a vehicle flying several times faster for a moment and a flood of telemetry
 that overruns its peers' receive buffers. The achieved speed-up (simulated / wall time)
@@ -164,6 +164,11 @@ class Simulation:
         )
 
     @property
+    def backlog_wall_s(self) -> float:
+        """Wall time of owed simulation caught up after a stall (two steps at least)."""
+        return max(MAX_BACKLOG_WALL_S, 2.0 * self.cfg.dt_s / self.cfg.speedup)
+
+    @property
     def t_s(self) -> float:
         """Simulated time (s)."""
         return self._steps * self.cfg.dt_s
@@ -174,17 +179,18 @@ class Simulation:
         cfg = self.cfg
         dt = cfg.dt_s
         wall0, sim0 = time.monotonic(), self.t_s
+        backlog_s = self.backlog_wall_s
         next_report = time.monotonic() + cfg.report_period_s
         self.write_outputs(final=False, track=False)  # a first snapshot right away
         try:
             while not should_stop():
                 now = time.monotonic()
                 behind_s = (sim0 + (now - wall0) * cfg.speedup - self.t_s) / cfg.speedup
-                if behind_s > MAX_BACKLOG_WALL_S:
+                if behind_s > backlog_s:
                     # starved: drop what is owed beyond the backlog instead of bursting
-                    self._note_starved(behind_s - MAX_BACKLOG_WALL_S)
-                    wall0 += behind_s - MAX_BACKLOG_WALL_S
-                    behind_s = MAX_BACKLOG_WALL_S
+                    self._note_starved(behind_s - backlog_s)
+                    wall0 += behind_s - backlog_s
+                    behind_s = backlog_s
                 step_due = behind_s * cfg.speedup + 1e-9 >= dt
                 if step_due:
                     self._step()
@@ -203,10 +209,10 @@ class Simulation:
     def _note_starved(self, dropped_wall_s: float) -> None:
         if self._starved_count == 0:
             log.warning(
-                "cannot hold speedup %g (starved %.0f ms): simulated time runs slower, "
+                "cannot hold speedup %g (%.0f ms behind): simulated time runs slower, "
                 "it does not catch up; the achieved speedup is in the report",
                 self.cfg.speedup,
-                1000.0 * (dropped_wall_s + MAX_BACKLOG_WALL_S),
+                1000.0 * dropped_wall_s,
             )
         self._starved_count += 1
         self._starved_wall_s += dropped_wall_s
@@ -225,7 +231,7 @@ class Simulation:
                 snapshot=self._snapshots,
             )
             report["pacing"] = {
-                "max_backlog_wall_s": MAX_BACKLOG_WALL_S,
+                "max_backlog_wall_s": round(self.backlog_wall_s, 4),
                 "starved": self._starved_count,
                 "dropped_wall_s": round(self._starved_wall_s, 3),
             }
