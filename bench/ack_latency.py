@@ -23,13 +23,14 @@ waypoints, loiter) ``--uploads`` times, ``--pause-s`` apart, through
 ``hogs`` runs two CPU-burning processes (``python3 -c 'while True: pass'``) beside the
 stub and the companion, started before and killed after each run (always, also on error).
 
-Prints a table and writes ``OUT.json`` and ``OUT.md`` (``--out``, default
-``out/ack_latency``). To compare with another checkout (e.g. the code before a fix), run
-this file with that checkout first on the path: the stub and the companion code are then
-that checkout's, the measuring code this one::
+Each run is a worker process (this file with ``--worker``) whose ``PYTHONPATH`` and working
+directory are one checkout: with ``--trees A,B`` the runs of the two checkouts alternate
+within every cell (A, B, A, B, ... beside the same hogs), so a comparison is measured in
+one run of the benchmark on the same machine load. Prints a table per checkout and the
+ratios, and writes ``OUT.json`` and ``OUT.md`` (``--out``, default ``out/ack_latency``)::
 
     git worktree add /tmp/ack_before 63e32ee
-    PYTHONPATH=/tmp/ack_before python bench/ack_latency.py --label before --out out/ack_before
+    python -m bench.ack_latency --trees /tmp/ack_before,.
 """
 
 from __future__ import annotations
@@ -287,9 +288,9 @@ def summarise(runs: list[Run]) -> dict[str, Any]:
     }
 
 
-def markdown(label: str, rows: list[dict[str, Any]], command: str) -> str:
+def markdown(label: str, rows: list[dict[str, Any]]) -> str:
     """The table of ``rows`` as markdown."""
-    head = (f"### {label}\n\n`{command}`\n\n"
+    head = (f"#### {label}\n\n"
             "| load | speed-up | uploads (failed) | MISSION_ACK p50 / p95 / max ms | "
             "upload p50 / p95 / max ms | resends | socket drops | loop lag p95 ms | "
             "achieved speed-up | load avg |\n|---|---|---|---|---|---|---|---|---|---|\n")
@@ -301,6 +302,46 @@ def markdown(label: str, rows: list[dict[str, Any]], command: str) -> str:
         f"{r['achieved_speedup']:.1f} | {r['load_average']:.1f} |"
         for r in rows]
     return head + "\n".join(lines) + "\n"
+
+
+def ratios(base: list[dict[str, Any]], new: list[dict[str, Any]], names: tuple[str, str]) -> str:
+    """How many times shorter ``new``'s figures are than ``base``'s, per cell."""
+    out = (f"#### ratio {names[0]} / {names[1]} (higher: {names[1]} faster)\n\n"
+           "| load | speed-up | MISSION_ACK p50 | MISSION_ACK p95 | upload p50 | upload p95 |\n"
+           "|---|---|---|---|---|---|\n")
+    for a, b in zip(base, new, strict=True):
+        cells = [a[k] / b[k] if b[k] > 0 else math.nan for k in
+                 ("ack_ms_p50", "ack_ms_p95", "upload_ms_p50", "upload_ms_p95")]
+        out += f"| {a['load']} | {a['speedup']:g} | " + " | ".join(f"{c:.1f}" for c in cells) \
+            + " |\n"
+    return out
+
+
+def tree_name(tree: Path) -> str:
+    """``dirname@commit`` of a checkout."""
+    try:
+        commit = subprocess.run(["git", "-C", str(tree), "rev-parse", "--short", "HEAD"],
+                                capture_output=True, text=True, check=True).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        commit = "?"
+    return f"{tree.name}@{commit}"
+
+
+def worker_run(args: argparse.Namespace, tree: Path, load: str, speedup: float,
+               run: int) -> Run:
+    """One run in a worker process using ``tree``'s stub and companion."""
+    argv = [sys.executable, str(Path(__file__).resolve()), "--worker", "--speedups",
+            f"{speedup:g}", "--loads", load, "--uploads", str(args.uploads), "--waypoints",
+            str(args.waypoints), "--pause-s", str(args.pause_s), "--flavour", args.flavour,
+            "--run-timeout-s", str(args.run_timeout_s), "--run-index", str(run)]
+    proc = subprocess.run(argv, cwd=str(tree), env={**os.environ, "PYTHONPATH": str(tree)},
+                          capture_output=True, text=True, timeout=args.run_timeout_s + 60)
+    lines = proc.stdout.strip().splitlines()
+    if proc.returncode != 0 or not lines:
+        r = Run(load, speedup, run)
+        r.failed.append(f"worker exited {proc.returncode}: {proc.stderr.strip()[-300:]}")
+        return r
+    return Run(**json.loads(lines[-1]))
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -316,42 +357,60 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--pause-s", type=float, default=0.3, help="wall time between uploads")
     p.add_argument("--flavour", choices=["px4", "ardupilot"], default="px4")
     p.add_argument("--run-timeout-s", type=float, default=120.0)
-    p.add_argument("--label", default="", help="names the table (e.g. before / after)")
+    p.add_argument("--trees", type=lambda t: [Path(x).resolve() for x in t.split(",")],
+                   default=[Path(__file__).resolve().parents[1]],
+                   help="checkouts to measure, alternating (default: this one)")
     p.add_argument("--out", type=Path, default=Path("out") / "ack_latency")
+    p.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
+    p.add_argument("--run-index", type=int, default=0, help=argparse.SUPPRESS)
     args = p.parse_args(argv)
     if any(load not in ("idle", "hogs") for load in args.loads):
         p.error(f"--loads: expected idle and/or hogs, got {','.join(args.loads)}")
-    label = args.label or f"{REPO.name} ({args.flavour})"
+    # SIGTERM ends a run like Ctrl-C: stubs and hogs are stopped on the way out
+    signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))
+    if args.worker:
+        r = asyncio.run(measure(args, args.loads[0], args.speedups[0], args.run_index))
+        print(json.dumps(asdict(r)))
+        return 0
     command = "python -m bench.ack_latency " + " ".join(argv if argv is not None else sys.argv[1:])
-    print(f"measuring {REPO} ({args.flavour}); {len(args.loads) * len(args.speedups)} cells x "
-          f"{args.runs} runs x {args.uploads} uploads", flush=True)
-    runs: list[Run] = []
-    rows: list[dict[str, Any]] = []
+    names = [tree_name(t) for t in args.trees]
+    print(f"measuring {', '.join(names)} ({args.flavour}); "
+          f"{len(args.loads) * len(args.speedups)} cells x {args.runs} runs x "
+          f"{args.uploads} uploads", flush=True)
+    runs: dict[str, list[Run]] = {n: [] for n in names}
+    rows: dict[str, list[dict[str, Any]]] = {n: [] for n in names}
     for load in args.loads:
         for speedup in args.speedups:
-            cell: list[Run] = []
+            cell: dict[str, list[Run]] = {n: [] for n in names}
             for i in range(args.runs):
                 with cpu_hogs(2 if load == "hogs" else 0):
-                    r = asyncio.run(measure(args, load, speedup, i))
-                    r.load_average = os.getloadavg()[0]
-                cell.append(r)
-                print(f"  {load:4s} x{speedup:<4g} run {i}: ACK p50 {pct(r.ack_ms, 50):7.1f} ms "
-                      f"p95 {pct(r.ack_ms, 95):7.1f} ms, upload p50 {pct(r.upload_ms, 50):7.1f} "
-                      f"ms, {len(r.failed)} failed, {r.resends} resends, {r.socket_drops} "
-                      f"socket drops, lag p95 {r.loop_lag_ms_p95:.1f} ms, achieved "
-                      f"x{r.achieved_speedup}, load {r.load_average:.1f}", flush=True)
-                for e in r.failed[:3]:
-                    print(f"      {e}")
-            runs.extend(cell)
-            rows.append(summarise(cell))
-    table = markdown(label, rows, command)
+                    for tree, name in zip(args.trees, names, strict=True):
+                        r = worker_run(args, tree, load, speedup, i)
+                        r.load_average = os.getloadavg()[0]
+                        cell[name].append(r)
+                        print(f"  {name:24s} {load:4s} x{speedup:<4g} run {i}: ACK p50 "
+                              f"{pct(r.ack_ms, 50):7.1f} ms p95 {pct(r.ack_ms, 95):7.1f} ms, "
+                              f"upload p50 {pct(r.upload_ms, 50):7.1f} ms, {len(r.failed)} "
+                              f"failed, {r.resends} resends, {r.socket_drops} socket drops, "
+                              f"lag p95 {r.loop_lag_ms_p95:.1f} ms, achieved "
+                              f"x{r.achieved_speedup}, load {r.load_average:.1f}", flush=True)
+                        for e in r.failed[:3]:
+                            print(f"      {e}")
+            for name in names:
+                runs[name].extend(cell[name])
+                rows[name].append(summarise(cell[name]))
+    text = f"`{command}` ({args.flavour}, {args.runs} runs x {args.uploads} uploads per cell)\n\n"
+    text += "\n".join(markdown(name, rows[name]) for name in names)
+    if len(names) == 2:
+        text += "\n" + ratios(rows[names[0]], rows[names[1]], (names[0], names[1]))
     print()
-    print(table)
+    print(text)
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.with_suffix(".json").write_text(json.dumps(
-        {"label": label, "repo": str(REPO), "command": command, "args": vars(args),
-         "cells": rows, "runs": [asdict(r) for r in runs]}, indent=1, default=str))
-    args.out.with_suffix(".md").write_text(table)
+        {"command": command, "args": vars(args), "trees": names,
+         "cells": rows, "runs": {n: [asdict(r) for r in runs[n]] for n in names}},
+        indent=1, default=str))
+    args.out.with_suffix(".md").write_text(text)
     print(f"written: {args.out.with_suffix('.json')}, {args.out.with_suffix('.md')}")
     return 0
 
