@@ -334,12 +334,22 @@ def worker_run(args: argparse.Namespace, tree: Path, load: str, speedup: float,
             f"{speedup:g}", "--loads", load, "--uploads", str(args.uploads), "--waypoints",
             str(args.waypoints), "--pause-s", str(args.pause_s), "--flavour", args.flavour,
             "--run-timeout-s", str(args.run_timeout_s), "--run-index", str(run)]
-    proc = subprocess.run(argv, cwd=str(tree), env={**os.environ, "PYTHONPATH": str(tree)},
-                          capture_output=True, text=True, timeout=args.run_timeout_s + 60)
-    lines = proc.stdout.strip().splitlines()
+    proc = subprocess.Popen(argv, cwd=str(tree), env={**os.environ, "PYTHONPATH": str(tree)},
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        out, err = proc.communicate(timeout=args.run_timeout_s + 60)
+    finally:
+        if proc.poll() is None:  # interrupted: SIGTERM lets the worker stop its stub
+            proc.terminate()
+            try:
+                proc.wait(15)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait()
+    lines = out.strip().splitlines()
     if proc.returncode != 0 or not lines:
         r = Run(load, speedup, run)
-        r.failed.append(f"worker exited {proc.returncode}: {proc.stderr.strip()[-300:]}")
+        r.failed.append(f"worker exited {proc.returncode}: {err.strip()[-300:]}")
         return r
     return Run(**json.loads(lines[-1]))
 

@@ -52,6 +52,7 @@ from pymavlink.dialects.v20 import ardupilotmega as _wire
 
 from companion import messages as m
 from companion.errors import ConfigError, LinkError, LinkTimeoutError
+from companion.vehicle_clock import VehicleClock
 
 __all__ = [
     "COMPANION_COMPONENT_ID",
@@ -452,6 +453,7 @@ class Link:
         self._opened_s = self._loop.time()
         #: The UDP socket receive buffer the kernel granted (0 for TCP or before opening).
         self.receive_buffer_bytes = 0
+        self._vehicle_clock = VehicleClock()
         self._tlog = _Tlog(config.tlog_path) if config.tlog_path is not None else None
         if config.signing_key is not None:
             signing = self._mav.signing
@@ -708,6 +710,8 @@ class Link:
             self._latest[type(msg)] = packet
             if isinstance(msg, m.Heartbeat) and header.srcComponent == vehicle.component_id:
                 self._vehicle_heartbeat_s = now
+            elif isinstance(msg, m.GlobalPositionInt):
+                self._vehicle_clock.add(boot_s=msg.time_boot_ms / 1000.0, wall_s=now)
         for sub in list(self._subs):
             if sub.matches(packet):
                 sub._push(packet)
@@ -830,6 +834,12 @@ class Link:
         if self._failure is not None:
             return f"; {self._failure}"
         return ""
+
+    def vehicle_time_scale(self) -> float | None:
+        """Vehicle seconds per second of our clock (a SITL's speed-up; 1 for a real
+        vehicle), from the autopilot's GLOBAL_POSITION_INT boot times over the last 2 s;
+        None while there are too few (see :mod:`companion.vehicle_clock`)."""
+        return self._vehicle_clock.scale()
 
     def stats(self) -> LinkStats:
         """A snapshot of the counters."""

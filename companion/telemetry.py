@@ -44,13 +44,18 @@ log = logging.getLogger(__name__)
 
 MSG_SYS_STATUS = 1
 MSG_GPS_RAW_INT = 24
+MSG_ATTITUDE = 30
 MSG_GLOBAL_POSITION_INT = 33
 MSG_MISSION_CURRENT = 42
+MSG_VFR_HUD = 74
 MSG_EKF_STATUS_REPORT = 193
 MSG_HOME_POSITION = 242
 MSG_EXTENDED_SYS_STATE = 245
 
-#: Message id → rate the companion wants (Hz).
+#: Message id → rate the companion wants (Hz; 0 switches the stream off on our link).
+#: ATTITUDE and VFR_HUD are not used: PX4 streams them by default (10 + 4 Hz, half of its
+#: telemetry), which at a SITL speed-up is hundreds of datagrams a second to decode for
+#: nothing.
 DEFAULT_RATES_HZ: Mapping[int, float] = {
     MSG_GLOBAL_POSITION_INT: 10.0,
     MSG_MISSION_CURRENT: 2.0,
@@ -59,6 +64,8 @@ DEFAULT_RATES_HZ: Mapping[int, float] = {
     MSG_HOME_POSITION: 0.5,
     MSG_EXTENDED_SYS_STATE: 1.0,
     MSG_EKF_STATUS_REPORT: 2.0,
+    MSG_ATTITUDE: 0.0,
+    MSG_VFR_HUD: 0.0,
 }
 _ARDUPILOT_ONLY = frozenset({MSG_EKF_STATUS_REPORT})
 

@@ -14,7 +14,11 @@ Protocol (mavlink devguide "Mission Protocol", INTEROP §1, §6):
 - Timeouts: 1.5 s waiting for the first request and for the final ACK, 0.25 s waiting for
   the next request, at most 5 retries of the last message per step; any valid request
   resets the retry count (the vehicle drives the transfer; it re-requests on its own, and
-  gives up itself after 5 s (PX4) or 8 s (ArduPilot)).
+  gives up itself after 5 s (PX4) or 8 s (ArduPilot)). These are vehicle seconds, as the
+  vehicle's timers are: against a SITL running faster than real time they are divided by
+  its measured time scale, down to 0.25 s / 0.1 s of wall time (:class:`TransferTiming`);
+  otherwise a lost final ACK at x20 is answered 30 vehicle seconds late, after the vehicle
+  has forgotten the transfer.
 - MISSION_ACK results: ACCEPTED ends the upload once every item has been sent;
   DENIED (another partner is transferring, e.g. QGC downloading on connect) is retried
   after 0.5, 1, 2, 4 s by restarting with MISSION_COUNT; INVALID_SEQUENCE is not fatal
@@ -47,7 +51,7 @@ import asyncio
 import logging
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from enum import Enum
 
 from companion import messages as m
@@ -88,12 +92,42 @@ class UploadUnconfirmed(MissionUploadError):
 
 @dataclass(frozen=True, slots=True)
 class TransferTiming:
-    """Timeouts and retries (defaults: the devguide's and QGroundControl's)."""
+    """Timeouts and retries (defaults: the devguide's and QGroundControl's).
+
+    With ``vehicle_time`` (the default) the timeouts are *vehicle* seconds, as the
+    vehicle's own protocol timers are: :meth:`at_scale` divides them by the vehicle's
+    time scale (a SITL's speed-up, :meth:`~companion.link.Link.vehicle_time_scale`), never
+    below the ``min_*`` wall-clock floors (what a round trip on a busy machine takes), and
+    never above the spec values. At x1 — a real vehicle — they are the spec values.
+    """
 
     ack_timeout_s: float = 1.5
     item_timeout_s: float = 0.25
     max_retries: int = 5
     denied_backoff_s: tuple[float, ...] = (0.5, 1.0, 2.0, 4.0)
+    vehicle_time: bool = True
+    min_ack_timeout_s: float = 0.25
+    min_item_timeout_s: float = 0.1
+
+    def at_scale(self, scale: float | None) -> TransferTiming:
+        """The wall-clock timing for a vehicle whose clock runs ``scale`` times ours.
+
+        >>> t = TransferTiming().at_scale(20.0)
+        >>> t.ack_timeout_s, t.item_timeout_s, t.denied_backoff_s
+        (0.25, 0.1, (0.25, 0.25, 0.25, 0.25))
+        >>> TransferTiming().at_scale(None) == TransferTiming().at_scale(0.5) == TransferTiming()
+        True
+        """
+        if not self.vehicle_time or scale is None or not scale > 1.0:
+            return self
+        return replace(
+            self,
+            ack_timeout_s=min(self.ack_timeout_s,
+                              max(self.ack_timeout_s / scale, self.min_ack_timeout_s)),
+            item_timeout_s=min(self.item_timeout_s,
+                               max(self.item_timeout_s / scale, self.min_item_timeout_s)),
+            denied_backoff_s=tuple(min(b, max(b / scale, self.min_ack_timeout_s))
+                                   for b in self.denied_backoff_s))
 
 
 class _Phase(Enum):
@@ -492,12 +526,21 @@ class MissionClient:
         raise MissionUploadError(f"{err}{link.silence_note()}", result=err.result,
                                  step=err.step)
 
+    def _timing(self) -> TransferTiming:
+        """This transfer's timeouts: vehicle time at the vehicle's current time scale."""
+        timing = self.timing.at_scale(self.link.vehicle_time_scale())
+        if timing is not self.timing:
+            log.debug("vehicle clock x%.1f: ACK timeout %.2f s, item timeout %.2f s",
+                      self.link.vehicle_time_scale() or 1.0, timing.ack_timeout_s,
+                      timing.item_timeout_s)
+        return timing
+
     async def upload(self, items: Sequence[MissionItem], *,
                      mission_type: int = MissionType.MISSION) -> UploadResult:
         """Upload the items as numbered for the vehicle (see :func:`replace_mission`)."""
         started = time.perf_counter()
         machine = UploadMachine(items, target=self._target, own=self._own,
-                                mission_type=mission_type, timing=self.timing)
+                                mission_type=mission_type, timing=self._timing())
         await self._drive(machine)
         result = UploadResult(mission_type, len(items), time.perf_counter() - started,
                               machine.opaque_id, machine.resends, machine.denied)
@@ -509,7 +552,7 @@ class MissionClient:
         """Download the vehicle's list of ``mission_type``."""
         started = time.perf_counter()
         machine = DownloadMachine(target=self._target, own=self._own,
-                                  mission_type=mission_type, timing=self.timing)
+                                  mission_type=mission_type, timing=self._timing())
         await self._drive(machine)
         return DownloadResult(mission_type, machine.items, time.perf_counter() - started,
                               machine.opaque_id, machine.resends)

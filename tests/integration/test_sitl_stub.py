@@ -166,3 +166,26 @@ async def test_tcp_link_and_a_dropped_connection(tmp_path: Path) -> None:
         if proc.poll() is None:
             proc.kill()
             proc.wait(5)
+
+
+async def test_link_measures_the_vehicle_time_scale(stub) -> None:  # type: ignore[no-untyped-def]
+    """The link's estimate of the stub's x20 clock agrees with the stub's own sim time
+    over the same wall interval (the stub may run slower than x20 on a busy machine; both
+    then see the same slower clock), and the upload timeouts follow it."""
+    s = await stub("px4")
+    async with await Link.open(LinkConfig(url=s.url, tlog_path=None)) as link:
+        await link.wait_vehicle(10.0)
+        await telemetry.request_streams(link, {33: 10.0})
+        await asyncio.sleep(0.5)
+        first = s.read_report()
+        await asyncio.sleep(2.5)
+        last = s.read_report()
+        scale = link.vehicle_time_scale()
+        assert scale is not None
+        stub_scale = (last["sim_time_s"] - first["sim_time_s"]) / (
+            last["wall_time_s"] - first["wall_time_s"])
+        assert stub_scale > 2.0, stub_scale  # the stub ran faster than real time at all
+        assert scale == pytest.approx(stub_scale, rel=0.25), (scale, stub_scale)
+        timing = MissionClient(link)._timing()
+        assert timing.ack_timeout_s == pytest.approx(max(1.5 / scale, 0.25))
+        assert timing.item_timeout_s == pytest.approx(max(0.25 / scale, 0.1))
