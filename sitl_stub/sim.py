@@ -78,7 +78,7 @@ _MISSION_MESSAGES = frozenset(
     }
 )
 #: Wall seconds of owed simulation caught up after a stall; more is dropped (module notes).
-MAX_BACKLOG_WALL_S = 0.02
+MAX_BACKLOG_WALL_S = 0.05
 #: Longest wait for input while no step is due (keeps the report and stop flag responsive).
 _MAX_WAIT_S = 0.05
 _INT32_MAX = 2**31 - 1

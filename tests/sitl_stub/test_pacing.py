@@ -65,7 +65,7 @@ def test_speedup_1_keeps_wall_time(world_file: Path) -> None:
 
 
 def test_a_stall_is_not_caught_up_in_a_burst(world_file: Path) -> None:
-    """A 0.3 s stall at x20 is 6 s of simulated time owed; it is dropped, not run at once."""
+    """A 0.4 s stall at x20 is 8 s of simulated time owed; it is dropped, not run at once."""
     speedup = 20.0
     sim = _sim(world_file, speedup, f"udpout:127.0.0.1:{_free_port()}")
     samples: list[tuple[float, float]] = []
@@ -75,7 +75,7 @@ def test_a_stall_is_not_caught_up_in_a_burst(world_file: Path) -> None:
         plain_step()
         samples.append((time.monotonic(), sim.t_s))
         if len(samples) == 40:
-            time.sleep(0.3)  # the process is not scheduled for a while
+            time.sleep(0.4)  # the process is not scheduled for a while
 
     sim._step = step  # type: ignore[method-assign]
     _run_for(sim, 1.2)
@@ -87,9 +87,9 @@ def test_a_stall_is_not_caught_up_in_a_burst(world_file: Path) -> None:
         for w_j, t_j in samples[i + 1 : i + 60]
     )
     assert worst <= allowance_s, f"simulated time ran {worst:.2f} s ahead of x{speedup:g}"
-    assert sim._starved_wall_s >= 0.25
-    # the stall cost simulated time (the vehicle's clock ran slower), about 6 s of it
-    assert sim.t_s <= speedup * 1.2 - 0.25 * speedup
+    assert sim._starved_wall_s >= 0.3
+    # the stall cost simulated time (the vehicle's clock ran slower), about 7 s of it
+    assert sim.t_s <= speedup * (1.2 - 0.3)
 
 
 @pytest.fixture
