@@ -190,6 +190,34 @@ class MavClient:
         self.inbox.clear()
         return out
 
+    def collect_vehicle_s(self, vehicle_s: float, timeout_s: float = 30.0) -> list[Msg]:
+        """Everything received while the vehicle's clock advanced ``vehicle_s`` seconds.
+
+        The window is vehicle time — ``time_boot_ms`` of its messages (GLOBAL_POSITION_INT,
+        ATTITUDE), from the first one received after the call (inbox emptied first) — so
+        rates and distances come out the same whatever speed-up the stub achieves on a
+        busy machine (it runs slower when starved). Needs one of those streams on.
+        """
+        self.flush()
+        deadline = time.monotonic() + timeout_s
+        out: list[Msg] = []
+        t0: float | None = None
+        while time.monotonic() < deadline:
+            self._pump(0.05)
+            pending, self.inbox = self.inbox, []
+            for m in pending:
+                boot = getattr(m, "time_boot_ms", None)
+                if boot is not None:
+                    if t0 is None:
+                        t0 = boot / 1000.0
+                    elif boot / 1000.0 >= t0 + vehicle_s:
+                        return out
+                if t0 is not None:
+                    out.append(m)
+        raise AssertionError(
+            f"the vehicle clock did not advance {vehicle_s} s within {timeout_s} s of wall time"
+        )
+
     def wait_heartbeat(self, timeout_s: float = 10.0) -> Msg:
         return self.expect("HEARTBEAT", timeout_s, what="from the stub")
 
@@ -232,7 +260,11 @@ class MavClient:
 
     # -- mission protocol ------------------------------------------------------------------------
     def upload(self, items: Sequence[Item], mission_type: int = 0, timeout_s: float = 5.0) -> int:
-        """Full upload loop; answers MISSION_REQUEST_INT and MISSION_REQUEST. Returns ACK type."""
+        """Full upload loop; answers MISSION_REQUEST_INT and MISSION_REQUEST. Returns ACK type.
+
+        Requests and ACKs already received belong to an earlier transfer (a slow stub
+        re-requests and re-acknowledges): they are dropped first, not answered."""
+        self._drop_mission_traffic()
         self.send(mavlink.MAVLink_mission_count_message(*self.target, len(items), mission_type))
         deadline = time.monotonic() + timeout_s
         while time.monotonic() < deadline:
@@ -248,7 +280,14 @@ class MavClient:
             self.send(items[int(m.seq)].message(self.target))
         raise AssertionError(f"upload of {len(items)} items not acknowledged within {timeout_s} s")
 
+    def _drop_mission_traffic(self) -> None:
+        self._pump(0.0)
+        kinds = {"MISSION_REQUEST_INT", "MISSION_REQUEST", "MISSION_ACK", "MISSION_COUNT",
+                 "MISSION_ITEM_INT"}
+        self.inbox = [m for m in self.inbox if m.get_type() not in kinds]
+
     def download(self, mission_type: int = 0, timeout_s: float = 5.0) -> list[Item]:
+        self._drop_mission_traffic()
         self.send(mavlink.MAVLink_mission_request_list_message(*self.target, mission_type))
         count = self.expect(
             "MISSION_COUNT", timeout_s, cond=lambda m: int(m.mission_type) == mission_type

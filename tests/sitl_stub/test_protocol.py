@@ -95,7 +95,7 @@ def test_px4_heartbeat_and_default_streams(stub_factory: StubFactory) -> None:
     assert (hb.type, hb.autopilot) == (1, 12)
     assert hb.base_mode & 1 and not hb.base_mode & 128  # custom mode enabled, disarmed
     assert hb.custom_mode == (4 << 16) | (3 << 24)  # AUTO.LOITER (Hold)
-    seen = s.gcs.collect(0.5)  # 10 s of simulated time
+    seen = s.gcs.collect_vehicle_s(10.0)
     kinds = {m.get_type() for m in seen}
     for kind in (
         "SYS_STATUS",
@@ -110,12 +110,12 @@ def test_px4_heartbeat_and_default_streams(stub_factory: StubFactory) -> None:
         assert kind in kinds, f"{kind} not streamed by default"
     n_pos = sum(m.get_type() == "GLOBAL_POSITION_INT" for m in seen)
     n_hb = sum(m.get_type() == "HEARTBEAT" for m in seen)
-    assert 35 <= n_pos <= 65, n_pos  # 5 Hz simulated x 10 s
-    assert 7 <= n_hb <= 13, n_hb  # 1 Hz simulated
+    assert 49 <= n_pos <= 51, n_pos  # 5 Hz simulated x 10 s
+    assert 9 <= n_hb <= 11, n_hb  # 1 Hz simulated
     # SET_MESSAGE_INTERVAL: GLOBAL_POSITION_INT at 1 Hz, then off
     assert s.gcs.set_message_interval(33, 1.0) == MAV_RESULT_ACCEPTED
-    n_pos = sum(m.get_type() == "GLOBAL_POSITION_INT" for m in s.gcs.collect(0.5))
-    assert 6 <= n_pos <= 14, n_pos
+    n_pos = sum(m.get_type() == "GLOBAL_POSITION_INT" for m in s.gcs.collect_vehicle_s(10.0))
+    assert 9 <= n_pos <= 11, n_pos
     assert s.gcs.command(511, 33, -1) == MAV_RESULT_ACCEPTED
     assert not any(m.get_type() == "GLOBAL_POSITION_INT" for m in s.gcs.collect(0.3))
     assert s.gcs.command(511, 9999, 1e5) == MAV_RESULT_DENIED  # nothing to stream
@@ -128,12 +128,12 @@ def test_ardupilot_streams_only_once_requested(stub_factory: StubFactory) -> Non
     kinds = {m.get_type() for m in s.gcs.collect(0.3)}
     assert kinds <= {"HEARTBEAT", "STATUSTEXT", "MISSION_CURRENT", "TIMESYNC"}, kinds
     assert s.gcs.set_message_interval(33, 2.0) == MAV_RESULT_ACCEPTED
-    seen = s.gcs.collect(0.5)
-    assert 12 <= sum(m.get_type() == "GLOBAL_POSITION_INT" for m in seen) <= 28
+    seen = s.gcs.collect_vehicle_s(10.0)
+    assert 19 <= sum(m.get_type() == "GLOBAL_POSITION_INT" for m in seen) <= 21
     assert "ATTITUDE" not in {m.get_type() for m in seen}
     # REQUEST_DATA_STREAM (ALL, 4 Hz) switches on everything else
     s.gcs.send(mavlink.MAVLink_request_data_stream_message(1, 1, 0, 4, 1))
-    kinds = {m.get_type() for m in s.gcs.collect(0.5)}
+    kinds = {m.get_type() for m in s.gcs.collect_vehicle_s(10.0)}
     assert {"ATTITUDE", "SYS_STATUS", "GPS_RAW_INT", "VFR_HUD", "EKF_STATUS_REPORT"} <= kinds
 
 
@@ -526,10 +526,13 @@ def _local(msg: mavlink.MAVLink_global_position_int_message) -> tuple[float, flo
     return float(e), float(n)
 
 
-def _distance_trend(client: MavClient, target: tuple[float, float], duration_s: float) -> float:
-    """Change of the distance to ``target`` over ``duration_s`` wall seconds (< 0: closing)."""
+def _distance_trend(client: MavClient, target: tuple[float, float], vehicle_s: float) -> float:
+    """Change of the distance to ``target`` over ``vehicle_s`` seconds of the vehicle's
+    clock (< 0: closing)."""
     first = client.expect("GLOBAL_POSITION_INT", 2.0)
-    seen = [m for m in client.collect(duration_s) if m.get_type() == "GLOBAL_POSITION_INT"]
+    seen = [
+        m for m in client.collect_vehicle_s(vehicle_s) if m.get_type() == "GLOBAL_POSITION_INT"
+    ]
     d0 = math.dist(_local(first), target)
     d1 = math.dist(_local(seen[-1]), target)
     return d1 - d0
@@ -550,11 +553,11 @@ def test_ardupilot_in_flight_reupload_keeps_the_cached_item(stub_factory: StubFa
     new = mission("ardupilot", [(1000, 3000), (-1000, 3000)])
     assert gcs.upload(new) == ACCEPTED
     # still flying to the cached old item 2 (east), MISSION_CURRENT unchanged
-    assert _distance_trend(gcs, (6000, 0), 0.3) < -150
+    assert _distance_trend(gcs, (6000, 0), 45.0) < -150  # 0.3 s wall at x150
     assert gcs.expect("MISSION_CURRENT", 2.0).seq == 2
     assert gcs.command(224, 2) == MAV_RESULT_ACCEPTED  # the fix: set current after the upload
     wait_until(
-        lambda: _distance_trend(gcs, (1000, 3000), 0.1) < 0, 8.0, "turning to the new item 2"
+        lambda: _distance_trend(gcs, (1000, 3000), 15.0) < 0, 30.0, "turning to the new item 2"
     )
     reached = gcs.expect("MISSION_ITEM_REACHED", 15.0, cond=lambda m: m.seq == 2)
     assert reached.seq == 2
@@ -615,7 +618,8 @@ def test_ardupilot_hybrid_past_the_end_of_a_shorter_mission(stub_factory: StubFa
         return
     gcs.expect("MISSION_ITEM_REACHED", 10.0, cond=lambda m: m.seq == 4)
     gcs.expect("MISSION_CURRENT", 2.0, cond=lambda m: m.seq == 5)
-    inbox = gcs.collect(2.0)  # 400 s simulated: onto the circle and round it
+    assert gcs.set_message_interval(33, 2.0) == MAV_RESULT_ACCEPTED  # the vehicle's clock
+    inbox = gcs.collect_vehicle_s(400.0, 40.0)  # onto the circle and round it
     assert not any(m.get_type() == "STATUSTEXT" and "RTL" in m.text for m in inbox)
     s.stop()
     track = s.track_path.read_text().splitlines()[1:]
@@ -637,7 +641,9 @@ def test_px4_in_flight_reupload_is_taken_up_at_once(stub_factory: StubFactory) -
     new[2] = waypoint(2, -3000, 6000, current=1)  # PX4 flies the item flagged current
     assert gcs.upload(new) == ACCEPTED
     gcs.expect("MISSION_CURRENT", 2.0, cond=lambda m: m.seq == 2)
-    wait_until(lambda: _distance_trend(gcs, (-3000, 6000), 0.2) < 0, 8.0, "heading to new item 2")
+    wait_until(
+        lambda: _distance_trend(gcs, (-3000, 6000), 20.0) < 0, 30.0, "heading to new item 2"
+    )
     assert gcs.clear(0) == ACCEPTED  # PX4 allows it; the vehicle holds
     gcs.expect("HEARTBEAT", 2.0, cond=lambda m: m.custom_mode == (4 << 16) | (3 << 24))
     assert s.report()["internal_errors"] == 0
@@ -690,8 +696,12 @@ def test_px4_loiter_unlim_then_rtl_item(stub_factory: StubFactory) -> None:
     alt = gcs.expect("GLOBAL_POSITION_INT", 2.0).alt / 1000.0
     assert alt == pytest.approx(588.0, abs=3.0)
     gcs.expect("MISSION_CURRENT", 2.0, cond=lambda m: m.seq == 2)
-    gcs.collect(1.0)  # 200 s simulated: onto the circle
-    pts = [_local(m) for m in gcs.collect(1.0) if m.get_type() == "GLOBAL_POSITION_INT"]
+    gcs.collect_vehicle_s(200.0, 20.0)  # onto the circle
+    pts = [
+        _local(m)
+        for m in gcs.collect_vehicle_s(200.0, 20.0)
+        if m.get_type() == "GLOBAL_POSITION_INT"
+    ]
     radii = [math.dist(p, (1500, 1500)) for p in pts]
     assert max(abs(r - 300.0) for r in radii) < 5.0, (min(radii), max(radii))
     ang = [math.atan2(p[1] - 1500, p[0] - 1500) for p in pts]
@@ -701,7 +711,7 @@ def test_px4_loiter_unlim_then_rtl_item(stub_factory: StubFactory) -> None:
     assert gcs.command(224, 3) == MAV_RESULT_ACCEPTED
     gcs.expect("MISSION_ITEM_REACHED", 2.0, cond=lambda m: m.seq == 3)
     gcs.expect("HEARTBEAT", 2.0, cond=lambda m: m.custom_mode == (4 << 16) | (5 << 24))  # RTL
-    gcs.collect(1.0)  # the inbox is empty afterwards: the next position is a fresh one
+    gcs.collect_vehicle_s(200.0, 20.0)  # 2.1 km home at 20 m/s; the inbox is empty after
     pos = _local(gcs.expect("GLOBAL_POSITION_INT", 2.0))
     assert math.dist(pos, (0, 0)) < 300.0  # back home, loitering
     report = s.report()
