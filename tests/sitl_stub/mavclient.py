@@ -300,11 +300,15 @@ class MavClient:
         self.send(mavlink.MAVLink_mission_ack_message(*self.target, 0, mission_type))
         return out
 
-    def clear(self, mission_type: int = 0) -> int:
-        self.send(mavlink.MAVLink_mission_clear_all_message(*self.target, mission_type))
-        return int(
-            self.expect("MISSION_ACK", 3.0, cond=lambda m: int(m.mission_type) == mission_type).type
-        )
+    def clear(self, mission_type: int = 0, tries: int = 3) -> int:
+        """MISSION_CLEAR_ALL, re-sent (as a GCS does) when no ACK comes within 3 s."""
+        self._drop_mission_traffic()
+        for _ in range(tries):
+            self.send(mavlink.MAVLink_mission_clear_all_message(*self.target, mission_type))
+            ack = self.recv("MISSION_ACK", 3.0, cond=lambda m: int(m.mission_type) == mission_type)
+            if ack is not None:
+                return int(ack.type)
+        raise AssertionError(f"no MISSION_ACK for MISSION_CLEAR_ALL after {tries} tries")
 
     def set_message_interval(self, msg_id: int, hz: float) -> int:
         return self.command(511, msg_id, 1e6 / hz if hz > 0 else -1)

@@ -259,7 +259,9 @@ def test_download_with_repeated_and_out_of_order_requests(shared_stub: Stub) -> 
         if seq > 0 or flavour == "px4":
             assert got.command == items[seq].command and got.x == items[seq].x
     s.gcs.send(mavlink.MAVLink_mission_request_int_message(1, 1, 99, 0))
-    assert s.gcs.expect("MISSION_ACK", 2.0).type == INVALID_SEQUENCE
+    # a late repeat of the upload's ACCEPTED (a slow stub re-acknowledges) is not the answer
+    ack = s.gcs.expect("MISSION_ACK", 2.0, cond=lambda m: int(m.type) != ACCEPTED)
+    assert ack.type == INVALID_SEQUENCE
     # the deprecated float request is answered with a float MISSION_ITEM
     s.gcs.send(mavlink.MAVLink_mission_request_message(1, 1, 2, 0))
     item = s.gcs.expect("MISSION_ITEM", 2.0)
@@ -403,7 +405,8 @@ def test_set_current(shared_stub: Stub) -> None:
     s.gcs.expect("MISSION_CURRENT", 2.0, cond=lambda m: m.seq == 3)
     assert s.gcs.command(224, 17) == refused(flavour)
     s.gcs.send(mavlink.MAVLink_mission_set_current_message(1, 1, 17))
-    assert "invalid" in s.gcs.expect("STATUSTEXT", 2.0).text
+    # (a "Flight plan received" of the upload above may still be on its way on a busy machine)
+    s.gcs.expect("STATUSTEXT", 2.0, cond=lambda m: "invalid" in m.text)
     assert custom_mode(s.gcs) == mode_before  # set-current never switches to mission mode
     assert s.report()["mission"]["state"] == "NOT_STARTED"
 
