@@ -195,7 +195,7 @@ class Launcher:
         self.started.append(stub)
         if wait:
             for c in clients:
-                c.wait_heartbeat(10.0)
+                c.wait_heartbeat(30.0)  # a Python process starting on a busy machine
         return stub
 
     def close(self) -> None:

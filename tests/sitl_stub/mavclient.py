@@ -218,7 +218,7 @@ class MavClient:
             f"the vehicle clock did not advance {vehicle_s} s within {timeout_s} s of wall time"
         )
 
-    def wait_heartbeat(self, timeout_s: float = 10.0) -> Msg:
+    def wait_heartbeat(self, timeout_s: float = 30.0) -> Msg:
         return self.expect("HEARTBEAT", timeout_s, what="from the stub")
 
     # -- commands -------------------------------------------------------------------------------

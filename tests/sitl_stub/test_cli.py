@@ -130,7 +130,7 @@ def test_tcpin_link_serves_a_client(tmp_path: Path) -> None:
         stderr=subprocess.DEVNULL,
     )
     try:
-        deadline = time.monotonic() + 10.0
+        deadline = time.monotonic() + 30.0  # start-up on a busy machine
         while True:
             try:
                 sock = socket.create_connection(("127.0.0.1", port), timeout=1.0)
@@ -186,7 +186,7 @@ def test_udpin_link_learns_its_peers_and_serves_two(tmp_path: Path) -> None:
             sock.settimeout(0.2)
             codec = mavlink.MAVLink(None, 245 + i, 190)
             codec.robust_parsing = True
-            deadline = time.monotonic() + 10.0
+            deadline = time.monotonic() + 30.0  # start-up on a busy machine
             got: set[str] = set()
             while "HEARTBEAT" not in got:  # the stub only talks once it has heard from us
                 assert time.monotonic() < deadline, "no reply on the udpin link"
