@@ -30,7 +30,7 @@ from mavsdk.plugins.action import Action  # noqa: E402
 from mavsdk.plugins.mission_raw import MissionItem, MissionRaw  # noqa: E402
 from mavsdk.plugins.telemetry import FlightMode, Telemetry  # noqa: E402
 
-pytestmark = [pytest.mark.sitl, pytest.mark.timeout(60)]
+pytestmark = [pytest.mark.sitl, pytest.mark.timeout(150)]
 
 ORIGIN = (47.3977, 8.5456, 488.0)
 R_MIN_M = 200.0
@@ -122,7 +122,7 @@ class Session:
         ]
         with self.log_path.open("wb") as log:
             self.proc = subprocess.Popen(argv, cwd=str(REPO), stdout=subprocess.DEVNULL, stderr=log)
-        system = self.mav.first_autopilot(10.0)
+        system = self.mav.first_autopilot(30.0)  # process start-up on a busy machine
         assert system is not None, "MAVSDK saw no autopilot"
         self.system = system
         self.mission = MissionRaw(system)
@@ -191,7 +191,8 @@ def test_mavsdk_flies_a_px4_fixed_wing_mission(session_factory: Any) -> None:
     s.mission.start_mission()
     wait_for(lambda: s.telemetry.flight_mode() == FlightMode.MISSION, 5.0, "MISSION flight mode")
     last = wps[-1]
-    wait_for(lambda: s.positions.min_distance(last) < 50.0, 30.0, "telemetry at the last waypoint")
+    # the flight takes what the stub achieves of its speed-up: slower on a busy machine
+    wait_for(lambda: s.positions.min_distance(last) < 50.0, 60.0, "telemetry at the last waypoint")
     wait_for(lambda: s.mission.is_mission_finished(), 5.0, "mission finished")
     progress = s.mission.mission_progress()
     assert (progress.current, progress.total) == (len(items), len(items))

@@ -447,7 +447,10 @@ def test_float_mission_item_upload(shared_stub: Stub) -> None:
     s.gcs.flush()
     s.gcs.send(mavlink.MAVLink_mission_count_message(1, 1, len(items), 0))
     for it in items:
-        req = s.gcs.expect(["MISSION_REQUEST", "MISSION_REQUEST_INT"], 2.0)
+        # (a re-request of the item just sent, from a stub whose timer ran first, is skipped)
+        req = s.gcs.expect(
+            ["MISSION_REQUEST", "MISSION_REQUEST_INT"], 2.0, cond=lambda m, k=it.seq: m.seq >= k
+        )
         assert req.seq == it.seq
         s.gcs.send(
             mavlink.MAVLink_mission_item_message(
