@@ -123,6 +123,8 @@ class Session:
         with self.log_path.open("wb") as log:
             self.proc = subprocess.Popen(argv, cwd=str(REPO), stdout=subprocess.DEVNULL, stderr=log)
         system = self.mav.first_autopilot(30.0)  # process start-up on a busy machine
+        if system is None:  # not registered with the fixture yet: stop the stub here
+            self.close()
         assert system is not None, "MAVSDK saw no autopilot"
         self.system = system
         self.mission = MissionRaw(system)
