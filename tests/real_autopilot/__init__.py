@@ -1,0 +1,1 @@
+"""Tests against real autopilot SITL executables (marker ``real_autopilot``)."""
