@@ -36,6 +36,7 @@ from companion.messages import (
     MissionItem,
     MissionType,
 )
+from companion.readback import STORED, Storage
 from mission.errors import ConstraintViolation
 from mission.geometry import Ellipse, EllipseArray, FloatArray, Point
 from mission.vehicle import VehicleProfile, VehicleType
@@ -543,14 +544,21 @@ def _same_float(a: float, b: float, *, tol: float) -> bool:
 
 
 def item_mismatches(expected: Sequence[MissionItem], actual: Sequence[MissionItem], *,
-                    allow_dropped_param2: bool = True) -> list[str]:
+                    allow_dropped_param2: bool = True,
+                    storage: Storage = Storage.GENERIC) -> list[str]:
     """Differences that matter between uploaded and downloaded items (empty = equal).
 
     Frames 3/6, 0/5 and 10/11 are the same frame; lat/lon may differ by 1 unit of 1e-7°;
     floats compare to float32 precision (the wire format); ``current`` is ignored (it is
-    the vehicle's, not the plan's); a downloaded param2 of 0 on NAV_WAYPOINT is accepted
-    (ArduCopter drops the acceptance radius); NaN equals NaN, and a NaN param sent may
-    come back as 0 (ArduPilot stores no NaN).
+    the vehicle's, not the plan's).
+
+    With a ``storage`` that has a row for the command in
+    :data:`companion.readback.STORED` (ArduPlane, ArduCopter) each field is compared with
+    what that autopilot keeps of the uploaded value (dropped params come back 0,
+    truncated integers, the altitude to its resolution; :mod:`companion.readback`), and
+    any other difference is reported. Otherwise (an unknown autopilot, a command without a
+    row) the old tolerances apply: a downloaded param2 of 0 on NAV_WAYPOINT is accepted
+    (ArduCopter drops the acceptance radius) and a NaN param sent may come back as 0.
     """
     out: list[str] = []
     if len(expected) != len(actual):
@@ -562,27 +570,36 @@ def item_mismatches(expected: Sequence[MissionItem], actual: Sequence[MissionIte
         if e.command != a.command:
             out.append(f"{where}: command {e.command} uploaded, {a.command} on the vehicle")
             continue
-        if _canonical(e.frame) != _canonical(a.frame):
+        row = STORED.get((storage, e.command))
+        want = row.expected(e) if row is not None else e
+        if _canonical(want.frame) != _canonical(a.frame):
             out.append(f"{where}: frame {e.frame} uploaded, {a.frame} on the vehicle")
-        if e.autocontinue != a.autocontinue:
+        if want.autocontinue != a.autocontinue:
             out.append(f"{where}: autocontinue {e.autocontinue} uploaded, {a.autocontinue}")
         if e.mission_type != a.mission_type:
             out.append(f"{where}: mission_type {e.mission_type} uploaded, {a.mission_type}")
         if abs(e.x - a.x) > 1 or abs(e.y - a.y) > 1:
             out.append(f"{where}: position ({e.x}, {e.y}) degE7 uploaded, ({a.x}, {a.y}) "
                        f"on the vehicle")
-        if not _same_float(e.z, a.z, tol=1e-6):
+        z_step = row.z_step_m if row is not None else 0.0
+        if not (_same_float(e.z, a.z, tol=1e-6) or abs(e.z - a.z) <= z_step * 1.001):
             out.append(f"{where}: z {e.z:g} m uploaded, {a.z:g} m on the vehicle")
         for name in ("param1", "param2", "param3", "param4"):
-            ev, av = float(getattr(e, name)), float(getattr(a, name))
+            sent = float(getattr(e, name))
+            ev, av = float(getattr(want, name)), float(getattr(a, name))
             if _same_float(ev, av, tol=1e-6):
                 continue
-            if math.isnan(ev) and av == 0.0:
+            if row is None:
+                if math.isnan(ev) and av == 0.0:
+                    continue
+                if (name == "param2" and allow_dropped_param2 and av == 0.0
+                        and e.command == MavCmd.NAV_WAYPOINT):
+                    continue
+                out.append(f"{where}: {name} {ev:g} uploaded, {av:g} on the vehicle")
                 continue
-            if (name == "param2" and allow_dropped_param2 and av == 0.0
-                    and e.command == MavCmd.NAV_WAYPOINT):
-                continue
-            out.append(f"{where}: {name} {ev:g} uploaded, {av:g} on the vehicle")
+            stored = "" if ev == sent or (math.isnan(ev) and math.isnan(sent)) else \
+                f" (stored as {ev:g})"
+            out.append(f"{where}: {name} {sent:g} uploaded{stored}, {av:g} on the vehicle")
     return out
 
 

@@ -92,6 +92,7 @@ from companion import telemetry
 from companion.commands import command_long, require_accepted
 from companion.errors import CompanionError, LinkError, LinkTimeoutError, MissionUploadError
 from companion.frames import LocalFrame, e7_to_deg
+from companion.launch import launch
 from companion.link import Link
 from companion.messages import Flavour
 from companion.mission_items import (
@@ -999,7 +1000,8 @@ class Flight:
                 got = await self.client.download()
                 verify_ms = got.duration_s * 1e3
                 skip = self.home_shift
-                problems = item_mismatches(items[skip:], got.items[skip:])
+                problems = item_mismatches(items[skip:], got.items[skip:],
+                                           storage=self.client.storage)
                 if problems:
                     self.say(f"warning: mission read back differs: {'; '.join(problems[:3])}")
             except (MissionUploadError, LinkError) as exc:
@@ -1171,10 +1173,7 @@ class Flight:
         if isinstance(first, ReplanFailure):
             raise CompanionError(f"no initial route: {first.message}")
         await self.upload_initial(first)
-        ack = await command_long(link, CMD_COMPONENT_ARM_DISARM, 1.0, what="arm")
-        require_accepted(ack, "arming")
-        ack = await command_long(link, CMD_MISSION_START, 0.0, 0.0, what="MISSION_START")
-        require_accepted(ack, "MISSION_START")
+        await launch(link)
         self.t_start = link.now_s()
         self.say(f"armed, mission started ({self.flavour.value}, strategy "
                  f"{self.keeper.strategy.value}, R {self.sensor.range_m / 1000:g} km, l "

@@ -56,6 +56,7 @@ from companion.errors import LinkError, LinkTimeoutError, MissionUploadError
 from companion.link import Link
 from companion.messages import Flavour, MissionItem, MissionResult, MissionType
 from companion.mission_items import item_mismatches, validate_items
+from companion.readback import Storage, storage_for
 
 __all__ = [
     "DownloadMachine",
@@ -454,6 +455,11 @@ class MissionClient:
         """The vehicle's conventions."""
         return self.vehicle.flavour
 
+    @property
+    def storage(self) -> Storage:
+        """What the vehicle's mission storage keeps of an item (read-back comparison)."""
+        return storage_for(self.vehicle.flavour, self.vehicle.mav_type)
+
     async def _drive(self, machine: UploadMachine | DownloadMachine) -> None:
         async with self._lock:
             await self._drive_locked(machine)
@@ -609,7 +615,7 @@ async def replace_mission(client: MissionClient, items: Sequence[MissionItem], *
                 f"but reading it back to verify failed: {exc}", result=exc.result,
                 step=f"verify ({exc.step})") from exc
         verify_s = got.duration_s
-        problems = item_mismatches(items[skip:], got.items[skip:])
+        problems = item_mismatches(items[skip:], got.items[skip:], storage=client.storage)
         if problems:
             shown = "; ".join(problems[:5])
             more = f" (and {len(problems) - 5} more)" if len(problems) > 5 else ""
@@ -633,7 +639,8 @@ async def _confirm_by_readback(client: MissionClient, exc: UploadUnconfirmed,
             f"{exc}; reading the {name} back to find out failed too ({again}) — the vehicle "
             f"holds either the previous {name} or the new one; download it before relying on "
             f"it", result=exc.result, step=exc.step) from again
-    if len(got.items) == len(items) and not item_mismatches(items[skip:], got.items[skip:]):
+    if len(got.items) == len(items) and not item_mismatches(
+            items[skip:], got.items[skip:], storage=client.storage):
         log.warning("%s upload: final MISSION_ACK lost, but the vehicle holds the new %d items",
                     name, len(items))
         return UploadResult(mission_type, len(items), time.perf_counter() - started, 0, 0, 0)

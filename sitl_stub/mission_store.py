@@ -15,6 +15,7 @@ from dataclasses import dataclass, replace
 from enum import IntEnum
 
 from sitl_stub.flavour import FlavourTraits
+from sitl_stub.storage import ardupilot_stored
 
 __all__ = [
     "FLYABLE_COMMANDS",
@@ -337,14 +338,10 @@ class MissionStore:
         if self._traits.ardupilot_readback:
             frame = _READBACK_FRAME.get(item.frame, item.frame)
             z = round(item.z * 100.0) / 100.0 if item.frame in GLOBAL_FRAMES else item.z
-            param2 = item.param2
-            if (
-                not self._fixed_wing
-                and item.command == CMD_NAV_WAYPOINT
-                and mission_type is MissionType.MISSION
-            ):
-                param2 = 0.0
-            return replace(item, frame=frame, z=z, current=0, param2=param2)
+            item = replace(item, frame=frame, z=z, current=0)
+            if not (mission_type is MissionType.MISSION and seq == 0):
+                item = ardupilot_stored(item, fixed_wing=self._fixed_wing)
+            return item
         if self._traits.mark_current_on_readback and mission_type is MissionType.MISSION:
             return replace(item, current=1 if seq == current_seq else 0)
         return replace(item, current=0)

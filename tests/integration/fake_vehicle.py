@@ -25,6 +25,9 @@ from typing import Any
 
 from pymavlink.dialects.v20 import ardupilotmega as mav
 
+from sitl_stub.mission_store import MissionItem as StubItem
+from sitl_stub.storage import ardupilot_stored
+
 ACCEPTED, INVALID_SEQUENCE, DENIED, CANCELLED = 0, 13, 14, 15
 
 
@@ -238,12 +241,17 @@ class FakeVehicle(asyncio.DatagramProtocol):
             items = self.plans.get(msg.mission_type, [])
             if msg.seq < len(items):
                 it = items[msg.seq]
-                p2 = 0.0 if (self.flavour == "ardupilot" and it.command == 16) else it.p2
                 frame = {5: 0, 6: 3}.get(it.frame, it.frame)
+                back = StubItem(it.seq, frame, it.command, 0, it.autocontinue, it.p1, it.p2,
+                                it.p3, it.p4, it.x, it.y, self.readback_z.get(it.seq, it.z),
+                                it.mission_type)
+                if self.flavour == "ardupilot" and not (msg.seq == 0 and msg.mission_type == 0):
+                    # what real ArduPlane (HEARTBEAT type 1) keeps of each command
+                    back = ardupilot_stored(back, fixed_wing=True)
                 self.send(mav.MAVLink_mission_item_int_message(
-                    src[0], src[1], it.seq, frame, it.command, 0, it.autocontinue, it.p1, p2,
-                    it.p3, it.p4, it.x, it.y, self.readback_z.get(it.seq, it.z),
-                    it.mission_type))
+                    src[0], src[1], back.seq, back.frame, back.command, 0, back.autocontinue,
+                    back.param1, back.param2, back.param3, back.param4, back.x, back.y, back.z,
+                    back.mission_type))
 
     def _finish_upload(self) -> None:
         up = self._upload
