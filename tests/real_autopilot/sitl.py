@@ -19,7 +19,8 @@ same machine never pick the same one) and every port of the instance free right 
 
 Ports of instance N: SERIAL0 TCP 5760+10N (the simulation waits for a client there before
 it starts; or ``serial0="udpclient:HOST:PORT"``, which sends there and does not wait),
-SERIAL1 TCP 5762+10N and SERIAL2 TCP 5763+10N (independent MAVLink links), UDP 5501+10N
+SERIAL1 TCP 5762+10N and SERIAL2 TCP 5763+10N (independent MAVLink links, which listen
+only once the simulation has started, i.e. once SERIAL0 has its client), UDP 5501+10N
 (simulated RC input).
 
 :class:`Observer` is the independent witness: its own MAVLink link on SERIAL1 (pymavlink's
