@@ -578,11 +578,11 @@ def item_mismatches(expected: Sequence[MissionItem], actual: Sequence[MissionIte
             out.append(f"{where}: autocontinue {e.autocontinue} uploaded, {a.autocontinue}")
         if e.mission_type != a.mission_type:
             out.append(f"{where}: mission_type {e.mission_type} uploaded, {a.mission_type}")
-        if abs(e.x - a.x) > 1 or abs(e.y - a.y) > 1:
+        if abs(want.x - a.x) > 1 or abs(want.y - a.y) > 1:
             out.append(f"{where}: position ({e.x}, {e.y}) degE7 uploaded, ({a.x}, {a.y}) "
                        f"on the vehicle")
         z_step = row.z_step_m if row is not None else 0.0
-        if not (_same_float(e.z, a.z, tol=1e-6) or abs(e.z - a.z) <= z_step * 1.001):
+        if not (_same_float(want.z, a.z, tol=1e-6) or abs(want.z - a.z) <= z_step * 1.001):
             out.append(f"{where}: z {e.z:g} m uploaded, {a.z:g} m on the vehicle")
         for name in ("param1", "param2", "param3", "param4"):
             sent = float(getattr(e, name))

@@ -19,7 +19,8 @@ every command the companion sends, with values that would show a truncation):
 * NAV_LAND: param1 (abort altitude, uint16) and the sign of param4 (-1 when negative, else
   1: a NaN yaw comes back 1); param2/param3 0.
 * NAV_TAKEOFF: param1 (minimum pitch, uint16), the rest 0.
-* NAV_RETURN_TO_LAUNCH: nothing; its frame comes back 0 (GLOBAL) whatever was sent.
+* NAV_RETURN_TO_LAUNCH: nothing (no location either: x, y, z come back 0); its frame
+  comes back 0 (GLOBAL) whatever was sent.
 * Positions: lat/lon exact (1e-7 deg integers), z truncated to 0.01 m.
 * Fence items (``AC_PolyFence_loader``): vertices' lat/lon, the vertex count (param1) and a
   circle's float radius (param1); ``autocontinue`` comes back 0.
@@ -123,13 +124,15 @@ class StoredItem:
 
     ``params`` gives param1..param4; ``z_step_m`` is the altitude's resolution (0: exact
     to float32); ``frame`` when not None is the frame every read-back has;
-    ``autocontinue`` when not None is what every read-back has.
+    ``autocontinue`` when not None is what every read-back has; ``location`` False: x, y
+    and z are not stored (read back 0).
     """
 
     params: tuple[Keep, Keep, Keep, Keep]
     z_step_m: float = 0.0
     frame: int | None = None
     autocontinue: int | None = None
+    location: bool = True
 
     def expected(self, item: MissionItem) -> MissionItem:
         """The item as it should come back from this storage."""
@@ -139,8 +142,9 @@ class StoredItem:
             seq=item.seq, frame=item.frame if self.frame is None else self.frame,
             command=item.command, current=item.current,
             autocontinue=item.autocontinue if self.autocontinue is None else self.autocontinue,
-            param1=p[0], param2=p[1], param3=p[2], param4=p[3], x=item.x, y=item.y, z=item.z,
-            mission_type=item.mission_type)
+            param1=p[0], param2=p[1], param3=p[2], param4=p[3],
+            x=item.x if self.location else 0, y=item.y if self.location else 0,
+            z=item.z if self.location else 0.0, mission_type=item.mission_type)
 
 
 _E, _D, _U8, _U16, _S16, _SG = (Keep.EXACT, Keep.DROPPED, Keep.UINT8, Keep.UINT16,
@@ -152,7 +156,7 @@ def _ardupilot_common() -> dict[int, StoredItem]:
     return {
         MavCmd.NAV_LOITER_UNLIM: StoredItem((_D, _D, _S16, _D), _CM),
         MavCmd.NAV_RETURN_TO_LAUNCH: StoredItem((_D, _D, _D, _D), _CM,
-                                                frame=int(MavFrame.GLOBAL)),
+                                                frame=int(MavFrame.GLOBAL), location=False),
         MavCmd.NAV_LAND: StoredItem((_U16, _D, _D, _SG), _CM),
         MavCmd.NAV_TAKEOFF: StoredItem((_U16, _D, _D, _D), _CM),
         MavCmd.NAV_FENCE_POLYGON_VERTEX_INCLUSION: StoredItem((_E, _D, _D, _D),
