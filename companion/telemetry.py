@@ -65,6 +65,8 @@ _ARDUPILOT_ONLY = frozenset({MSG_EKF_STATUS_REPORT})
 EKF_POS_HORIZ_ABS = 0x10
 EKF_CONST_POS_MODE = 0x80
 GPS_FIX_3D = 3
+#: Positions this close to 0/0 (degrees, about 1.1 km) have no EKF origin yet.
+NO_ORIGIN_DEG = 0.01
 
 
 @dataclass(frozen=True, slots=True)
@@ -92,8 +94,10 @@ class Position:
 
     @property
     def is_zero(self) -> bool:
-        """True for the 0/0 an autopilot reports before its EKF has an origin."""
-        return self.lat_deg == 0.0 and self.lon_deg == 0.0
+        """True for the 0/0 an autopilot reports before its EKF has an origin: exactly 0/0
+        (ArduCopter, PX4) or, as real ArduPlane SITL does, a drifting position within
+        :data:`NO_ORIGIN_DEG` of it (7.7e-5, 2.7e-4 deg seen)."""
+        return abs(self.lat_deg) < NO_ORIGIN_DEG and abs(self.lon_deg) < NO_ORIGIN_DEG
 
     @property
     def ground_speed_mps(self) -> float:
@@ -203,7 +207,8 @@ def readiness(link: Link) -> Readiness:
         assert isinstance(pos_packet.message, m.GlobalPositionInt)
         position = Position.from_message(pos_packet.message, pos_packet.time_s)
         if position.is_zero:
-            problems.append("position is 0/0 (no EKF origin yet)")
+            problems.append(f"position is 0/0 (no EKF origin yet: {position.lat_deg:.7f}, "
+                            f"{position.lon_deg:.7f})")
     gps_packet = link.latest(m.GpsRawInt)
     fix_type = satellites = None
     if gps_packet is None:
