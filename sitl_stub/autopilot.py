@@ -382,6 +382,8 @@ class Autopilot:
         self.last_position_reached = False
         in_mission = self.mode is FlightMode.MISSION
         self.navigator.plan_replaced(current_hint, in_mission=in_mission, vs=self.vehicle)
+        if self.navigator.restarted_on_change:
+            self.text(SEVERITY_CRITICAL, "Auto mission changed, restarted command")
         if in_mission and not self.navigator.has_mission and self.traits.flavour is Flavour.PX4:
             self._enter_mode(FlightMode.HOLD)
 

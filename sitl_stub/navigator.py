@@ -11,7 +11,9 @@ reached normally, otherwise from where the vehicle was when the item became curr
 Flavour differences (INTEROP.md §7): on ArduPilot the current nav item is *cached*: a new
 mission uploaded in flight does not change what is being flown until the current item is
 set (MISSION_SET_CURRENT / DO_SET_MISSION_CURRENT) or AUTO is re-entered; when the cached
-item is reached the vehicle continues with the *new* mission's next item. On PX4 the new
+item is reached the vehicle continues with the *new* mission's next item — except on
+ArduCopter, which restarts a waypoint at once from the new mission's item of the same
+index when that item changed ("Auto mission changed, restarted command"). On PX4 the new
 mission is taken up at once, at the item flagged ``current = 1`` or else at the old current
 seq clamped to the new length.
 """
@@ -115,6 +117,11 @@ class _Active:
     acceptance_m: float
 
 
+def _moved(old: MissionItem, new: MissionItem) -> bool:
+    """The item at an index is another one (command or target)."""
+    return (old.command, old.x, old.y, old.z) != (new.command, new.x, new.y, new.z)
+
+
 class Navigator:
     """Runs the stored mission for the autopilot."""
 
@@ -144,6 +151,8 @@ class Navigator:
         self._hold: tuple[float, float, float] | None = None
         self._loiter_start_s: float | None = None
         self._waiting = False  # reached an item with autocontinue = 0
+        #: the last plan_replaced restarted the current item (ArduCopter, see there)
+        self.restarted_on_change = False
         self._last_pos_cache: tuple[int, tuple[float, float, float] | None] | None = None
 
     # -- queries ----------------------------------------------------------------------------
@@ -212,6 +221,7 @@ class Navigator:
     # -- changes from outside ------------------------------------------------------------------
     def plan_replaced(self, hint: int | None, *, in_mission: bool, vs: VehicleState) -> None:
         """The stored mission changed (upload or clear)."""
+        self.restarted_on_change = False
         if not self.has_mission:
             self.current_seq = 0
             self.state = MissionState.NO_MISSION
@@ -224,6 +234,15 @@ class Navigator:
             self.current_seq = max(self.current_seq, self._first)
             if self.state is MissionState.NO_MISSION:
                 self.state = MissionState.NOT_STARTED
+            act = self._active
+            if (not self._fw and in_mission and self.state is MissionState.ACTIVE
+                    and act is not None and act.item.command == CMD_NAV_WAYPOINT
+                    and self.current_seq < n and _moved(act.item, self.items[self.current_seq])):
+                # ArduCopter (ModeAuto::run's mission change detector): a changed item at
+                # the current index while flying a waypoint restarts it from storage
+                # ("Auto mission changed, restarted command"); ArduPlane has no such check
+                self._activate(vs)
+                self.restarted_on_change = True
             return
         new = hint if hint is not None and hint < n else min(self.current_seq, n - 1)
         self.current_seq = max(new, self._first)

@@ -59,6 +59,9 @@ def test_arducopter_popup_obstacle_lands_at_the_goal(ardupilot: StartArduPilot,
     assert_clean_flight(result, goal_radius_m=COPTER_GOAL_M)
     conflicts = result.conflicts()
     assert conflicts and "unknown_obstacles[0]" in conflicts[0]["trigger"], result.text
+    # ArduCopter takes a changed current waypoint up at once (the stub copies this)
+    assert any("Auto mission changed, restarted command" in t for t in result.texts), \
+        result.texts
     assert_landed(result)
     print("\n" + result.summary("ArduCopter real_copter_popup"))
 

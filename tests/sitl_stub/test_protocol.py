@@ -739,3 +739,24 @@ def test_a_truncated_datagram_does_not_swallow_the_next_one(shared_stub: Stub) -
         if gcs.recv("COMMAND_ACK", 1.0, lambda m: m.command == 512) is not None:
             answered += 1
     assert answered == 20, f"only {answered} of 20 requests answered"
+
+
+def test_ardupilot_copter_restarts_a_changed_current_waypoint(stub_factory: StubFactory) -> None:
+    """Real ArduCopter (ModeAuto::run's mission change detector, seen on the real SITL in
+    tests/real_autopilot): a new mission whose item at the current index differs restarts
+    that waypoint from the new mission at once; ArduPlane keeps its cached item."""
+    vehicle = REPO / "configs" / "vehicles" / "multirotor.yaml"
+    s = stub_factory("ardupilot", vehicle=vehicle, speedup=40.0)
+    gcs = s.gcs
+    assert gcs.set_message_interval(33, 5.0) == MAV_RESULT_ACCEPTED
+    assert gcs.set_message_interval(42, 2.0) == MAV_RESULT_ACCEPTED
+    assert gcs.upload(mission("ardupilot", [(800, 0), (800, 800)])) == ACCEPTED
+    assert gcs.command(400, 1) == MAV_RESULT_ACCEPTED
+    assert gcs.command(300) == MAV_RESULT_ACCEPTED  # MISSION_START
+    gcs.expect("MISSION_CURRENT", 10.0, cond=lambda m: m.seq == 2)
+    gcs.flush()
+    assert gcs.upload(mission("ardupilot", [(-800, 0), (-800, 800)])) == ACCEPTED
+    gcs.expect("STATUSTEXT", 2.0, cond=lambda m: "Auto mission changed, restarted" in m.text)
+    # no set-current sent: heading for the new item 2 (west), away from the old one (east)
+    wait_until(lambda: _distance_trend(gcs, (-800, 0), 0.2) < 0, 5.0, "turning to new item 2")
+    assert _distance_trend(gcs, (800, 0), 0.3) > 0
