@@ -22,7 +22,7 @@ from tests.real_autopilot.conftest import StartArduPilot
 from tests.real_autopilot.flying import assert_clean_flight, assert_landed, fly_and_judge
 from tests.real_autopilot.sitl import ArduPilotKind
 
-pytestmark = [pytest.mark.real_autopilot, pytest.mark.timeout(240)]
+pytestmark = [pytest.mark.real_autopilot, pytest.mark.sitl, pytest.mark.timeout(240)]
 
 PLANE_SPEEDUP = 10
 COPTER_SPEEDUP = 10

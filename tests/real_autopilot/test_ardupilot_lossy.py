@@ -21,7 +21,7 @@ from tests.real_autopilot.conftest import StartArduPilot
 from tests.real_autopilot.flying import assert_clean_flight, fly_and_judge
 from tests.real_autopilot.sitl import ArduPilotKind
 
-pytestmark = [pytest.mark.real_autopilot, pytest.mark.timeout(300)]
+pytestmark = [pytest.mark.real_autopilot, pytest.mark.sitl, pytest.mark.timeout(300)]
 
 LOSS = 0.10
 SPEEDUP = 5

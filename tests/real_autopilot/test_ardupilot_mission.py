@@ -30,7 +30,7 @@ from tests.real_autopilot.conftest import StartArduPilot
 from tests.real_autopilot.flying import REPO, VEHICLES, WORLDS
 from tests.real_autopilot.sitl import HOME, ArduPilotKind, ArduPilotSitl, observing
 
-pytestmark = [pytest.mark.real_autopilot, pytest.mark.timeout(120)]
+pytestmark = [pytest.mark.real_autopilot, pytest.mark.sitl, pytest.mark.timeout(120)]
 
 SPEEDUP = 10
 CASES = [(ArduPilotKind.PLANE, "real_plane_popup", "fixed_wing_short_sensor"),

@@ -30,7 +30,7 @@ from tests.real_autopilot.conftest import StartArduPilot
 from tests.real_autopilot.flying import REPO, VEHICLES, WORLDS
 from tests.real_autopilot.sitl import HOME, ArduPilotKind, Observer
 
-pytestmark = [pytest.mark.real_autopilot, pytest.mark.timeout(150)]
+pytestmark = [pytest.mark.real_autopilot, pytest.mark.sitl, pytest.mark.timeout(150)]
 
 SPEEDUP = 10
 RTL = 11

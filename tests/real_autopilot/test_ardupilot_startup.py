@@ -14,7 +14,7 @@ import pytest
 from tests.real_autopilot.conftest import StartArduPilot
 from tests.real_autopilot.sitl import HOME, ArduPilotKind, observing
 
-pytestmark = [pytest.mark.real_autopilot, pytest.mark.timeout(90)]
+pytestmark = [pytest.mark.real_autopilot, pytest.mark.sitl, pytest.mark.timeout(90)]
 
 
 @pytest.mark.parametrize("kind", [ArduPilotKind.PLANE, ArduPilotKind.COPTER])
