@@ -23,11 +23,10 @@ SERIAL1 TCP 5762+10N and SERIAL2 TCP 5763+10N (independent MAVLink links, which 
 only once the simulation has started, i.e. once SERIAL0 has its client), UDP 5501+10N
 (simulated RC input).
 
-:class:`Observer` is the independent witness: its own MAVLink link on SERIAL1 (pymavlink's
-codec over a plain TCP socket, system id 250, nothing shared with the companion) that asks
-for GLOBAL_POSITION_INT at 10 Hz *on that link* and records the autopilot's own position
-reports, its modes, STATUSTEXT and MISSION_CURRENT. :func:`judge_track` measures a track
-against a world's real obstacle outlines (known and unknown).
+:func:`observing` opens the independent witness on SERIAL1
+(:class:`~tests.real_autopilot.observer.Observer`); :func:`~tests.real_autopilot.judge.judge_track`
+measures its track against a world's real obstacle outlines (known and unknown). Both are
+re-exported here.
 """
 
 from __future__ import annotations
@@ -35,15 +34,12 @@ from __future__ import annotations
 import contextlib
 import ctypes
 import fcntl
-import itertools
-import math
 import os
 import random
 import signal
 import socket
 import subprocess
 import tempfile
-import threading
 import time
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
@@ -51,11 +47,10 @@ from enum import Enum
 from pathlib import Path
 from typing import IO, Any
 
-import numpy as np
 import pytest
 
-from companion.frames import LocalFrame
-from mission.world import World
+from tests.real_autopilot.judge import TrackJudgement, judge_track
+from tests.real_autopilot.observer import Observer, TrackSample
 
 __all__ = [
     "HOME",
@@ -69,6 +64,7 @@ __all__ = [
     "ardupilot_paths",
     "judge_track",
     "lease_instance",
+    "observing",
     "start_ardupilot",
 ]
 
@@ -77,8 +73,6 @@ INSTANCE_RANGE = range(1, 120)
 #: Seconds of wall time to wait for SERIAL0 to listen after the process started.
 LISTEN_TIMEOUT_S = 20.0
 _PR_SET_PDEATHSIG = 1
-#: |lat|, |lon| below 0.01 deg (1e-7 units): a position without an EKF origin.
-_NO_ORIGIN_E7 = 100_000
 
 
 class ArduPilotKind(Enum):
@@ -320,229 +314,6 @@ def start_ardupilot(kind: ArduPilotKind, workdir: Path, *, speedup: float,
         sitl.stop()
         raise
     return sitl
-
-
-# -- the observer --------------------------------------------------------------------------
-@dataclass(frozen=True, slots=True)
-class TrackSample:
-    """One GLOBAL_POSITION_INT the autopilot sent: its boot time, degrees, metres."""
-
-    time_boot_s: float
-    lat_deg: float
-    lon_deg: float
-    rel_alt_m: float
-    wall_s: float
-
-
-class Observer:
-    """An independent MAVLink link (TCP) that records what the autopilot reports.
-
-    Runs a reader thread; :meth:`close` stops it. Not the companion's code: pymavlink's
-    generated codec over a plain socket, so a bug in ``companion.link`` cannot hide in the
-    judgement.
-    """
-
-    def __init__(self, port: int, *, host: str = "127.0.0.1", rate_hz: float = 10.0,
-                 connect_timeout_s: float = 10.0) -> None:
-        os.environ.setdefault("MAVLINK20", "1")
-        from pymavlink.dialects.v20 import ardupilotmega as mav2
-
-        self._mod = mav2
-        self.port = port
-        self.rate_hz = rate_hz
-        self.samples: list[TrackSample] = []
-        self.modes: list[tuple[float, int, int]] = []  # (wall s, custom_mode, base_mode)
-        self.texts: list[tuple[float, str]] = []
-        self.mission_current: list[tuple[float, int]] = []
-        self.mav_type: int | None = None
-        self._lock = threading.Lock()
-        self._stop = threading.Event()
-        deadline = time.monotonic() + connect_timeout_s
-        while True:
-            try:
-                self._sock = socket.create_connection((host, port), timeout=1.0)
-                break
-            except OSError:
-                if time.monotonic() > deadline:
-                    raise
-                time.sleep(0.1)
-        self._sock.settimeout(0.2)
-        self._mav = mav2.MAVLink(None, srcSystem=250, srcComponent=190)
-        self._mav.robust_parsing = True
-        self._last_request = 0.0
-        self._thread = threading.Thread(target=self._run, name=f"observer-{port}", daemon=True)
-        self._thread.start()
-
-    # ---- reading
-    def _send(self, msg: Any) -> None:
-        with contextlib.suppress(OSError):
-            self._sock.sendall(msg.pack(self._mav))
-
-    def _request(self) -> None:
-        mav = self._mod
-        interval_us = 1e6 / self.rate_hz
-        for msg_id, us in ((mav.MAVLINK_MSG_ID_GLOBAL_POSITION_INT, interval_us),
-                           (mav.MAVLINK_MSG_ID_MISSION_CURRENT, 5e5)):
-            self._send(mav.MAVLink_command_long_message(
-                1, 0, mav.MAV_CMD_SET_MESSAGE_INTERVAL, 0, msg_id, us, 0, 0, 0, 0, 0))
-        self._send(mav.MAVLink_heartbeat_message(mav.MAV_TYPE_GCS, mav.MAV_AUTOPILOT_INVALID,
-                                                 0, 0, 0, 3))
-
-    def _run(self) -> None:
-        mav = self._mod
-        while not self._stop.is_set():
-            now = time.monotonic()
-            if now - self._last_request > 1.0:
-                # re-asked every second: cheap, and it survives the autopilot's reboot
-                self._last_request = now
-                self._request()
-            try:
-                data = self._sock.recv(65536)
-            except TimeoutError:
-                continue
-            except OSError:
-                return
-            if not data:
-                return
-            try:
-                msgs = self._mav.parse_buffer(data) or []
-            except mav.MAVError:
-                continue
-            for msg in msgs:
-                self._on_message(msg, time.monotonic())
-
-    def _on_message(self, msg: Any, wall_s: float) -> None:
-        kind = msg.get_type()
-        with self._lock:
-            if kind == "GLOBAL_POSITION_INT":
-                if abs(msg.lat) < _NO_ORIGIN_E7 and abs(msg.lon) < _NO_ORIGIN_E7:
-                    # before its EKF has an origin ArduPlane reports positions *near* 0/0
-                    # (7.7e-5, 2.7e-4 deg seen), not exactly 0/0
-                    return
-                self.samples.append(TrackSample(msg.time_boot_ms / 1000.0, msg.lat / 1e7,
-                                                msg.lon / 1e7, msg.relative_alt / 1000.0,
-                                                wall_s))
-            elif kind == "HEARTBEAT" and msg.get_srcComponent() == 1:
-                self.mav_type = msg.type
-                if not self.modes or self.modes[-1][1] != msg.custom_mode:
-                    self.modes.append((wall_s, msg.custom_mode, msg.base_mode))
-            elif kind == "STATUSTEXT":
-                self.texts.append((wall_s, msg.text))
-            elif kind == "MISSION_CURRENT" and (not self.mission_current
-                                                or self.mission_current[-1][1] != msg.seq):
-                self.mission_current.append((wall_s, msg.seq))
-
-    # ---- results
-    def track(self) -> list[TrackSample]:
-        """The positions recorded so far (never those near 0/0 before the EKF origin)."""
-        with self._lock:
-            return list(self.samples)
-
-    def text_log(self) -> list[str]:
-        """STATUSTEXT lines so far."""
-        with self._lock:
-            return [t for _w, t in self.texts]
-
-    def mode_log(self) -> list[int]:
-        """The custom modes in the order they were seen."""
-        with self._lock:
-            return [c for _w, c, _b in self.modes]
-
-    def wait_for(self, predicate: Any, timeout_s: float, poll_s: float = 0.1) -> bool:
-        """Poll ``predicate(self)`` until true or the wall-clock timeout; returns it."""
-        deadline = time.monotonic() + timeout_s
-        while time.monotonic() < deadline:
-            if predicate(self):
-                return True
-            time.sleep(poll_s)
-        return bool(predicate(self))
-
-    def close(self) -> None:
-        """Stop the reader and close the socket."""
-        self._stop.set()
-        self._thread.join(2.0)
-        with contextlib.suppress(OSError):
-            self._sock.close()
-
-
-# -- judging a track -------------------------------------------------------------------------
-@dataclass(frozen=True, slots=True)
-class TrackJudgement:
-    """A flown track against a world: real outlines (not inflated), known and unknown."""
-
-    samples: int
-    duration_sim_s: float
-    distance_m: float
-    closest_goal_m: float
-    #: label -> smallest distance of the track to the real outline (negative: inside)
-    clearance_m: dict[str, float]
-    #: label -> smallest distance to the inflated outline (a + r_safe, b + r_safe)
-    inflated_clearance_m: dict[str, float]
-
-    @property
-    def min_clearance_m(self) -> float:
-        """Smallest clearance to any real obstacle (inf without obstacles)."""
-        return min(self.clearance_m.values(), default=math.inf)
-
-    @property
-    def min_inflated_clearance_m(self) -> float:
-        """Smallest clearance to any inflated obstacle."""
-        return min(self.inflated_clearance_m.values(), default=math.inf)
-
-    @property
-    def entered(self) -> list[str]:
-        """Labels of the real obstacles the track entered."""
-        return [k for k, v in self.clearance_m.items() if v < 0.0]
-
-    def summary(self) -> str:
-        """One line for the test output and docs."""
-        return (f"{self.samples} positions over {self.duration_sim_s:.0f} s vehicle time, "
-                f"{self.distance_m:.0f} m flown, closest to the goal {self.closest_goal_m:.1f}"
-                f" m, min clearance real {self.min_clearance_m:.1f} m, inflated "
-                f"{self.min_inflated_clearance_m:.1f} m")
-
-
-def _signed_distance(points: np.ndarray, ellipse: Any) -> float:
-    """Smallest distance from ``points`` (dense polyline) to the ellipse outline, negative
-    when a point is inside (the outline sampled at 1000 points: error < 5e-6 of a)."""
-    outline = ellipse.boundary(1000)
-    d = np.sqrt(((points[:, None, :] - outline[None, :, :]) ** 2).sum(axis=2)).min(axis=1)
-    inside = np.array([ellipse.contains(float(x), float(y)) for x, y in points])
-    return float(np.where(inside, -d, d).min())
-
-
-def _densify(points: np.ndarray, step_m: float = 2.0) -> np.ndarray:
-    out = [points[:1]]
-    for p, q in itertools.pairwise(points):
-        n = max(1, math.ceil(float(np.hypot(*(q - p))) / step_m))
-        t = np.linspace(0.0, 1.0, n + 1)[1:, None]
-        out.append(p + t * (q - p))
-    return np.vstack(out)
-
-
-def judge_track(track: Sequence[TrackSample], world: World, *,
-                min_alt_m: float = 0.0) -> TrackJudgement:
-    """Clearance of the track (positions above ``min_alt_m`` relative altitude, the
-    straight lines between them included) to every real obstacle of ``world``."""
-    if world.origin is None:
-        raise ValueError(f"world {world.name!r} has no origin: cannot place a geodetic track")
-    frame = LocalFrame.from_origin(world.origin)
-    flying = [s for s in track if s.rel_alt_m >= min_alt_m]
-    if not flying:
-        return TrackJudgement(0, 0.0, 0.0, math.inf, {}, {})
-    local = frame.to_local_array(np.array([[s.lat_deg, s.lon_deg] for s in flying]))
-    dense = _densify(local) if len(local) > 1 else local
-    clearance: dict[str, float] = {}
-    inflated: dict[str, float] = {}
-    for obstacle in (*world.obstacles, *world.unknown_obstacles):
-        clearance[obstacle.label] = _signed_distance(dense, obstacle.ellipse)
-        inflated[obstacle.label] = _signed_distance(
-            dense, obstacle.ellipse.inflated(world.r_safe_m))
-    gx, gy = world.goal_m
-    closest = float(np.hypot(dense[:, 0] - gx, dense[:, 1] - gy).min())
-    distance = float(np.hypot(*np.diff(local, axis=0).T).sum()) if len(local) > 1 else 0.0
-    return TrackJudgement(len(flying), flying[-1].time_boot_s - flying[0].time_boot_s,
-                          distance, closest, clearance, inflated)
 
 
 @contextlib.contextmanager
