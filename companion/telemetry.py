@@ -20,6 +20,7 @@ import logging
 import math
 from collections.abc import AsyncIterator, Mapping
 from dataclasses import dataclass
+from typing import Any
 
 from companion import messages as m
 from companion.commands import command_long
@@ -61,6 +62,29 @@ DEFAULT_RATES_HZ: Mapping[int, float] = {
     MSG_EKF_STATUS_REPORT: 2.0,
 }
 _ARDUPILOT_ONLY = frozenset({MSG_EKF_STATUS_REPORT})
+
+#: Message id → (its class, its name, what is lost without it).
+_STREAMS: Mapping[int, tuple[type[Any], str, str]] = {
+    MSG_SYS_STATUS: (m.SysStatus, "SYS_STATUS",
+                     "the pre-arm state is unknown and the vehicle never counts as ready"),
+    MSG_GPS_RAW_INT: (m.GpsRawInt, "GPS_RAW_INT",
+                      "the GPS fix is unknown and the vehicle never counts as ready"),
+    MSG_GLOBAL_POSITION_INT: (m.GlobalPositionInt, "GLOBAL_POSITION_INT",
+                              "no position: nothing can be planned from the vehicle or flown"),
+    MSG_MISSION_CURRENT: (m.MissionCurrent, "MISSION_CURRENT",
+                          "mission progress is unknown: `fly` cannot follow the mission or "
+                          "confirm a replanned route's current item"),
+    MSG_EKF_STATUS_REPORT: (m.EkfStatusReport, "EKF_STATUS_REPORT",
+                            "the EKF state is unknown and an ArduPilot vehicle never counts "
+                            "as ready"),
+    MSG_HOME_POSITION: (m.HomePosition, "HOME_POSITION",
+                        "home is unknown: the take-off position is taken as home"),
+    MSG_EXTENDED_SYS_STATE: (m.ExtendedSysState, "EXTENDED_SYS_STATE",
+                             "the landed state is unknown: a landing is not confirmed"),
+}
+#: Wall seconds a refused stream is given to show up anyway (PX4 sends MISSION_CURRENT
+#: at its own 1 Hz and refuses to change that rate).
+REFUSED_STREAM_WAIT_S = 2.5
 
 EKF_POS_HORIZ_ABS = 0x10
 EKF_CONST_POS_MODE = 0x80
@@ -114,15 +138,21 @@ class MissionProgress:
 
 
 async def request_streams(link: Link, rates_hz: Mapping[int, float] = DEFAULT_RATES_HZ, *,
-                          timeout_s: float = 1.0, retries: int = 2) -> dict[int, int]:
-    """MAV_CMD_SET_MESSAGE_INTERVAL for each message; returns ``{msg_id: MAV_RESULT}``.
+                          timeout_s: float = 1.0, retries: int = 2,
+                          refused_wait_s: float = REFUSED_STREAM_WAIT_S) -> dict[int, int]:
+    """MAV_CMD_SET_MESSAGE_INTERVAL for each message; returns ``{msg_id: MAV_RESULT}``
+    (-1: unanswered).
 
-    Best effort: a refused or unanswered request is logged, not raised, because what
-    matters is whether the data arrives (which :func:`wait_ready` checks with a clear
-    error). EKF_STATUS_REPORT is only asked of ArduPilot.
+    Best effort: a refused or unanswered request is not an error, because what matters is
+    whether the data arrives. Each refused one is given ``refused_wait_s`` to arrive
+    anyway (real PX4 refuses MISSION_CURRENT with MAV_RESULT_FAILED: it sends it at its
+    own rate); then it is logged at INFO level when it does, and as a WARNING naming
+    what is lost when it does not (:func:`wait_ready` also fails, with a clear error,
+    when what readiness needs is missing). EKF_STATUS_REPORT is only asked of ArduPilot.
     """
     vehicle = link.vehicle
     flavour = vehicle.flavour if vehicle is not None else m.Flavour.GENERIC
+    t0 = link.now_s()
     results: dict[int, int] = {}
     for msg_id, hz in rates_hz.items():
         if msg_id in _ARDUPILOT_ONLY and flavour is not m.Flavour.ARDUPILOT:
@@ -133,14 +163,42 @@ async def request_streams(link: Link, rates_hz: Mapping[int, float] = DEFAULT_RA
                                      interval_us, timeout_s=timeout_s, retries=retries,
                                      what=f"SET_MESSAGE_INTERVAL({msg_id})")
         except LinkTimeoutError as exc:
-            log.warning("%s", exc)
+            log.info("%s", exc)
             results[msg_id] = -1
             continue
         results[msg_id] = ack.result
-        if ack.result != m.MavResult.ACCEPTED:
-            log.warning("vehicle refused SET_MESSAGE_INTERVAL(%d): %s", msg_id,
-                        m.MavResult.describe_code(ack.result))
+    refused = [k for k, r in results.items() if r != m.MavResult.ACCEPTED]
+    if refused:
+        await _check_refused(link, refused, results, t0, refused_wait_s)
     return results
+
+
+def _arrived_since(link: Link, msg_id: int, t0: float) -> bool:
+    known = _STREAMS.get(msg_id)
+    if known is None:
+        return False
+    packet = link.latest(known[0])
+    return packet is not None and packet.time_s >= t0
+
+
+async def _check_refused(link: Link, refused: list[int], results: Mapping[int, int],
+                         t0: float, wait_s: float) -> None:
+    """Log each refused stream: arriving anyway (INFO) or missing, with what is lost."""
+    deadline = link.now_s() + wait_s
+    while (link.now_s() < deadline and link.is_open
+           and not all(_arrived_since(link, k, t0) for k in refused)):
+        await asyncio.sleep(0.05)
+    for msg_id in refused:
+        name = _STREAMS[msg_id][1] if msg_id in _STREAMS else f"message {msg_id}"
+        code = results[msg_id]
+        why = "no answer" if code < 0 else m.MavResult.describe_code(code)
+        if _arrived_since(link, msg_id, t0):
+            log.info("vehicle refused SET_MESSAGE_INTERVAL(%d) for %s (%s), but sends %s "
+                     "anyway at its own rate", msg_id, name, why, name)
+            continue
+        lost = _STREAMS[msg_id][2] if msg_id in _STREAMS else "it is not used"
+        log.warning("vehicle refused SET_MESSAGE_INTERVAL(%d) for %s (%s) and sent no %s "
+                    "within %.1f s: %s", msg_id, name, why, name, wait_s, lost)
 
 
 async def positions(link: Link) -> AsyncIterator[Position]:

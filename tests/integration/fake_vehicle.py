@@ -60,6 +60,10 @@ class FakeVehicle(asyncio.DatagramProtocol):
     readback_z: dict[int, float] = field(default_factory=dict)
     ready: bool = True
     heartbeat_period_s: float = 0.2
+    #: message id -> MAV_RESULT answered to SET_MESSAGE_INTERVAL for it (PX4: 42 -> 4)
+    refuse_intervals: dict[int, int] = field(default_factory=dict)
+    #: message ids never sent
+    omit: set[int] = field(default_factory=set)
     # observed state
     plans: dict[int, list[Item]] = field(default_factory=lambda: {0: [], 1: [], 2: []})
     received_uploads: list[list[Item]] = field(default_factory=list)
@@ -134,19 +138,22 @@ class FakeVehicle(asyncio.DatagramProtocol):
             t_ms = int((time.monotonic() - boot) * 1000)
             lat = round(self.lat_deg * 1e7) if self.ready else 0
             lon = round(self.lon_deg * 1e7) if self.ready else 0
-            self.send(mav.MAVLink_global_position_int_message(
-                t_ms, lat, lon, int(self.alt_m * 1000), 0, 0, 0, 0, 9000))
-            self.send(mav.MAVLink_gps_raw_int_message(
+            msgs = [mav.MAVLink_global_position_int_message(
+                t_ms, lat, lon, int(self.alt_m * 1000), 0, 0, 0, 0, 9000),
+                mav.MAVLink_gps_raw_int_message(
                 t_ms * 1000, 3 if self.ready else 1, lat, lon, int(self.alt_m * 1000),
-                100, 100, 0, 0, 12))
+                100, 100, 0, 0, 12)]
             prearm = 0x10000000
-            self.send(mav.MAVLink_sys_status_message(
+            msgs.append(mav.MAVLink_sys_status_message(
                 prearm, prearm, prearm if self.ready else 0, 0, 12000, 0, 90, 0, 0, 0, 0, 0, 0))
             if self.flavour == "ardupilot":
-                self.send(mav.MAVLink_ekf_status_report_message(
+                msgs.append(mav.MAVLink_ekf_status_report_message(
                     0x10 | 0x20 if self.ready else 0x80, 0, 0, 0, 0, 0))
-            self.send(mav.MAVLink_mission_current_message(self.current_seq, len(self.plans[0]),
-                                                          0, 0))
+            msgs.append(mav.MAVLink_mission_current_message(self.current_seq,
+                                                            len(self.plans[0]), 0, 0))
+            for msg in msgs:
+                if msg.get_msgId() not in self.omit:
+                    self.send(msg)
 
     # -- receiving -------------------------------------------------------------------------
     def datagram_received(self, data: bytes, addr: Any) -> None:
@@ -178,11 +185,13 @@ class FakeVehicle(asyncio.DatagramProtocol):
         kind = msg.get_type()
         src = (msg.get_srcSystem(), msg.get_srcComponent())
         if kind == "COMMAND_LONG":
+            result = 0
             if msg.command == 511:
                 self.requested_intervals[int(msg.param1)] = msg.param2
+                result = self.refuse_intervals.get(int(msg.param1), 0)
             if msg.command == 224:
                 self.current_seq = int(msg.param1)
-            self.send(mav.MAVLink_command_ack_message(msg.command, 0, 0, 0, src[0], src[1]))
+            self.send(mav.MAVLink_command_ack_message(msg.command, result, 0, 0, src[0], src[1]))
         elif kind == "MISSION_COUNT":
             if self.deny_first > 0:
                 self.deny_first -= 1

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import asyncio
+import logging
 import socket
 import time
 from pathlib import Path
@@ -109,6 +110,36 @@ async def test_streams_and_readiness(fake) -> None:  # type: ignore[no-untyped-d
         assert state.prearm_ok and state.ekf_ok and state.fix_type == 3
         pos = await anext(telemetry.positions(link))
         assert pos.alt_amsl_m == 488.0 and pos.heading_deg == 90.0
+
+
+async def test_a_refused_stream_that_arrives_anyway_is_no_warning(  # type: ignore[no-untyped-def]
+        fake, caplog: pytest.LogCaptureFixture) -> None:
+    """Real PX4 refuses SET_MESSAGE_INTERVAL for MISSION_CURRENT (MAV_RESULT_FAILED) and
+    sends it at its own rate: INFO, not the WARNING a user took for a failure."""
+    fv = await fake(flavour="px4", refuse_intervals={42: 4})
+    async with await Link.open(LinkConfig(url=f"udpout:127.0.0.1:{fv.port}")) as link:
+        await link.wait_vehicle(3.0)
+        with caplog.at_level(logging.INFO, logger="companion.telemetry"):
+            results = await telemetry.request_streams(link, refused_wait_s=2.0)
+    assert results[42] == 4 and results[33] == 0
+    lines = [(r.levelno, r.getMessage()) for r in caplog.records]
+    assert (logging.INFO, "vehicle refused SET_MESSAGE_INTERVAL(42) for MISSION_CURRENT "
+            "(MAV_RESULT_FAILED (4)), but sends MISSION_CURRENT anyway at its own rate") in lines
+    assert not [t for lvl, t in lines if lvl >= logging.WARNING], lines
+
+
+async def test_a_refused_stream_that_never_comes_is_a_warning_naming_the_loss(  # type: ignore[no-untyped-def]
+        fake, caplog: pytest.LogCaptureFixture) -> None:
+    fv = await fake(flavour="px4", refuse_intervals={42: 4}, omit={42})
+    async with await Link.open(LinkConfig(url=f"udpout:127.0.0.1:{fv.port}")) as link:
+        await link.wait_vehicle(3.0)
+        with caplog.at_level(logging.INFO, logger="companion.telemetry"):
+            await telemetry.request_streams(link, refused_wait_s=0.5)
+    warnings = [r.getMessage() for r in caplog.records if r.levelno == logging.WARNING]
+    assert warnings == ["vehicle refused SET_MESSAGE_INTERVAL(42) for MISSION_CURRENT "
+                        "(MAV_RESULT_FAILED (4)) and sent no MISSION_CURRENT within 0.5 s: "
+                        "mission progress is unknown: `fly` cannot follow the mission or "
+                        "confirm a replanned route's current item"], warnings
 
 
 async def test_signed_link_works_and_unsigned_frames_are_rejected_and_counted(fake) -> None:  # type: ignore[no-untyped-def]
