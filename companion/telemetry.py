@@ -18,7 +18,7 @@ from __future__ import annotations
 import asyncio
 import logging
 import math
-from collections.abc import AsyncIterator, Mapping
+from collections.abc import AsyncIterator, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -62,6 +62,15 @@ DEFAULT_RATES_HZ: Mapping[int, float] = {
     MSG_EKF_STATUS_REPORT: 2.0,
 }
 _ARDUPILOT_ONLY = frozenset({MSG_EKF_STATUS_REPORT})
+
+#: Streams PX4 sends on its onboard (companion) link from boot that the companion never
+#: reads, switched off on that link only: ATTITUDE 100 Hz, HIGHRES_IMU and
+#: ATTITUDE_QUATERNION 50 Hz, LOCAL_POSITION_NED and ODOMETRY 30 Hz, ALTITUDE,
+#: DISTANCE_SENSOR, ATTITUDE_TARGET, POSITION_TARGET_LOCAL_NED and _GLOBAL_INT,
+#: SERVO_OUTPUT_RAW and VFR_HUD 10 Hz — about 500 messages a second of vehicle time (2500
+#: a wall second at a SITL speed factor of 5) that the companion decoded and logged for
+#: nothing, on a machine also running the SITL.
+PX4_UNUSED_STREAMS: tuple[int, ...] = (30, 105, 31, 32, 331, 141, 132, 83, 85, 87, 36, 74)
 
 #: Message id → (its class, its name, what is lost without it).
 _STREAMS: Mapping[int, tuple[type[Any], str, str]] = {
@@ -139,9 +148,13 @@ class MissionProgress:
 
 async def request_streams(link: Link, rates_hz: Mapping[int, float] = DEFAULT_RATES_HZ, *,
                           timeout_s: float = 1.0, retries: int = 2,
-                          refused_wait_s: float = REFUSED_STREAM_WAIT_S) -> dict[int, int]:
+                          refused_wait_s: float = REFUSED_STREAM_WAIT_S,
+                          quiet: Sequence[int] | None = None) -> dict[int, int]:
     """MAV_CMD_SET_MESSAGE_INTERVAL for each message; returns ``{msg_id: MAV_RESULT}``
     (-1: unanswered).
+
+    On PX4 the streams of :data:`PX4_UNUSED_STREAMS` are switched off on this link
+    (``quiet``; their results are in the dict too, a refusal is only logged at INFO level).
 
     Best effort: a refused or unanswered request is not an error, because what matters is
     whether the data arrives. Each refused one is given ``refused_wait_s`` to arrive
@@ -153,6 +166,8 @@ async def request_streams(link: Link, rates_hz: Mapping[int, float] = DEFAULT_RA
     vehicle = link.vehicle
     flavour = vehicle.flavour if vehicle is not None else m.Flavour.GENERIC
     t0 = link.now_s()
+    if quiet is None:
+        quiet = PX4_UNUSED_STREAMS if flavour is m.Flavour.PX4 else ()
     results: dict[int, int] = {}
     for msg_id, hz in rates_hz.items():
         if msg_id in _ARDUPILOT_ONLY and flavour is not m.Flavour.ARDUPILOT:
@@ -167,7 +182,20 @@ async def request_streams(link: Link, rates_hz: Mapping[int, float] = DEFAULT_RA
             results[msg_id] = -1
             continue
         results[msg_id] = ack.result
-    refused = [k for k, r in results.items() if r != m.MavResult.ACCEPTED]
+    for msg_id in quiet:
+        try:
+            ack = await command_long(link, m.MavCmd.SET_MESSAGE_INTERVAL, float(msg_id), -1.0,
+                                     timeout_s=timeout_s, retries=retries,
+                                     what=f"SET_MESSAGE_INTERVAL({msg_id}, off)")
+        except LinkTimeoutError as exc:
+            log.info("%s", exc)
+            continue
+        results[msg_id] = ack.result
+        if ack.result != m.MavResult.ACCEPTED:
+            log.info("vehicle refused to switch message %d off: %s", msg_id,
+                     m.MavResult.describe_code(ack.result))
+    refused = [k for k, r in results.items()
+               if r != m.MavResult.ACCEPTED and k not in quiet]
     if refused:
         await _check_refused(link, refused, results, t0, refused_wait_s)
     return results

@@ -128,6 +128,23 @@ async def test_a_refused_stream_that_arrives_anyway_is_no_warning(  # type: igno
     assert not [t for lvl, t in lines if lvl >= logging.WARNING], lines
 
 
+async def test_px4_streams_the_companion_never_reads_are_switched_off(fake) -> None:  # type: ignore[no-untyped-def]
+    """PX4's onboard link streams ~500 messages/s from boot; the companion turns off the
+    ones it does not read, on its own link (ArduPilot sends nothing unasked)."""
+    fv = await fake(flavour="px4")
+    async with await Link.open(LinkConfig(url=f"udpout:127.0.0.1:{fv.port}")) as link:
+        await link.wait_vehicle(3.0)
+        await telemetry.request_streams(link)
+    assert {k: v for k, v in fv.requested_intervals.items() if v < 0} == {
+        k: -1.0 for k in telemetry.PX4_UNUSED_STREAMS}
+    assert fv.requested_intervals[33] == pytest.approx(1e5)
+    ap = await fake(flavour="ardupilot")
+    async with await Link.open(LinkConfig(url=f"udpout:127.0.0.1:{ap.port}")) as link:
+        await link.wait_vehicle(3.0)
+        await telemetry.request_streams(link)
+    assert not [v for v in ap.requested_intervals.values() if v < 0]
+
+
 async def test_a_refused_stream_that_never_comes_is_a_warning_naming_the_loss(  # type: ignore[no-untyped-def]
         fake, caplog: pytest.LogCaptureFixture) -> None:
     fv = await fake(flavour="px4", refuse_intervals={42: 4}, omit={42})
