@@ -24,10 +24,28 @@ every command the companion sends, with values that would show a truncation):
 * Fence items (``AC_PolyFence_loader``): vertices' lat/lon, the vertex count (param1) and a
   circle's float radius (param1); ``autocontinue`` comes back 0.
 
+PX4 (``src/modules/mavlink/mavlink_mission.cpp``: ``parse_mavlink_mission_item`` fills a
+``mission_item_s`` with the fields each command uses, ``format_mavlink_mission_item``
+rebuilds the item with every other param 0; checked against the real PX4 SIH SITL by
+``tests/real_autopilot/test_px4_mission.py``):
+
+* NAV_WAYPOINT: param1 (hold time) and param2 (acceptance radius) as floats, param3
+  (pass radius) dropped, param4 (yaw) stored in radians wrapped to [0, 2 pi) and sent
+  back in degrees: -30 comes back 330, NaN stays NaN.
+* NAV_LOITER_UNLIM: param3 (radius, with its sign) and the yaw; param1/param2 dropped.
+* NAV_LAND: param2 (precision landing mode, a uint16) and the yaw; param1 (abort
+  altitude) and param3 dropped.
+* NAV_TAKEOFF: the yaw only — param1 (minimum pitch) comes back 0 (the "item 0: param1
+  15 uploaded, 0 on the vehicle" a user saw, issue 17).
+* Items in MAV_FRAME_MISSION (NAV_RETURN_TO_LAUNCH): all params as sent.
+* Positions: lat/lon exact, z as a float; the frame comes back as the ``_INT`` twin
+  (3 → 6, 0 → 5), which is the same frame here.
+* Fence items (``mission_fence_point_s``): the vertex count or the circle radius (param1),
+  the rest 0; frame 5; ``autocontinue`` comes back 0 (the fence point has no such field).
+
 Storage that is not in the table (another autopilot, a command without a row) is compared
 as before: every field to float32 precision, a NaN sent may come back 0, and NAV_WAYPOINT's
-param2 may come back 0. The PX4 rows belong in :data:`STORED` too, keyed by
-:attr:`Storage.PX4`.
+param2 may come back 0.
 """
 
 from __future__ import annotations
@@ -93,6 +111,8 @@ class Keep(Enum):
     SIGNED_UINT16 = "signed uint16"
     #: only the sign: -1 when negative, else 1 (NaN → 1)
     SIGN = "sign"
+    #: a yaw in degrees stored as radians wrapped to [0, 2 pi) (PX4): back in [0, 360)
+    YAW_DEG = "yaw degrees"
 
 
 def stored_value(keep: Keep, value: float) -> float:
@@ -102,9 +122,14 @@ def stored_value(keep: Keep, value: float) -> float:
     (255.0, -203.0)
     >>> stored_value(Keep.SIGN, float("nan")), stored_value(Keep.DROPPED, 7.0)
     (1.0, 0.0)
+    >>> round(stored_value(Keep.YAW_DEG, -30.0), 4), stored_value(Keep.YAW_DEG, 720.0)
+    (330.0, 0.0)
     """
     if keep is Keep.EXACT:
         return value
+    if keep is Keep.YAW_DEG:
+        return value if math.isnan(value) else math.degrees(
+            math.radians(value) % (2.0 * math.pi))
     if keep is Keep.DROPPED:
         return 0.0
     if keep is Keep.SIGN:
@@ -143,8 +168,8 @@ class StoredItem:
             mission_type=item.mission_type)
 
 
-_E, _D, _U8, _U16, _S16, _SG = (Keep.EXACT, Keep.DROPPED, Keep.UINT8, Keep.UINT16,
-                                Keep.SIGNED_UINT16, Keep.SIGN)
+_E, _D, _U8, _U16, _S16, _SG, _YAW = (Keep.EXACT, Keep.DROPPED, Keep.UINT8, Keep.UINT16,
+                                      Keep.SIGNED_UINT16, Keep.SIGN, Keep.YAW_DEG)
 _CM = 0.01
 
 
@@ -164,10 +189,25 @@ def _ardupilot_common() -> dict[int, StoredItem]:
     }
 
 
-#: (storage, command) → what is kept. Add rows here (e.g. the PX4 ones).
+def _px4() -> dict[int, StoredItem]:
+    return {
+        MavCmd.NAV_WAYPOINT: StoredItem((_E, _E, _D, _YAW)),
+        MavCmd.NAV_LOITER_UNLIM: StoredItem((_D, _D, _E, _YAW)),
+        MavCmd.NAV_LAND: StoredItem((_D, _U16, _D, _YAW)),
+        MavCmd.NAV_TAKEOFF: StoredItem((_D, _D, _D, _YAW)),
+        MavCmd.NAV_RETURN_TO_LAUNCH: StoredItem((_E, _E, _E, _E)),
+        MavCmd.NAV_FENCE_POLYGON_VERTEX_INCLUSION: StoredItem((_E, _D, _D, _D), autocontinue=0),
+        MavCmd.NAV_FENCE_POLYGON_VERTEX_EXCLUSION: StoredItem((_E, _D, _D, _D), autocontinue=0),
+        MavCmd.NAV_FENCE_CIRCLE_INCLUSION: StoredItem((_E, _D, _D, _D), autocontinue=0),
+        MavCmd.NAV_FENCE_CIRCLE_EXCLUSION: StoredItem((_E, _D, _D, _D), autocontinue=0),
+    }
+
+
+#: (storage, command) → what is kept.
 STORED: Mapping[tuple[Storage, int], StoredItem] = {
     **{(Storage.ARDUPLANE, int(c)): s for c, s in _ardupilot_common().items()},
     (Storage.ARDUPLANE, int(MavCmd.NAV_WAYPOINT)): StoredItem((_D, _U8, _U8, _D), _CM),
     **{(Storage.ARDUCOPTER, int(c)): s for c, s in _ardupilot_common().items()},
     (Storage.ARDUCOPTER, int(MavCmd.NAV_WAYPOINT)): StoredItem((_U16, _D, _D, _D), _CM),
+    **{(Storage.PX4, int(c)): s for c, s in _px4().items()},
 }

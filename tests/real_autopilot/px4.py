@@ -47,6 +47,7 @@ import ctypes
 import fcntl
 import math
 import os
+import queue
 import random
 import signal
 import socket
@@ -310,7 +311,7 @@ def start_px4(model: Px4Model, scratch: Path, *, speed_factor: float = 1.0,
     instance; returns at once (use :class:`Px4Observer` to wait for its heartbeat). The
     caller must :meth:`~Px4Sitl.stop` it (the ``px4`` fixture does). ``params`` become
     ``PX4_PARAM_<NAME>`` variables (set at start, after the airframe's defaults); the
-    logger is off unless ``SDLOG_MODE`` is given."""
+    logger is off unless ``SDLOG_BACKEND`` is given."""
     run_sih = px4_run_sih()
     scratch.mkdir(parents=True, exist_ok=True)
     workdir = scratch / "px4-work"
@@ -323,7 +324,7 @@ def start_px4(model: Px4Model, scratch: Path, *, speed_factor: float = 1.0,
                PX4_HOME_ALT=f"{home.alt_m:g}", PX4_SIM_SPEED_FACTOR=f"{speed_factor:g}")
     if "PX4_PARAM_SIH_F_T_MAX" in os.environ:  # a user's own override of run-sih's default
         env["PX4_PARAM_SIH_F_T_MAX"] = os.environ["PX4_PARAM_SIH_F_T_MAX"]
-    all_params: dict[str, float | int] = {"SDLOG_MODE": -1, **(params or {})}
+    all_params: dict[str, float | int] = {"SDLOG_BACKEND": 0, **(params or {})}
     for name, value in all_params.items():
         env[f"PX4_PARAM_{name}"] = f"{value:g}" if isinstance(value, float) else str(value)
     console = scratch / "px4-console.txt"
@@ -362,6 +363,7 @@ class Px4Observer:
         self.mission_current: list[tuple[float, int, int]] = []  # wall, seq, mission_state
         self.landed_states: list[tuple[float, int]] = []
         self.messages_seen: dict[str, int] = {}
+        self._protocol: queue.Queue[Any] = queue.Queue()
         self._lock = threading.Lock()
         self._stop = threading.Event()
         self._sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
@@ -433,9 +435,53 @@ class Px4Observer:
                 if not self.mission_current or self.mission_current[-1][1:] != (
                         msg.seq, msg.mission_state):
                     self.mission_current.append((wall_s, msg.seq, msg.mission_state))
+            elif kind in ("MISSION_COUNT", "MISSION_ITEM_INT", "MISSION_ACK") and \
+                    msg.target_system == 250:
+                self._protocol.put(msg)
             elif kind == "EXTENDED_SYS_STATE" and (
                     not self.landed_states or self.landed_states[-1][1] != msg.landed_state):
                 self.landed_states.append((wall_s, msg.landed_state))
+
+    # ---- the mission, read with pymavlink's codec (not the companion's client)
+    def _expect(self, kind: str, timeout_s: float, seq: int | None = None) -> Any:
+        deadline = time.monotonic() + timeout_s
+        while True:
+            left = deadline - time.monotonic()
+            if left <= 0:
+                return None
+            try:
+                msg = self._protocol.get(timeout=left)
+            except queue.Empty:
+                return None
+            if msg.get_type() == kind and (seq is None or msg.seq == seq):
+                return msg
+
+    def download(self, mission_type: int = 0, *, timeout_s: float = 1.0,
+                 retries: int = 5) -> list[Any]:
+        """The vehicle's list of ``mission_type`` (MISSION_ITEM_INT messages, in order)."""
+        mav, sysid = self._mod, self.sitl.sysid
+        while not self._protocol.empty():
+            self._protocol.get_nowait()
+        count = None
+        for _ in range(retries):
+            self._send(mav.MAVLink_mission_request_list_message(sysid, 1, mission_type))
+            count = self._expect("MISSION_COUNT", timeout_s)
+            if count is not None:
+                break
+        if count is None:
+            raise RuntimeError(f"no MISSION_COUNT from PX4 for mission_type {mission_type}")
+        items = []
+        for seq in range(count.count):
+            for _ in range(retries):
+                self._send(mav.MAVLink_mission_request_int_message(sysid, 1, seq, mission_type))
+                item = self._expect("MISSION_ITEM_INT", timeout_s, seq)
+                if item is not None:
+                    items.append(item)
+                    break
+            else:
+                raise RuntimeError(f"no MISSION_ITEM_INT {seq} from PX4 (type {mission_type})")
+        self._send(mav.MAVLink_mission_ack_message(sysid, 1, 0, mission_type))
+        return items
 
     # ---- results
     def track(self) -> list[TrackSample]:
