@@ -66,6 +66,9 @@ class FlavourTraits:
     revert_boot_mode_changes: bool
     #: Read-back: frames 5/6/11 become 0/3/10, ``current`` is 0, z is rounded to cm.
     ardupilot_readback: bool
+    #: Read-back as real PX4: only the params each command uses, yaw wrapped, ``_INT``
+    #: frames, fence autocontinue 0 (:func:`sitl_stub.storage.px4_stored`).
+    px4_readback: bool
     #: Read-back marks the current item with ``current = 1``.
     mark_current_on_readback: bool
     #: SET_MODE (message 11) is answered with a COMMAND_ACK.
@@ -96,6 +99,7 @@ _PX4 = FlavourTraits(
     streams_on_request=False,
     revert_boot_mode_changes=False,
     ardupilot_readback=False,
+    px4_readback=True,
     mark_current_on_readback=True,
     ack_set_mode_message=False,
     refused_result=_MAV_RESULT_DENIED,
@@ -122,6 +126,7 @@ _ARDUPILOT = FlavourTraits(
     streams_on_request=True,
     revert_boot_mode_changes=True,
     ardupilot_readback=True,
+    px4_readback=False,
     mark_current_on_readback=False,
     ack_set_mode_message=True,
     refused_result=_MAV_RESULT_FAILED,

@@ -15,7 +15,7 @@ from dataclasses import dataclass, replace
 from enum import IntEnum
 
 from sitl_stub.flavour import FlavourTraits
-from sitl_stub.storage import ardupilot_stored
+from sitl_stub.storage import ardupilot_stored, px4_stored
 
 __all__ = [
     "FLYABLE_COMMANDS",
@@ -342,6 +342,8 @@ class MissionStore:
             if not (mission_type is MissionType.MISSION and seq == 0):
                 item = ardupilot_stored(item, fixed_wing=self._fixed_wing)
             return item
+        if self._traits.px4_readback:
+            item = px4_stored(item)
         if self._traits.mark_current_on_readback and mission_type is MissionType.MISSION:
             return replace(item, current=1 if seq == current_seq else 0)
         return replace(item, current=0)

@@ -26,7 +26,7 @@ from typing import Any
 from pymavlink.dialects.v20 import ardupilotmega as mav
 
 from sitl_stub.mission_store import MissionItem as StubItem
-from sitl_stub.storage import ardupilot_stored
+from sitl_stub.storage import ardupilot_stored, px4_stored
 
 ACCEPTED, INVALID_SEQUENCE, DENIED, CANCELLED = 0, 13, 14, 15
 
@@ -257,6 +257,8 @@ class FakeVehicle(asyncio.DatagramProtocol):
                 if self.flavour == "ardupilot" and not (msg.seq == 0 and msg.mission_type == 0):
                     # what real ArduPlane (HEARTBEAT type 1) keeps of each command
                     back = ardupilot_stored(back, fixed_wing=True)
+                elif self.flavour == "px4":
+                    back = px4_stored(back)  # what real PX4 keeps of each command
                 self.send(mav.MAVLink_mission_item_int_message(
                     src[0], src[1], back.seq, back.frame, back.command, 0, back.autocontinue,
                     back.param1, back.param2, back.param3, back.param4, back.x, back.y, back.z,

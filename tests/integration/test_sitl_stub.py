@@ -130,7 +130,8 @@ async def test_stub_rejects_a_terrain_frame_on_px4(stub) -> None:  # type: ignor
         assert info.value.result == MissionResult.UNSUPPORTED_FRAME
         assert "at item 1 (command 16): MAV_MISSION_UNSUPPORTED_FRAME (2)" in str(info.value)
         still = (await client.download()).items
-        assert [i.frame for i in still] == [i.frame for i in plan]  # the old mission stays
+        # the old mission stays (read back, as by real PX4, in the _INT twin of frame 3)
+        assert [i.frame for i in still] == [6 if i.frame == 3 else i.frame for i in plan]
 
 
 async def test_tcp_link_and_a_dropped_connection(tmp_path: Path) -> None:

@@ -72,7 +72,8 @@ async def fuzz_stub(rigs, tmp: Path, flavour: str) -> None:  # type: ignore[no-u
           f"{dict(sorted(fuzzer.counts.items()))}; internal errors {report['internal_errors']}")
     assert report["internal_errors"] == 0
     assert item_mismatches(mission[1 if flavour == "ardupilot" else 0:],
-                           got[1 if flavour == "ardupilot" else 0:]) == []
+                           got[1 if flavour == "ardupilot" else 0:],
+                           storage=client.storage) == []
     assert len(got) == len(mission)
     for key in ("armed", "mode", "on_ground"):
         assert after["final_state"][key] == before["final_state"][key], key
@@ -113,8 +114,10 @@ async def fuzz_companion(rigs, tmp: Path, flavour: str) -> None:  # type: ignore
         assert rep.verified
     async with clean_client(rig) as clean:
         got = (await clean.download()).items
+        storage = clean.storage
     skip = 1 if flavour == "ardupilot" else 0
-    assert item_mismatches(mission[skip:], got[skip:]) == [] and len(got) == len(mission)
+    assert item_mismatches(mission[skip:], got[skip:], storage=storage) == [] \
+        and len(got) == len(mission)
     print(f"\n[{flavour} companion] {sum(fuzzer.counts.values())} frames during {uploads} "
           f"verified uploads; link counted {stats.bad_frames} bad frames, "
           f"{stats.unknown_messages} unknown messages, {stats.packets_received} decoded")

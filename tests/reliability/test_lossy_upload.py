@@ -23,6 +23,7 @@ from companion.errors import MissionUploadError
 from companion.frames import frame_for_world
 from companion.messages import Flavour, MissionItem
 from companion.mission_items import item_mismatches
+from companion.readback import Storage
 from companion.upload import replace_mission
 from companion.upload_cmd import _plan
 from tests.faults.relay import Faults
@@ -74,7 +75,9 @@ def same_mission(flavour: str, want: list[MissionItem], got: list[MissionItem]) 
     skip = 1 if flavour == "ardupilot" else 0
     if len(want) != len(got):
         return [f"{len(got)} items, expected {len(want)}"]
-    return item_mismatches(want[skip:], got[skip:])
+    # the stub's PX4 flavour reads back what real PX4 stores (companion.readback)
+    storage = Storage.PX4 if flavour == "px4" else Storage.GENERIC
+    return item_mismatches(want[skip:], got[skip:], storage=storage)
 
 
 @pytest.fixture

@@ -52,8 +52,13 @@ def free_udp_port() -> int:
         return int(s.getsockname()[1])
 
 
+_INT_TWIN = {5: 0, 6: 3}  # PX4 reads frames 0/3 back as their _INT twins 5/6 (same frame)
+
+
 def same(a: MissionItem, b: MissionItem) -> bool:
-    for name in ("seq", "frame", "command", "autocontinue", "x", "y", "mission_type"):
+    if _INT_TWIN.get(a.frame, a.frame) != _INT_TWIN.get(b.frame, b.frame):
+        return False
+    for name in ("seq", "command", "autocontinue", "x", "y", "mission_type"):
         if getattr(a, name) != getattr(b, name):
             return False
     for name in ("param1", "param2", "param3", "param4", "z"):

@@ -48,9 +48,29 @@ def mission(flavour: str, points: list[tuple[float, float]], *, frame: int = 3) 
     return items
 
 
+#: What real PX4 keeps of param1..4 per command (mavlink_mission.cpp, checked on PX4 SIH):
+#: "=" as sent, "0" dropped, "y" a yaw wrapped to [0, 360).
+_PX4_KEEPS = {16: "==0y", 17: "00=y", 21: "0=0y", 22: "000y"}
+
+
+def _px4_param(keep: str, value: float) -> float:
+    if keep == "0":
+        return 0.0
+    if keep == "y" and not math.isnan(value):
+        return value % 360.0
+    return value
+
+
 def expected_readback(flavour: str, items: list[Item]) -> list[Item]:
     if flavour == "px4":
-        return items
+        out = []
+        for it in items:
+            keeps = _PX4_KEEPS.get(it.command, "====") if it.frame != 2 else "===="
+            p = [_px4_param(k, v) for k, v in zip(keeps, (it.param1, it.param2, it.param3,
+                                                            it.param4), strict=True)]
+            out.append(replace(it, frame={0: 5, 3: 6}.get(it.frame, it.frame), param1=p[0],
+                               param2=p[1], param3=p[2], param4=p[3]))
+        return out
     out = []
     for it in items[1:]:
         frame = {5: 0, 6: 3, 11: 10}.get(it.frame, it.frame)
@@ -171,7 +191,8 @@ def test_upload_download_round_trip(shared_stub: Stub) -> None:
         assert {g.frame for g in got[1:]} == {3}
         assert all(g.current == 0 for g in got)
     else:
-        assert [g.frame for g in got] == [it.frame for it in items]
+        # real PX4 reads frames 3/0 back as their _INT twins 6/5
+        assert [g.frame for g in got] == [{0: 5, 3: 6}.get(it.frame, it.frame) for it in items]
         assert [g.current for g in got] == [1, 0, 0, 0]  # PX4 marks the current item
     report = s.report()
     assert report["mission"]["count"] == len(items)
