@@ -13,7 +13,18 @@ real SITL, ``tests/real_autopilot``):
   change alone would leave the copter waiting on the ground for throttle). The launch is
   confirmed only once the copter climbs: a take-off the autopilot refuses (e.g. an EKF
   that was not ready) ends in a disarm, and is reported as such.
-* **PX4 and others**: arm, then MISSION_START (PX4's Mission mode takes off itself).
+* **PX4 and others**: arm, then MISSION_START (PX4's Mission mode takes off itself, the
+  quadrotor vertically, the airplane along its heading). PX4 runs its mission
+  feasibility checks on every upload and answers MISSION_START with MAV_RESULT_DENIED
+  when they failed ("Mission start denied! No valid mission" goes out as STATUSTEXT only on
+  its ground-station link, never on the onboard link a companion uses; the reason itself
+  only in PX4's events protocol). The one the companion's missions meet: a fixed wing's
+  mission ends in an orbit at the goal, and PX4's fixed-wing default MIS_TKO_LAND_REQ = 2
+  rejects every mission without a landing — the error says so.
+
+If MISSION_START is refused, a vehicle that was disarmed before :func:`launch` armed it is
+disarmed again (never left armed on the ground waiting: PX4's fixed-wing default
+COM_DISARM_PRFLT = -1 never disarms it by itself).
 
 Every step is confirmed from what the vehicle reports, not from the COMMAND_ACK alone:
 HEARTBEAT shows the mission mode and the armed flag (ArduPilot ACKs a mode change during
@@ -28,7 +39,7 @@ from dataclasses import dataclass
 from enum import Enum
 
 from companion import messages as m
-from companion.commands import command_long, require_accepted
+from companion.commands import CommandRefused, command_long, require_accepted
 from companion.errors import CompanionError
 from companion.link import Link
 from companion.modes import flight_mode
@@ -91,11 +102,14 @@ async def launch(link: Link, *, confirm_timeout_s: float = 5.0,
     sequence = sequence_for(vehicle.flavour, vehicle.mav_type)
     t0 = link.now_s()
     start_alt = _rel_alt_m(link)
+    was_armed = (_heartbeat_state(link) or (False, False))[0]
     ack = await command_long(link, CMD_COMPONENT_ARM_DISARM, 1.0, what="arm")
     require_accepted(ack, "arming")
     armed_s = link.now_s() - t0
+    t_start = link.now_s()
     ack = await command_long(link, CMD_MISSION_START, 0.0, 0.0, what="MISSION_START")
-    require_accepted(ack, "MISSION_START")
+    if ack.result != m.MavResult.ACCEPTED:
+        await _refused_start(link, ack, since_s=t_start, disarm=not was_armed)
     await _wait_heartbeat(link, confirm_timeout_s)
     started_s = link.now_s() - t0
     climbing_s = None
@@ -105,6 +119,43 @@ async def launch(link: Link, *, confirm_timeout_s: float = 5.0,
     log.info("launched (%s): armed after %.2f s, mission mode after %.2f s", sequence.value,
              armed_s, started_s)
     return LaunchReport(sequence, armed_s, started_s, climbing_s)
+
+
+async def _refused_start(link: Link, ack: m.CommandAck, *, since_s: float,
+                         disarm: bool) -> None:
+    """Disarm again (when we armed it) and raise the refusal, with what the vehicle said
+    since the command (a STATUSTEXT may come just after the ACK: up to 0.5 s)."""
+    vehicle = link.vehicle
+    assert vehicle is not None
+    deadline = link.now_s() + 0.5
+    text = link.latest(m.StatusText)
+    while (text is None or text.time_s < since_s) and link.now_s() < deadline:
+        await asyncio.sleep(0.05)
+        text = link.latest(m.StatusText)
+    said = ""
+    if text is not None and text.time_s >= since_s and isinstance(text.message, m.StatusText):
+        said = f"; it said {text.message.text.strip()!r}"
+    hint = ""
+    if (vehicle.flavour is m.Flavour.PX4 and ack.result == m.MavResult.DENIED
+            and vehicle.mav_type == _MAV_TYPE_FIXED_WING):
+        hint = ("; PX4's mission feasibility check rejected the mission: the fixed wing's "
+                "mission ends in an orbit at the goal without a landing, which PX4 refuses "
+                "while MIS_TKO_LAND_REQ is 2 (its fixed-wing default) — set MIS_TKO_LAND_REQ "
+                "to 0 (see the vehicle's other messages if that is not it)")
+    elif vehicle.flavour is m.Flavour.PX4 and ack.result == m.MavResult.DENIED:
+        hint = "; PX4's mission feasibility check rejected the mission (see its messages)"
+    disarmed = ""
+    if disarm:
+        try:
+            off = await command_long(link, CMD_COMPONENT_ARM_DISARM, 0.0, what="disarm")
+            disarmed = ("; disarmed again" if off.result == m.MavResult.ACCEPTED else
+                        f"; disarming it again was refused "
+                        f"({m.MavResult.describe_code(off.result)}): it is ARMED")
+        except CompanionError as exc:
+            disarmed = f"; disarming it again failed ({exc}): it may be ARMED"
+    raise CommandRefused(f"vehicle refused MISSION_START: "
+                         f"{m.MavResult.describe_code(ack.result)}{said}{hint}{disarmed}",
+                         command=ack.command, result=ack.result)
 
 
 def _rel_alt_m(link: Link) -> float:

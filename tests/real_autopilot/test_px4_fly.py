@@ -223,3 +223,32 @@ def test_airplane_completely_unknown_world(px4: StartPx4, tmp_path: Path) -> Non
         legs = [math.dist(p, q) for p, q in itertools.pairwise(route[1:])]
         assert max(legs, default=0.0) <= 500.0 + 1e-3
     _check_orbiting_at_goal(flown, world, acceptance_m=50.0, orbit_reach_m=2 * 200.0 + 50.0)
+
+
+def test_airplane_mission_refused_without_a_landing_is_a_clear_error(
+        px4: StartPx4, tmp_path: Path) -> None:
+    """PX4's fixed-wing default MIS_TKO_LAND_REQ = 2 rejects the companion's mission (it ends
+    in an orbit): MISSION_START is DENIED; the companion says why and disarms the plane."""
+    world_path = WORLDS / "real_px4_plane_popup.yaml"
+    sitl = px4(Px4Model.AIRPLANE, speed_factor=SPEED_FACTOR, home=PLANE_HOME)
+    with observing(sitl) as obs:
+        obs.wait_heartbeat()
+        proc = subprocess.run(
+            [sys.executable, "-m", "companion", "fly", str(world_path), "--connect", sitl.url,
+             "--sysid", str(sitl.sysid), "--vehicle",
+             str(VEHICLES / "fixed_wing_short_sensor.yaml"),
+             "--tlog", str(tmp_path / "fly.tlog"), "--quiet"],
+            cwd=REPO, capture_output=True, text=True, timeout=90.0,
+            env={**os.environ, "PYTHONPATH": str(REPO)})
+        text = proc.stdout + proc.stderr
+        assert proc.returncode == 2, text
+        assert "vehicle refused MISSION_START: MAV_RESULT_DENIED (2)" in text, text
+        # (PX4 sends no STATUSTEXT on its onboard link, only on the ground-station link)
+        assert "Mission start denied! No valid mission" in [t.strip() for t in obs.text_log()]
+        assert "set MIS_TKO_LAND_REQ to 0" in text and "disarmed again" in text, text
+        assert text.count("MISSION_START") == 1, text  # one error, not a warning and an error
+        # PX4's own word: armed by the companion, then disarmed, never airborne
+        assert obs.wait_for(lambda o: any(hb[1] & _ARMED for hb in o.heartbeats), 1.0)
+        hb = obs.latest_heartbeat()
+        assert hb is not None and not hb[1] & _ARMED, hb
+        assert max(s.rel_alt_m for s in obs.track()) < 1.0
