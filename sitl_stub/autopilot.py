@@ -535,6 +535,8 @@ class Autopilot:
                 return refused
             return self.request_mode(FlightMode.MISSION)
         if cmd == CMD_DO_SET_MISSION_CURRENT:
+            if not self.traits.set_current_command:
+                return RESULT_UNSUPPORTED  # real PX4 (MISSION_SET_CURRENT works)
             seq = req.param1
             if not math.isfinite(seq) or seq < 0:
                 if req.param2 >= 0.5 and self.navigator.has_mission:

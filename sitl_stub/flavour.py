@@ -73,6 +73,12 @@ class FlavourTraits:
     mark_current_on_readback: bool
     #: SET_MODE (message 11) is answered with a COMMAND_ACK.
     ack_set_mode_message: bool
+    #: Messages whose rate SET_MESSAGE_INTERVAL cannot change (refused with
+    #: MAV_RESULT_FAILED; they keep their default rate): real PX4's MISSION_CURRENT.
+    fixed_rate_streams: frozenset[int]
+    #: MAV_CMD_DO_SET_MISSION_CURRENT is supported (real PX4 at the shared revision answers
+    #: UNSUPPORTED; MISSION_SET_CURRENT works in both).
+    set_current_command: bool
     #: MAV_RESULT for a command refused in the current state.
     refused_result: int
     default_warmup_s: float
@@ -102,6 +108,8 @@ _PX4 = FlavourTraits(
     px4_readback=True,
     mark_current_on_readback=True,
     ack_set_mode_message=False,
+    fixed_rate_streams=frozenset({42}),
+    set_current_command=False,
     refused_result=_MAV_RESULT_DENIED,
     default_warmup_s=2.0,
     default_boot_s=0.0,
@@ -129,6 +137,8 @@ _ARDUPILOT = FlavourTraits(
     px4_readback=False,
     mark_current_on_readback=False,
     ack_set_mode_message=True,
+    fixed_rate_streams=frozenset(),
+    set_current_command=True,
     refused_result=_MAV_RESULT_FAILED,
     default_warmup_s=20.0,
     default_boot_s=3.0,

@@ -79,6 +79,7 @@ _CMD_REQUEST_MESSAGE = 512
 _CMD_REQUEST_AUTOPILOT_CAPABILITIES = 520
 _RESULT_ACCEPTED = 0
 _RESULT_UNSUPPORTED = 3
+_RESULT_FAILED = 4
 _CMD_SET_MODE_MESSAGE = 11  # ArduPilot ACKs the SET_MODE message with command id 11
 
 
@@ -333,8 +334,12 @@ class Simulation:
         refused = self.traits.refused_result
         payload: MavMessage | None = None
         if cmd == _CMD_SET_MESSAGE_INTERVAL:
-            ok = self._streams_for(channel).set_interval(param_int(req.param1, -1), req.param2, t)
-            result = _RESULT_ACCEPTED if ok else refused
+            msg_id = param_int(req.param1, -1)
+            if msg_id in self.traits.fixed_rate_streams:
+                result = _RESULT_FAILED  # real PX4: MISSION_CURRENT keeps its own rate
+            else:
+                ok = self._streams_for(channel).set_interval(msg_id, req.param2, t)
+                result = _RESULT_ACCEPTED if ok else refused
         elif cmd == _CMD_GET_MESSAGE_INTERVAL:
             msg_id = param_int(req.param1, -1)
             payload = mavlink.MAVLink_message_interval_message(

@@ -420,9 +420,15 @@ def test_set_current(shared_stub: Stub) -> None:
     s.gcs.send(mavlink.MAVLink_mission_set_current_message(1, 1, 2))
     cur = s.gcs.expect("MISSION_CURRENT", 2.0, cond=lambda m: m.seq == 2)
     assert cur.total == (len(items) - 1 if flavour == "ardupilot" else len(items))
-    assert s.gcs.command(224, 3) == MAV_RESULT_ACCEPTED
+    if flavour == "px4":
+        # real PX4 (shared revision) answers the command UNSUPPORTED and keeps its item
+        assert s.gcs.command(224, 3) == MAV_RESULT_UNSUPPORTED
+        s.gcs.send(mavlink.MAVLink_mission_set_current_message(1, 1, 3))
+    else:
+        assert s.gcs.command(224, 3) == MAV_RESULT_ACCEPTED
     s.gcs.expect("MISSION_CURRENT", 2.0, cond=lambda m: m.seq == 3)
-    assert s.gcs.command(224, 17) == refused(flavour)
+    if flavour != "px4":
+        assert s.gcs.command(224, 17) == refused(flavour)
     s.gcs.send(mavlink.MAVLink_mission_set_current_message(1, 1, 17))
     assert "invalid" in s.gcs.expect("STATUSTEXT", 2.0).text
     assert custom_mode(s.gcs) == mode_before  # set-current never switches to mission mode
@@ -444,7 +450,6 @@ def test_every_command_is_answered(shared_stub: Stub) -> None:
         179: (1,),
         192: (-1, 1, 0, nan, nan, nan, nan),  # reposition on the ground: refused
         193: (0,),
-        224: (0,),
         300: (0, 0),
         20: (),
         22: (0, 0, 0, nan, nan, nan, 30),  # takeoff while disarmed: refused
@@ -453,6 +458,10 @@ def test_every_command_is_answered(shared_stub: Stub) -> None:
     for cmd, params in known.items():
         result = s.gcs.command(cmd, *params)
         assert result in (MAV_RESULT_ACCEPTED, MAV_RESULT_DENIED, MAV_RESULT_FAILED), (cmd, result)
+    # DO_SET_MISSION_CURRENT: real PX4 answers UNSUPPORTED (MISSION_SET_CURRENT works)
+    assert s.gcs.command(224, 0) in (
+        (MAV_RESULT_UNSUPPORTED,) if flavour == "px4" else (MAV_RESULT_ACCEPTED,
+                                                            MAV_RESULT_FAILED))
     assert s.gcs.command(22, 0, 0, 0, nan, nan, nan, 30) == refused(flavour)
     assert s.gcs.command(300) == refused(flavour)  # no mission
     assert s.report()["internal_errors"] == 0
