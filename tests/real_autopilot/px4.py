@@ -63,7 +63,7 @@ from typing import IO, Any
 
 import pytest
 
-from tests.real_autopilot.sitl import TrackSample
+from tests.real_autopilot.observer import TrackSample
 
 __all__ = [
     "PX4_HOME",

@@ -38,6 +38,7 @@ import pytest
 
 from companion.config import load_world
 from tests.real_autopilot.conftest import StartPx4
+from tests.real_autopilot.judge import TrackJudgement, judge_track
 from tests.real_autopilot.px4 import (
     PX4_HOME,
     Px4Home,
@@ -47,7 +48,6 @@ from tests.real_autopilot.px4 import (
     observing,
     time_scale,
 )
-from tests.real_autopilot.sitl import TrackJudgement, judge_track
 
 pytestmark = [pytest.mark.real_autopilot, pytest.mark.timeout(300)]
 
