@@ -49,7 +49,7 @@ from tests.real_autopilot.px4 import (
     time_scale,
 )
 
-pytestmark = [pytest.mark.real_autopilot, pytest.mark.timeout(300)]
+pytestmark = [pytest.mark.real_autopilot, pytest.mark.sitl, pytest.mark.timeout(300)]
 
 REPO = Path(__file__).resolve().parents[2]
 WORLDS = REPO / "configs" / "worlds"

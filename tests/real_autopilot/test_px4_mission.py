@@ -36,7 +36,7 @@ from companion.upload import MissionClient
 from tests.real_autopilot.conftest import StartPx4
 from tests.real_autopilot.px4 import PX4_HOME, Px4Home, Px4Model, Px4Observer, observing
 
-pytestmark = [pytest.mark.real_autopilot, pytest.mark.timeout(120)]
+pytestmark = [pytest.mark.real_autopilot, pytest.mark.sitl, pytest.mark.timeout(120)]
 
 REPO = Path(__file__).resolve().parents[2]
 WORLDS = REPO / "configs" / "worlds"

@@ -27,7 +27,7 @@ from tests.integration.conftest import free_udp_port
 from tests.real_autopilot.conftest import StartPx4
 from tests.real_autopilot.px4 import PX4_HOME, Px4Model
 
-pytestmark = [pytest.mark.real_autopilot, pytest.mark.timeout(180)]
+pytestmark = [pytest.mark.real_autopilot, pytest.mark.sitl, pytest.mark.timeout(180)]
 
 REPO = Path(__file__).resolve().parents[2]
 _HOLD = (4 << 16) | (3 << 24)
