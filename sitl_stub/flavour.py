@@ -66,10 +66,19 @@ class FlavourTraits:
     revert_boot_mode_changes: bool
     #: Read-back: frames 5/6/11 become 0/3/10, ``current`` is 0, z is rounded to cm.
     ardupilot_readback: bool
+    #: Read-back as real PX4: only the params each command uses, yaw wrapped, ``_INT``
+    #: frames, fence autocontinue 0 (:func:`sitl_stub.storage.px4_stored`).
+    px4_readback: bool
     #: Read-back marks the current item with ``current = 1``.
     mark_current_on_readback: bool
     #: SET_MODE (message 11) is answered with a COMMAND_ACK.
     ack_set_mode_message: bool
+    #: Messages whose rate SET_MESSAGE_INTERVAL cannot change (refused with
+    #: MAV_RESULT_FAILED; they keep their default rate): real PX4's MISSION_CURRENT.
+    fixed_rate_streams: frozenset[int]
+    #: MAV_CMD_DO_SET_MISSION_CURRENT is supported (real PX4 at the shared revision answers
+    #: UNSUPPORTED; MISSION_SET_CURRENT works in both).
+    set_current_command: bool
     #: MAV_RESULT for a command refused in the current state.
     refused_result: int
     default_warmup_s: float
@@ -96,8 +105,11 @@ _PX4 = FlavourTraits(
     streams_on_request=False,
     revert_boot_mode_changes=False,
     ardupilot_readback=False,
+    px4_readback=True,
     mark_current_on_readback=True,
     ack_set_mode_message=False,
+    fixed_rate_streams=frozenset({42}),
+    set_current_command=False,
     refused_result=_MAV_RESULT_DENIED,
     default_warmup_s=2.0,
     default_boot_s=0.0,
@@ -122,8 +134,11 @@ _ARDUPILOT = FlavourTraits(
     streams_on_request=True,
     revert_boot_mode_changes=True,
     ardupilot_readback=True,
+    px4_readback=False,
     mark_current_on_readback=False,
     ack_set_mode_message=True,
+    fixed_rate_streams=frozenset(),
+    set_current_command=True,
     refused_result=_MAV_RESULT_FAILED,
     default_warmup_s=20.0,
     default_boot_s=3.0,
