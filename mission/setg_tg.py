@@ -49,8 +49,10 @@ an unverified route is never returned.
 
 from __future__ import annotations
 
+import logging
 import math
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -74,8 +76,15 @@ FAR_FACTOR = 50.0
 MAX_ITER_BASE = 100
 MAX_ITER_PER_OBSTACLE = 8
 MAX_CLUSTER = 64
+_TOUCH_SAMPLES = 48
+GROW_TOUCHING = True
+APEX_CLIP = 1.25
+REFRESH_CANDIDATES = True
+RULE3_SKIPS_OWNER = True
 
 Bounds = tuple[float, float, float, float]
+
+log = logging.getLogger(__name__)
 
 
 def planning_pad_m(start: Point, goal: Point, obstacles: Sequence[Ellipse],
@@ -87,6 +96,10 @@ def planning_pad_m(start: Point, goal: Point, obstacles: Sequence[Ellipse],
     if obstacles:
         extent = max(extent, max(max(e.a_m, e.b_m) for e in obstacles))
     return max(PAD_MIN_M, PAD_FRACTION * extent)
+
+
+def _fmt_point(p: Point | None) -> str:
+    return "-" if p is None else f"({p[0]:.6g}, {p[1]:.6g})"
 
 
 def _no_path(message: str, iterations: int = 0) -> PlanResult:
@@ -179,28 +192,76 @@ def side_waypoint(padded: EllipseArray, cluster: Sequence[int], o: Point, d: Poi
     w = (t_d[0] - d[0], t_d[1] - d[1])
     sr = _intersect_rays(o, u, d, w)
     far = FAR_FACTOR * (od_len + size)
-    if sr is not None and sr[0] > 0.0 and sr[1] > 0.0 and sr[0] * math.hypot(*u) < far:
-        return (o[0] + sr[0] * u[0], o[1] + sr[0] * u[1])
-    # Diverging/parallel tangents: meet the support line parallel to OD on this side.
     nx, ny = -ody / od_len * sign, odx / od_len * sign
     height = max(
         nx * (sp[0] - o[0]) + ny * (sp[1] - o[1])
         for sp in (padded.support_point(j, nx, ny) for j in cluster)
     )
     nu = nx * u[0] + ny * u[1]
+    if sr is not None and sr[0] > 0.0 and sr[1] > 0.0 and sr[0] * math.hypot(*u) < far:
+        apex = (o[0] + sr[0] * u[0], o[1] + sr[0] * u[1])
+        apex_height = sr[0] * nu
+        if (APEX_CLIP <= 0.0 or height <= 0.0 or nu <= 0.0
+                or apex_height <= APEX_CLIP * height):
+            return apex
+        # The apex overshoots the cluster: stop where the origin-tangent meets the
+        # support line (module notes, "apex clipping").
+        s = height / nu
+        return (o[0] + s * u[0], o[1] + s * u[1])
+    # Diverging/parallel tangents: meet the support line parallel to OD on this side.
     if nu <= 0.0 or height <= 0.0:
         return None
     s = height / nu
     return (o[0] + s * u[0], o[1] + s * u[1])
 
 
+class Touching:
+    """Which obstacles overlap which, found lazily (boundary sampling, cached).
+
+    Two inflated ellipses overlap when a sampled boundary point of either lies strictly
+    inside the other; a lens thinner than the sampling misses is treated as a gap (the
+    route is verified either way, so a miss costs length, never safety).
+    """
+
+    __slots__ = ("_cache", "_exact")
+
+    def __init__(self, exact: EllipseArray) -> None:
+        self._exact = exact
+        self._cache: dict[int, frozenset[int]] = {}
+
+    def of(self, j: int) -> frozenset[int]:
+        """The obstacles overlapping obstacle ``j`` (not ``j`` itself)."""
+        got = self._cache.get(j)
+        if got is not None:
+            return got
+        ex = self._exact
+        dist = np.hypot(ex.cx - ex.cx[j], ex.cy - ex.cy[j])
+        near = np.flatnonzero(dist < ex.radius + ex.radius[j])
+        near = near[near != j]
+        found: frozenset[int] = frozenset()
+        if len(near):
+            sub = ex.subset(near)
+            inside_them = (sub.values(ex[j].boundary(_TOUCH_SAMPLES)) < 1.0).any(axis=0)
+            pts = np.vstack([ex[int(i)].boundary(_TOUCH_SAMPLES) for i in near])
+            mine = EllipseArray([ex[j]]).values(pts).reshape(len(near), _TOUCH_SAMPLES)
+            inside_me = (mine < 1.0).any(axis=1)
+            found = frozenset(int(i) for i in near[inside_them | inside_me])
+        self._cache[j] = found
+        return found
+
+
 def side_candidate(exact: EllipseArray, padded: EllipseArray, k: int, o: Point, d: Point,
                    side: int, bounds_m: Bounds | None,
-                   cache: TangentCache | None = None) -> Point | None:
+                   cache: TangentCache | None = None,
+                   touching: Touching | None = None) -> Point | None:
     """A feasible waypoint for one side, growing the cluster round ``k`` with each
     obstacle the waypoint falls into (overlapping obstacles), or None. ``cache`` keeps
-    tangent points from O and D between calls for the same O and D."""
+    tangent points from O and D between calls for the same O and D. With ``touching``,
+    the cluster also grows with every obstacle that overlaps it and that the sub-path's
+    legs ``O -> F`` or ``F -> D`` run into (see the module notes)."""
     cluster = [k]
+    members = {k}
+    adjacent: set[int] = set(touching.of(k)) if touching is not None else set()
     memo: TangentCache = {} if cache is None else cache
     for _ in range(MAX_CLUSTER):
         f = side_waypoint(padded, cluster, o, d, side, memo)
@@ -211,20 +272,34 @@ def side_candidate(exact: EllipseArray, padded: EllipseArray, k: int, o: Point, 
         ):
             return None
         inside = [int(j) for j in np.flatnonzero(exact.containing(f[0], f[1]))]
-        if not inside:
+        if inside:
+            new = [j for j in inside if j not in members]
+            if not new:
+                return None
+        elif touching is not None and adjacent - members:
+            legs = exact.segments_hit_matrix(np.array([o, f]), np.array([f, d])).any(axis=0)
+            new = [int(j) for j in np.flatnonzero(legs) if int(j) in adjacent
+                   and int(j) not in members]
+            if not new:
+                return f
+        else:
             return f
-        new = [j for j in inside if j not in cluster]
-        if not new:
-            return None
         cluster.extend(new)
+        members.update(new)
+        if touching is not None:
+            for j in new:
+                adjacent.update(touching.of(j))
     return None
 
 
 def choose_side(
-    exact: EllipseArray, o: Point, d: Point, cands: list[Point], last_avoided: int | None
+    exact: EllipseArray, o: Point, d: Point, cands: list[Point], last_avoided: int | None,
+    d_owner: int = -1,
 ) -> tuple[int, bool]:
     """Apply the four priority rules to two candidate waypoints.
 
+    ``d_owner`` is the obstacle the destination D was generated round (-1 for the goal);
+    rule 3 does not count it (see the module notes).
     Returns ``(index of the chosen candidate, whether O -> chosen is collision-free)``.
     """
     starts = np.array([o, o, cands[0], cands[1]])
@@ -242,12 +317,44 @@ def choose_side(
             choice = 0 if n0 < n1 else 1
     if choice < 0:
         m0, m1 = int(hits[2].sum()), int(hits[3].sum())
+        if RULE3_SKIPS_OWNER and d_owner >= 0:
+            m0 -= int(hits[2, d_owner])
+            m1 -= int(hits[3, d_owner])
         if m0 != m1:  # Rule 3
             choice = 0 if m0 < m1 else 1
     if choice < 0:  # Rule 4
         lengths = [math.dist(o, c) + math.dist(c, d) for c in cands]
         choice = 0 if lengths[0] <= lengths[1] else 1
     return choice, not bool(hits[choice].any())
+
+
+@dataclass(slots=True)
+class _Candidate:
+    """A point of ``Ca``: the waypoint round obstacle ``k`` on ``side`` of the line from
+    ``origin`` to the candidate below it (the goal has ``k = -1``)."""
+
+    point: Point
+    k: int
+    side: int
+    origin: Point
+
+
+def _refresh(exact: EllipseArray, padded: EllipseArray, ca: list[_Candidate], o: Point,
+             bounds_m: Bounds | None, touching: Touching | None) -> bool:
+    """Re-derive the top candidate from the new origin ``o`` (see the module notes).
+
+    Returns True when the candidate was dropped (its obstacle no longer blocks the way
+    from ``o`` to the candidate below it), False when it was kept or moved.
+    """
+    top, below = ca[-1], ca[-2].point
+    if not exact.segment_hits(o, below)[top.k]:
+        ca.pop()
+        return True
+    f = side_candidate(exact, padded, top.k, o, below, top.side, bounds_m, None, touching)
+    top.origin = o
+    if f is not None:
+        top.point = f
+    return False
 
 
 def plan(
@@ -276,8 +383,9 @@ def plan(
     cap = max_iterations if max_iterations is not None else (
         MAX_ITER_BASE + MAX_ITER_PER_OBSTACLE * len(obstacles))
 
+    touching = Touching(exact) if GROW_TOUCHING else None
     pa: list[Point] = [start]
-    ca: list[Point] = [goal]
+    ca: list[_Candidate] = [_Candidate(goal, -1, 0, start)]
     ba: list[int] = []
     seen: set[tuple[Point, Point, int]] = set()
     iterations = 0
@@ -285,17 +393,21 @@ def plan(
         if iterations >= cap:
             return _no_path(f"SETG-TG reached its iteration cap ({cap})", iterations)
         iterations += 1
-        o, d = pa[-1], ca[-1]
+        o = pa[-1]
+        if (REFRESH_CANDIDATES and len(ca) > 1 and ca[-1].origin != o
+                and _refresh(exact, padded, ca, o, bounds_m, touching)):
+            continue
+        d = ca[-1].point
         k = exact.first_hit(o, d)
         if k < 0:
-            pa.append(ca.pop())
+            pa.append(ca.pop().point)
             continue
         state = (o, d, k)
         if state in seen:
             return _no_path(f"SETG-TG cycles at obstacle {k}", iterations)
         seen.add(state)
         memo: TangentCache = {}
-        sides = [side_candidate(exact, padded, k, o, d, side, bounds_m, memo)
+        sides = [side_candidate(exact, padded, k, o, d, side, bounds_m, memo, touching)
                  for side in (0, 1)]
         ok = [p is not None for p in sides]
         if not any(ok):
@@ -303,17 +415,22 @@ def plan(
                             iterations)
         if all(ok):
             cands = [p for p in sides if p is not None]
-            idx, free = choose_side(exact, o, d, cands, ba[-1] if ba else None)
+            idx, free = choose_side(exact, o, d, cands, ba[-1] if ba else None, ca[-1].k)
             t = cands[idx]
         else:
-            t_opt = sides[0] if ok[0] else sides[1]
+            idx = 0 if ok[0] else 1
+            t_opt = sides[idx]
             assert t_opt is not None
             t = t_opt
             free = exact.first_hit(o, t) < 0
+        if log.isEnabledFor(logging.DEBUG):
+            log.debug("it %d O=%s D=%s k=%d sides=%s -> T=%s free=%s", iterations,
+                      _fmt_point(o), _fmt_point(d), k, [_fmt_point(p) for p in sides],
+                      _fmt_point(t), free)
         if free:
             pa.append(t)
         else:
-            ca.append(t)
+            ca.append(_Candidate(t, k, idx, o))
         ba.append(k)
 
     route = np.array(pa, dtype=float)
