@@ -52,7 +52,7 @@ from __future__ import annotations
 import logging
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -79,8 +79,12 @@ MAX_CLUSTER = 64
 _TOUCH_SAMPLES = 48
 GROW_TOUCHING = True
 APEX_CLIP = 1.25
+REWIND_LOOPS = True
+REVISIT_FRACTION = 0.05
+REVISIT_LOOP = 5.0
 REFRESH_CANDIDATES = True
 RULE3_SKIPS_OWNER = True
+RULE2_SKIPS_OWNER = True
 
 Bounds = tuple[float, float, float, float]
 
@@ -169,6 +173,19 @@ def _tangent_toward(padded: EllipseArray, cluster: Sequence[int], p: Point, base
     return best
 
 
+def _support_height(padded: EllipseArray, cluster: Sequence[int], o: Point, nx: float,
+                    ny: float) -> float:
+    """How far the cluster reaches from ``o`` along the unit direction ``(nx, ny)``."""
+    if len(cluster) == 1:
+        sp = padded.support_point(cluster[0], nx, ny)
+        return nx * (sp[0] - o[0]) + ny * (sp[1] - o[1])
+    idx = np.asarray(cluster, dtype=np.intp)
+    c, s = padded.cos[idx], padded.sin[idx]
+    reach = np.hypot((nx * c + ny * s) * padded.a[idx], (ny * c - nx * s) * padded.b[idx])
+    centre = nx * (padded.cx[idx] - o[0]) + ny * (padded.cy[idx] - o[1])
+    return float((centre + reach).max())
+
+
 def side_waypoint(padded: EllipseArray, cluster: Sequence[int], o: Point, d: Point,
                   side: int, cache: TangentCache | None = None) -> Point | None:
     """The waypoint F of the sub-path round ``cluster`` on one side of OD.
@@ -193,10 +210,7 @@ def side_waypoint(padded: EllipseArray, cluster: Sequence[int], o: Point, d: Poi
     sr = _intersect_rays(o, u, d, w)
     far = FAR_FACTOR * (od_len + size)
     nx, ny = -ody / od_len * sign, odx / od_len * sign
-    height = max(
-        nx * (sp[0] - o[0]) + ny * (sp[1] - o[1])
-        for sp in (padded.support_point(j, nx, ny) for j in cluster)
-    )
+    height = _support_height(padded, cluster, o, nx, ny)
     nu = nx * u[0] + ny * u[1]
     if sr is not None and sr[0] > 0.0 and sr[1] > 0.0 and sr[0] * math.hypot(*u) < far:
         apex = (o[0] + sr[0] * u[0], o[1] + sr[0] * u[1])
@@ -223,11 +237,23 @@ class Touching:
     route is verified either way, so a miss costs length, never safety).
     """
 
-    __slots__ = ("_cache", "_exact")
+    __slots__ = ("_boundary", "_cache", "_exact")
 
     def __init__(self, exact: EllipseArray) -> None:
         self._exact = exact
         self._cache: dict[int, frozenset[int]] = {}
+        self._boundary: np.ndarray | None = None
+
+    def _points(self) -> np.ndarray:
+        """Boundary samples of every obstacle, shape (K, S, 2), computed once."""
+        if self._boundary is None:
+            ex = self._exact
+            phi = np.linspace(0.0, 2.0 * math.pi, _TOUCH_SAMPLES, endpoint=False)
+            ca, sa = np.cos(phi)[None, :] * ex.a[:, None], np.sin(phi)[None, :] * ex.b[:, None]
+            x = ex.cx[:, None] + ca * ex.cos[:, None] - sa * ex.sin[:, None]
+            y = ex.cy[:, None] + ca * ex.sin[:, None] + sa * ex.cos[:, None]
+            self._boundary = np.stack((x, y), axis=-1)
+        return self._boundary
 
     def of(self, j: int) -> frozenset[int]:
         """The obstacles overlapping obstacle ``j`` (not ``j`` itself)."""
@@ -240,11 +266,19 @@ class Touching:
         near = near[near != j]
         found: frozenset[int] = frozenset()
         if len(near):
-            sub = ex.subset(near)
-            inside_them = (sub.values(ex[j].boundary(_TOUCH_SAMPLES)) < 1.0).any(axis=0)
-            pts = np.vstack([ex[int(i)].boundary(_TOUCH_SAMPLES) for i in near])
-            mine = EllipseArray([ex[j]]).values(pts).reshape(len(near), _TOUCH_SAMPLES)
-            inside_me = (mine < 1.0).any(axis=1)
+            pts = self._points()
+            bj = pts[j]
+            dx = bj[:, :1] - ex.cx[near]
+            dy = bj[:, 1:] - ex.cy[near]
+            u = (dx * ex.cos[near] + dy * ex.sin[near]) * ex.inv_a[near]
+            v = (dy * ex.cos[near] - dx * ex.sin[near]) * ex.inv_b[near]
+            inside_them = (u * u + v * v < 1.0).any(axis=0)
+            other = pts[near]
+            dx2 = other[..., 0] - ex.cx[j]
+            dy2 = other[..., 1] - ex.cy[j]
+            u2 = (dx2 * ex.cos[j] + dy2 * ex.sin[j]) * ex.inv_a[j]
+            v2 = (dy2 * ex.cos[j] - dx2 * ex.sin[j]) * ex.inv_b[j]
+            inside_me = (u2 * u2 + v2 * v2 < 1.0).any(axis=1)
             found = frozenset(int(i) for i in near[inside_them | inside_me])
         self._cache[j] = found
         return found
@@ -294,12 +328,13 @@ def side_candidate(exact: EllipseArray, padded: EllipseArray, k: int, o: Point, 
 
 def choose_side(
     exact: EllipseArray, o: Point, d: Point, cands: list[Point], last_avoided: int | None,
-    d_owner: int = -1,
+    d_owner: int = -1, o_owner: int = -1,
 ) -> tuple[int, bool]:
     """Apply the four priority rules to two candidate waypoints.
 
-    ``d_owner`` is the obstacle the destination D was generated round (-1 for the goal);
-    rule 3 does not count it (see the module notes).
+    ``d_owner`` is the obstacle the destination D was generated round (-1 for the goal),
+    ``o_owner`` the one the origin O was generated round (-1 for the start); rule 3 does
+    not count D's, rule 2 not O's (see the module notes).
     Returns ``(index of the chosen candidate, whether O -> chosen is collision-free)``.
     """
     starts = np.array([o, o, cands[0], cands[1]])
@@ -313,6 +348,9 @@ def choose_side(
             choice = 1 if h0 else 0
     if choice < 0:
         n0, n1 = int(hits[0].sum()), int(hits[1].sum())
+        if RULE2_SKIPS_OWNER and o_owner >= 0:
+            n0 -= int(hits[0, o_owner])
+            n1 -= int(hits[1, o_owner])
         if n0 != n1:  # Rule 2
             choice = 0 if n0 < n1 else 1
     if choice < 0:
@@ -357,6 +395,38 @@ def _refresh(exact: EllipseArray, padded: EllipseArray, ca: list[_Candidate], o:
     return False
 
 
+@dataclass(slots=True)
+class _Decision:
+    """A side chosen at origin ``o`` (``Pa[n_pa - 1]``) for the candidate ``key`` (depth of
+    ``Ca``, its obstacle, its side): what is needed to come back and take the other side."""
+
+    o: Point
+    n_pa: int
+    key: tuple[int, int, int]
+    k: int
+    other: Point | None
+    other_side: int
+    ca: list[_Candidate]
+    n_ba: int
+    flipped: bool = False
+
+
+def _revisited(history: Sequence[_Decision], key: tuple[int, int, int], o: Point, d: Point,
+               n_pa: int, walked: Sequence[float]) -> int | None:
+    """Index of the latest decision for the same candidate taken at an earlier waypoint
+    within :data:`REVISIT_FRACTION` x ``|OD|`` of ``o``, after a loop: the route since has
+    walked more than :data:`REVISIT_LOOP` times that radius (see the module notes)."""
+    radius = REVISIT_FRACTION * math.dist(o, d)
+    for i in range(len(history) - 1, -1, -1):
+        r = history[i]
+        if r.key != key or r.n_pa >= n_pa:
+            continue
+        if (math.dist(r.o, o) <= radius
+                and walked[n_pa - 1] - walked[r.n_pa - 1] > REVISIT_LOOP * radius):
+            return i
+    return None
+
+
 def plan(
     start_m: Point,
     goal_m: Point,
@@ -385,10 +455,19 @@ def plan(
 
     touching = Touching(exact) if GROW_TOUCHING else None
     pa: list[Point] = [start]
+    owner: list[int] = [-1]  # the obstacle each point of Pa was generated round
+    walked = [0.0]  # length of Pa up to each of its points
     ca: list[_Candidate] = [_Candidate(goal, -1, 0, start)]
     ba: list[int] = []
+    history: list[_Decision] = []
     seen: set[tuple[Point, Point, int]] = set()
     iterations = 0
+
+    def add_waypoint(p: Point, k: int) -> None:
+        walked.append(walked[-1] + math.dist(pa[-1], p))
+        pa.append(p)
+        owner.append(k)
+
     while ca:
         if iterations >= cap:
             return _no_path(f"SETG-TG reached its iteration cap ({cap})", iterations)
@@ -400,37 +479,57 @@ def plan(
         d = ca[-1].point
         k = exact.first_hit(o, d)
         if k < 0:
-            pa.append(ca.pop().point)
+            reached = ca.pop()
+            add_waypoint(reached.point, reached.k)
             continue
         state = (o, d, k)
         if state in seen:
             return _no_path(f"SETG-TG cycles at obstacle {k}", iterations)
         seen.add(state)
-        memo: TangentCache = {}
-        sides = [side_candidate(exact, padded, k, o, d, side, bounds_m, memo, touching)
-                 for side in (0, 1)]
-        ok = [p is not None for p in sides]
-        if not any(ok):
-            return _no_path(f"SETG-TG dead end at obstacle {k}: both sub-paths infeasible",
-                            iterations)
-        if all(ok):
-            cands = [p for p in sides if p is not None]
-            idx, free = choose_side(exact, o, d, cands, ba[-1] if ba else None, ca[-1].k)
-            t = cands[idx]
+        key = (len(ca), ca[-1].k, ca[-1].side)
+        back = _revisited(history, key, o, d, len(pa), walked) if REWIND_LOOPS else None
+        if back is not None:
+            r = history[back]
+            if r.flipped or r.other is None:
+                return _no_path(f"SETG-TG cycles at obstacle {k}", iterations)
+            # Back where an earlier decision was taken: undo the loop, take the other side.
+            del pa[r.n_pa:], owner[r.n_pa:], walked[r.n_pa:], ba[r.n_ba:], history[back + 1:]
+            ca[:] = [replace(c) for c in r.ca]
+            r.flipped = True
+            t, idx, k = r.other, r.other_side, r.k
+            free = exact.first_hit(r.o, t) < 0
+            log.debug("it %d revisit near %s: rewound, other side T=%s", iterations,
+                      _fmt_point(r.o), _fmt_point(t))
         else:
-            idx = 0 if ok[0] else 1
+            memo: TangentCache = {}
+            sides = [side_candidate(exact, padded, k, o, d, side, bounds_m, memo, touching)
+                     for side in (0, 1)]
+            ok = [p is not None for p in sides]
+            if not any(ok):
+                return _no_path(
+                    f"SETG-TG dead end at obstacle {k}: both sub-paths infeasible", iterations)
+            if all(ok):
+                cands = [p for p in sides if p is not None]
+                idx, free = choose_side(exact, o, d, cands, ba[-1] if ba else None,
+                                        ca[-1].k, owner[-1])
+            else:
+                idx = 0 if ok[0] else 1
+                free = False
             t_opt = sides[idx]
             assert t_opt is not None
             t = t_opt
-            free = exact.first_hit(o, t) < 0
-        if log.isEnabledFor(logging.DEBUG):
-            log.debug("it %d O=%s D=%s k=%d sides=%s -> T=%s free=%s", iterations,
-                      _fmt_point(o), _fmt_point(d), k, [_fmt_point(p) for p in sides],
-                      _fmt_point(t), free)
+            if not all(ok):
+                free = exact.first_hit(o, t) < 0
+            history.append(_Decision(o, len(pa), key, k, sides[1 - idx], 1 - idx,
+                                     [replace(c) for c in ca], len(ba)))
+            if log.isEnabledFor(logging.DEBUG):
+                log.debug("it %d O=%s D=%s k=%d sides=%s -> T=%s free=%s", iterations,
+                          _fmt_point(o), _fmt_point(d), k, [_fmt_point(p) for p in sides],
+                          _fmt_point(t), free)
         if free:
-            pa.append(t)
+            add_waypoint(t, k)
         else:
-            ca.append(_Candidate(t, k, idx, o))
+            ca.append(_Candidate(t, k, idx, pa[-1]))
         ba.append(k)
 
     route = np.array(pa, dtype=float)
