@@ -55,11 +55,14 @@ from mission.world import World
 
 __all__ = [
     "DYNAMIC_PLANNERS",
+    "FAMILIES",
+    "METHOD_TARGETS",
     "PLANNER_SUITE_PLANNERS",
     "STATIC_PLANNERS",
     "Task",
     "add_arguments",
     "main",
+    "method_tables",
     "planner_specs",
     "run",
     "run_task",
@@ -70,7 +73,10 @@ STATIC_PLANNERS = ("a*", "prm", "rrt", "vfh", "setg-tg alone", "setg-tg", "setg-
                    "optimal")
 OMPL_PLANNERS = ("rrt* (ompl)", "bit* (ompl)")
 DYNAMIC_PLANNERS = ("rrtrw", "vfh", "setg-tg replan", "detg-tg")
-PLANNER_SUITE_PLANNERS = ("setg-tg alone", "setg-tg", "setg-tg+short", "optimal")
+PLANNER_SUITE_PLANNERS = ("setg-tg alone", "setg-tg alone+short", "setg-tg", "setg-tg+short",
+                          "optimal")
+#: World families of the planner suite (issue 13): tuned on the first, reported on both.
+FAMILIES = ("tuning", "heldout", "both")
 SUITES = ("static", "maze", "dynamic", "all", "planner")
 _ANOMALY = 1e-3
 
@@ -97,6 +103,7 @@ def _planner(name: str, ompl_budget_s: float) -> Planner:
         "vfh": lambda w, s: vfh.plan(w.start_m, w.goal_m, w.inflated(include_unknown=True),
                                      bounds_m=w.bounds_m),
         "setg-tg alone": lambda w, s: setg_tg.plan(*args(w), bounds_m=w.bounds_m),
+        "setg-tg alone+short": lambda w, s: _alone_short(w),
         "setg-tg": lambda w, s: plan_route(*args(w), bounds_m=w.bounds_m),
         "setg-tg+short": lambda w, s: plan_route(*args(w), bounds_m=w.bounds_m, shorten=True),
         "optimal": lambda w, s: plan_route(*args(w), bounds_m=w.bounds_m,
@@ -114,9 +121,18 @@ def _planner(name: str, ompl_budget_s: float) -> Planner:
     return table[name]
 
 
+def _alone_short(world: World) -> PlanResult:
+    """SETG-TG alone (no fallback), then the shortening pass."""
+    from mission import setg_tg, shortening
+
+    obstacles = world.inflated()
+    res = setg_tg.plan(world.start_m, world.goal_m, obstacles, bounds_m=world.bounds_m)
+    return shortening.shorten(res, obstacles, bounds_m=world.bounds_m) if res.ok else res
+
+
 def planners_for(spec: InstanceSpec, ompl_budget_s: float) -> tuple[str, ...]:
     """The planner columns run on an instance."""
-    if spec.suite == "planner":
+    if spec.suite in ("planner", "heldout"):
         return PLANNER_SUITE_PLANNERS
     if spec.suite in ("popup", "unknown"):
         return DYNAMIC_PLANNERS if spec.suite == "unknown" else DYNAMIC_PLANNERS[1:]
@@ -137,6 +153,15 @@ def planner_specs() -> tuple[InstanceSpec, ...]:
             for env in [*envs, "E3", "E4", "E5"]:
                 out.append(InstanceSpec(f"P{len(out) + 1}", "planner", env, n, side))
     return tuple(out)
+
+
+_HELDOUT_BASE = 1000  # mission.worldgen_heldout.HELDOUT_SEED_BASE (kept import-free)
+
+
+def _heldout_specs() -> tuple[InstanceSpec, ...]:
+    from mission.worldgen_heldout import heldout_specs
+
+    return heldout_specs()
 
 
 # -- one task: one world, every planner ------------------------------------------------------
@@ -180,9 +205,18 @@ def _reference(world: World) -> tuple[float, int, int]:
     return found.arc_length_m, found.nodes, found.edges
 
 
+def _generate(spec: InstanceSpec, seed: int) -> BenchInstance:
+    """The world of ``spec``: the held-out family's generator for ``heldout`` specs."""
+    if spec.suite == "heldout":
+        from mission import worldgen_heldout
+
+        return worldgen_heldout.generate(spec, seed)
+    return generate(spec, seed)
+
+
 def run_task(task: Task) -> tuple[list[dict[str, Any]], dict[str, Any] | None]:
     """Generate the world, run every planner, return the rows (and paths for plotting)."""
-    inst = generate(task.spec, task.seed)
+    inst = _generate(task.spec, task.seed)
     world = inst.world()
     optimum_m, graph_nodes, graph_edges = _reference(world)
     names = planners_for(task.spec, task.ompl_budget_s)
@@ -203,7 +237,8 @@ def run_task(task: Task) -> tuple[list[dict[str, Any]], dict[str, Any] | None]:
     for name, (res, ms) in results.items():
         fallback = res.ok and name.startswith("setg-tg") and res.planner.startswith("optimal")
         rows.append({
-            "suite": task.spec.suite, "instance": task.spec.name, "env": task.spec.env,
+            "suite": task.spec.suite, "family": _family(task.spec),
+            "instance": task.spec.name, "env": task.spec.env,
             "n_obstacles": len(world.obstacles) + len(world.unknown_obstacles),
             "n_requested": task.spec.n_obstacles,
             "side_km": task.spec.side_km, "seed": task.seed, "planner": name, "ok": res.ok,
@@ -221,6 +256,10 @@ def run_task(task: Task) -> tuple[list[dict[str, Any]], dict[str, Any] | None]:
                  "paths": {n: (np.asarray(r.waypoints_m) / 1000.0).round(4).tolist()
                            for n, (r, _ms) in results.items() if r.ok}}
     return rows, paths
+
+
+def _family(spec: InstanceSpec) -> str:
+    return "heldout" if spec.suite == "heldout" else "tuning"
 
 
 # -- running ---------------------------------------------------------------------------------
@@ -381,7 +420,8 @@ def _anomaly_notes(rows: Sequence[dict[str, Any]]) -> list[str]:
 TIME_TARGETS = (("setg-tg", 80, 2.0), ("setg-tg", 150, 5.0), ("optimal", 150, 50.0))
 
 
-def planner_tables(rows: Sequence[dict[str, Any]]) -> str:
+def planner_tables(rows: Sequence[dict[str, Any]],
+                   title: str = "Planner benchmark (issue 2)") -> str:
     """Issue 2's planner benchmark table, grouped by obstacle count, and the targets.
 
     ``obstacles`` is the count asked of the generator; ``placed`` the median count it
@@ -407,7 +447,7 @@ def planner_tables(rows: Sequence[dict[str, Any]]) -> str:
                        _fmt(s["time_p95_ms"], 2), _fmt(s["ratio"], 4),
                        f"{s['fallbacks']}/{s['runs']}"])
     seeds = len({r["seed"] for r in rows})
-    out = [f"### Planner benchmark (issue 2): {seeds} seed(s) per world, medians",
+    out = [f"### {title}: {seeds} seed(s) per world, medians",
            "", _md_table(["obstacles", "placed", "planner", "worlds", "success", "median ms",
                           "p95 ms", "ms w/o fallback", "median km", "median ratio",
                           "ratio w/o fallback", "fallbacks"], body), "",
@@ -438,6 +478,80 @@ def planner_tables(rows: Sequence[dict[str, Any]]) -> str:
                    f"fallback {cell['fallbacks']}/{cell['runs']}")
     out.extend(_fallback_notes(rows))
     out.extend(_anomaly_notes(rows))
+    return "\n".join(out) + "\n"
+
+
+#: Issue 13's targets for SETG-TG itself (no fallback).
+METHOD_TARGETS = {"success": 0.95, "raw_median": 1.05, "raw_max": 1.5, "short_median": 1.02}
+
+
+def _ratio_stats(rows: Sequence[dict[str, Any]], planner: str) -> dict[str, float]:
+    mine = [r for r in rows if r["planner"] == planner]
+    ok = [r["ratio"] for r in mine if r["ok"] and math.isfinite(r["ratio"])]
+    return {"runs": float(len(mine)), "ok": float(len(ok)),
+            "median": _median(ok), "p90": float(np.percentile(ok, 90)) if ok else math.nan,
+            "max": max(ok) if ok else math.nan,
+            "ms": _median(r["time_ms"] for r in mine),
+            "p95_ms": _p95(r["time_ms"] for r in mine)}
+
+
+def method_tables(rows: Sequence[dict[str, Any]], title: str) -> str:
+    """Issue 13's view of one world family: SETG-TG alone (Algorithm 1, no fallback), raw
+    and shortened, next to SETG-TG with its fallback; by kind of world; the targets.
+
+    Ratios of ``setg-tg alone`` are over the worlds where it found a route itself (its
+    success column says how many); the fallback columns are over every world.
+    """
+    planners = [p for p in PLANNER_SUITE_PLANNERS if p != "optimal"]
+    body = []
+    for p in planners:
+        s = _ratio_stats(rows, p)
+        body.append([p, f"{s['ok']:.0f}/{s['runs']:.0f} ({100 * s['ok'] / max(s['runs'], 1):.1f}%)",
+                     _fmt(s["median"], 4), _fmt(s["p90"], 3), _fmt(s["max"], 3),
+                     _fmt(s["ms"], 2), _fmt(s["p95_ms"], 2)])
+    kinds = []
+    for env in sorted({r["env"] for r in rows}):
+        part = [r for r in rows if r["env"] == env]
+        a, sh = _ratio_stats(part, "setg-tg alone"), _ratio_stats(part, "setg-tg alone+short")
+        kinds.append([env, f"{a['ok']:.0f}/{a['runs']:.0f}", _fmt(a["median"], 4),
+                      _fmt(a["max"], 3), _fmt(sh["median"], 4), _fmt(sh["max"], 3),
+                      _fmt(a["ms"], 2)])
+    alone, short = _ratio_stats(rows, "setg-tg alone"), _ratio_stats(rows, "setg-tg alone+short")
+    success = alone["ok"] / max(alone["runs"], 1.0)
+    checks = [("SETG-TG alone succeeds", success, METHOD_TARGETS["success"], ">=", "%"),
+              ("raw length / optimum, median", alone["median"], METHOD_TARGETS["raw_median"],
+               "<=", ""),
+              ("raw length / optimum, maximum", alone["max"], METHOD_TARGETS["raw_max"], "<=",
+               ""),
+              ("shortened length / optimum, median", short["median"],
+               METHOD_TARGETS["short_median"], "<=", "")]
+    lines = []
+    for name, value, limit, op, unit in checks:
+        met = value >= limit if op == ">=" else value <= limit
+        shown = f"{100 * value:.1f}%" if unit else f"{value:.4f}"
+        lim = f"{100 * limit:.0f}%" if unit else f"{limit:g}"
+        lines.append(f"- {name}: {shown} (target {op} {lim}): {'met' if met else 'MISSED'}")
+    stops: dict[str, int] = defaultdict(int)
+    for r in rows:
+        if r["planner"] == "setg-tg alone" and not r["ok"]:
+            key = "".join("N" if c.isdigit() else c for c in str(r["message"]))
+            while "NN" in key:
+                key = key.replace("NN", "N")
+            stops[key] += 1
+    worst = sorted((r for r in rows if r["planner"] == "setg-tg alone" and r["ok"]),
+                   key=lambda r: -r["ratio"])[:5]
+    out = [f"### {title}: SETG-TG itself (issue 13)", "",
+           _md_table(["planner", "found a route", "median ratio", "p90", "max", "median ms",
+                      "p95 ms"], body), "", "**By kind of world (SETG-TG alone)**", "",
+           _md_table(["env", "found", "raw median", "raw max", "shortened median",
+                      "shortened max", "median ms"], kinds), "", "**Targets (issue 13)**", "",
+           *lines]
+    if stops:
+        out.append("\nSETG-TG alone stops: " + ", ".join(
+            f"{k!r}: {v}" for k, v in sorted(stops.items(), key=lambda kv: -kv[1])))
+    if worst:
+        out.append("\nLongest SETG-TG-alone routes: " + ", ".join(
+            f"{r['instance']}-{r['env']} s{r['seed']} ({r['ratio']:.3f})" for r in worst))
     return "\n".join(out) + "\n"
 
 
@@ -596,6 +710,10 @@ def add_arguments(parser: argparse.ArgumentParser, *, default_suite: str = "all"
                         help="comma-separated instance names to run (default: all)")
     parser.add_argument("--no-plots", action="store_true", help="skip the plots")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    parser.add_argument("--family", choices=FAMILIES, default="tuning",
+                        help="planner suite only: the tuning worlds (mission.bench_worlds, "
+                             "seeds from 0), the held-out ones (mission.worldgen_heldout, "
+                             "seeds from 1000; for reporting only) or both (default tuning)")
     parser.add_argument("--write-worlds", type=Path, default=None, metavar="DIR",
                         help="only write the suite's world files to DIR (e.g. configs/bench)")
 
@@ -608,7 +726,12 @@ def run(args: argparse.Namespace) -> int:
         files = [f for s in suites for f in write_worlds(args.write_worlds, s, seeds)]
         print(f"wrote {len(files)} world files to {args.write_worlds}")
         return 0
-    specs = planner_specs() if args.suite == "planner" else instances(args.suite)
+    family = getattr(args, "family", "tuning")
+    if args.suite == "planner":
+        specs = ((planner_specs() if family in ("tuning", "both") else ())
+                 + (_heldout_specs() if family in ("heldout", "both") else ()))
+    else:
+        specs = instances(args.suite)
     wanted = {s.strip() for s in args.instances.split(",") if s.strip()}
     if wanted:
         specs = tuple(s for s in specs if s.name in wanted)
@@ -619,8 +742,8 @@ def run(args: argparse.Namespace) -> int:
             print("ompl is not installed: running without RRT*/BIT* (pip install ompl)",
                   file=sys.stderr)
             args.ompl_budget_s = 0.0
-    tasks = [Task(spec, seed, args.repeats, args.ompl_budget_s,
-                  keep_paths=seed == 0 and args.suite != "planner")
+    tasks = [Task(spec, seed + (_HELDOUT_BASE if spec.suite == "heldout" else 0), args.repeats,
+                  args.ompl_budget_s, keep_paths=seed == 0 and args.suite != "planner")
              for spec in specs for seed in range(seeds)]
     started = time.perf_counter()
     rows, paths = run_tasks(tasks, jobs=args.jobs, progress=not args.no_progress)
@@ -631,7 +754,13 @@ def run(args: argparse.Namespace) -> int:
     if args.suite == "planner":
         for r in rows:
             r["n_bucket"] = r["n_requested"]
-        text.append(planner_tables(rows))
+        for fam, title in (("tuning", "Tuning family (mission.bench_worlds, seeds from 0)"),
+                           ("heldout", "Held-out family (mission.worldgen_heldout, seeds "
+                                       f"from {_HELDOUT_BASE})")):
+            part = [r for r in rows if r["family"] == fam]
+            if part:
+                text.append(planner_tables(part, f"Planner benchmark (issue 2), {title}"))
+                text.append(method_tables(part, title))
     else:
         titles = {"static": "Table II: general environments (C1-C20)",
                   "maze": "Table III: simple maze-like environments (C21-C26)",
@@ -652,8 +781,9 @@ def run(args: argparse.Namespace) -> int:
         "suite": args.suite, "seeds": seeds, "jobs": args.jobs, "repeats": args.repeats,
         "ompl_budget_s": args.ompl_budget_s, "elapsed_s": elapsed,
         "instances": [asdict(s) for s in specs],
+        "family": family if args.suite == "planner" else None,
         "summary": summarise(rows, ["suite", "instance"]) if args.suite != "planner"
-        else summarise(rows, ["n_bucket"]),
+        else summarise(rows, ["family", "n_bucket"]),
     }
     (out / "summary.json").write_text(json.dumps(_jsonable(summary), indent=1))
     if not args.no_plots:

@@ -139,3 +139,19 @@ def test_shipped_world_files_match_the_generator(name):
     shipped = yaml.safe_load(path.read_text())
     assert shipped == yaml.safe_load(to_yaml(inst.mapping)), (
         "regenerate: python -m mission.bench --suite all --seeds 1 --write-worlds configs/bench")
+
+
+def test_both_families_are_reported_separately(tmp_path, capsys):
+    assert bench.main(["--family", "both", "--instances", "P1,H1", "--seeds", "1", "--jobs",
+                       "1", "--out", str(tmp_path), "--no-progress", "--no-plots",
+                       "--repeats", "1"]) == 0
+    out = capsys.readouterr().out
+    tuning = out.index("Tuning family")
+    heldout = out.index("Held-out family")
+    assert tuning < heldout
+    assert "SETG-TG itself (issue 13)" in out and "Targets (issue 13)" in out
+    with (tmp_path / "rows.csv").open() as fh:
+        rows = list(csv.DictReader(fh))
+    by_family = {(r["family"], r["instance"], r["seed"]) for r in rows}
+    assert by_family == {("tuning", "P1", "0"), ("heldout", "H1", "1000")}
+    assert {r["planner"] for r in rows} == set(bench.PLANNER_SUITE_PLANNERS)

@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pytest
 
+from mission import setg_tg
 from mission.geometry import Ellipse, EllipseArray
 from mission.planner import plan_route
 from mission.result import PlannerKind, PlanStatus
@@ -121,10 +122,14 @@ def test_start_inside_an_obstacle_names_it() -> None:
 
 
 @pytest.mark.parametrize(
-    ("seed", "kind"), [(30, "cycles"), (4, "dead end"), (71, "iteration cap")]
+    ("seed", "n", "kind"), [(0, 150, "cycles"), (138, 80, "dead end"), (71, 80, "iteration cap")]
 )
-def test_stops_are_reported_and_the_complete_planner_takes_over(seed: int, kind: str) -> None:
-    obs = random_ellipses(seed, 80, keep_free=(S100, G100))
+def test_stops_are_reported_and_the_complete_planner_takes_over(
+        monkeypatch: pytest.MonkeyPatch, seed: int, n: int, kind: str) -> None:
+    obs = random_ellipses(seed, n, keep_free=(S100, G100))
+    if kind == "iteration cap":  # no random world reaches the cap any more: lower it
+        monkeypatch.setattr(setg_tg, "MAX_ITER_BASE", 2)
+        monkeypatch.setattr(setg_tg, "MAX_ITER_PER_OBSTACLE", 0)
     alone = plan(S100, G100, obs, bounds_m=B100)
     assert alone.status is PlanStatus.NO_PATH and kind in alone.message
     r = plan_route(S100, G100, obs, bounds_m=B100)

@@ -1,0 +1,89 @@
+"""SETG-TG on worlds that made it oscillate (issue 13): each decision of the module notes
+fixes a failing case of the tuning family, and switching that decision off brings the
+failure back (so the test can fail, and says which decision matters where)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from mission import bench, setg_tg
+from mission.bench_worlds import MAZE_INSTANCES, generate
+from mission.geometry import EllipseArray
+from mission.optimal import shortest_path
+from tests.worlds import dense_check
+
+PLANNER_SPECS = {s.name: s for s in bench.planner_specs()}
+MAZES = {s.name: s for s in MAZE_INSTANCES}
+
+
+def _world(name: str, seed: int) -> tuple[tuple[float, float], tuple[float, float], list,
+                                          tuple[float, float, float, float], float]:
+    spec = PLANNER_SPECS.get(name) or MAZES[name]
+    world = generate(spec, seed).world()
+    obstacles = world.inflated()
+    found = shortest_path(world.start_m, world.goal_m, obstacles, bounds_m=world.bounds_m)
+    assert found is not None
+    return world.start_m, world.goal_m, obstacles, world.bounds_m, found.arc_length_m
+
+
+def _ratio(name: str, seed: int) -> tuple[float, np.ndarray]:
+    start, goal, obstacles, bounds, optimum = _world(name, seed)
+    r = setg_tg.plan(start, goal, obstacles, bounds_m=bounds)
+    if not r.ok:
+        return math.inf, r.waypoints_m
+    route = r.waypoints_m
+    assert tuple(route[0]) == start and tuple(route[-1]) == goal
+    assert EllipseArray(obstacles).polyline_min_value(route) >= 1.0
+    assert dense_check(route, obstacles, samples=100) >= 1.0
+    return r.length_m / optimum, route
+
+
+def _revisits(route: np.ndarray, tol_m: float = 1.0) -> int:
+    """Waypoints closer than ``tol_m`` to an earlier, non-adjacent waypoint."""
+    count = 0
+    for i in range(2, len(route)):
+        if (np.hypot(*(route[:i - 1] - route[i]).T) < tol_m).any():
+            count += 1
+    return count
+
+
+CASES = [
+    # (world, seed, decision switched off, its "off" value, ratio with it, ratio without)
+    ("P17", 3, "REFRESH_CANDIDATES", False, 1.05, 1.25),
+    ("P36", 0, "RULE3_SKIPS_OWNER", False, 1.10, 1.40),
+    ("P10", 4, "GROW_TOUCHING", False, 1.05, math.inf),
+    ("C21", 0, "APEX_CLIP", 0.0, 1.06, 1.15),
+    ("P11", 2, "RULE2_SKIPS_OWNER", False, 1.06, 1.10),
+    ("P16", 1, "REWIND_LOOPS", False, 1.08, 2.0),
+]
+
+
+@pytest.mark.parametrize(("name", "seed", "flag", "off", "with_fix", "without"), CASES,
+                         ids=[c[2] for c in CASES])
+def test_each_decision_fixes_a_failing_world(monkeypatch: pytest.MonkeyPatch, name: str,
+                                             seed: int, flag: str, off: object,
+                                             with_fix: float, without: float) -> None:
+    ratio, route = _ratio(name, seed)
+    assert ratio <= with_fix
+    assert _revisits(route) == 0
+    monkeypatch.setattr(setg_tg, flag, off)
+    ratio_off, _ = _ratio(name, seed)
+    assert ratio_off >= without
+
+
+def test_touching_obstacles_are_passed_as_one() -> None:
+    # A wall of overlapping circles across the line: the sub-path goes round the whole
+    # wall at once instead of trying to squeeze between its members.
+    from mission.geometry import Ellipse
+
+    wall = [Ellipse(500.0, y, 60.0, 60.0) for y in np.arange(-400.0, 401.0, 100.0)]
+    exact = EllipseArray(wall)
+    touching = setg_tg.Touching(exact)
+    assert touching.of(4) == frozenset({3, 5})
+    r = setg_tg.plan((0.0, 0.0), (1000.0, 0.0), wall)
+    assert r.ok and len(r.waypoints_m) == 3  # one waypoint round the wall's end
+    assert exact.polyline_min_value(r.waypoints_m) >= 1.0
+    assert dense_check(r.waypoints_m, wall) >= 1.0
