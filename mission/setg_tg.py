@@ -79,6 +79,7 @@ MAX_CLUSTER = 64
 _TOUCH_SAMPLES = 48
 GROW_TOUCHING = True
 APEX_CLIP = 1.25
+RULE1_SKIPS_OWNER = True
 REWIND_LOOPS = True
 REVISIT_FRACTION = 0.05
 REVISIT_LOOP = 5.0
@@ -342,7 +343,7 @@ def choose_side(
     hits = exact.segments_hit_matrix(starts, ends)
     # Rule 1: the origin-tangent must not hit the last obstacle avoided.
     choice = -1
-    if last_avoided is not None:
+    if last_avoided is not None and not (RULE1_SKIPS_OWNER and last_avoided == o_owner):
         h0, h1 = bool(hits[0, last_avoided]), bool(hits[1, last_avoided])
         if h0 != h1:
             choice = 1 if h0 else 0

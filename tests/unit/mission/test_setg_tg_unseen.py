@@ -58,6 +58,7 @@ CASES = [
     ("C21", 0, "APEX_CLIP", 0.0, 1.06, 1.15),
     ("P11", 2, "RULE2_SKIPS_OWNER", False, 1.06, 1.10),
     ("P16", 1, "REWIND_LOOPS", False, 1.08, 2.0),
+    ("P36", 4, "RULE1_SKIPS_OWNER", False, 1.02, 1.3),
 ]
 
 
