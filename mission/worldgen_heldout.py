@@ -42,6 +42,8 @@ from typing import Any
 import numpy as np
 
 from mission.bench_worlds import BenchInstance, InstanceSpec
+from mission.enclosing import enclosing_ellipse
+from mission.errors import InvalidWorldError
 from mission.geometry import Ellipse
 from mission.world import world_from_mapping
 
@@ -235,13 +237,16 @@ _BUILDERS = {"clusters": _clusters, "elongated": _elongated, "corridors": _corri
 
 # -- assembly --------------------------------------------------------------------------------
 def _near(o: Obs, points: Sequence[np.ndarray], keep: float) -> bool:
-    """True when ``o`` grown by ``keep`` may contain one of ``points`` (a polygon is tested
-    by its circumscribed circle about the vertices' mean: cheap and conservative)."""
+    """True when ``o`` grown by ``keep`` contains one of ``points`` (a polygon by its
+    minimum-area enclosing ellipse, computed only when a point is near it)."""
     if "polygon" in o:
         verts = np.asarray(o["polygon"], dtype=float)
         c = verts.mean(axis=0)
-        r = float(np.hypot(*(verts - c).T).max()) + keep
-        return any(float(np.hypot(*(p - c))) <= r for p in points)
+        r = float(np.hypot(*(verts - c).T).max())
+        if all(float(np.hypot(*(p - c))) > 3.0 * r + keep for p in points):
+            return False  # the enclosing ellipse lies within twice the hull round c
+        e = enclosing_ellipse(verts).inflated(keep)
+        return any(e.contains(float(p[0]), float(p[1])) for p in points)
     e = Ellipse(o["center"][0], o["center"][1], o["a"], o["b"],
                 math.radians(o["theta_deg"])).inflated(keep)
     return any(e.contains(float(p[0]), float(p[1])) for p in points)
@@ -297,7 +302,10 @@ def generate(spec: InstanceSpec, seed: int) -> BenchInstance:
         raise ValueError(f"env must be one of {', '.join(_BUILDERS)}, got {spec.env!r}")
     for attempt in range(_MAX_ATTEMPTS):
         mapping = _attempt(spec, seed, attempt)
-        world_from_mapping(mapping)  # start/goal in bounds and free (raises otherwise)
+        try:
+            world_from_mapping(mapping)  # start/goal in bounds and free
+        except InvalidWorldError:
+            continue
         if _has_path(mapping):
             return BenchInstance(spec, seed, mapping, attempt + 1)
     raise RuntimeError(f"no connected held-out world for {spec.name} seed {seed} "

@@ -122,7 +122,8 @@ def test_start_inside_an_obstacle_names_it() -> None:
 
 
 @pytest.mark.parametrize(
-    ("seed", "n", "kind"), [(0, 150, "cycles"), (138, 80, "dead end"), (71, 80, "iteration cap")]
+    ("seed", "n", "kind"),
+    [(33, 150, "cycles"), (50, 150, "dead end"), (71, 80, "iteration cap")],
 )
 def test_stops_are_reported_and_the_complete_planner_takes_over(
         monkeypatch: pytest.MonkeyPatch, seed: int, n: int, kind: str) -> None:

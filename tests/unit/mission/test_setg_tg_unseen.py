@@ -51,14 +51,15 @@ def _revisits(route: np.ndarray, tol_m: float = 1.0) -> int:
 
 
 CASES = [
-    # (world, seed, decision switched off, its "off" value, ratio with it, ratio without)
-    ("P17", 3, "REFRESH_CANDIDATES", False, 1.05, 1.25),
-    ("P36", 0, "RULE3_SKIPS_OWNER", False, 1.10, 1.40),
-    ("P10", 4, "GROW_TOUCHING", False, 1.05, math.inf),
+    # (world, seed, decision switched off, its "off" value, ratio with it, ratio without;
+    # inf: SETG-TG stops without it)
+    ("P41", 1, "REFRESH_CANDIDATES", False, 1.03, math.inf),
+    ("P15", 0, "RULE3_SKIPS_OWNER", False, 1.02, 1.15),
+    ("P15", 4, "GROW_TOUCHING", False, 1.02, math.inf),
     ("C21", 0, "APEX_CLIP", 0.0, 1.06, 1.15),
-    ("P11", 2, "RULE2_SKIPS_OWNER", False, 1.06, 1.10),
-    ("P16", 1, "REWIND_LOOPS", False, 1.08, 2.0),
-    ("P36", 4, "RULE1_SKIPS_OWNER", False, 1.02, 1.3),
+    ("P41", 1, "RULE2_SKIPS_OWNER", False, 1.03, 1.4),
+    ("P42", 1, "REWIND_LOOPS", False, 1.05, math.inf),
+    ("P15", 2, "RULE1_SKIPS_OWNER", False, 1.02, 1.5),
 ]
 
 
