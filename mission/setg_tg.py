@@ -16,7 +16,11 @@ A rule decides only when the two sub-paths differ in it; otherwise the next rule
 The chosen waypoint ``T = F`` goes to ``Pa`` if ``OT`` is free, else to ``Ca``; the
 first-collided obstacle is appended to ``Ba``.
 
-Cases the paper leaves open, decided here:
+Cases the paper leaves open, decided here (each has a test; the ones marked *issue 13*
+were added when SETG-TG oscillated on worlds it had not been tuned on -- revisited
+waypoints, detours of 2-4x -- and each is tested on the tuning-family world it fixes, with
+the failure coming back when it is switched off, ``tests/unit/mission/test_setg_tg_unseen.py``;
+the module constants below switch them, for those tests and for ablation only):
 
 * **Tangent geometry.** Tangents are drawn to the obstacle grown by a tiny planning pad
   (:data:`PAD_FRACTION` of the world's extent, at least :data:`PAD_MIN_M`), while every
@@ -30,15 +34,44 @@ Cases the paper leaves open, decided here:
   support line parallel to ``OD`` on that side. That point always exists ahead of O, lies
   outside the obstacle, and ``OF`` stays tangent; the remaining wrap is done by later
   iterations.
-* **A waypoint inside another obstacle or outside the bounds** makes that sub-path
+* **Apex clipping** (*issue 13*, :data:`APEX_CLIP`). Where the tangents do meet but their
+  intersection lies more than :data:`APEX_CLIP` times farther from ``OD`` than the
+  obstacle (cluster) reaches, the waypoint is taken on the origin-tangent at the support
+  line, as above: a wide obstacle seen from close by (a U-trap from inside) otherwise
+  gives a far-away apex and a triangle round it (C21: 1.22x the optimum, 1.03x with it).
+* **A waypoint inside another obstacle** grows a cluster round the first-collided
+  obstacle and the sub-path uses the tangents of the cluster's convex hull (up to
+  :data:`MAX_CLUSTER` obstacles); **outside the bounds** it makes that sub-path
   infeasible; the other side is taken without consulting the rules. With both sides
   infeasible SETG-TG stops (dead end) and the caller's complete planner takes over.
-* **Overlapping obstacles** need no special case: the tangent intersection of one ellipse
-  that falls inside its neighbour is infeasible (above), and rule 2/3 steer away from
-  clusters.
+* **Overlapping obstacles pass as one** (*issue 13*, :data:`GROW_TOUCHING`). The cluster
+  also grows with every obstacle that overlaps it (:class:`Touching`) and that the
+  sub-path's legs ``O -> F`` or ``F -> D`` run into: a route cannot squeeze between two
+  overlapping ellipses, so going round one of them on a side means going round both.
+  Without it the route bounces along walls of overlapping circles (E5) and cycles.
+* **Candidates follow the origin** (*issue 13*, :data:`REFRESH_CANDIDATES`). A point of
+  ``Ca`` is the waypoint round its obstacle on its side, seen from the origin it was
+  computed from. When the origin has moved on (waypoints were added to ``Pa`` to reach
+  it), the candidate is re-derived from the new origin towards the candidate below it,
+  on the same side of the same obstacle -- or dropped, when that obstacle no longer
+  blocks the way to the candidate below. A stale candidate otherwise drags the route back
+  to a point computed for an origin it has left (the 3.3x detour of P17 seed 3).
+* **The obstacle a point was generated round** (*issue 13*). O (D) is usually the apex of
+  two tangents to the obstacle it was generated round, so segments from it graze that
+  obstacle by construction: rule 1 does not decide when the last obstacle in ``Ba`` is
+  O's own (:data:`RULE1_SKIPS_OWNER`), rule 2 does not count O's own obstacle on the
+  origin-tangents (:data:`RULE2_SKIPS_OWNER`) and rule 3 not D's own on the
+  destination-tangents (:data:`RULE3_SKIPS_OWNER`). Counted, they send the route back the
+  way it came (P15 seed 2: 1.80x, 1.00x without).
 * **Start or goal close to an obstacle** is fine as long as it is outside the padded
   ellipse; a start or goal inside an inflated obstacle is reported (NO_PATH) with the
   obstacle's index.
+* **Loops** (*issue 13*, :data:`REWIND_LOOPS`). When the route comes back within
+  :data:`REVISIT_FRACTION` x ``|OD|`` of an earlier waypoint where a side was chosen for
+  the same candidate, after walking more than :data:`REVISIT_LOOP` times that distance,
+  the rules have looped: ``Pa``, ``Ca`` and ``Ba`` are set back to that decision and the
+  other side is taken there, once. A second loop to the same decision stops SETG-TG
+  (cycle).
 * **Cycling.** A state ``(O, D, first-collided obstacle)`` seen before means the rules loop;
   SETG-TG stops and reports it. So does the iteration cap
   (:data:`MAX_ITER_BASE` + :data:`MAX_ITER_PER_OBSTACLE` per obstacle).
@@ -60,12 +93,23 @@ from mission.geometry import Ellipse, EllipseArray, Point
 from mission.result import PlanResult, PlanStatus
 
 __all__ = [
+    "APEX_CLIP",
     "FAR_FACTOR",
+    "GROW_TOUCHING",
     "MAX_CLUSTER",
     "MAX_ITER_BASE",
     "MAX_ITER_PER_OBSTACLE",
     "PAD_FRACTION",
     "PAD_MIN_M",
+    "REFRESH_CANDIDATES",
+    "REVISIT_FRACTION",
+    "REVISIT_LOOP",
+    "REWIND_LOOPS",
+    "RULE1_SKIPS_OWNER",
+    "RULE2_SKIPS_OWNER",
+    "RULE3_SKIPS_OWNER",
+    "Touching",
+    "choose_side",
     "plan",
     "planning_pad_m",
 ]
@@ -76,16 +120,25 @@ FAR_FACTOR = 50.0
 MAX_ITER_BASE = 100
 MAX_ITER_PER_OBSTACLE = 8
 MAX_CLUSTER = 64
+#: Boundary samples per obstacle for the overlap test of :class:`Touching`.
 _TOUCH_SAMPLES = 48
+# The issue-13 decisions of the module notes (True / a positive value: on).
+#: Grow a cluster with overlapping obstacles the sub-path's legs run into.
 GROW_TOUCHING = True
+#: Clip a tangent apex farther than this many times the cluster's reach (0: off).
 APEX_CLIP = 1.25
-RULE1_SKIPS_OWNER = True
-REWIND_LOOPS = True
-REVISIT_FRACTION = 0.05
-REVISIT_LOOP = 5.0
+#: Re-derive (or drop) a candidate of ``Ca`` when the origin has moved on.
 REFRESH_CANDIDATES = True
-RULE3_SKIPS_OWNER = True
+#: Rules 1, 2, 3 ignore the obstacle O (rule 3: D) was generated round.
+RULE1_SKIPS_OWNER = True
 RULE2_SKIPS_OWNER = True
+RULE3_SKIPS_OWNER = True
+#: On a loop back to an earlier decision, rewind and take its other side once.
+REWIND_LOOPS = True
+#: A loop: back within this fraction of ``|OD|`` of the decision's origin ...
+REVISIT_FRACTION = 0.05
+#: ... after walking more than this many times that distance.
+REVISIT_LOOP = 5.0
 
 Bounds = tuple[float, float, float, float]
 

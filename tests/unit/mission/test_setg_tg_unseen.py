@@ -89,3 +89,28 @@ def test_touching_obstacles_are_passed_as_one() -> None:
     assert r.ok and len(r.waypoints_m) == 3  # one waypoint round the wall's end
     assert exact.polyline_min_value(r.waypoints_m) >= 1.0
     assert dense_check(r.waypoints_m, wall) >= 1.0
+
+
+def test_rules_ignore_the_obstacle_o_or_d_was_generated_round() -> None:
+    from mission.geometry import Ellipse
+
+    # As in test_rule_1_beats_rule_2: candidate 0's origin-tangent crosses obstacle 0
+    # (the last avoided), candidate 1's crosses obstacles 1 and 2.
+    exact = EllipseArray([Ellipse(5, 5, 1, 1), Ellipse(5, -5, 1, 1), Ellipse(5, -8, 1, 1)])
+    o, d = (0.0, 0.0), (20.0, 0.0)
+    cands = [(10.0, 10.0), (10.0, -13.0)]
+    assert setg_tg.choose_side(exact, o, d, cands, last_avoided=0)[0] == 1  # rule 1
+    # O was generated round obstacle 0: rule 1 does not decide; rule 2 counts 0 hits
+    # (obstacle 0 is O's own) against 2, and takes candidate 0.
+    assert setg_tg.choose_side(exact, o, d, cands, last_avoided=0, o_owner=0)[0] == 0
+    # Rule 2: one hit each is a tie (rule 4 takes the shorter candidate 0); when the
+    # obstacle candidate 1 hits is O's own, candidate 1 has none and rule 2 takes it.
+    exact2 = EllipseArray([Ellipse(5, 5, 1, 1), Ellipse(5, -5, 1, 1)])
+    assert setg_tg.choose_side(exact2, o, d, cands, None)[0] == 0
+    assert setg_tg.choose_side(exact2, o, d, cands, None, o_owner=1)[0] == 1
+    # Rule 3 ignores D's own obstacle: both destination-tangents are then free, and the
+    # shorter sub-path wins (rule 4) instead of the one that avoids D's obstacle.
+    exact3 = EllipseArray([Ellipse(15, 1.5, 1, 1)])
+    short, long_ = (10.0, 3.0), (10.0, -6.0)
+    assert setg_tg.choose_side(exact3, o, d, [short, long_], None)[0] == 1
+    assert setg_tg.choose_side(exact3, o, d, [short, long_], None, d_owner=0)[0] == 0
