@@ -114,3 +114,15 @@ def test_rules_ignore_the_obstacle_o_or_d_was_generated_round() -> None:
     short, long_ = (10.0, 3.0), (10.0, -6.0)
     assert setg_tg.choose_side(exact3, o, d, [short, long_], None)[0] == 1
     assert setg_tg.choose_side(exact3, o, d, [short, long_], None, d_owner=0)[0] == 0
+
+
+def test_ablation_switches_a_decision_off_and_restores_it() -> None:
+    from mission import bench_ablation
+
+    start, goal, obstacles, bounds, optimum = _world("P15", 2)
+    worlds = [("P15 s2", start, goal, tuple(obstacles), bounds, optimum)]
+    on = bench_ablation._run(worlds, {})
+    off = bench_ablation._run(worlds, {"RULE1_SKIPS_OWNER": False})
+    assert setg_tg.RULE1_SKIPS_OWNER is True
+    assert on["found"] == off["found"] == 1
+    assert on["max"] <= 1.02 < 1.5 <= off["max"]
