@@ -10,8 +10,13 @@ default; ``companion bench`` runs the paper's suites. Suites:
 * ``dynamic`` (C27-C32): DETG-TG, the SETG-TG sense-plan-fly loop, VFH, and RRTRW on the
   unknown worlds (:mod:`mission.bench_dynamic`).
 * ``planner`` (issue 2): seeded worlds of 10-150 obstacles (E1-E5 generators on 100 km and
-  200 km maps): SETG-TG alone, SETG-TG with fallback, SETG-TG + shortening and optimal;
-  median and p95 time.
+  200 km maps): SETG-TG alone, SETG-TG alone + shortening, SETG-TG with fallback, SETG-TG +
+  shortening and optimal; median and p95 time. ``--family`` (issue 13) picks the worlds:
+  ``tuning`` (default) is that family (:mod:`mission.bench_worlds`, seeds from 0), the one
+  SETG-TG is tuned on; ``heldout`` is :mod:`mission.worldgen_heldout` (clusters, very
+  elongated obstacles, corridors and traps at several scales, building footprints, metre-
+  scale cities) with seeds from 1000, run only to report a finished change; ``both`` runs
+  the two and reports them separately, each with issue 13's table of SETG-TG itself.
 
 Worlds come from :mod:`mission.bench_worlds` (seed ``s`` of each instance for ``s`` in
 ``range(--seeds)``); randomised planners use the same seed. Each planner call is timed in
