@@ -16,7 +16,11 @@ A rule decides only when the two sub-paths differ in it; otherwise the next rule
 The chosen waypoint ``T = F`` goes to ``Pa`` if ``OT`` is free, else to ``Ca``; the
 first-collided obstacle is appended to ``Ba``.
 
-Cases the paper leaves open, decided here:
+Cases the paper leaves open, decided here (each has a test; the ones marked *issue 13*
+were added when SETG-TG oscillated on worlds it had not been tuned on -- revisited
+waypoints, detours of 2-4x -- and each is tested on the tuning-family world it fixes, with
+the failure coming back when it is switched off, ``tests/unit/mission/test_setg_tg_unseen.py``;
+the module constants below switch them, for those tests and for ablation only):
 
 * **Tangent geometry.** Tangents are drawn to the obstacle grown by a tiny planning pad
   (:data:`PAD_FRACTION` of the world's extent, at least :data:`PAD_MIN_M`), while every
@@ -30,15 +34,44 @@ Cases the paper leaves open, decided here:
   support line parallel to ``OD`` on that side. That point always exists ahead of O, lies
   outside the obstacle, and ``OF`` stays tangent; the remaining wrap is done by later
   iterations.
-* **A waypoint inside another obstacle or outside the bounds** makes that sub-path
+* **Apex clipping** (*issue 13*, :data:`APEX_CLIP`). Where the tangents do meet but their
+  intersection lies more than :data:`APEX_CLIP` times farther from ``OD`` than the
+  obstacle (cluster) reaches, the waypoint is taken on the origin-tangent at the support
+  line, as above: a wide obstacle seen from close by (a U-trap from inside) otherwise
+  gives a far-away apex and a triangle round it (C21: 1.22x the optimum, 1.03x with it).
+* **A waypoint inside another obstacle** grows a cluster round the first-collided
+  obstacle and the sub-path uses the tangents of the cluster's convex hull (up to
+  :data:`MAX_CLUSTER` obstacles); **outside the bounds** it makes that sub-path
   infeasible; the other side is taken without consulting the rules. With both sides
   infeasible SETG-TG stops (dead end) and the caller's complete planner takes over.
-* **Overlapping obstacles** need no special case: the tangent intersection of one ellipse
-  that falls inside its neighbour is infeasible (above), and rule 2/3 steer away from
-  clusters.
+* **Overlapping obstacles pass as one** (*issue 13*, :data:`GROW_TOUCHING`). The cluster
+  also grows with every obstacle that overlaps it (:class:`Touching`) and that the
+  sub-path's legs ``O -> F`` or ``F -> D`` run into: a route cannot squeeze between two
+  overlapping ellipses, so going round one of them on a side means going round both.
+  Without it the route bounces along walls of overlapping circles (E5) and cycles.
+* **Candidates follow the origin** (*issue 13*, :data:`REFRESH_CANDIDATES`). A point of
+  ``Ca`` is the waypoint round its obstacle on its side, seen from the origin it was
+  computed from. When the origin has moved on (waypoints were added to ``Pa`` to reach
+  it), the candidate is re-derived from the new origin towards the candidate below it,
+  on the same side of the same obstacle -- or dropped, when that obstacle no longer
+  blocks the way to the candidate below. A stale candidate otherwise drags the route back
+  to a point computed for an origin it has left (the 3.3x detour of P17 seed 3).
+* **The obstacle a point was generated round** (*issue 13*). O (D) is usually the apex of
+  two tangents to the obstacle it was generated round, so segments from it graze that
+  obstacle by construction: rule 1 does not decide when the last obstacle in ``Ba`` is
+  O's own (:data:`RULE1_SKIPS_OWNER`), rule 2 does not count O's own obstacle on the
+  origin-tangents (:data:`RULE2_SKIPS_OWNER`) and rule 3 not D's own on the
+  destination-tangents (:data:`RULE3_SKIPS_OWNER`). Counted, they send the route back the
+  way it came (P15 seed 2: 1.80x, 1.00x without).
 * **Start or goal close to an obstacle** is fine as long as it is outside the padded
   ellipse; a start or goal inside an inflated obstacle is reported (NO_PATH) with the
   obstacle's index.
+* **Loops** (*issue 13*, :data:`REWIND_LOOPS`). When the route comes back within
+  :data:`REVISIT_FRACTION` x ``|OD|`` of an earlier waypoint where a side was chosen for
+  the same candidate, after walking more than :data:`REVISIT_LOOP` times that distance,
+  the rules have looped: ``Pa``, ``Ca`` and ``Ba`` are set back to that decision and the
+  other side is taken there, once. A second loop to the same decision stops SETG-TG
+  (cycle).
 * **Cycling.** A state ``(O, D, first-collided obstacle)`` seen before means the rules loop;
   SETG-TG stops and reports it. So does the iteration cap
   (:data:`MAX_ITER_BASE` + :data:`MAX_ITER_PER_OBSTACLE` per obstacle).
@@ -49,8 +82,10 @@ an unverified route is never returned.
 
 from __future__ import annotations
 
+import logging
 import math
 from collections.abc import Sequence
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -58,12 +93,23 @@ from mission.geometry import Ellipse, EllipseArray, Point
 from mission.result import PlanResult, PlanStatus
 
 __all__ = [
+    "APEX_CLIP",
     "FAR_FACTOR",
+    "GROW_TOUCHING",
     "MAX_CLUSTER",
     "MAX_ITER_BASE",
     "MAX_ITER_PER_OBSTACLE",
     "PAD_FRACTION",
     "PAD_MIN_M",
+    "REFRESH_CANDIDATES",
+    "REVISIT_FRACTION",
+    "REVISIT_LOOP",
+    "REWIND_LOOPS",
+    "RULE1_SKIPS_OWNER",
+    "RULE2_SKIPS_OWNER",
+    "RULE3_SKIPS_OWNER",
+    "Touching",
+    "choose_side",
     "plan",
     "planning_pad_m",
 ]
@@ -74,8 +120,29 @@ FAR_FACTOR = 50.0
 MAX_ITER_BASE = 100
 MAX_ITER_PER_OBSTACLE = 8
 MAX_CLUSTER = 64
+#: Boundary samples per obstacle for the overlap test of :class:`Touching`.
+_TOUCH_SAMPLES = 48
+# The issue-13 decisions of the module notes (True / a positive value: on).
+#: Grow a cluster with overlapping obstacles the sub-path's legs run into.
+GROW_TOUCHING = True
+#: Clip a tangent apex farther than this many times the cluster's reach (0: off).
+APEX_CLIP = 1.25
+#: Re-derive (or drop) a candidate of ``Ca`` when the origin has moved on.
+REFRESH_CANDIDATES = True
+#: Rules 1, 2, 3 ignore the obstacle O (rule 3: D) was generated round.
+RULE1_SKIPS_OWNER = True
+RULE2_SKIPS_OWNER = True
+RULE3_SKIPS_OWNER = True
+#: On a loop back to an earlier decision, rewind and take its other side once.
+REWIND_LOOPS = True
+#: A loop: back within this fraction of ``|OD|`` of the decision's origin ...
+REVISIT_FRACTION = 0.05
+#: ... after walking more than this many times that distance.
+REVISIT_LOOP = 5.0
 
 Bounds = tuple[float, float, float, float]
+
+log = logging.getLogger(__name__)
 
 
 def planning_pad_m(start: Point, goal: Point, obstacles: Sequence[Ellipse],
@@ -87,6 +154,10 @@ def planning_pad_m(start: Point, goal: Point, obstacles: Sequence[Ellipse],
     if obstacles:
         extent = max(extent, max(max(e.a_m, e.b_m) for e in obstacles))
     return max(PAD_MIN_M, PAD_FRACTION * extent)
+
+
+def _fmt_point(p: Point | None) -> str:
+    return "-" if p is None else f"({p[0]:.6g}, {p[1]:.6g})"
 
 
 def _no_path(message: str, iterations: int = 0) -> PlanResult:
@@ -156,6 +227,19 @@ def _tangent_toward(padded: EllipseArray, cluster: Sequence[int], p: Point, base
     return best
 
 
+def _support_height(padded: EllipseArray, cluster: Sequence[int], o: Point, nx: float,
+                    ny: float) -> float:
+    """How far the cluster reaches from ``o`` along the unit direction ``(nx, ny)``."""
+    if len(cluster) == 1:
+        sp = padded.support_point(cluster[0], nx, ny)
+        return nx * (sp[0] - o[0]) + ny * (sp[1] - o[1])
+    idx = np.asarray(cluster, dtype=np.intp)
+    c, s = padded.cos[idx], padded.sin[idx]
+    reach = np.hypot((nx * c + ny * s) * padded.a[idx], (ny * c - nx * s) * padded.b[idx])
+    centre = nx * (padded.cx[idx] - o[0]) + ny * (padded.cy[idx] - o[1])
+    return float((centre + reach).max())
+
+
 def side_waypoint(padded: EllipseArray, cluster: Sequence[int], o: Point, d: Point,
                   side: int, cache: TangentCache | None = None) -> Point | None:
     """The waypoint F of the sub-path round ``cluster`` on one side of OD.
@@ -179,28 +263,93 @@ def side_waypoint(padded: EllipseArray, cluster: Sequence[int], o: Point, d: Poi
     w = (t_d[0] - d[0], t_d[1] - d[1])
     sr = _intersect_rays(o, u, d, w)
     far = FAR_FACTOR * (od_len + size)
-    if sr is not None and sr[0] > 0.0 and sr[1] > 0.0 and sr[0] * math.hypot(*u) < far:
-        return (o[0] + sr[0] * u[0], o[1] + sr[0] * u[1])
-    # Diverging/parallel tangents: meet the support line parallel to OD on this side.
     nx, ny = -ody / od_len * sign, odx / od_len * sign
-    height = max(
-        nx * (sp[0] - o[0]) + ny * (sp[1] - o[1])
-        for sp in (padded.support_point(j, nx, ny) for j in cluster)
-    )
+    height = _support_height(padded, cluster, o, nx, ny)
     nu = nx * u[0] + ny * u[1]
+    if sr is not None and sr[0] > 0.0 and sr[1] > 0.0 and sr[0] * math.hypot(*u) < far:
+        apex = (o[0] + sr[0] * u[0], o[1] + sr[0] * u[1])
+        apex_height = sr[0] * nu
+        if (APEX_CLIP <= 0.0 or height <= 0.0 or nu <= 0.0
+                or apex_height <= APEX_CLIP * height):
+            return apex
+        # The apex overshoots the cluster: stop where the origin-tangent meets the
+        # support line (module notes, "apex clipping").
+        s = height / nu
+        return (o[0] + s * u[0], o[1] + s * u[1])
+    # Diverging/parallel tangents: meet the support line parallel to OD on this side.
     if nu <= 0.0 or height <= 0.0:
         return None
     s = height / nu
     return (o[0] + s * u[0], o[1] + s * u[1])
 
 
+class Touching:
+    """Which obstacles overlap which, found lazily (boundary sampling, cached).
+
+    Two inflated ellipses overlap when a sampled boundary point of either lies strictly
+    inside the other; a lens thinner than the sampling misses is treated as a gap (the
+    route is verified either way, so a miss costs length, never safety).
+    """
+
+    __slots__ = ("_boundary", "_cache", "_exact")
+
+    def __init__(self, exact: EllipseArray) -> None:
+        self._exact = exact
+        self._cache: dict[int, frozenset[int]] = {}
+        self._boundary: np.ndarray | None = None
+
+    def _points(self) -> np.ndarray:
+        """Boundary samples of every obstacle, shape (K, S, 2), computed once."""
+        if self._boundary is None:
+            ex = self._exact
+            phi = np.linspace(0.0, 2.0 * math.pi, _TOUCH_SAMPLES, endpoint=False)
+            ca, sa = np.cos(phi)[None, :] * ex.a[:, None], np.sin(phi)[None, :] * ex.b[:, None]
+            x = ex.cx[:, None] + ca * ex.cos[:, None] - sa * ex.sin[:, None]
+            y = ex.cy[:, None] + ca * ex.sin[:, None] + sa * ex.cos[:, None]
+            self._boundary = np.stack((x, y), axis=-1)
+        return self._boundary
+
+    def of(self, j: int) -> frozenset[int]:
+        """The obstacles overlapping obstacle ``j`` (not ``j`` itself)."""
+        got = self._cache.get(j)
+        if got is not None:
+            return got
+        ex = self._exact
+        dist = np.hypot(ex.cx - ex.cx[j], ex.cy - ex.cy[j])
+        near = np.flatnonzero(dist < ex.radius + ex.radius[j])
+        near = near[near != j]
+        found: frozenset[int] = frozenset()
+        if len(near):
+            pts = self._points()
+            bj = pts[j]
+            dx = bj[:, :1] - ex.cx[near]
+            dy = bj[:, 1:] - ex.cy[near]
+            u = (dx * ex.cos[near] + dy * ex.sin[near]) * ex.inv_a[near]
+            v = (dy * ex.cos[near] - dx * ex.sin[near]) * ex.inv_b[near]
+            inside_them = (u * u + v * v < 1.0).any(axis=0)
+            other = pts[near]
+            dx2 = other[..., 0] - ex.cx[j]
+            dy2 = other[..., 1] - ex.cy[j]
+            u2 = (dx2 * ex.cos[j] + dy2 * ex.sin[j]) * ex.inv_a[j]
+            v2 = (dy2 * ex.cos[j] - dx2 * ex.sin[j]) * ex.inv_b[j]
+            inside_me = (u2 * u2 + v2 * v2 < 1.0).any(axis=1)
+            found = frozenset(int(i) for i in near[inside_them | inside_me])
+        self._cache[j] = found
+        return found
+
+
 def side_candidate(exact: EllipseArray, padded: EllipseArray, k: int, o: Point, d: Point,
                    side: int, bounds_m: Bounds | None,
-                   cache: TangentCache | None = None) -> Point | None:
+                   cache: TangentCache | None = None,
+                   touching: Touching | None = None) -> Point | None:
     """A feasible waypoint for one side, growing the cluster round ``k`` with each
     obstacle the waypoint falls into (overlapping obstacles), or None. ``cache`` keeps
-    tangent points from O and D between calls for the same O and D."""
+    tangent points from O and D between calls for the same O and D. With ``touching``,
+    the cluster also grows with every obstacle that overlaps it and that the sub-path's
+    legs ``O -> F`` or ``F -> D`` run into (see the module notes)."""
     cluster = [k]
+    members = {k}
+    adjacent: set[int] = set(touching.of(k)) if touching is not None else set()
     memo: TangentCache = {} if cache is None else cache
     for _ in range(MAX_CLUSTER):
         f = side_waypoint(padded, cluster, o, d, side, memo)
@@ -211,20 +360,35 @@ def side_candidate(exact: EllipseArray, padded: EllipseArray, k: int, o: Point, 
         ):
             return None
         inside = [int(j) for j in np.flatnonzero(exact.containing(f[0], f[1]))]
-        if not inside:
+        if inside:
+            new = [j for j in inside if j not in members]
+            if not new:
+                return None
+        elif touching is not None and adjacent - members:
+            legs = exact.segments_hit_matrix(np.array([o, f]), np.array([f, d])).any(axis=0)
+            new = [int(j) for j in np.flatnonzero(legs) if int(j) in adjacent
+                   and int(j) not in members]
+            if not new:
+                return f
+        else:
             return f
-        new = [j for j in inside if j not in cluster]
-        if not new:
-            return None
         cluster.extend(new)
+        members.update(new)
+        if touching is not None:
+            for j in new:
+                adjacent.update(touching.of(j))
     return None
 
 
 def choose_side(
-    exact: EllipseArray, o: Point, d: Point, cands: list[Point], last_avoided: int | None
+    exact: EllipseArray, o: Point, d: Point, cands: list[Point], last_avoided: int | None,
+    d_owner: int = -1, o_owner: int = -1,
 ) -> tuple[int, bool]:
     """Apply the four priority rules to two candidate waypoints.
 
+    ``d_owner`` is the obstacle the destination D was generated round (-1 for the goal),
+    ``o_owner`` the one the origin O was generated round (-1 for the start); rule 3 does
+    not count D's, rule 2 not O's (see the module notes).
     Returns ``(index of the chosen candidate, whether O -> chosen is collision-free)``.
     """
     starts = np.array([o, o, cands[0], cands[1]])
@@ -232,22 +396,89 @@ def choose_side(
     hits = exact.segments_hit_matrix(starts, ends)
     # Rule 1: the origin-tangent must not hit the last obstacle avoided.
     choice = -1
-    if last_avoided is not None:
+    if last_avoided is not None and not (RULE1_SKIPS_OWNER and last_avoided == o_owner):
         h0, h1 = bool(hits[0, last_avoided]), bool(hits[1, last_avoided])
         if h0 != h1:
             choice = 1 if h0 else 0
     if choice < 0:
         n0, n1 = int(hits[0].sum()), int(hits[1].sum())
+        if RULE2_SKIPS_OWNER and o_owner >= 0:
+            n0 -= int(hits[0, o_owner])
+            n1 -= int(hits[1, o_owner])
         if n0 != n1:  # Rule 2
             choice = 0 if n0 < n1 else 1
     if choice < 0:
         m0, m1 = int(hits[2].sum()), int(hits[3].sum())
+        if RULE3_SKIPS_OWNER and d_owner >= 0:
+            m0 -= int(hits[2, d_owner])
+            m1 -= int(hits[3, d_owner])
         if m0 != m1:  # Rule 3
             choice = 0 if m0 < m1 else 1
     if choice < 0:  # Rule 4
         lengths = [math.dist(o, c) + math.dist(c, d) for c in cands]
         choice = 0 if lengths[0] <= lengths[1] else 1
     return choice, not bool(hits[choice].any())
+
+
+@dataclass(slots=True)
+class _Candidate:
+    """A point of ``Ca``: the waypoint round obstacle ``k`` on ``side`` of the line from
+    ``origin`` to the candidate below it (the goal has ``k = -1``)."""
+
+    point: Point
+    k: int
+    side: int
+    origin: Point
+
+
+def _refresh(exact: EllipseArray, padded: EllipseArray, ca: list[_Candidate], o: Point,
+             bounds_m: Bounds | None, touching: Touching | None) -> bool:
+    """Re-derive the top candidate from the new origin ``o`` (see the module notes).
+
+    Returns True when the candidate was dropped (its obstacle no longer blocks the way
+    from ``o`` to the candidate below it), False when it was kept or moved.
+    """
+    top, below = ca[-1], ca[-2].point
+    if not exact.segment_hits(o, below)[top.k]:
+        ca.pop()
+        return True
+    f = side_candidate(exact, padded, top.k, o, below, top.side, bounds_m, None, touching)
+    top.origin = o
+    if f is not None:
+        top.point = f
+    return False
+
+
+@dataclass(slots=True)
+class _Decision:
+    """A side chosen at origin ``o`` (``Pa[n_pa - 1]``) for the candidate ``key`` (depth of
+    ``Ca``, its obstacle, its side): what is needed to come back and take the other side."""
+
+    o: Point
+    n_pa: int
+    key: tuple[int, int, int]
+    k: int
+    other: Point | None
+    other_side: int
+    ca: list[_Candidate]
+    n_ba: int
+    flipped: bool = False
+
+
+def _revisited(history: Sequence[_Decision], key: tuple[int, int, int], o: Point, d: Point,
+               n_pa: int, walked: Sequence[float]) -> int | None:
+    """Index of the latest decision for the same candidate taken at an earlier waypoint
+    within :data:`REVISIT_FRACTION` x ``|OD|`` of ``o``, after a loop: the route since has
+    walked more than :data:`REVISIT_LOOP` times that radius (see the module notes)."""
+    radius = REVISIT_FRACTION * math.dist(o, d)
+    for i in range(len(history) - 1, -1, -1):
+        r = history[i]
+        if r.key != key or r.n_pa >= n_pa:
+            continue
+        if (math.dist(r.o, o) <= radius
+                and walked[n_pa - 1] - walked[r.n_pa - 1] > REVISIT_LOOP * radius):
+            return i
+    return None
 
 
 def plan(
@@ -276,44 +507,83 @@ def plan(
     cap = max_iterations if max_iterations is not None else (
         MAX_ITER_BASE + MAX_ITER_PER_OBSTACLE * len(obstacles))
 
+    touching = Touching(exact) if GROW_TOUCHING else None
     pa: list[Point] = [start]
-    ca: list[Point] = [goal]
+    owner: list[int] = [-1]  # the obstacle each point of Pa was generated round
+    walked = [0.0]  # length of Pa up to each of its points
+    ca: list[_Candidate] = [_Candidate(goal, -1, 0, start)]
     ba: list[int] = []
+    history: list[_Decision] = []
     seen: set[tuple[Point, Point, int]] = set()
     iterations = 0
+
+    def add_waypoint(p: Point, k: int) -> None:
+        walked.append(walked[-1] + math.dist(pa[-1], p))
+        pa.append(p)
+        owner.append(k)
+
     while ca:
         if iterations >= cap:
             return _no_path(f"SETG-TG reached its iteration cap ({cap})", iterations)
         iterations += 1
-        o, d = pa[-1], ca[-1]
+        o = pa[-1]
+        if (REFRESH_CANDIDATES and len(ca) > 1 and ca[-1].origin != o
+                and _refresh(exact, padded, ca, o, bounds_m, touching)):
+            continue
+        d = ca[-1].point
         k = exact.first_hit(o, d)
         if k < 0:
-            pa.append(ca.pop())
+            reached = ca.pop()
+            add_waypoint(reached.point, reached.k)
             continue
         state = (o, d, k)
         if state in seen:
             return _no_path(f"SETG-TG cycles at obstacle {k}", iterations)
         seen.add(state)
-        memo: TangentCache = {}
-        sides = [side_candidate(exact, padded, k, o, d, side, bounds_m, memo)
-                 for side in (0, 1)]
-        ok = [p is not None for p in sides]
-        if not any(ok):
-            return _no_path(f"SETG-TG dead end at obstacle {k}: both sub-paths infeasible",
-                            iterations)
-        if all(ok):
-            cands = [p for p in sides if p is not None]
-            idx, free = choose_side(exact, o, d, cands, ba[-1] if ba else None)
-            t = cands[idx]
+        key = (len(ca), ca[-1].k, ca[-1].side)
+        back = _revisited(history, key, o, d, len(pa), walked) if REWIND_LOOPS else None
+        if back is not None:
+            r = history[back]
+            if r.flipped or r.other is None:
+                return _no_path(f"SETG-TG cycles at obstacle {k}", iterations)
+            # Back where an earlier decision was taken: undo the loop, take the other side.
+            del pa[r.n_pa:], owner[r.n_pa:], walked[r.n_pa:], ba[r.n_ba:], history[back + 1:]
+            ca[:] = [replace(c) for c in r.ca]
+            r.flipped = True
+            t, idx, k = r.other, r.other_side, r.k
+            free = exact.first_hit(r.o, t) < 0
+            log.debug("it %d revisit near %s: rewound, other side T=%s", iterations,
+                      _fmt_point(r.o), _fmt_point(t))
         else:
-            t_opt = sides[0] if ok[0] else sides[1]
+            memo: TangentCache = {}
+            sides = [side_candidate(exact, padded, k, o, d, side, bounds_m, memo, touching)
+                     for side in (0, 1)]
+            ok = [p is not None for p in sides]
+            if not any(ok):
+                return _no_path(
+                    f"SETG-TG dead end at obstacle {k}: both sub-paths infeasible", iterations)
+            if all(ok):
+                cands = [p for p in sides if p is not None]
+                idx, free = choose_side(exact, o, d, cands, ba[-1] if ba else None,
+                                        ca[-1].k, owner[-1])
+            else:
+                idx = 0 if ok[0] else 1
+                free = False
+            t_opt = sides[idx]
             assert t_opt is not None
             t = t_opt
-            free = exact.first_hit(o, t) < 0
+            if not all(ok):
+                free = exact.first_hit(o, t) < 0
+            history.append(_Decision(o, len(pa), key, k, sides[1 - idx], 1 - idx,
+                                     [replace(c) for c in ca], len(ba)))
+            if log.isEnabledFor(logging.DEBUG):
+                log.debug("it %d O=%s D=%s k=%d sides=%s -> T=%s free=%s", iterations,
+                          _fmt_point(o), _fmt_point(d), k, [_fmt_point(p) for p in sides],
+                          _fmt_point(t), free)
         if free:
-            pa.append(t)
+            add_waypoint(t, k)
         else:
-            ca.append(t)
+            ca.append(_Candidate(t, k, idx, pa[-1]))
         ba.append(k)
 
     route = np.array(pa, dtype=float)
