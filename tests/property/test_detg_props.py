@@ -9,13 +9,40 @@ import numpy as np
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
+from mission import setg_tg
 from mission.detg_tg import ReplanStatus, UnknownWorldPlanner, first_conflict, replan
 from mission.geometry import Ellipse, EllipseArray
+from mission.result import PlanResult
 from mission.sensing import sensed_mask
 from mission.setg_tg import plan as setg_plan
 from tests.worlds import dense_check
 
 SIZE_M = 10_000.0
+#: Algorithm 1 as the paper states it: the issue-13 decisions of :mod:`mission.setg_tg` (its
+#: module notes) switched off. DETG-TG's Algorithm 2 (:mod:`mission.detg_tg`) is built on that
+#: form and did not take those decisions (issue 14); with everything known and no leg limit it
+#: must reproduce it exactly.
+_PAPER_RULES: dict[str, object] = {
+    "GROW_TOUCHING": False, "APEX_CLIP": 0.0, "REFRESH_CANDIDATES": False,
+    "RULE1_SKIPS_OWNER": False, "RULE2_SKIPS_OWNER": False, "RULE3_SKIPS_OWNER": False,
+    "REWIND_LOOPS": False,
+}
+
+
+def paper_setg_plan(start: tuple[float, float], goal: tuple[float, float],
+                    obs: list[Ellipse], *, bounds_m: tuple[float, float, float, float]
+                    ) -> PlanResult:
+    """SETG-TG with the paper's rules only (:data:`_PAPER_RULES`), the module restored after."""
+    saved = {name: getattr(setg_tg, name) for name in _PAPER_RULES}
+    try:
+        for name, value in _PAPER_RULES.items():
+            setattr(setg_tg, name, value)
+        return setg_plan(start, goal, obs, bounds_m=bounds_m)
+    finally:
+        for name, value in saved.items():
+            setattr(setg_tg, name, value)
+
+
 START = (200.0, 5_000.0)
 GOAL = (9_800.0, 5_000.0)
 BOUNDS = (0.0, 0.0, SIZE_M, SIZE_M)
@@ -81,7 +108,7 @@ def _drop_collinear(route: np.ndarray) -> list[tuple[float, float]]:
 def test_fully_known_unlimited_detg_tg_equals_setg_tg(obs: list[Ellipse]) -> None:
     obs = _unique(obs)
     assume(_free(obs))
-    ref = setg_plan(START, GOAL, obs, bounds_m=BOUNDS)
+    ref = paper_setg_plan(START, GOAL, obs, bounds_m=BOUNDS)
     assume(ref.ok)
     p = UnknownWorldPlanner(START, GOAL, leg_limit_m=1e12, bounds_m=BOUNDS)
     pos = START
@@ -98,7 +125,7 @@ def test_fully_known_leg_limited_detg_tg_is_setg_tg_subdivided(obs: list[Ellipse
                                                                 leg_m: float) -> None:
     obs = _unique(obs)
     assume(_free(obs))
-    ref = setg_plan(START, GOAL, obs, bounds_m=BOUNDS)
+    ref = paper_setg_plan(START, GOAL, obs, bounds_m=BOUNDS)
     assume(ref.ok)
     p = UnknownWorldPlanner(START, GOAL, leg_limit_m=leg_m, bounds_m=BOUNDS)
     pos = START
