@@ -1,4 +1,9 @@
-"""`companion` command line: one sub-command per module, registered below."""
+"""`companion` command line: one sub-command per module, registered below.
+
+Every command ends with an :class:`~companion.exit_codes.ExitCode`; errors become one line
+on stderr, ``companion COMMAND: error: ...``, and the code of their type
+(:func:`~companion.exit_codes.exit_code_for`), decided here and nowhere else.
+"""
 
 from __future__ import annotations
 
@@ -6,14 +11,26 @@ import argparse
 import logging
 import sys
 from collections.abc import Callable, Sequence
+from importlib import metadata
 from types import ModuleType
 
 from companion.errors import CompanionError
+from companion.exit_codes import EPILOG, ExitCode, exit_code_for
 from mission.errors import MissionError
 
-__all__ = ["main"]
+__all__ = ["build_parser", "main", "version"]
 
 Runner = Callable[[argparse.Namespace], int]
+
+_LEVELS = ["DEBUG", "INFO", "WARNING", "ERROR"]
+
+
+def version() -> str:
+    """The installed package's version (``0+unknown`` when run from an uninstalled tree)."""
+    try:
+        return metadata.version("appatt-companion")
+    except metadata.PackageNotFoundError:
+        return "0+unknown"
 
 
 def _commands() -> list[ModuleType]:
@@ -24,37 +41,61 @@ def _commands() -> list[ModuleType]:
     return mods
 
 
+def _add_logging(parser: argparse.ArgumentParser, *, top: bool) -> None:
+    """``--log-level`` and ``-v``, accepted before and after the sub-command.
+
+    On a sub-command the defaults are SUPPRESS, so a value given before the sub-command is
+    not overwritten by the sub-parser's default.
+    """
+    g = parser.add_argument_group("logging")
+    g.add_argument("--log-level", type=str.upper, choices=_LEVELS,
+                   default="WARNING" if top else argparse.SUPPRESS,
+                   help="logging level (default WARNING)")
+    g.add_argument("-v", "--verbose", action="count", default=0 if top else argparse.SUPPRESS,
+                   help="more log output: -v INFO, -vv DEBUG (overrides --log-level)")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser with every sub-command."""
     parser = argparse.ArgumentParser(
         prog="companion",
         description="APPATT route planning and MAVLink mission upload for UAVs.",
+        epilog=EPILOG,
     )
-    parser.add_argument("--log-level", default="WARNING",
-                        choices=["DEBUG", "INFO", "WARNING", "ERROR"],
-                        help="logging level (default WARNING)")
+    parser.add_argument("--version", action="version", version=f"companion {version()}")
+    _add_logging(parser, top=True)
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for mod in _commands():
-        p = sub.add_parser(mod.NAME, help=mod.HELP, description=mod.HELP)
+        p = sub.add_parser(mod.NAME, help=mod.HELP, description=mod.HELP, epilog=EPILOG)
         mod.add_arguments(p)
+        _add_logging(p, top=False)
         p.set_defaults(_run=mod.run)
     return parser
+
+
+def _log_level(args: argparse.Namespace) -> str:
+    verbose = int(args.verbose)
+    if verbose >= 2:
+        return "DEBUG"
+    if verbose == 1:
+        return "INFO"
+    return str(args.log_level)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point: parse, run the sub-command, turn known errors into one-line messages."""
     parser = build_parser()
     args = parser.parse_args(argv)
-    logging.basicConfig(level=args.log_level, format="%(levelname)s %(name)s: %(message)s")
+    logging.basicConfig(level=_log_level(args), format="%(levelname)s %(name)s: %(message)s")
     run: Runner = args._run
     try:
-        return run(args)
+        return int(run(args))
     except (CompanionError, MissionError) as exc:
         print(f"companion {args.command}: error: {exc}", file=sys.stderr)
-        return 2
+        return int(exit_code_for(exc))
     except KeyboardInterrupt:
         print(f"companion {args.command}: interrupted", file=sys.stderr)
-        return 130
+        return int(ExitCode.INTERRUPTED)
     except BrokenPipeError:
         # The reader of our output went away (e.g. `| head`): stop quietly.
         sys.stderr.close()

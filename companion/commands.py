@@ -11,7 +11,7 @@ from __future__ import annotations
 import logging
 
 from companion import messages as m
-from companion.errors import CompanionError, LinkTimeoutError
+from companion.errors import LinkTimeoutError, VehicleRefused
 from companion.link import Link
 
 __all__ = ["CommandRefused", "command_long", "require_accepted"]
@@ -19,7 +19,7 @@ __all__ = ["CommandRefused", "command_long", "require_accepted"]
 log = logging.getLogger(__name__)
 
 
-class CommandRefused(CompanionError):
+class CommandRefused(VehicleRefused):
     """The vehicle answered a command with a MAV_RESULT other than ACCEPTED."""
 
     def __init__(self, message: str, *, command: int, result: int) -> None:

@@ -22,6 +22,10 @@ def read_yaml(path: Path | str) -> Any:
         text = p.read_text(encoding="utf-8")
     except OSError as exc:
         raise ConfigError(f"{p}: cannot read ({exc.strerror})") from exc
+    except UnicodeDecodeError as exc:
+        line = p.read_bytes()[:exc.start].count(b"\n") + 1
+        raise ConfigError(f"{p}: not UTF-8 text (byte 0x{exc.object[exc.start]:02x} at line "
+                          f"{line}); save the file as UTF-8") from exc
     try:
         return yaml.safe_load(text)
     except yaml.YAMLError as exc:

@@ -2,7 +2,17 @@
 
 from __future__ import annotations
 
-__all__ = ["CompanionError", "ConfigError", "LinkError", "LinkTimeoutError", "MissionUploadError"]
+__all__ = [
+    "CompanionError",
+    "ConfigError",
+    "FlightNotCompleted",
+    "LinkError",
+    "LinkTimeoutError",
+    "MissionUploadError",
+    "ObstacleEntered",
+    "OutputError",
+    "VehicleRefused",
+]
 
 
 class CompanionError(Exception):
@@ -11,6 +21,10 @@ class CompanionError(Exception):
 
 class ConfigError(CompanionError, ValueError):
     """A world file, vehicle profile or mission file is invalid or unreadable."""
+
+
+class OutputError(ConfigError):
+    """An output file (``--out``, ``--qgc``, ``--tlog``, ...) cannot be written."""
 
 
 class LinkError(CompanionError):
@@ -28,3 +42,16 @@ class MissionUploadError(CompanionError):
         super().__init__(message)
         self.result = result
         self.step = step
+
+
+class VehicleRefused(CompanionError):
+    """The vehicle answered, and said no: a command denied, arming refused, a mode refused."""
+
+
+class FlightNotCompleted(CompanionError):
+    """A flight ended without reaching the goal: the pilot or a failsafe took the vehicle
+    (a mode change), or the flight timed out."""
+
+
+class ObstacleEntered(CompanionError):
+    """The vehicle entered an obstacle during ``fly``."""

@@ -9,8 +9,10 @@ policies (replan flow per autopilot, heading, link loss) are described in
 :mod:`companion.replan`. A live progress line shows position, distance to go and replans;
 each replan is logged with its trigger, planning time and the time until the vehicle
 acknowledged the new mission. ``--track`` writes the reported track, the routes and the
-replans as JSON; ``--plot`` draws them over the world. Exit code 0 when the goal was
-reached, 2 on any failure (with the reason), 130 when interrupted.
+replans as JSON; ``--plot`` draws them over the world. Exit codes are those of
+:class:`companion.exit_codes.ExitCode`: 0 when the goal was reached, 7 when the flight
+ended without it (a mode change by the pilot or a failsafe), 5 for a link failure, 6 when
+the vehicle refused arming or a command, 130 when interrupted.
 """
 
 from __future__ import annotations
@@ -24,6 +26,8 @@ from pathlib import Path
 from typing import Any
 
 from companion.config import load_vehicle, load_world
+from companion.errors import CompanionError, FlightNotCompleted
+from companion.exit_codes import ExitCode
 from companion.frames import LocalFrame
 from companion.link import Link
 from companion.link_args import add_link_arguments, link_config
@@ -191,6 +195,12 @@ async def _fly(args: argparse.Namespace) -> int:
             flight = Flight(link, world, vehicle, sensor, frame, options, progress)
             try:
                 report = await flight.run()
+            except CompanionError as exc:
+                if type(exc) is CompanionError:
+                    # the flight loop's plain errors are the flight ending early (the
+                    # vehicle left its mission mode, no initial route): not a link fault
+                    raise FlightNotCompleted(str(exc)) from exc
+                raise
             finally:
                 report = flight.report
     finally:
@@ -206,7 +216,9 @@ async def _fly(args: argparse.Namespace) -> int:
 
                 sys.stdout.write(f"plot: {plot_flight(world, report, args.plot)}\n")
             sys.stdout.flush()
-    return 0 if report is not None and report.reached_goal else 2
+    if report is not None and report.reached_goal:
+        return ExitCode.OK
+    return ExitCode.NOT_REACHED
 
 
 def run(args: argparse.Namespace) -> int:

@@ -50,7 +50,7 @@ from typing import IO, Any, Self
 from pymavlink.dialects.v20 import ardupilotmega as _wire
 
 from companion import messages as m
-from companion.errors import ConfigError, LinkError, LinkTimeoutError
+from companion.errors import ConfigError, LinkError, LinkTimeoutError, OutputError
 
 __all__ = [
     "COMPANION_COMPONENT_ID",
@@ -86,6 +86,13 @@ class Scheme(Enum):
     UDPOUT = "udpout"
     TCP = "tcp"
     TCPIN = "tcpin"
+    SERIAL = "serial"
+
+
+#: The baud rate of a serial link when neither the URL nor ``--baud`` gives one (SiK
+#: telemetry radios and most flight-controller TELEM ports).
+DEFAULT_BAUD = 57600
+_SERIAL_PREFIXES = ("/dev/", "serial:")
 
 
 @dataclass(frozen=True, slots=True)
@@ -102,9 +109,26 @@ class Endpoint:
     host: str
     port: int
 
+    @property
+    def baud(self) -> int:
+        """A serial link's baud rate (its ``port`` field)."""
+        return self.port
+
     @classmethod
-    def parse(cls, url: str) -> Endpoint:
-        """Parse ``SCHEME:HOST:PORT`` (``udp:`` is pymavlink's legacy name for ``udpin:``)."""
+    def parse(cls, url: str, *, baud: int | None = None) -> Endpoint:
+        """Parse ``SCHEME:HOST:PORT`` (``udp:`` is pymavlink's legacy name for ``udpin:``)
+        or a serial device: ``/dev/ttyUSB0``, ``/dev/ttyUSB0,921600`` (MAVProxy),
+        ``serial:/dev/ttyUSB0:921600`` or MAVSDK's ``serial:///dev/ttyUSB0:921600``.
+
+        ``baud`` (``--baud``) applies when the URL names none; a URL's own rate must agree.
+
+        >>> Endpoint.parse("/dev/ttyUSB0", baud=921600)
+        Endpoint(scheme=<Scheme.SERIAL: 'serial'>, host='/dev/ttyUSB0', port=921600)
+        >>> str(Endpoint.parse("serial:///dev/serial0:57600"))
+        'serial:/dev/serial0:57600'
+        """
+        if url.startswith(_SERIAL_PREFIXES):
+            return cls._parse_serial(url, baud)
         parts = url.split(":")
         expected = "expected udpin:HOST:PORT, udpout:HOST:PORT, tcp:HOST:PORT or tcpin:HOST:PORT"
         if "://" in url:
@@ -128,6 +152,38 @@ class Endpoint:
             raise ConfigError(f"connection URL {url!r}: {expected}")
         return cls(scheme, host, port)
 
+    @classmethod
+    def _parse_serial(cls, url: str, baud: int | None) -> Endpoint:
+        rest = url
+        for prefix in ("serial://", "serial:"):
+            if rest.startswith(prefix):
+                rest = rest[len(prefix):]
+                break
+        device, rate_text = rest, ""
+        for sep in (",", ":"):
+            if sep in rest:
+                device, rate_text = rest.rsplit(sep, 1)
+                break
+        expected = ("expected a serial device such as /dev/ttyUSB0, /dev/ttyUSB0,57600 or "
+                    "serial:/dev/ttyUSB0:921600")
+        if not device or device.endswith("/"):
+            raise ConfigError(f"connection URL {url!r}: {expected}")
+        rate = baud
+        if rate_text:
+            try:
+                rate = int(rate_text)
+            except ValueError:
+                raise ConfigError(f"connection URL {url!r}: baud rate {rate_text!r} is not a "
+                                  f"number; {expected}") from None
+            if baud is not None and baud != rate:
+                raise ConfigError(f"connection URL {url!r} says {rate} baud but --baud says "
+                                  f"{baud}: give one")
+        rate = DEFAULT_BAUD if rate is None else rate
+        if not 50 <= rate <= 12_000_000:
+            raise ConfigError(f"connection URL {url!r}: baud rate {rate} out of range "
+                              f"(50..12000000; usual: 57600, 115200, 921600)")
+        return cls(Scheme.SERIAL, device, rate)
+
     def __str__(self) -> str:
         return f"{self.scheme.value}:{self.host}:{self.port}"
 
@@ -136,13 +192,17 @@ class Endpoint:
 class LinkConfig:
     """How to open a :class:`Link`.
 
-    ``system_id`` is both ours and the vehicle's (a companion shares its vehicle's system
-    id); ``signing_key`` is 32 bytes or None; ``tlog_path`` None writes no log.
+    ``system_id`` and ``component_id`` are ours; ``target_system`` is the vehicle's (None:
+    the same as ours — a companion shares its vehicle's system id); ``baud`` is a serial
+    link's rate when the URL gives none; ``signing_key`` is 32 bytes or None;
+    ``tlog_path`` None writes no log.
     """
 
     url: str = DEFAULT_URL
     system_id: int = 1
     component_id: int = COMPANION_COMPONENT_ID
+    target_system: int | None = None
+    baud: int | None = None
     heartbeat_period_s: float = 1.0
     signing_key: bytes | None = None
     signing_link_id: int = 0
@@ -155,6 +215,8 @@ class LinkConfig:
             raise ConfigError(
                 f"system id must be in 1..254 (255 is the ground station's), got {self.system_id}"
             )
+        if self.target_system is not None and not 1 <= self.target_system <= 255:
+            raise ConfigError(f"target system id must be in 1..255, got {self.target_system}")
         if not 1 <= self.component_id <= 255:
             raise ConfigError(f"component id must be in 1..255, got {self.component_id}")
         if self.signing_key is not None and len(self.signing_key) != 32:
@@ -293,9 +355,12 @@ class _Tlog:
     """Appends ``>Q`` µs Unix timestamp + raw frame records."""
 
     def __init__(self, path: Path) -> None:
-        path.parent.mkdir(parents=True, exist_ok=True)
+        # no folder is created: the caller checked the path (companion.outputs)
         self.path = path
-        self._file: IO[bytes] | None = path.open("wb")
+        try:
+            self._file: IO[bytes] | None = path.open("wb")
+        except OSError as exc:
+            raise OutputError(f"tlog {path}: cannot write ({exc.strerror or exc})") from exc
 
     def write(self, frame: bytes | bytearray) -> None:
         if self._file is not None:
@@ -462,11 +527,11 @@ class Link:
     @classmethod
     async def open(cls, config: LinkConfig) -> Link:
         """Open the transport and start the heartbeat; errors name the URL."""
-        endpoint = Endpoint.parse(config.url)
+        endpoint = Endpoint.parse(config.url, baud=config.baud)
         link = cls(config, endpoint)
         try:
             await link._open_transport()
-        except OSError as exc:
+        except OSError as exc:  # serial.SerialException is an OSError too
             link._close_tlog()
             raise LinkError(f"cannot open {link.url}: {exc.strerror or exc}") from exc
         link._heartbeat_task = asyncio.create_task(link._heartbeat_loop(),
@@ -505,6 +570,11 @@ class Link:
             self._peer = (ep.host, ep.port)
         elif ep.scheme is Scheme.TCP:
             await self._loop.create_connection(lambda: _Stream(self), ep.host, ep.port)
+        elif ep.scheme is Scheme.SERIAL:
+            import serial_asyncio_fast
+
+            await serial_asyncio_fast.create_serial_connection(
+                self._loop, lambda: _Stream(self), ep.host, baudrate=ep.baud)
         else:
             self._server = await self._loop.create_server(lambda: _Stream(self), ep.host, ep.port)
 
@@ -732,6 +802,12 @@ class Link:
 
     # -- the vehicle --------------------------------------------------------------------------
     @property
+    def target_system(self) -> int:
+        """The vehicle's system id this link waits for (ours unless configured apart)."""
+        target = self.config.target_system
+        return self.config.system_id if target is None else target
+
+    @property
     def vehicle(self) -> VehicleInfo | None:
         """The identified autopilot, once :meth:`wait_vehicle` returned."""
         return self._vehicle
@@ -750,7 +826,7 @@ class Link:
             assert isinstance(beat, m.Heartbeat)
             if beat.autopilot == m.MAV_AUTOPILOT_INVALID or beat.type in _NOT_VEHICLE_TYPES:
                 return False
-            if packet.src_system != self.config.system_id:
+            if packet.src_system != self.target_system:
                 others.add((packet.src_system, packet.src_component, beat.autopilot))
                 return False
             return True
@@ -767,7 +843,7 @@ class Link:
                         seen = (f"; saw autopilot heartbeats only from {ids} — "
                                 f"use --sysid to pick one")
                     raise LinkTimeoutError(
-                        f"no autopilot HEARTBEAT from system {self.config.system_id} on "
+                        f"no autopilot HEARTBEAT from system {self.target_system} on "
                         f"{self.url} within {timeout_s:.1f} s "
                         f"({self._stats.packets_received} packets received){seen}"
                     ) from None

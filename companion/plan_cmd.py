@@ -15,6 +15,7 @@ from pathlib import Path
 
 from companion.config import load_vehicle, load_world
 from companion.errors import ConfigError
+from companion.exit_codes import ExitCode
 from companion.route_file import route_document, write_route_json
 from mission.constraints import Check
 from mission.pipeline import RouteReport, RouteStatus, check_route
@@ -28,8 +29,8 @@ __all__ = ["EXIT_FAILED", "EXIT_NO_PATH", "HELP", "NAME", "add_arguments", "form
 
 NAME = "plan"
 HELP = "plan a route through a world file, smooth it and check the flight constraints"
-EXIT_NO_PATH = 3
-EXIT_FAILED = 4
+EXIT_NO_PATH = ExitCode.NO_PATH
+EXIT_FAILED = ExitCode.CHECK_FAILED
 
 # Checks whose value must stay at or below the limit (all others: at or above).
 _AT_MOST = frozenset({"route_length_m", "smoothed_length_m", "bounds_excursion_m"})
@@ -56,7 +57,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="write the route as a QGroundControl .plan mission (when it passes)")
     parser.add_argument("--wpl", type=Path, default=None, metavar="F.waypoints",
                         help="write the route as a QGC WPL 110 .waypoints mission (when it passes)")
-    parser.epilog = "exit status: 0 ok, 2 bad input, 3 no path, 4 a check failed"
 
 
 def _fmt(value: float) -> str:

@@ -58,6 +58,7 @@ from companion.messages import Flavour, MissionItem, MissionResult, MissionType
 from companion.mission_items import item_mismatches, validate_items
 
 __all__ = [
+    "CancelledTransfer",
     "DownloadMachine",
     "DownloadResult",
     "MissionClient",
@@ -426,6 +427,16 @@ class DownloadResult:
     resends: int
 
 
+@dataclass(frozen=True, slots=True)
+class CancelledTransfer:
+    """A transfer cut short by a cancellation: its mission type, and whether it was an
+    upload (the vehicle's list may then be the old one, or on a non-atomic autopilot a
+    mix)."""
+
+    mission_type: int
+    upload: bool
+
+
 _MISSION_MESSAGES = (m.MissionRequest, m.MissionRequestInt, m.MissionAck, m.MissionCount,
                      m.MissionItemInt)
 
@@ -448,6 +459,8 @@ class MissionClient:
         self._own = (link.config.system_id, link.config.component_id)
         # one transfer at a time: two machines on one link would answer each other's traffic
         self._lock = asyncio.Lock()
+        #: the transfer a cancellation (Ctrl-C) cut short, if any
+        self.cancelled: CancelledTransfer | None = None
 
     @property
     def flavour(self) -> Flavour:
@@ -464,18 +477,22 @@ class MissionClient:
         with link.subscribe(*_MISSION_MESSAGES, source=self._target) as sub:
             for out in machine.start(link.now_s()):
                 link.send(out)
-            while not machine.finished:
-                assert machine.deadline_s is not None
-                try:
-                    packet = await sub.get(machine.deadline_s - link.now_s())
-                except TimeoutError:
-                    outgoing = machine.on_timeout(link.now_s())
-                    timed_out = True
-                else:
-                    outgoing = machine.on_message(packet.message, packet.time_s)
-                    timed_out = False
-                for out in outgoing:
-                    link.send(out)
+            try:
+                while not machine.finished:
+                    assert machine.deadline_s is not None
+                    try:
+                        packet = await sub.get(machine.deadline_s - link.now_s())
+                    except TimeoutError:
+                        outgoing = machine.on_timeout(link.now_s())
+                        timed_out = True
+                    else:
+                        outgoing = machine.on_message(packet.message, packet.time_s)
+                        timed_out = False
+                    for out in outgoing:
+                        link.send(out)
+            except asyncio.CancelledError:
+                self._cancel(machine)
+                raise
         if machine.error is None:
             return
         err = machine.error
@@ -491,6 +508,22 @@ class MissionClient:
                 result=err.result, step=err.step)
         raise MissionUploadError(f"{err}{link.silence_note()}", result=err.result,
                                  step=err.step)
+
+    def _cancel(self, machine: UploadMachine | DownloadMachine) -> None:
+        """The caller was cancelled (Ctrl-C) mid-transfer: tell the vehicle, per the mission
+        protocol (MISSION_ACK with MAV_MISSION_OPERATION_CANCELLED), so it stops waiting at
+        once instead of at its own timeout, and remember what was cut short."""
+        if machine.finished:
+            return
+        self.cancelled = CancelledTransfer(machine.mission_type,
+                                           isinstance(machine, UploadMachine))
+        if self.link.is_open:
+            self.link.send(m.MissionAck(self._target[0], self._target[1],
+                                        MissionResult.OPERATION_CANCELLED,
+                                        machine.mission_type))
+        log.info("%s %s cancelled (MISSION_ACK OPERATION_CANCELLED sent)",
+                 _type_name(machine.mission_type),
+                 "upload" if isinstance(machine, UploadMachine) else "download")
 
     async def upload(self, items: Sequence[MissionItem], *,
                      mission_type: int = MissionType.MISSION) -> UploadResult:

@@ -48,27 +48,58 @@ _POSITIVE = {"cruise_speed_mps", "max_range_m", "altitude_m", "acceptance_radius
              "sensor_range_m", "leg_limit_m"}
 
 
-def vehicle_from_mapping(data: Any) -> VehicleProfile:
-    """Validate a parsed vehicle profile; missing keys take the fixed-wing defaults.
+#: Keys every profile must give; a fixed wing also its turning radius. Only ``min_leg_m``
+#: (0: no minimum) and a multirotor's ``min_turn_radius_m`` (0: it stops at waypoints) may
+#: be left out — nothing is silently filled with another airframe's figures.
+_REQUIRED = ("type", "cruise_speed_mps", "max_range_m", "altitude_m", "acceptance_radius_m",
+             "sensor_range_m", "leg_limit_m")
+_REQUIRED_BY_TYPE = {VehicleType.FIXED_WING: ("min_turn_radius_m",),
+                     VehicleType.MULTIROTOR: ()}
+_OPTIONAL_DEFAULTS = {"min_leg_m": 0.0, "min_turn_radius_m": 0.0}
 
-    >>> vehicle_from_mapping({"type": "multirotor", "min_turn_radius_m": 0}).type.value
-    'multirotor'
+
+def vehicle_from_mapping(data: Any) -> VehicleProfile:
+    """Validate a parsed vehicle profile: every key of its type given, none unknown.
+
+    All unknown keys are reported at once; then every missing key at once.
+
+    >>> vehicle_from_mapping({"type": "multirotor", "cruise_speed_mps": 10,
+    ...     "max_range_m": 2e4, "altitude_m": 40, "acceptance_radius_m": 5,
+    ...     "sensor_range_m": 300, "leg_limit_m": 200}).min_turn_radius_m
+    0.0
+    >>> vehicle_from_mapping({"type": "multirotor", "turn_radius": 3})
+    Traceback (most recent call last):
+    ...
+    mission.errors.InvalidWorldError: vehicle: unknown key 'turn_radius' (allowed: \
+acceptance_radius_m, altitude_m, cruise_speed_mps, leg_limit_m, max_range_m, min_leg_m, \
+min_turn_radius_m, sensor_range_m, type)
     """
     if not isinstance(data, Mapping):
         raise InvalidWorldError("vehicle", f"expected a mapping at the top level, got {data!r}")
     names = [f.name for f in fields(VehicleProfile)]
-    unknown = sorted(set(data) - set(names))
+    unknown = sorted(str(k) for k in set(data) - set(names))
     if unknown:
-        raise InvalidWorldError(unknown[0], f"unknown key (allowed: {', '.join(names)})")
-    values: dict[str, Any] = {}
+        what = "unknown key" if len(unknown) == 1 else "unknown keys"
+        listed = ", ".join(repr(k) for k in unknown)
+        raise InvalidWorldError("vehicle", f"{what} {listed} (allowed: {', '.join(sorted(names))})")
+    if "type" not in data:
+        raise InvalidWorldError("type", "missing (required: fixed_wing or multirotor)")
+    raw_type = data["type"]
+    try:
+        vtype = VehicleType(raw_type)
+    except ValueError:
+        raise InvalidWorldError(
+            "type", f"expected fixed_wing or multirotor, got {raw_type!r}"
+        ) from None
+    required = _REQUIRED + _REQUIRED_BY_TYPE[vtype]
+    missing = [k for k in required if k not in data]
+    if missing:
+        raise InvalidWorldError(
+            ", ".join(missing), f"missing (required for a {vtype.value} profile; see "
+                                f"configs/vehicles/{vtype.value}.yaml)")
+    values: dict[str, Any] = {"type": vtype}
     for key, raw in data.items():
         if key == "type":
-            try:
-                values[key] = VehicleType(raw)
-            except ValueError:
-                raise InvalidWorldError(
-                    "type", f"expected fixed_wing or multirotor, got {raw!r}"
-                ) from None
             continue
         if isinstance(raw, bool) or not isinstance(raw, int | float) or not math.isfinite(raw):
             raise InvalidWorldError(key, f"expected a finite number, got {raw!r}")
@@ -77,4 +108,9 @@ def vehicle_from_mapping(data: Any) -> VehicleProfile:
         if raw < 0:
             raise InvalidWorldError(key, f"expected a value >= 0, got {raw!r}")
         values[key] = float(raw)
+    for key, default in _OPTIONAL_DEFAULTS.items():
+        values.setdefault(key, default)
+    if vtype is VehicleType.FIXED_WING and values["min_turn_radius_m"] <= 0.0:
+        raise InvalidWorldError("min_turn_radius_m", f"expected a fixed wing's turning radius "
+                                                     f"> 0 m, got {data['min_turn_radius_m']!r}")
     return VehicleProfile(**values)

@@ -176,6 +176,42 @@ def _origin(raw: Any) -> GeoOrigin | None:
     return GeoOrigin(lat, lon, alt)
 
 
+def _unknown_keys(data: Mapping[str, Any]) -> list[tuple[str, str, set[str]]]:
+    """Every unknown key of the file: (where, key, allowed keys there)."""
+    found = [("world", str(k), _TOP_KEYS) for k in sorted(set(data) - _TOP_KEYS, key=str)]
+    origin = data.get("origin")
+    if isinstance(origin, Mapping):
+        found += [("origin", str(k), _ORIGIN_KEYS)
+                  for k in sorted(set(origin) - _ORIGIN_KEYS, key=str)]
+    for group in ("obstacles", "unknown_obstacles"):
+        raw = data.get(group)
+        if not isinstance(raw, Sequence) or isinstance(raw, str):
+            continue
+        for i, obs in enumerate(raw):
+            if not isinstance(obs, Mapping):
+                continue
+            allowed = {"polygon"} if "polygon" in obs else _ELLIPSE_KEYS
+            found += [(f"{group}[{i}]", str(k), allowed)
+                      for k in sorted(set(obs) - allowed, key=str)]
+    return found
+
+
+def _check_unknown(data: Mapping[str, Any]) -> None:
+    """Report every unknown key of the file at once (one at a time costs a run per typo)."""
+    found = _unknown_keys(data)
+    if not found:
+        return
+    if len(found) == 1:
+        where, key, allowed = found[0]
+        raise InvalidWorldError(where, f"unknown key {key!r} (allowed: "
+                                       f"{', '.join(sorted(allowed))})")
+    parts = []
+    for where, key, allowed in found:
+        place = key if where == "world" else f"{where}.{key}"
+        parts.append(f"{place!r} (allowed: {', '.join(sorted(allowed))})")
+    raise InvalidWorldError("world", f"{len(found)} unknown keys: {'; '.join(parts)}")
+
+
 def world_from_mapping(data: Any) -> World:
     """Validate a parsed world file and return the :class:`World`, lengths in metres.
 
@@ -187,6 +223,7 @@ def world_from_mapping(data: Any) -> World:
     """
     if not isinstance(data, Mapping):
         raise InvalidWorldError("world", f"expected a mapping at the top level, got {data!r}")
+    _check_unknown(data)
     _check_keys("", data, _TOP_KEYS, _REQUIRED)
     name = data.get("name", "world")
     if not isinstance(name, str):

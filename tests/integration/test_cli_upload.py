@@ -36,7 +36,8 @@ async def test_upload_plans_uploads_verifies_and_reports(fake, tmp_path: Path) -
                                        f"udpout:127.0.0.1:{fv.port}", "--fence",
                                        "--tlog", str(tlog))
     assert rc == 0, err
-    lines = out.splitlines()
+    assert "origin: vehicle position 47.3977000, 8.5456000 is inside the world's bounds" in out
+    lines = [line for line in out.splitlines() if not line.startswith("origin: ")]
     assert lines[0] == f"vehicle 1/1: px4 (autopilot 12, MAV_TYPE 1) on udpout:127.0.0.1:{fv.port}"
     assert lines[1].startswith("planned: setg-tg, ") and " ms" in lines[1]
     assert lines[2].startswith("checks: all gating checks passed")
@@ -68,12 +69,13 @@ async def test_upload_from_vehicle_on_ardupilot_multirotor(fake, tmp_path: Path)
 
 async def test_route_failing_a_constraint_is_not_uploaded(fake, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
     short = tmp_path / "short_range.yaml"
-    short.write_text("type: fixed_wing\nmax_range_m: 3000\n")
+    fixed_wing = (REPO / "configs" / "vehicles" / "fixed_wing.yaml").read_text()
+    short.write_text(fixed_wing.replace("max_range_m: 300000", "max_range_m: 3000"))
     fv = await fake(flavour="px4")
     rc, _out, err = await run_companion("upload", WORLD, "--vehicle", str(short), "--connect",
                                         f"udpout:127.0.0.1:{fv.port}", "--tlog",
                                         str(tmp_path / "x.tlog"))
-    assert rc == 2
+    assert rc == 4  # ExitCode.CHECK_FAILED
     assert err.startswith("companion upload: error: the raw route fails route_length_m = ")
     assert "(limit 3000)" in err and "not uploaded" in err
     assert _counts(fv) == 0 and fv.plans[0] == []
@@ -84,9 +86,12 @@ async def test_no_heartbeat_exits_non_zero_naming_the_url(tmp_path: Path) -> Non
     rc, _out, err = await run_companion("upload", WORLD, "--connect", f"udpin:127.0.0.1:{port}",
                                         "--heartbeat-timeout", "0.5", "--tlog",
                                         str(tmp_path / "x.tlog"))
-    assert rc == 2
-    assert err.strip() == (f"companion upload: error: no autopilot HEARTBEAT from system 1 on "
-                           f"udpin:127.0.0.1:{port} within 0.5 s (0 packets received)")
+    assert rc == 5  # ExitCode.LINK
+    assert err.splitlines()[0] == (f"waiting for the autopilot (system 1) on "
+                                   f"udpin:127.0.0.1:{port} for up to 0.5 s ...")
+    assert err.splitlines()[1] == (f"companion upload: error: no autopilot HEARTBEAT from "
+                                   f"system 1 on udpin:127.0.0.1:{port} within 0.5 s (0 packets "
+                                   f"received)")
 
 
 async def test_link_dropped_mid_upload_exits_non_zero(fake, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
@@ -94,7 +99,7 @@ async def test_link_dropped_mid_upload_exits_non_zero(fake, tmp_path: Path) -> N
     rc, _out, err = await run_companion("upload", WORLD, "--connect",
                                         f"udpout:127.0.0.1:{fv.port}", "--tlog",
                                         str(tmp_path / "x.tlog"))
-    assert rc == 2
+    assert rc == 5  # ExitCode.LINK
     assert "no MISSION_REQUEST(_INT) for seq 3 (mission upload) within 1.50 s" in err
     assert "link lost?" in err
     assert fv.plans[0] == []
@@ -105,7 +110,7 @@ async def test_rejected_item_exits_non_zero_with_the_result(fake, tmp_path: Path
     rc, _out, err = await run_companion("upload", WORLD, "--connect",
                                         f"udpout:127.0.0.1:{fv.port}", "--tlog",
                                         str(tmp_path / "x.tlog"))
-    assert rc == 2
+    assert rc == 6  # ExitCode.REFUSED
     assert ("vehicle rejected the mission upload at item 2 (command 16): MAV_MISSION_UNSUPPORTED "
             "(3): command is not supported; the previous mission (1 items) was restored") in err
     assert len(fv.plans[0]) == 1  # just ArduPilot's home
@@ -121,7 +126,8 @@ async def test_download_writes_a_plan_that_uploads_again(fake, tmp_path: Path) -
     rc, out, err = await run_companion("download", "--connect", f"udpout:127.0.0.1:{src.port}",
                                        "--out", str(saved), "--tlog", str(tmp_path / "b.tlog"))
     assert rc == 0, err
-    n_items = _route_waypoints(first.splitlines()[1]) + 1
+    planned = next(line for line in first.splitlines() if line.startswith("planned: "))
+    n_items = _route_waypoints(planned) + 1
     assert f"mission: {n_items} items" in out and "fence: 192 items" in out
     mf = read_qgc_plan(saved)
     assert len(mf.items) == n_items and len(mf.fence) == 192
@@ -130,7 +136,7 @@ async def test_download_writes_a_plan_that_uploads_again(fake, tmp_path: Path) -
                                        "--connect", f"udpout:127.0.0.1:{dst.port}", "--tlog",
                                        str(tmp_path / "c.tlog"))
     assert rc == 0, err
-    assert "checks: route clear of 8 inflated obstacles" in out
+    assert "checks: route inside the bounds and clear of 8 inflated obstacles" in out
     assert [(i.command, i.x, i.y) for i in dst.plans[0][1:]] == \
         [(i.command, i.x, i.y) for i in src.plans[0]]
     assert [(i.x, i.y) for i in dst.plans[1]] == [(i.x, i.y) for i in src.plans[1]]

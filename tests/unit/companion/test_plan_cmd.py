@@ -19,6 +19,8 @@ ROOT = Path(__file__).resolve().parents[3]
 WORLDS = ROOT / "configs" / "worlds"
 VEHICLES = ROOT / "configs" / "vehicles"
 
+FIXED_WING: dict[str, Any] = yaml.safe_load((VEHICLES / "fixed_wing.yaml").read_text())
+
 GOOD: dict[str, Any] = {
     "name": "t",
     "bounds": [0, 0, 3000, 2000],
@@ -129,7 +131,7 @@ def test_missing_file_and_bad_options_exit_2(tmp_path: Path,
     world = _write(tmp_path, GOOD)
     assert main(["plan", str(world), "--spacing", "0"]) == 2
     assert "--spacing: expected a distance > 0 m, got 0.0" in capsys.readouterr().err
-    vehicle = _write(tmp_path, {"min_turn_radius_m": -1}, "v.yaml")
+    vehicle = _write(tmp_path, {**FIXED_WING, "min_turn_radius_m": -1}, "v.yaml")
     assert main(["plan", str(world), "--vehicle", str(vehicle)]) == 2
     assert "min_turn_radius_m: expected a value >= 0, got -1" in capsys.readouterr().err
 
@@ -151,7 +153,7 @@ def test_no_path_exits_3(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> 
 
 def test_failed_constraint_exits_4(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     world = _write(tmp_path, GOOD)
-    vehicle = _write(tmp_path, {"max_range_m": 1000, "min_leg_m": 5000}, "v.yaml")
+    vehicle = _write(tmp_path, {**FIXED_WING, "max_range_m": 1000, "min_leg_m": 5000}, "v.yaml")
     out = tmp_path / "route.json"
     rc = main(["plan", str(world), "--vehicle", str(vehicle), "--out", str(out)])
     captured = capsys.readouterr()
