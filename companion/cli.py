@@ -35,9 +35,18 @@ def version() -> str:
 
 def _commands() -> list[ModuleType]:
     # Each module has ``NAME``, ``HELP``, ``add_arguments(parser)`` and ``run(args) -> int``.
-    from companion import bench_cmd, download_cmd, fly_cmd, plan_cmd, upload_cmd
+    from companion import (
+        abort_cmd,
+        bench_cmd,
+        download_cmd,
+        fly_cmd,
+        plan_cmd,
+        status_cmd,
+        upload_cmd,
+    )
 
-    mods: list[ModuleType] = [plan_cmd, upload_cmd, download_cmd, bench_cmd, fly_cmd]
+    mods: list[ModuleType] = [plan_cmd, upload_cmd, download_cmd, fly_cmd, status_cmd,
+                              abort_cmd, bench_cmd]
     return mods
 
 

@@ -26,12 +26,13 @@ from pathlib import Path
 from typing import Any
 
 from companion.config import load_vehicle, load_world
-from companion.errors import CompanionError, FlightNotCompleted
+from companion.errors import CompanionError, FlightNotCompleted, OutputError
 from companion.exit_codes import ExitCode
 from companion.frames import LocalFrame
 from companion.link import Link
-from companion.link_args import add_link_arguments, link_config
+from companion.link_args import add_link_arguments, link_config, wait_for_vehicle
 from companion.mission_items import Finish
+from companion.outputs import check_output
 from companion.replan import Flight, FlightReport, FlyOptions, Strategy
 from companion.sensor import SimulatedSensor
 from companion.upload_cmd import DEFAULT_ORIGIN
@@ -171,6 +172,9 @@ def _summary(report: FlightReport) -> list[str]:
 
 
 async def _fly(args: argparse.Namespace) -> int:
+    for option, path in (("--track", args.track), ("--plot", args.plot)):
+        if path is not None:
+            check_output(path, option)
     world = load_world(args.world)
     vehicle = load_vehicle(args.vehicle)
     frame = LocalFrame.from_origin(world.origin or DEFAULT_ORIGIN)
@@ -186,7 +190,7 @@ async def _fly(args: argparse.Namespace) -> int:
     report: FlightReport | None = None
     try:
         async with await Link.open(config) as link:
-            info = await link.wait_vehicle(args.heartbeat_timeout)
+            info = await wait_for_vehicle(link, args)
             sys.stdout.write(f"vehicle {info.system_id}/{info.component_id}: "
                              f"{info.flavour.value} on {link.url}; world {world.name}, "
                              f"{len(world.obstacles)} known and {len(world.unknown_obstacles)} "
@@ -208,8 +212,11 @@ async def _fly(args: argparse.Namespace) -> int:
             for line in _summary(report):
                 sys.stdout.write(line + "\n")
             if args.track is not None:
-                args.track.parent.mkdir(parents=True, exist_ok=True)
-                args.track.write_text(json.dumps(report_json(world, report), indent=1))
+                try:
+                    args.track.write_text(json.dumps(report_json(world, report), indent=1))
+                except OSError as exc:
+                    raise OutputError(f"--track {args.track}: cannot write "
+                                      f"({exc.strerror or exc})") from exc
                 sys.stdout.write(f"track: {args.track}\n")
             if args.plot is not None:
                 from companion.fly_plot import plot_flight

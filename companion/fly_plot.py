@@ -8,6 +8,8 @@ from typing import Any
 
 import numpy as np
 
+from companion.errors import OutputError
+from companion.plot import length_text
 from companion.replan import FlightReport
 from mission.world import World
 
@@ -27,8 +29,7 @@ def plot_flight(world: World, report: FlightReport, path: Path | str, *,
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    out = Path(path)
-    out.parent.mkdir(parents=True, exist_ok=True)
+    out = Path(path)  # its folder exists: checked by the command (companion.outputs)
     unit = world.unit_m
     fig, ax = plt.subplots(figsize=(9, 9 * (world.bounds_m[3] - world.bounds_m[1])
                                     / max(world.bounds_m[2] - world.bounds_m[0], 1e-9) * 0.9
@@ -81,9 +82,10 @@ def plot_flight(world: World, report: FlightReport, path: Path | str, *,
         pts = np.array([r.position_m for r in ext])
         ax.plot(pts[:, 0] / unit, pts[:, 1] / unit, ".", color="purple", ms=5,
                 label="next legs planned (unknown world)")
-    ax.plot(world.start_m[0] / unit, world.start_m[1] / unit, "*", color="red", ms=15,
-            label="start / goal")
-    ax.plot(world.goal_m[0] / unit, world.goal_m[1] / unit, "*", color="red", ms=15)
+    ax.plot(world.start_m[0] / unit, world.start_m[1] / unit, "^", color="tab:green", ms=12,
+            label="start")
+    ax.plot(world.goal_m[0] / unit, world.goal_m[1] / unit, "*", color="tab:purple", ms=16,
+            label="goal")
     x0, y0, x1, y1 = world.bounds_m
     ax.set_xlim(x0 / unit, x1 / unit)
     ax.set_ylim(y0 / unit, y1 / unit)
@@ -93,10 +95,15 @@ def plot_flight(world: World, report: FlightReport, path: Path | str, *,
     n_rep = len(ok)
     status = "goal reached" if report.reached_goal else "goal NOT reached"
     ax.set_title(title or f"{world.name}: {report.flavour}, {report.strategy}, {status}, "
-                 f"{n_rep} replan{'' if n_rep == 1 else 's'}, {report.flown_m / 1000:.1f} km flown")
+                 f"{n_rep} replan{'' if n_rep == 1 else 's'}, "
+                 f"{length_text(report.flown_m, world)} flown")
     ax.legend(loc="best", fontsize=8)
     ax.grid(True, lw=0.3)
     fig.tight_layout()
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
+    try:
+        fig.savefig(out, dpi=110)
+    except (OSError, ValueError) as exc:
+        raise OutputError(f"{out}: cannot write the plot ({exc})") from exc
+    finally:
+        plt.close(fig)
     return out

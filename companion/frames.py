@@ -121,7 +121,8 @@ class LocalFrame:
 def frame_for_world(world: World) -> LocalFrame:
     """The world's tangent plane (:data:`DEFAULT_ORIGIN` when the file gives no origin)."""
     if world.origin is None:
-        log.warning("world %r has no origin; using %.4f, %.4f", world.name,
+        # the commands say so on a line of their own (stderr), before any other output
+        log.info("world %r has no origin; using %.4f, %.4f", world.name,
                     DEFAULT_ORIGIN.lat_deg, DEFAULT_ORIGIN.lon_deg)
         return LocalFrame.from_origin(DEFAULT_ORIGIN)
     return LocalFrame.from_origin(world.origin)

@@ -428,6 +428,12 @@ class SysStatus:
     onboard_control_sensors_present: int
     onboard_control_sensors_enabled: int
     onboard_control_sensors_health: int
+    #: battery voltage in mV (UINT16_MAX: unknown)
+    voltage_battery: int = 65535
+    #: battery current in cA (-1: unknown)
+    current_battery: int = -1
+    #: remaining battery in % (-1: unknown)
+    battery_remaining: int = -1
 
 
 @dataclass(frozen=True, slots=True)

@@ -24,7 +24,7 @@ from dataclasses import asdict, dataclass, fields, replace
 from pathlib import Path
 from typing import Any
 
-from companion.errors import ConfigError
+from companion.errors import ConfigError, OutputError
 from companion.frames import deg_to_e7, e7_to_deg
 from companion.messages import GLOBAL_FRAMES, MavCmd, MavFrame, MissionItem, MissionType
 from companion.mission_items import HomeLocation
@@ -61,6 +61,14 @@ class MissionFile:
 
 
 # -- helpers ---------------------------------------------------------------------------------
+def _write_text(path: Path | str, text: str) -> None:
+    """Write a file; an unwritable path is one :class:`~companion.errors.OutputError`."""
+    try:
+        Path(path).write_text(text, encoding="utf-8")
+    except OSError as exc:
+        raise OutputError(f"{path}: cannot write ({exc.strerror or exc})") from exc
+
+
 def _nan_to_none(v: float) -> float | None:
     return None if math.isnan(v) else float(v)
 
@@ -141,7 +149,7 @@ def write_qgc_plan(path: Path | str, items: Sequence[MissionItem], *,
         "rallyPoints": {"version": 2,
                         "points": [[e7_to_deg(r.x), e7_to_deg(r.y), r.z] for r in rally]},
     }
-    Path(path).write_text(json.dumps(doc, indent=4, allow_nan=False) + "\n", encoding="utf-8")
+    _write_text(path, json.dumps(doc, indent=4, allow_nan=False) + "\n")
 
 
 def _fence_to_qgc(fence: Sequence[MissionItem]) -> tuple[list[Any], list[Any]]:
@@ -278,7 +286,7 @@ def write_wpl(path: Path | str, items: Sequence[MissionItem], *,
         lines.append(_wpl_line(0, home_item, 1))
         offset = 1
     lines.extend(_wpl_line(it.seq + offset, it, 0) for it in items)
-    Path(path).write_text("\n".join(lines) + "\n", encoding="utf-8")
+    _write_text(path, "\n".join(lines) + "\n")
 
 
 def read_wpl(path: Path | str) -> MissionFile:
@@ -354,7 +362,7 @@ def write_json(path: Path | str, mf: MissionFile) -> None:
         "fence": [_item_to_json(i) for i in mf.fence],
         "rally": [_item_to_json(i) for i in mf.rally],
     }
-    Path(path).write_text(json.dumps(doc, indent=2, allow_nan=False) + "\n", encoding="utf-8")
+    _write_text(path, json.dumps(doc, indent=2, allow_nan=False) + "\n")
 
 
 def read_json(path: Path | str) -> MissionFile:
@@ -375,18 +383,25 @@ def read_json(path: Path | str) -> MissionFile:
 
 
 # -- by extension -----------------------------------------------------------------------------
+#: The extensions :func:`write_mission_file` knows.
+MISSION_FILE_SUFFIXES = (".plan", ".waypoints", ".txt", ".wp", ".json")
+
+
 def write_mission_file(path: Path | str, mf: MissionFile, *, firmware_type: int = 12,
-                       vehicle_type: int = 1) -> list[Path]:
+                       vehicle_type: int = 1, cruise_speed_mps: float = 15.0,
+                       hover_speed_mps: float = 5.0) -> list[Path]:
     """Write by extension (``.plan``, ``.waypoints``/``.txt``/``.wp``, ``.json``).
 
-    A WPL mission with a fence also writes ``<stem>.fence<suffix>``. Returns the paths.
+    A WPL mission with a fence also writes ``<stem>.fence<suffix>``. The speeds go to a
+    ``.plan``'s ``cruiseSpeed``/``hoverSpeed``. Returns the paths.
     """
     p = Path(path)
     suffix = p.suffix.lower()
     home = mf.home or _first_position(mf.items) or HomeLocation(0.0, 0.0, 0.0)
     if suffix == ".plan":
         write_qgc_plan(p, mf.items, fence=mf.fence, rally=mf.rally, home=home,
-                       firmware_type=firmware_type, vehicle_type=vehicle_type)
+                       firmware_type=firmware_type, vehicle_type=vehicle_type,
+                       cruise_speed_mps=cruise_speed_mps, hover_speed_mps=hover_speed_mps)
         return [p]
     if suffix in _WPL_SUFFIXES:
         write_wpl(p, mf.items, home=home)

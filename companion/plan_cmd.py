@@ -16,6 +16,8 @@ from pathlib import Path
 from companion.config import load_vehicle, load_world
 from companion.errors import ConfigError
 from companion.exit_codes import ExitCode
+from companion.mission_items import FenceShape
+from companion.outputs import check_output, check_suffix
 from companion.route_file import route_document, write_route_json
 from mission.constraints import Check
 from mission.pipeline import RouteReport, RouteStatus, check_route
@@ -57,6 +59,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="write the route as a QGroundControl .plan mission (when it passes)")
     parser.add_argument("--wpl", type=Path, default=None, metavar="F.waypoints",
                         help="write the route as a QGC WPL 110 .waypoints mission (when it passes)")
+    parser.add_argument("--fence", action="store_true",
+                        help="with --qgc: put the obstacles in the .plan as its geofence "
+                             "(exclusion zones containing each inflated ellipse)")
+    parser.add_argument("--fence-shape", choices=[s.value for s in FenceShape],
+                        default=FenceShape.POLYGON.value,
+                        help="with --fence: polygon (default) or circle per obstacle")
 
 
 def _fmt(value: float) -> str:
@@ -76,7 +84,8 @@ def format_report(report: RouteReport, world: World, vehicle: VehicleProfile, *,
     u, unit = world.units, world.unit_m
     lines = [
         f"world {world.name}: {len(world.obstacles)} obstacles, r_safe {world.r_safe_m / unit:g} "
-        f"{u}; vehicle {vehicle.type.value}, min turn radius {vehicle.min_turn_radius_m:g} m",
+        f"{u}; vehicle {vehicle.type.value}, min turn radius "
+        f"{vehicle.min_turn_radius_m / unit:g} {u}",
         f"planner: {report.plan.planner}",
     ]
     if report.plan.ok:
@@ -93,13 +102,14 @@ def format_report(report: RouteReport, world: World, vehicle: VehicleProfile, *,
                 f"{sum(c.pushed_m > 0.0 for c in fly.corners)} pushed")
         verified = "verified collision-free" if report.smoothed is not None else "REJECTED"
         lines.append(f"smoothed: {fly.path.length_m / unit:.6g} {u}, {len(fly.path.points_m)} "
-                     f"samples at <= {fly.path.spacing_m:g} m ({what}; {verified})")
+                     f"samples at <= {fly.path.spacing_m / unit:g} {u} ({what}; {verified})")
     if report.clearance is not None:
         k = report.clearance.obstacle
         label = world.obstacles[k].label if 0 <= k < len(world.obstacles) else "none"
-        lines.append(f"min clearance: {_fmt(report.clearance.clearance_m)} m ({label})")
+        lines.append(f"min clearance to the inflated outlines (obstacle + r_safe): "
+                     f"{_fmt(report.clearance.clearance_m / unit)} {u} ({label})")
     if report.checks:
-        lines.append("checks:")
+        lines.append("checks (SI units, as the names say):")
         lines.extend(_check_line(c) for c in report.checks)
     lines.append(f"plan time: {planner_time_ms + check_time_ms:.1f} ms (planner "
                  f"{planner_time_ms:.1f} ms, smoothing and checks {check_time_ms:.1f} ms)")
@@ -107,14 +117,35 @@ def format_report(report: RouteReport, world: World, vehicle: VehicleProfile, *,
     return "\n".join(lines)
 
 
+def _check_outputs(args: argparse.Namespace) -> None:
+    """Every output is checked before planning: a typo costs nothing."""
+    if args.qgc is not None:
+        check_suffix(args.qgc, "--qgc", [".plan"])
+    if args.wpl is not None:
+        check_suffix(args.wpl, "--wpl", [".waypoints", ".txt", ".wp"])
+    if args.out is not None:
+        check_suffix(args.out, "--out", [".json"])
+    if args.fence and args.qgc is None:
+        raise ConfigError("--fence: only a --qgc .plan file carries a geofence; give --qgc")
+    for option, path in (("--out", args.out), ("--plot", args.plot), ("--qgc", args.qgc),
+                         ("--wpl", args.wpl)):
+        if path is not None:
+            check_output(path, option)
+
+
 def run(args: argparse.Namespace) -> int:
     """Run ``companion plan``; returns the exit status."""
+    _check_outputs(args)
     world = load_world(args.world)
     vehicle = load_vehicle(args.vehicle)
     spacing = float(args.spacing)
     if not (math.isfinite(spacing) and spacing > 0.0):
         raise ConfigError(f"--spacing: expected a distance > 0 m, got {args.spacing!r}")
     planner = PlannerKind(args.planner)
+    if (args.qgc or args.wpl) and world.origin is None:
+        sys.stderr.write(f"companion plan: warning: world {world.name!r} has no origin: the "
+                         f"mission files place it at the default origin (the simulators' "
+                         f"location); add origin: to the world file\n")
 
     t0 = time.perf_counter()
     plan = plan_world(world, planner=planner, shorten=args.shorten)
@@ -132,12 +163,17 @@ def run(args: argparse.Namespace) -> int:
         from companion.plot import plot_report
 
         plot_report(report, world, args.plot)
+        sys.stdout.write(f"plot: {args.plot}\n")
     if (args.qgc or args.wpl) and report.ok:
         from companion.route import export_mission_files
 
+        shape = FenceShape(args.fence_shape) if args.fence else None
         for path in export_mission_files(report.waypoints_m, world, vehicle, qgc=args.qgc,
-                                         wpl=args.wpl):
+                                         wpl=args.wpl, fence_shape=shape):
             sys.stdout.write(f"mission file: {path}\n")
+    elif args.qgc or args.wpl:
+        names = " and ".join(str(p) for p in (args.qgc, args.wpl) if p is not None)
+        sys.stdout.write(f"mission file: {names} NOT written (the route did not pass)\n")
     if report.status is RouteStatus.NO_PATH:
         sys.stderr.write(f"companion plan: no path: {report.message}\n")
         return EXIT_NO_PATH

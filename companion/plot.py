@@ -11,11 +11,24 @@ from typing import Any
 
 import numpy as np
 
-from companion.errors import CompanionError
+from companion.errors import OutputError
 from mission.pipeline import RouteReport, RouteStatus
 from mission.world import World
 
-__all__ = ["plot_report"]
+__all__ = ["length_text", "plot_report"]
+
+
+def length_text(length_m: float, world: World) -> str:
+    """A length in the world's unit for titles and legends, in plain digits.
+
+    >>> from mission.world import world_from_mapping
+    >>> w = world_from_mapping({"bounds": [0, 0, 2e4, 2e4], "start": [1, 1], "goal": [9, 9]})
+    >>> length_text(10912.4, w), length_text(57.25, w), length_text(3.14159, w)
+    ('10912 m', '57.2 m', '3.14 m')
+    """
+    v = length_m / world.unit_m
+    digits = 0 if abs(v) >= 100 else 1 if abs(v) >= 10 else 2
+    return f"{v:.{digits}f} {world.units}"
 
 
 def _closed(points: Any) -> Any:
@@ -52,17 +65,24 @@ def plot_report(report: RouteReport, world: World, path: Path | str) -> None:
                 label=f"inflated (r_safe {world.r_safe_m / unit:g} {world.units})"
                 if first_inflated else None)
         first_inflated = False
+    first_unknown = True
+    for obs in world.unknown_obstacles:
+        ring = _closed(obs.ellipse.boundary(180)) / unit
+        ax.plot(ring[:, 0], ring[:, 1], color="tab:orange", lw=1.2, ls="--",
+                label="unknown obstacle (sensed in flight; not planned around)"
+                if first_unknown else None)
+        first_unknown = False
 
     title = f"{world.name}: no route"
     if report.plan.ok:
         wp = report.plan.waypoints_m / unit
         ax.plot(wp[:, 0], wp[:, 1], color="tab:blue", lw=1.0, ls=":", marker="o", ms=3,
                 label=f"route ({report.plan.planner})")
-        title = f"{world.name}: route {report.plan.length_m / unit:.4g} {world.units}"
+        title = f"{world.name}: route {length_text(report.plan.length_m, world)}"
     if report.smoothed is not None:
         sm = report.smoothed.points_m / unit
         ax.plot(sm[:, 0], sm[:, 1], color="tab:red", lw=1.6, label="smoothed")
-        title += f", smoothed {report.smoothed.length_m / unit:.4g} {world.units}"
+        title += f", smoothed {length_text(report.smoothed.length_m, world)}"
     if report.status is RouteStatus.FAILED:
         title += " (FAILED)"
         points = []
@@ -91,4 +111,4 @@ def plot_report(report: RouteReport, world: World, path: Path | str) -> None:
     try:
         fig.savefig(str(path))
     except (OSError, ValueError) as exc:
-        raise CompanionError(f"{path}: cannot write the plot ({exc})") from exc
+        raise OutputError(f"{path}: cannot write the plot ({exc})") from exc

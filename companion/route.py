@@ -27,8 +27,17 @@ from pathlib import Path
 import numpy as np
 
 from companion.frames import frame_for_world
+from companion.messages import MissionItem, MissionType
 from companion.mission_files import write_qgc_plan, write_wpl
-from companion.mission_items import HomeLocation, build_mission, check_clear, resample_curve
+from companion.mission_items import (
+    FenceShape,
+    HomeLocation,
+    build_fence,
+    build_mission,
+    check_clear,
+    resample_curve,
+    validate_items,
+)
 from mission.constraints import Check, check_min_leg
 from mission.errors import ConstraintViolation, NoPathError
 from mission.geometry import Ellipse, FloatArray, Point, path_length_m
@@ -162,18 +171,29 @@ def _check_text(c: Check) -> str:
 
 def export_mission_files(waypoints_m: FloatArray, world: World, vehicle: VehicleProfile, *,
                          qgc: Path | None = None, wpl: Path | None = None,
-                         firmware_type: int = 12) -> list[Path]:
+                         firmware_type: int = 12,
+                         fence_shape: FenceShape | None = None) -> list[Path]:
     """Write the route as the mission ``companion upload`` would send (takeoff, waypoints,
-    the profile's finish; no fence): a QGroundControl ``.plan`` and/or a ``QGC WPL 110``
-    file. Home is the route's start at the origin's altitude. Returns the paths written."""
+    the profile's finish): a QGroundControl ``.plan`` and/or a ``QGC WPL 110`` file. With
+    ``fence_shape`` the ``.plan`` also carries the obstacles as its geofence (validated like
+    an uploaded one). Home is the route's start at the origin's altitude. Returns the paths
+    written."""
     frame = frame_for_world(world)
     items = build_mission(waypoints_m, frame, vehicle)
+    fence: tuple[MissionItem, ...] = ()
+    if fence_shape is not None:
+        fence = build_fence(world.inflated(), frame, shape=fence_shape)
+        try:
+            validate_items(fence, mission_type=MissionType.FENCE)
+        except ValueError as exc:
+            raise ConstraintViolation(f"fence not written: {exc}") from exc
     lat, lon = frame.to_latlon(float(waypoints_m[0][0]), float(waypoints_m[0][1]))
     home = HomeLocation(lat, lon, frame.alt0_m)
     mav_type = 2 if vehicle.type.value == "multirotor" else 1
     written: list[Path] = []
     if qgc is not None:
-        write_qgc_plan(qgc, items, home=home, firmware_type=firmware_type, vehicle_type=mav_type,
+        write_qgc_plan(qgc, items, fence=fence, home=home, firmware_type=firmware_type,
+                       vehicle_type=mav_type,
                        cruise_speed_mps=vehicle.cruise_speed_mps,
                        hover_speed_mps=min(vehicle.cruise_speed_mps, 5.0))
         written.append(qgc)

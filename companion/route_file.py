@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from companion.errors import CompanionError
+from companion.errors import OutputError
 from companion.frames import LocalFrame
 from mission.geometry import FloatArray
 from mission.pipeline import RouteReport
@@ -107,7 +107,7 @@ def route_document(report: RouteReport, world: World, *, planner_time_ms: float,
 
 def write_route_json(path: Path | str, document: dict[str, Any]) -> None:
     """Write ``document`` as strict JSON (no NaN/Infinity); an unwritable path is a
-    :class:`~companion.errors.CompanionError`."""
+    :class:`~companion.errors.OutputError`."""
     p = Path(path)
     # One top-level key per line; values (point lists included) compact.
     body = ",\n".join(f" {json.dumps(k)}: {json.dumps(v, allow_nan=False)}"
@@ -116,4 +116,4 @@ def write_route_json(path: Path | str, document: dict[str, Any]) -> None:
     try:
         p.write_text(text + "\n", encoding="utf-8")
     except OSError as exc:
-        raise CompanionError(f"{p}: cannot write ({exc.strerror})") from exc
+        raise OutputError(f"{p}: cannot write ({exc.strerror})") from exc

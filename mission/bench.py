@@ -35,14 +35,16 @@ import argparse
 import csv
 import importlib
 import json
+import logging
 import math
+import multiprocessing
 import os
+import signal
 import statistics
 import sys
 import time
 from collections import defaultdict
 from collections.abc import Callable, Iterable, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
@@ -52,6 +54,8 @@ import numpy as np
 from mission.bench_worlds import BenchInstance, InstanceSpec, generate, instances, to_yaml
 from mission.result import PlannerKind, PlanResult
 from mission.world import World
+
+log = logging.getLogger(__name__)
 
 __all__ = [
     "DYNAMIC_PLANNERS",
@@ -234,6 +238,11 @@ def _progress(total: int, enabled: bool) -> Any:
     return tqdm(total=total, unit="world", file=sys.stderr, dynamic_ncols=True)
 
 
+def _ignore_sigint() -> None:
+    """Pool worker initializer: Ctrl-C is the parent's to handle (it terminates us)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
 def run_tasks(tasks: Sequence[Task], *, jobs: int, progress: bool = True
               ) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
     """Run tasks (in ``jobs`` processes when > 1); rows sorted, and the kept paths."""
@@ -252,9 +261,23 @@ def run_tasks(tasks: Sequence[Task], *, jobs: int, progress: bool = True
         for t in tasks:
             take(run_task(t))
     else:
-        with ProcessPoolExecutor(max_workers=jobs) as pool:
-            for fut in as_completed([pool.submit(run_task, t) for t in tasks]):
-                take(fut.result())
+        # multiprocessing.Pool, not ProcessPoolExecutor: on Ctrl-C the workers (which ignore
+        # SIGINT, so only this process decides) are terminated at once; an executor's
+        # shutdown would wait for every queued world to finish.
+        pool = multiprocessing.Pool(jobs, initializer=_ignore_sigint)
+        try:
+            for out in pool.imap_unordered(run_task, tasks):
+                take(out)
+        except KeyboardInterrupt:
+            pool.terminate()
+            pool.join()
+            if bar is not None:
+                bar.close()
+            log.warning("interrupted after %d of %d worlds; workers stopped, nothing written",
+                        len({r["instance"] for r in rows}), len(tasks))
+            raise
+        pool.close()
+        pool.join()
     if bar is not None:
         bar.close()
     order = {t.spec.name: i for i, t in enumerate(tasks)}

@@ -12,7 +12,12 @@ non-atomic writes, INVALID_SEQUENCE on duplicates). Faults are injected by field
   first transmission is lost;
 - ``silent_after_item``: stop answering anything (link dropped) after receiving that item;
 - ``deny_first``: answer the first N MISSION_COUNTs with DENIED;
-- ``signing_key``: sign everything sent and drop every unsigned or wrongly signed frame.
+- ``signing_key``: sign everything sent and drop every unsigned or wrongly signed frame;
+- ``stall_at_item``: when that item of an upload arrives, drop it and ask for it again
+  every 0.1 s (a vehicle that keeps the transfer open, so it can be interrupted).
+
+A MISSION_ACK from the uploader during an upload (a cancel) ends the upload and is kept in
+``cancels`` (its MAV_MISSION_RESULT).
 """
 
 from __future__ import annotations
@@ -58,6 +63,8 @@ class FakeVehicle(asyncio.DatagramProtocol):
     silent_after_item: int | None = None
     deny_first: int = 0
     readback_z: dict[int, float] = field(default_factory=dict)
+    stall_at_item: int | None = None
+    cancels: list[int] = field(default_factory=list)
     ready: bool = True
     heartbeat_period_s: float = 0.2
     # observed state
@@ -197,9 +204,19 @@ class FakeVehicle(asyncio.DatagramProtocol):
                 self._finish_upload()
             else:
                 self._request(src, 0, msg.mission_type)
+        elif kind == "MISSION_ACK":
+            up = self._upload
+            if up is not None and src == up["src"] and msg.mission_type == up["type"]:
+                self.cancels.append(msg.type)
+                self._upload = None
         elif kind == "MISSION_ITEM_INT":
             up = self._upload
             if up is None or src != up["src"] or msg.mission_type != up["type"]:
+                return
+            if self.stall_at_item is not None and msg.seq == self.stall_at_item:
+                seq, mt = msg.seq, up["type"]
+                asyncio.get_running_loop().call_later(
+                    0.1, lambda: self._upload is up and self._request(src, seq, mt))
                 return
             if msg.seq != up["next"]:
                 if self.flavour == "ardupilot":
