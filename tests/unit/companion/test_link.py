@@ -26,7 +26,8 @@ def test_urls(url: str, scheme: Scheme, host: str, port: int) -> None:
 
 @pytest.mark.parametrize(("url", "message"), [
     ("udpin://0.0.0.0:14540", "expected udpin:HOST:PORT"),
-    ("serial:/dev/ttyS0:57600", "unknown scheme 'serial'"),
+    ("serial:", "expected a serial device such as /dev/ttyUSB0"),  # serial links: issue 15
+    ("seriel:/dev/ttyS0:57600", "unknown scheme 'seriel'"),
     ("udpin:0.0.0.0:port", "port 'port' is not a number"),
     ("udpin:0.0.0.0:70000", "expected udpin:HOST:PORT"),
 ])
