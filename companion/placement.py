@@ -39,6 +39,8 @@ log = logging.getLogger(__name__)
 DEFAULT_MAX_OFFSET_M = 5_000.0
 #: How long to prefer HOME_POSITION over a plain position.
 _HOME_WAIT_S = 1.0
+#: How long to listen before asking for streams (another client may have asked already).
+_PASSIVE_WAIT_S = 0.3
 
 
 @dataclass(frozen=True, slots=True)
@@ -67,11 +69,22 @@ def _fix_of(link: Link) -> VehicleFix | None:
 
 
 async def vehicle_fix(link: Link, timeout_s: float = 5.0) -> VehicleFix | None:
-    """Ask for the position streams and wait up to ``timeout_s`` for a home or a non-zero
-    position; None when the vehicle reports neither (no GPS fix yet)."""
-    await telemetry.request_streams(link)
+    """Wait up to ``timeout_s`` for a home or a non-zero position (asking for the two
+    streams when nothing arrives by itself); None when the vehicle reports neither (no GPS
+    fix yet)."""
     start = link.now_s()
+    requested = False
     while True:
+        if not requested and link.now_s() - start >= _PASSIVE_WAIT_S and \
+                _fix_of(link) is None:
+            # nothing streams yet (the vehicle sends only what was asked for): ask for the
+            # two messages needed, not the whole set (each request costs a round trip)
+            requested = True
+            await telemetry.request_streams(link, {
+                telemetry.MSG_GLOBAL_POSITION_INT:
+                    telemetry.DEFAULT_RATES_HZ[telemetry.MSG_GLOBAL_POSITION_INT],
+                telemetry.MSG_HOME_POSITION:
+                    telemetry.DEFAULT_RATES_HZ[telemetry.MSG_HOME_POSITION]})
         fix = _fix_of(link)
         waited = link.now_s() - start
         # prefer home (where the mission is flown from); take a position after a second

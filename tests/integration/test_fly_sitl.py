@@ -222,7 +222,7 @@ async def test_link_gone_gives_up_with_a_clear_error(processes: Starter, tmp_pat
     await stub.wait()
     out, err = await asyncio.wait_for(fly.communicate(), 20.0)
     text = seen + out.decode() + err.decode()
-    assert fly.returncode == 2, text
+    assert fly.returncode == 5, text  # ExitCode.LINK
     assert "link lost" in text
     assert "giving up (the vehicle keeps its mission and failsafe)" in text
 
@@ -233,7 +233,7 @@ async def test_fly_without_a_vehicle_fails_clearly(tmp_path: Path) -> None:
                                         "--connect", f"udpin:127.0.0.1:{port}",
                                         "--heartbeat-timeout", "1", "--tlog",
                                         str(tmp_path / "x.tlog"), timeout_s=20.0)
-    assert rc == 2
+    assert rc == 5  # ExitCode.LINK
     assert f"no autopilot HEARTBEAT from system 1 on udpin:127.0.0.1:{port}" in err
 
 

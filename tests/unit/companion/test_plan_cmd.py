@@ -44,7 +44,8 @@ def test_plan_default_world_writes_json_and_plot(tmp_path: Path,
     text = capsys.readouterr().out
     assert rc == 0
     for needle in ("planner: setg-tg", "waypoints (m):", "length:", "smoothed:",
-                   "min clearance to the inflated outlines", "min_turn_radius_m", "plan time:", "status: ok"):
+                   "min clearance to the inflated outlines", "min_turn_radius_m", "plan time:",
+                   "status: ok"):
         assert needle in text
     doc = json.loads(out.read_text())  # strict JSON (no NaN / Infinity)
     for key in ("status", "planner", "units", "waypoints", "length", "smoothed",
