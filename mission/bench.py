@@ -564,9 +564,26 @@ def _bars(out: Path, rows: Sequence[dict[str, Any]], suite: str, plt: Any) -> li
         fig, ax = plt.subplots(figsize=(max(8.0, 0.6 * len(insts) * 1.5), 4.5))
         width = 0.8 / max(1, len(planners))
         x = np.arange(len(insts))
+        failed_label = True
         for k, p in enumerate(planners):
             vals = [look[(i, p)][field] if (i, p) in look else math.nan for i in insts]
-            ax.bar(x + k * width - 0.4 + width / 2, vals, width, label=p)
+            xs = x + k * width - 0.4 + width / 2
+            ax.bar(xs, vals, width, label=p)
+            # a run that failed is marked, not left as a missing bar: a red cross at the
+            # foot for "no route on any seed", the success rate over a bar that failed on
+            # some seeds
+            for j, i in enumerate(insts):
+                summary = look.get((i, p))
+                if summary is None:
+                    continue
+                if summary["success"] == 0.0:
+                    ax.plot([xs[j]], [0.03], "x", color="red", ms=7, mew=2,
+                            transform=ax.get_xaxis_transform(),
+                            label="failed: no route on any seed" if failed_label else None)
+                    failed_label = False
+                elif summary["success"] < 1.0 and math.isfinite(vals[j]):
+                    ax.annotate(f"{summary['success']:.0%}", (xs[j], vals[j]), ha="center",
+                                va="bottom", fontsize=6, color="red")
         ax.set_xticks(x)
         ax.set_xticklabels(insts, rotation=90 if len(insts) > 20 else 0, fontsize=8)
         ax.set_ylabel("length / optimum (median)" if field == "ratio" else "CPU ms (median)")

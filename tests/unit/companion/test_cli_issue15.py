@@ -307,3 +307,74 @@ def test_license_is_an_spdx_expression() -> None:
     assert meta["project"]["license"] == "MIT"  # PEP 639 string, not the deprecated table
     assert not any(c.startswith("License ::") for c in meta["project"].get("classifiers", []))
     assert "setuptools>=77" in meta["build-system"]["requires"]
+
+
+# -- item 14: a failed bench run is marked in the bar charts ---------------------------------
+def test_bench_bars_mark_a_failed_run(tmp_path: Path) -> None:
+    import math
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as real_plt
+
+    from mission import bench
+
+    figures: list[Any] = []
+
+    class _KeepFigures:
+        """pyplot, but figures stay open so the test can look at what was drawn."""
+
+        def subplots(self, *a: Any, **kw: Any) -> Any:
+            fig, ax = real_plt.subplots(*a, **kw)
+            figures.append((fig, ax))
+            return fig, ax
+
+        def close(self, fig: Any) -> None:
+            pass
+
+    def row(instance: str, planner: str, ok: bool, seed: int) -> dict[str, Any]:
+        return {"instance": instance, "planner": planner, "ok": ok, "seed": seed,
+                "length_km": 10.0 if ok else math.nan, "ratio": 1.1 if ok else math.nan,
+                "time_ms": 2.0, "fallback": False, "optimum_km": 9.0, "suite": "static"}
+
+    rows = [row("C1", "setg-tg", True, s) for s in range(2)] + \
+        [row("C1", "rrt", False, s) for s in range(2)] + \
+        [row("C2", "setg-tg", True, 0), row("C2", "setg-tg", False, 1)] + \
+        [row("C2", "rrt", True, s) for s in range(2)]
+    files = bench._bars(tmp_path, rows, "static", _KeepFigures())
+    try:
+        assert len(files) == 2 and all(f.stat().st_size > 1000 for f in files)
+        ratio_ax = figures[0][1]
+        crosses = [ln for ln in ratio_ax.lines if ln.get_marker() == "x"]
+        assert len(crosses) == 1 and crosses[0].get_color() == "red"
+        assert crosses[0].get_label() == "failed: no route on any seed"
+        assert [t.get_text() for t in ratio_ax.texts] == ["50%"]  # C2 setg-tg: 1 of 2 seeds
+    finally:
+        for fig, _ax in figures:
+            real_plt.close(fig)
+
+
+def test_plan_plot_draws_unknown_obstacles_dashed_and_start_apart_from_goal(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+        capsys: pytest.CaptureFixture[str]) -> None:
+    from matplotlib.figure import Figure
+
+    drawn: list[Any] = []
+    real_savefig = Figure.savefig
+
+    def keep(self: Any, *a: Any, **kw: Any) -> Any:
+        drawn.append(self)
+        return real_savefig(self, *a, **kw)
+
+    monkeypatch.setattr(Figure, "savefig", keep)
+    png = tmp_path / "p.png"
+    rc, out, _err = _run(capsys, "plan", str(WORLDS / "default_popup.yaml"), "--plot", str(png))
+    assert rc == ExitCode.OK and f"plot: {png}" in out
+    (ax,) = drawn[0].axes
+    unknown = [ln for ln in ax.lines
+               if str(ln.get_label()).startswith("unknown obstacle")]
+    assert len(unknown) == 1 and unknown[0].get_linestyle() == "--"
+    markers = {str(ln.get_label()): ln.get_marker() for ln in ax.lines}
+    assert markers["start"] != markers["goal"]
+    assert "e+" not in ax.get_title()
