@@ -25,6 +25,7 @@ from __future__ import annotations
 import argparse
 import asyncio
 import logging
+import math
 import sys
 import time
 from collections.abc import Sequence
@@ -320,6 +321,8 @@ async def upload(args: argparse.Namespace) -> int:
         placed: tuple[LocalFrame, VehicleFix | None] | None = None
         if world is not None and not args.from_vehicle:
             placed = await _place(link, world, args)
+        elif world is None and prepared is not None:
+            await _check_file_near_vehicle(link, prepared, args)
         if prepared is None:
             assert world is not None
             if args.from_vehicle:
@@ -385,6 +388,34 @@ async def _place(link: Link, world: World,
     _emit(f"origin: vehicle {fix.source} {fix.lat_deg:.7f}, {fix.lon_deg:.7f} is {where} "
           f"(limit {args.max_vehicle_offset:g} m)")
     return frame, fix
+
+
+async def _check_file_near_vehicle(link: Link, prepared: _Prepared,
+                                   args: argparse.Namespace) -> None:
+    """``--mission FILE`` without a WORLD: the file's nearest position must be within
+    ``--max-vehicle-offset`` of the vehicle (a mission planned for elsewhere is refused)."""
+    if args.no_origin_check:
+        _emit("origin: not checked (--no-origin-check)")
+        return
+    fix = await vehicle_fix(link)
+    if fix is None:
+        raise ConstraintViolation(
+            f"cannot check where {args.mission} lies: the vehicle on {link.url} reported "
+            f"neither home nor a position within 5 s (no GPS fix?); nothing was uploaded "
+            f"(--no-origin-check uploads anyway)")
+    at_vehicle = LocalFrame(fix.lat_deg, fix.lon_deg, fix.alt_m)
+    route = route_of_items(prepared.items, at_vehicle)
+    if len(route) == 0:
+        return
+    nearest = min(math.hypot(float(x), float(y)) for x, y in route)
+    if nearest > args.max_vehicle_offset:
+        raise ConstraintViolation(
+            f"the vehicle ({fix.source} {fix.lat_deg:.6f}, {fix.lon_deg:.6f}) is "
+            f"{nearest / 1000:.1f} km from the nearest position of {args.mission}; limit "
+            f"{args.max_vehicle_offset / 1000:g} km (--max-vehicle-offset). Nothing was "
+            f"uploaded")
+    _emit(f"origin: the mission's nearest position is {nearest:.0f} m from the vehicle's "
+          f"{fix.source} (limit {args.max_vehicle_offset:g} m)")
 
 
 async def _transfer(session: _Session, prepared: _Prepared, flavour: Flavour,

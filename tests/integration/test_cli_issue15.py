@@ -376,3 +376,23 @@ def test_ctrl_c_stops_bench_with_two_jobs_promptly(tmp_path: Path) -> None:
     with pytest.raises(ProcessLookupError):  # no worker left behind in the group
         os.killpg(proc.pid, 0)
     assert not (tmp_path / "b" / "summary.json").exists()
+
+
+async def test_mission_file_without_world_is_refused_far_from_the_vehicle(  # type: ignore[no-untyped-def]
+        fake, tmp_path: Path) -> None:
+    plan = tmp_path / "m.plan"
+    rc, _out, err = await run_companion("plan", WORLD, "--qgc", str(plan))
+    assert rc == 0, err
+    fv: FakeVehicle = await fake(flavour="px4", lat_deg=CANBERRA[0], lon_deg=CANBERRA[1])
+    rc, _out, err = await run_companion("upload", "--mission", str(plan), "--connect",
+                                        f"udpout:127.0.0.1:{fv.port}", "--tlog",
+                                        str(tmp_path / "x.tlog"))
+    assert rc == 4
+    assert "km from the nearest position of" in err and "Nothing was uploaded" in err
+    assert fv.plans[0] == []
+    near: FakeVehicle = await fake(flavour="px4")  # at the world's origin
+    rc, out, err = await run_companion("upload", "--mission", str(plan), "--connect",
+                                       f"udpout:127.0.0.1:{near.port}", "--tlog",
+                                       str(tmp_path / "y.tlog"))
+    assert rc == 0, err
+    assert "origin: the mission's nearest position is " in out and near.plans[0]
