@@ -371,11 +371,11 @@ async def _place(link: Link, world: World,
         if args.origin_from_vehicle:
             raise LinkTimeoutError(f"--origin-from-vehicle: the vehicle on {link.url} "
                                    f"reported neither home nor a position within 5 s")
-        if not args.no_origin_check:
-            raise ConstraintViolation(
-                f"cannot check the world's placement: the vehicle on {link.url} reported "
-                f"neither home nor a position within 5 s (no GPS fix?); nothing was "
-                f"uploaded (--no-origin-check uploads anyway)")
+        # a vehicle without a fix yet (just booted, indoors) cannot fly the mission before
+        # it has one; say so, on a line of its own, and go on
+        _warn(f"the world's placement was not checked: the vehicle on {link.url} reported "
+              f"neither home nor a position within 5 s (no GPS fix yet?); check that it is "
+              f"at world {world.name!r} before flying")
         return frame, None
     if args.origin_from_vehicle:
         frame = frame_with_start_at(world, fix)
@@ -399,10 +399,10 @@ async def _check_file_near_vehicle(link: Link, prepared: _Prepared,
         return
     fix = await vehicle_fix(link)
     if fix is None:
-        raise ConstraintViolation(
-            f"cannot check where {args.mission} lies: the vehicle on {link.url} reported "
-            f"neither home nor a position within 5 s (no GPS fix?); nothing was uploaded "
-            f"(--no-origin-check uploads anyway)")
+        _warn(f"the mission's placement was not checked: the vehicle on {link.url} reported "
+              f"neither home nor a position within 5 s (no GPS fix yet?); check that it is "
+              f"where {args.mission} is before flying")
+        return
     at_vehicle = LocalFrame(fix.lat_deg, fix.lon_deg, fix.alt_m)
     route = route_of_items(prepared.items, at_vehicle)
     if len(route) == 0:

@@ -396,3 +396,17 @@ async def test_mission_file_without_world_is_refused_far_from_the_vehicle(  # ty
                                        str(tmp_path / "y.tlog"))
     assert rc == 0, err
     assert "origin: the mission's nearest position is " in out and near.plans[0]
+
+
+async def test_a_vehicle_without_a_fix_gets_the_mission_with_a_warning(  # type: ignore[no-untyped-def]
+        fake, tmp_path: Path) -> None:
+    fv: FakeVehicle = await fake(flavour="px4", ready=False)  # position 0/0, no home
+    rc, _out, err = await run_companion("upload", WORLD, "--connect",
+                                        f"udpout:127.0.0.1:{fv.port}", "--tlog",
+                                        str(tmp_path / "x.tlog"))
+    assert rc == 0, err
+    assert (f"companion upload: warning: the world's placement was not checked: the vehicle "
+            f"on udpout:127.0.0.1:{fv.port} reported neither home nor a position within 5 s "
+            f"(no GPS fix yet?); check that it is at world 'default' before flying") \
+        in err.splitlines()
+    assert fv.plans[0]

@@ -153,9 +153,8 @@ async def upload_60(rigs, tmp_path: Path, flavour: str) -> None:  # type: ignore
                                        "--tlog", str(tmp_path / "up.tlog"), timeout_s=50)
     message = err.strip().splitlines()[-1] if err.strip() else out
     print(f"\n[{flavour} 60% loss] rc {rc}: {message}")
-    # 5 a transfer timed out, 6 the vehicle rejected or denied, 4 the vehicle's position
-    # (the placement check, before any upload) did not get through in 5 s
-    assert rc in (4, 5, 6), out + err
+    # 5 a transfer timed out, 6 the vehicle rejected or denied (ExitCode)
+    assert rc in (5, 6), out + err
     assert message.startswith("companion upload: error: "), message
     assert "within" in message or "rejected" in message or "denied" in message, message
     assert "Traceback" not in err
