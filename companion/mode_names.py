@@ -57,8 +57,9 @@ class AbortAction(Enum):
 class ModeRequest:
     """A COMMAND_LONG that carries out an :class:`AbortAction`, and how to confirm it.
 
-    ``expect_custom_mode`` is the HEARTBEAT custom_mode that confirms it (None: the
-    command changes no mode by itself, e.g. DO_LAND_START switches ArduPlane to AUTO).
+    ``expect_custom_mode`` is the HEARTBEAT custom_mode that confirms it (ArduPlane's
+    DO_LAND_START is confirmed by AUTO, the mode it flies the landing sequence in; None:
+    nothing to confirm).
     """
 
     command: int
@@ -111,8 +112,10 @@ def abort_request(action: AbortAction, flavour: Flavour, mav_type: int) -> ModeR
     if flavour is Flavour.ARDUPILOT:
         table = _ardupilot_table(mav_type)
         if table is _PLANE and action is AbortAction.LAND:
+            # ArduPlane jumps to its mission's DO_LAND_START item and flies on in AUTO
             return ModeRequest(_CMD_DO_LAND_START, (), "DO_LAND_START (ArduPlane lands "
-                               "through its mission landing sequence)", None)
+                               "through its mission landing sequence)",
+                               next(n for n, name in _PLANE.items() if name == "AUTO"))
         if table is _ROVER and action is AbortAction.LAND:
             raise ValueError("land: a rover or boat does not land; use hold or rtl")
         wanted = {AbortAction.HOLD: ("HOLD", "LOITER"), AbortAction.RTL: ("RTL",),

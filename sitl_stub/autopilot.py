@@ -20,7 +20,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
 
-from sitl_stub.dialect import SEVERITY_CRITICAL, SEVERITY_INFO
+from sitl_stub.dialect import SEVERITY_CRITICAL, SEVERITY_INFO, SEVERITY_WARNING
 from sitl_stub.flavour import Flavour, FlavourTraits
 from sitl_stub.geo import LocalFrame
 from sitl_stub.mission_store import Home, MissionStore, MissionType
@@ -72,6 +72,7 @@ CMD_NAV_TAKEOFF = 22
 CMD_DO_SET_MODE = 176
 CMD_DO_CHANGE_SPEED = 178
 CMD_DO_SET_HOME = 179
+CMD_DO_LAND_START = 189
 CMD_DO_REPOSITION = 192
 CMD_DO_PAUSE_CONTINUE = 193
 CMD_DO_SET_MISSION_CURRENT = 224
@@ -560,6 +561,8 @@ class Autopilot:
             return RESULT_ACCEPTED
         if cmd == CMD_DO_SET_HOME:
             return self._set_home_command(req)
+        if cmd == CMD_DO_LAND_START and ap:
+            return self._land_start()
         if cmd == CMD_DO_PAUSE_CONTINUE:
             if self.mode is not FlightMode.MISSION:
                 return refused
@@ -571,6 +574,18 @@ class Autopilot:
                 self.navigator.start(self.vehicle)
             return RESULT_ACCEPTED
         return RESULT_UNSUPPORTED
+
+    def _land_start(self) -> int:
+        """MAV_CMD_DO_LAND_START as ArduPilot does it: jump to the mission's first
+        DO_LAND_START item and fly on in AUTO; FAILED when the mission has none."""
+        items = self.navigator.items
+        seq = next((it.seq for it in items if it.command == CMD_DO_LAND_START), None)
+        if seq is None:
+            self.text(SEVERITY_WARNING, "No landing sequence found")
+            return RESULT_FAILED
+        if not self.set_current(seq):
+            return RESULT_FAILED
+        return self.request_mode(FlightMode.MISSION)
 
     def _takeoff_command(self, req: CommandRequest) -> int:
         refused = self.traits.refused_result

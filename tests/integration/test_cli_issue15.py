@@ -410,3 +410,35 @@ async def test_a_vehicle_without_a_fix_gets_the_mission_with_a_warning(  # type:
             f"(no GPS fix yet?); check that it is at world 'default' before flying") \
         in err.splitlines()
     assert fv.plans[0]
+
+
+async def test_abort_land_on_arduplane_starts_the_landing_sequence(stub, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
+    frame = frame_for_world(load_world(WORLD))
+
+    def at(seq: int, command: int, x_m: float) -> MissionItem:
+        lat, lon = frame.to_latlon(x_m, 3800.0)
+        return MissionItem(seq=seq, frame=3, command=command, x=round(lat * 1e7),
+                           y=round(lon * 1e7), z=100.0)
+
+    items = [at(0, 22, 500.0), at(1, 16, 2000.0),
+             MissionItem(seq=2, frame=2, command=189, x=0, y=0, z=0.0),
+             at(3, 16, 4000.0), at(4, 21, 5500.0)]
+    plan = tmp_path / "landing.plan"
+    lat0, lon0 = frame.to_latlon(500.0, 3800.0)
+    write_qgc_plan(plan, items, home=HomeLocation(lat0, lon0, 488.0), firmware_type=3)
+    s = await stub("ardupilot")
+    rc, _out, err = await run_companion("upload", WORLD, "--mission", str(plan), "--connect",
+                                        s.url, "--tlog", str(tmp_path / "u.tlog"),
+                                        timeout_s=60)
+    assert rc == 0, err
+    rc, out, err = await run_companion("abort", "land", "--connect", s.url, "--tlog",
+                                       str(tmp_path / "a.tlog"), timeout_s=60)
+    assert rc == 0, err
+    assert out.splitlines()[-1] == "land: confirmed, the heartbeat reports AUTO"
+    rc, out, err = await run_companion("status", "--connect", s.url, "--tlog",
+                                       str(tmp_path / "s.tlog"), timeout_s=60)
+    assert rc == 0, err
+    # vehicle numbering (home is 0): the DO_LAND_START marker is item 3, the leg after it 4
+    assert any(line.startswith("mission: 5 items; current item ") and
+               int(line.split("current item ")[1].split()[0]) in (3, 4)
+               for line in out.splitlines()), out
