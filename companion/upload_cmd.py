@@ -476,7 +476,7 @@ async def _after_interrupt(session: _Session, flavour: Flavour) -> None:
         return
     _warn(f"interrupted during the {name} upload: cancelled on the vehicle; {flavour.value} "
           f"writes items as they arrive, so restoring the previous {len(backup)} items "
-          f"(Ctrl-C again to stop)")
+          f"(Ctrl-C again stops that, leaving a mission that may mix old and new items)")
     try:
         async with asyncio.timeout(_RESTORE_TIMEOUT_S):
             await client.upload(backup, mission_type=cut.mission_type)
