@@ -29,6 +29,7 @@ __all__ = [
     "VehicleFix",
     "check_vehicle_in_world",
     "frame_with_start_at",
+    "great_circle_m",
     "offset_outside_bounds_m",
     "vehicle_fix",
 ]
@@ -37,6 +38,9 @@ log = logging.getLogger(__name__)
 
 #: How far outside the world's bounds the vehicle may be for ``upload`` (5 km).
 DEFAULT_MAX_OFFSET_M = 5_000.0
+_EARTH_RADIUS_M = 6_371_008.8
+#: Beyond this distance from a frame's origin its tangent plane is not used for distances.
+_PLANE_LIMIT_M = 200_000.0
 #: How long to prefer HOME_POSITION over a plain position.
 _HOME_WAIT_S = 1.0
 #: How long to listen before asking for streams (another client may have asked already).
@@ -110,12 +114,35 @@ def offset_outside_bounds_m(world: World, x_m: float, y_m: float) -> float:
     return math.hypot(dx, dy)
 
 
+def great_circle_m(lat1_deg: float, lon1_deg: float, lat2_deg: float, lon2_deg: float) -> float:
+    """Haversine distance on a sphere of the mean Earth radius (to ~0.5 %).
+
+    >>> round(great_circle_m(47.3977, 8.5456, -35.3633, 149.1652) / 1000)
+    16513
+    """
+    p1, p2 = math.radians(lat1_deg), math.radians(lat2_deg)
+    dp, dl = p2 - p1, math.radians(lon2_deg - lon1_deg)
+    h = math.sin(dp / 2) ** 2 + math.cos(p1) * math.cos(p2) * math.sin(dl / 2) ** 2
+    return 2 * _EARTH_RADIUS_M * math.asin(min(1.0, math.sqrt(h)))
+
+
 def check_vehicle_in_world(world: World, frame: LocalFrame, fix: VehicleFix, *,
                            max_offset_m: float) -> float:
     """Raise :class:`~mission.errors.ConstraintViolation` when the vehicle is more than
-    ``max_offset_m`` outside the world's bounds; returns the offset in metres."""
-    x, y = frame.to_local(fix.lat_deg, fix.lon_deg)
-    offset = offset_outside_bounds_m(world, x, y)
+    ``max_offset_m`` outside the world's bounds; returns the offset in metres.
+
+    Near the world the offset is measured in its tangent plane; beyond
+    :data:`_PLANE_LIMIT_M` from the frame's origin (where a tangent plane means nothing) it
+    is the great-circle distance to the origin less the world's extent.
+    """
+    x0, y0, x1, y1 = world.bounds_m
+    extent_m = max(math.hypot(x, y) for x in (x0, x1) for y in (y0, y1))
+    far_m = great_circle_m(frame.lat0_deg, frame.lon0_deg, fix.lat_deg, fix.lon_deg)
+    if far_m > _PLANE_LIMIT_M + extent_m:
+        offset = far_m - extent_m
+    else:
+        x, y = frame.to_local(fix.lat_deg, fix.lon_deg)
+        offset = offset_outside_bounds_m(world, x, y)
     if offset > max_offset_m:
         placed = ("its origin" if world.origin is not None else
                   f"the default origin {DEFAULT_ORIGIN.lat_deg}, {DEFAULT_ORIGIN.lon_deg} "

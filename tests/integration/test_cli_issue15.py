@@ -108,6 +108,8 @@ async def test_upload_refuses_a_vehicle_far_from_the_world(fake, tmp_path: Path)
                                        str(tmp_path / "x.tlog"))
     assert rc == 4, err
     assert "km outside the bounds of world 'default', placed by its origin; limit 5 km" in err
+    km = float(err.split(" km outside the bounds")[0].rsplit(" ", 1)[1])
+    assert 16_400 < km < 16_600, km  # Zurich to Canberra on the great circle, not the plane
     assert "Nothing was uploaded" in err and fv.plans[0] == []
     assert not any(m.get_type() == "MISSION_COUNT" for m in fv.seen)
     rc, out, err = await run_companion("upload", WORLD, "--no-origin-check", "--connect",
