@@ -44,6 +44,7 @@ from companion.messages import (
     Flavour,
     MavCmd,
     MissionItem,
+    MissionResult,
     MissionType,
 )
 from companion.mission_files import read_mission_file
@@ -442,9 +443,16 @@ async def _transfer(session: _Session, prepared: _Prepared, flavour: Flavour,
             frep = await replace_mission(client, items, mission_type=mt,
                                          verify=not args.no_verify)
         except MissionUploadError as exc:
+            hint = ""
+            if kind == "fence" and exc.result == MissionResult.NO_SPACE and \
+                    args.mission is None and FenceShape(args.fence_shape) is FenceShape.POLYGON:
+                # ArduPilot's fence storage is far smaller than 700 items on many boards
+                hint = (" (this vehicle has less fence storage: --fence-shape circle needs "
+                        "one item per obstacle)")
             raise MissionUploadError(
                 f"the mission was uploaded and verified, but the {kind} upload failed: "
-                f"{exc}", result=exc.result, step=f"{kind} {exc.step}") from exc
+                f"{exc}{hint}; the vehicle holds the new mission without that {kind}",
+                result=exc.result, step=f"{kind} {exc.step}") from exc
         extra = _fence_note(items) if kind == "fence" else ""
         _emit(_report_line(kind, frep, len(items), extra))
 

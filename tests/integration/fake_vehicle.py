@@ -13,6 +13,8 @@ non-atomic writes, INVALID_SEQUENCE on duplicates). Faults are injected by field
 - ``silent_after_item``: stop answering anything (link dropped) after receiving that item;
 - ``deny_first``: answer the first N MISSION_COUNTs with DENIED;
 - ``signing_key``: sign everything sent and drop every unsigned or wrongly signed frame;
+- ``refuse_count``: ``{mission_type: MAV_MISSION_RESULT}`` — answer that type's MISSION_COUNT
+  with an error ACK (e.g. NO_SPACE for a fence larger than the vehicle stores);
 - ``stall_at_item``: when that item of an upload arrives, drop it and ask for it again
   every 0.1 s (a vehicle that keeps the transfer open, so it can be interrupted).
 
@@ -64,6 +66,7 @@ class FakeVehicle(asyncio.DatagramProtocol):
     deny_first: int = 0
     readback_z: dict[int, float] = field(default_factory=dict)
     stall_at_item: int | None = None
+    refuse_count: dict[int, int] = field(default_factory=dict)
     cancels: list[int] = field(default_factory=list)
     ready: bool = True
     heartbeat_period_s: float = 0.2
@@ -191,6 +194,9 @@ class FakeVehicle(asyncio.DatagramProtocol):
                 self.current_seq = int(msg.param1)
             self.send(mav.MAVLink_command_ack_message(msg.command, 0, 0, 0, src[0], src[1]))
         elif kind == "MISSION_COUNT":
+            if msg.mission_type in self.refuse_count:
+                self._ack(src, self.refuse_count[msg.mission_type], msg.mission_type)
+                return
             if self.deny_first > 0:
                 self.deny_first -= 1
                 self._ack(src, DENIED, msg.mission_type)

@@ -444,3 +444,16 @@ async def test_abort_land_on_arduplane_starts_the_landing_sequence(stub, tmp_pat
     assert any(line.startswith("mission: 5 items; current item ") and
                int(line.split("current item ")[1].split()[0]) in (3, 4)
                for line in out.splitlines()), out
+
+
+async def test_a_fence_the_vehicle_cannot_store_is_reported_with_what_it_holds(  # type: ignore[no-untyped-def]
+        fake, tmp_path: Path) -> None:
+    fv: FakeVehicle = await fake(flavour="ardupilot", refuse_count={1: 4})  # fence: NO_SPACE
+    rc, _out, err = await run_companion("upload", WORLD, "--fence", "--connect",
+                                        f"udpout:127.0.0.1:{fv.port}", "--tlog",
+                                        str(tmp_path / "x.tlog"))
+    assert rc == 6, err  # the vehicle refused
+    assert "MAV_MISSION_NO_SPACE" in err
+    assert "--fence-shape circle needs one item per obstacle" in err
+    assert "the vehicle holds the new mission without that fence" in err
+    assert len(fv.plans[0]) > 2 and fv.plans[1] == []
