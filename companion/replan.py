@@ -67,9 +67,9 @@ flight ends with an error and nothing more is commanded.
 nothing to the vehicle — it flies the mission it last *accepted*, which is always complete
 (to the goal with the finish item, or in the unknown world to the last planned point with a
 loiter), and the autopilot's own failsafe applies. A loiter is placed where the whole
-disc the vehicle may use while settling into it (:func:`_hold_radius_m`) is clear of the
-known obstacles — at the last point, or back along the route
-(:func:`mission.detg_tg.hold_point`). An upload that fails half-way
+disc the vehicle may use while settling into it
+(:func:`mission.flight_route.hold_radius_m`) is clear of the known obstacles — at the last
+point, or back along the route (:func:`mission.detg_tg.hold_point`). An upload that fails half-way
 leaves the old mission active (PX4 is atomic; on ArduPilot the previous one is restored);
 nothing half-written is ever flown. Replanning resumes when positions come back; after
 ``give_up_s`` without them, :func:`fly` stops with an error.
@@ -80,10 +80,8 @@ from __future__ import annotations
 import asyncio
 import logging
 import math
-import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
-from enum import Enum
 
 import numpy as np
 
@@ -106,19 +104,20 @@ from companion.mission_items import (
     with_fillers,
 )
 from companion.modes import FlightMode, flight_mode
-from companion.sensor import SensedObstacle, Sensor
+from companion.sensor import Sensor
 from companion.upload import MissionClient, replace_mission
-from mission.detg_tg import (
-    UnknownWorldPlanner,
-    departure_turn,
-    first_conflict,
-    hold_point,
-    replan,
+from mission.detg_tg import hold_point
+from mission.flight_route import (
+    Decision,
+    ReplanFailure,
+    RouteKeeper,
+    RouteReason,
+    Strategy,
+    first_not_passed,
+    hold_radius_m,
 )
-from mission.geometry import Ellipse, EllipseArray, FloatArray, Point, path_length_m
-from mission.loiter import Loiter, tangent_loiter
-from mission.planner import plan_route
-from mission.turns import fly_over_arc, flyable_turns
+from mission.geometry import Point, path_length_m
+from mission.loiter import Loiter
 from mission.vehicle import VehicleProfile, VehicleType
 from mission.world import World
 
@@ -156,480 +155,6 @@ _MAX_FILLERS = 16
 #: how long a mode change waits for the autopilot's word that its mission ended
 _MODE_GRACE_S = 1.5
 
-
-class Strategy(Enum):
-    """Which DETG-TG condition to fly (``--strategy``)."""
-
-    AUTO = "auto"  # unknown when the world has no known obstacles, else popup
-    POPUP = "popup"
-    UNKNOWN = "unknown"
-
-    def resolve(self, world: World) -> Strategy:
-        """AUTO made concrete for ``world``."""
-        if self is Strategy.AUTO:
-            return Strategy.POPUP if world.obstacles else Strategy.UNKNOWN
-        return self
-
-
-@dataclass(frozen=True, slots=True)
-class Decision:
-    """A new route to upload. ``route_m[0]`` is the position it was planned from (not an
-    item); ``route_m[1]`` is the first mission item; ``lead`` says whether that item is
-    the lead point ahead of the vehicle."""
-
-    reason: str
-    route_m: tuple[Point, ...]
-    trigger: tuple[str, ...]
-    plan_ms: float
-    planner: str
-    note: str = ""
-    lead: bool = False
-    is_pa: tuple[bool, ...] = ()
-
-
-@dataclass(frozen=True, slots=True)
-class ReplanFailure:
-    """Replanning failed; the vehicle keeps its mission."""
-
-    reason: str
-    message: str
-    trigger: tuple[str, ...]
-
-
-@dataclass(frozen=True)
-class _Legs:
-    """A re-anchored route (RouteKeeper._reanchored): points from the vehicle's position,
-    which are the planner's, the replan note, the planner, and how many turns on it were
-    left blocked on both sides."""
-
-    route: list[Point]
-    flags: list[bool]
-    note: str
-    planner: str
-    blocked: int
-
-    @property
-    def planner_points(self) -> int:
-        """How many points this added to the planner's ``Pa`` (all but the position)."""
-        return sum(self.flags[1:])
-
-
-def _pts(arr: FloatArray | Sequence[Point]) -> list[Point]:
-    return [(float(x), float(y)) for x, y in np.asarray(arr, dtype=float).reshape(-1, 2)]
-
-
-class RouteKeeper:
-    """The companion's picture of the route and the DETG-TG decisions (pure, no I/O).
-
-    ``route`` is the polyline of the mission the vehicle flies: ``route[0]`` where it was
-    planned from, ``route[1:]`` the mission's waypoints, the last one the goal (or, in the
-    unknown world, the last planned point). A *target index* ``r`` is the route index of the
-    item the vehicle flies to (``len(route)`` once it reached the end).
-    """
-
-    def __init__(self, world: World, vehicle: VehicleProfile, *, strategy: Strategy,
-                 start_m: Point, detour_limit: float | None = None,
-                 sensor_range_m: float | None = None) -> None:
-        self.world = world
-        self.sensor_range_m = (vehicle.sensor_range_m if sensor_range_m is None
-                               else float(sensor_range_m))
-        self.detour_limit = detour_limit
-        self.vehicle = vehicle
-        self.strategy = strategy.resolve(world)
-        self.start_m = (float(start_m[0]), float(start_m[1]))
-        self._known: list[Ellipse] = list(world.inflated())
-        self.known_labels: list[str] = [o.label for o in world.obstacles]
-        self.sensed: list[SensedObstacle] = []
-        self.route: list[Point] = []
-        self.is_pa: list[bool] = []
-        self.hold: Loiter | None = None
-        self._fresh: list[int] = []  # indices into known learnt since the route was accepted
-        self._planned_with = 0  # how many obstacles were known when the route was planned
-        self._planner: UnknownWorldPlanner | None = None
-        if self.strategy is Strategy.UNKNOWN:
-            self._planner = UnknownWorldPlanner(self.start_m, world.goal_m,
-                                                leg_limit_m=vehicle.leg_limit_m,
-                                                bounds_m=world.bounds_m)
-            self._planner.learn(self._known)
-
-    # -- state ----------------------------------------------------------------------------
-    @property
-    def known(self) -> tuple[Ellipse, ...]:
-        """Every inflated obstacle known now (world's known ones, then sensed ones)."""
-        return tuple(self._known)
-
-    @property
-    def at_goal_route(self) -> bool:
-        """True when the route ends at the goal."""
-        return bool(self.route) and math.dist(self.route[-1], self.world.goal_m) <= 1e-6
-
-    def learn(self, sensed: Sequence[SensedObstacle]) -> list[str]:
-        """Add newly sensed obstacles; returns their labels."""
-        new = [s for s in sensed if s.label not in self.known_labels]
-        for s in new:
-            self._fresh.append(len(self._known))
-            self.known_labels.append(s.label)
-            self._known.append(s.inflated)
-            self.sensed.append(s)
-        if new and self._planner is not None:
-            self._planner.learn([s.inflated for s in new])
-        return [s.label for s in new]
-
-    def initial_route(self) -> Decision | ReplanFailure:
-        """The first route from the start (pop-up: SETG-TG with fallback; unknown: two legs)."""
-        t0 = time.perf_counter()
-        self._planned_with = len(self._known)
-        if self._planner is None:
-            res = plan_route(self.start_m, self.world.goal_m, self._known,
-                             bounds_m=self.world.bounds_m)
-            ms = (time.perf_counter() - t0) * 1e3
-            if not res.ok:
-                return ReplanFailure("initial", res.message, ())
-            route = _pts(res.waypoints_m)
-            return Decision("initial", tuple(route), (), ms, res.planner,
-                            is_pa=tuple([True] * len(route)))
-        step = self._planner.next_waypoints(self.start_m, legs=2)
-        ms = (time.perf_counter() - t0) * 1e3
-        if not step.ok:
-            return ReplanFailure("initial", step.message, ())
-        route, flags, note = self._holdable([self.start_m, *_pts(step.waypoints_m)],
-                                            [True] * (1 + len(step.waypoints_m)))
-        return Decision("initial", tuple(route), (), ms, step.planner, note,
-                        is_pa=tuple(flags))
-
-    def accept(self, decision: Decision, *, hold: Loiter | None = None) -> None:
-        """The vehicle now flies ``decision.route_m``, and orbits ``hold`` at its end (a fixed
-        wing's finish orbit as uploaded; None: it holds at the route's end)."""
-        self.route = list(decision.route_m)
-        self.hold = hold
-        self.is_pa = list(decision.is_pa) if decision.is_pa else [True] * len(self.route)
-        # The new route is verified against everything known when it was planned; only
-        # obstacles learnt after that can conflict with it.
-        self._fresh = [k for k in self._fresh if k >= self._planned_with]
-
-    # -- holding --------------------------------------------------------------------------
-    def loiter_for(self, route: Sequence[Point]) -> Loiter | None:
-        """The fixed wing's finish orbit for ``route`` (:func:`mission.loiter.tangent_loiter`
-        through its end, tangent to the last leg, or up to two loiter radii further on),
-        clear of every known obstacle; in the unknown world also inside what the sensor
-        has seen from ``route[0]`` (its range less ``r_safe``, as sensing measures to the
-        real outline). None for a multirotor or when no side is clear."""
-        radius = self.vehicle.loiter_radius_m
-        if self.vehicle.type is not VehicleType.FIXED_WING or radius <= 0.0:
-            return None
-        unknown = self.strategy is Strategy.UNKNOWN
-        return tangent_loiter(route, self._known, radius_m=radius, bounds_m=self.world.bounds_m,
-                              sensed_from_m=route[0] if unknown else None,
-                              sensed_radius_m=self.sensor_range_m - self.world.r_safe_m,
-                              max_extension_m=2.0 * radius)
-
-    def _holdable(self, route: list[Point], flags: list[bool]
-                  ) -> tuple[list[Point], list[bool], str]:
-        """The unknown world's new route, cut back so that a fixed wing can hold at its end.
-
-        If the next legs are late (a slow link) the vehicle flies to the end of what it has
-        and orbits there, so that orbit must be clear. When no tangent orbit at the route's
-        end is, the route is cut at the last point back along its legs (every quarter loiter
-        radius) where one is; the planner forgets the points cut off and goes on from the
-        cut. Unchanged when the end is the goal, or nothing better is found.
-        """
-        if (self._planner is None or len(route) < 2 or self.vehicle.type is not
-                VehicleType.FIXED_WING or math.dist(route[-1], self.world.goal_m) <= 1e-6
-                or self.loiter_for(route) is not None):
-            return route, flags, ""
-        step = max(self.vehicle.loiter_radius_m / 4.0, 1.0)
-        for i in range(len(route) - 1, 0, -1):
-            a, b = route[i - 1], route[i]
-            n = max(1, math.ceil(math.dist(a, b) / step))
-            for k in range(1, n):
-                t = 1.0 - k / n
-                p = (a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1]))
-                if self.loiter_for([route[0], *route[1:i], p]) is None:
-                    continue
-                self._planner.discard_unflown(sum(flags[i:]))
-                cut = math.dist(p, route[-1])
-                # the cut point is not one of the planner's points (it plans on from it)
-                return ([*route[:i], p], [*flags[:i], False],
-                        f"cut back {cut:.0f} m to a clear holding orbit")
-        return route, flags, ""
-
-    def _turns(self, route: list[Point], flags: list[bool], heading_rad: float | None
-               ) -> tuple[list[Point], list[bool], str, int]:
-        """A fixed wing's sharp turns (from its course onto the first leg, and at every
-        waypoint) checked and, where the autopilot's own turn could run into an obstacle or
-        is a near-reversal, anticipated or flown as explicit arcs
-        (:func:`mission.turns.flyable_turns`); added points are not the planner's (flag
-        False), a fillet's end stands for the waypoint it replaces."""
-        if self.vehicle.type is not VehicleType.FIXED_WING or len(route) < 2:
-            return route, flags, "", 0
-        t = flyable_turns(route, self._known, turn_radius_m=self.vehicle.min_turn_radius_m,
-                          heading_rad=heading_rad, bounds_m=self.world.bounds_m)
-        if not t.changed:
-            return route, flags, t.note, t.blocked
-        return (_pts(t.route_m), [k >= 0 and flags[k] for k in t.source], t.note,
-                t.blocked)
-
-    # -- decisions ------------------------------------------------------------------------
-    def _lead(self, pos: Point, heading_rad: float | None, lead_m: float) -> Point | None:
-        if heading_rad is None or lead_m <= 0.0:
-            return None
-        a = (pos[0] + lead_m * math.cos(heading_rad), pos[1] + lead_m * math.sin(heading_rad))
-        exact = EllipseArray(self._known)
-        x0, y0, x1, y1 = self.world.bounds_m
-        if not (x0 <= a[0] <= x1 and y0 <= a[1] <= y1):
-            return None
-        if len(exact) and (exact.first_hit(pos, a) >= 0 or exact.containing(*a).any()):
-            return None
-        return a
-
-    def target_ahead(self, position_m: Point, target_index: int, acceptance_m: float) -> int:
-        """The target index corrected for items the vehicle has already passed: the
-        vehicle's MISSION_CURRENT comes at 1 Hz and on change, and a lost one leaves the
-        companion a second behind (hundreds of metres at a SITL speed-up); a replan built
-        from a passed item would send the vehicle back to it. An item counts as passed when
-        the vehicle is within ``acceptance_m`` of it or beyond the line through it square
-        to its leg (the fixed-wing rule of both autopilots)."""
-        return first_not_passed(self.route, position_m, max(1, target_index), acceptance_m)
-
-    def transition_ok(self, position_m: Point, heading_rad: float | None,
-                      target_index: int) -> bool:
-        """Whether the vehicle at ``position_m`` on course ``heading_rad`` can be sent
-        straight on to ``route[target_index]``: that leg and, for a fixed wing, its own
-        turns onto it and at the next waypoint (:func:`mission.turns.flyable_turns` changes
-        nothing) clear of every known obstacle by at least half of ``r_safe``. A new route
-        is planned for where the vehicle was; it takes effect where the vehicle is —
-        seconds later on a lossy link, kilometres at a SITL speed-up. (Half the margin:
-        this is a choice between the route and another upload while the vehicle flies on;
-        the routes themselves keep the whole of it.)"""
-        r = target_index
-        if not self.route or r >= len(self.route) or r < 1:
-            return True
-        pos = (float(position_m[0]), float(position_m[1]))
-        half = [e.inflated(-0.5 * self.world.r_safe_m) for e in self._known]
-        exact = EllipseArray(half)
-        if len(exact) and not exact.containing(*pos).any() and exact.first_hit(
-                pos, self.route[r]) >= 0:
-            return False
-        if self.vehicle.type is not VehicleType.FIXED_WING or heading_rad is None:
-            return True
-        t = flyable_turns([pos, *self.route[r:r + 2]], half,
-                          turn_radius_m=self.vehicle.min_turn_radius_m,
-                          heading_rad=heading_rad, bounds_m=self.world.bounds_m)
-        return not (t.changed or t.blocked)
-
-    def rebase(self, position_m: Point, heading_rad: float | None, target_index: int, *,
-               lead_m: float = 0.0) -> Decision | ReplanFailure:
-        """A new route from the vehicle's pose now (its lead point, turn and all): what
-        follows a route whose :meth:`transition_ok` failed when it was to take effect."""
-        pos = (float(position_m[0]), float(position_m[1]))
-        r = max(1, min(target_index, len(self.route)))
-        return self._replan(pos, heading_rad, r, lead_m, reason="transition")
-
-    def on_route(self, position_m: Point, target_index: int) -> Point:
-        """The vehicle's position projected onto the leg it flies (``route[r-1] -> route[r]``):
-        where the autopilot's track controller holds it, and the start of the planned
-        remaining route."""
-        r = max(1, min(target_index, len(self.route) - 1))
-        a, b = self.route[r - 1], self.route[r]
-        dx, dy = b[0] - a[0], b[1] - a[1]
-        den = dx * dx + dy * dy
-        t = 0.0 if den <= 0.0 else max(0.0, min(1.0, ((position_m[0] - a[0]) * dx
-                                                      + (position_m[1] - a[1]) * dy) / den))
-        return (a[0] + t * dx, a[1] + t * dy)
-
-    def decide(self, position_m: Point, heading_rad: float | None, target_index: int, *,
-               lead_m: float = 0.0) -> Decision | ReplanFailure | None:
-        """What to do now: a new route, a failure to report, or nothing (None).
-
-        A replan is due when an obstacle learnt since the route was accepted conflicts with
-        the planned remaining route (from the vehicle's projection on its current leg).
-        Deviations of the vehicle itself from the planned legs (turns of a fixed wing) are
-        the autopilot's to correct and never trigger a replan.
-        """
-        pos = (float(position_m[0]), float(position_m[1]))
-        r = max(1, target_index)
-        if not self.route:
-            return None
-        if r >= len(self.route):
-            # At the end of the mission. In the unknown world that is the loiter at the last
-            # planned point (the vehicle got there before the next legs were uploaded, e.g.
-            # after a link outage): carry on from there.
-            if self._planner is not None and not self._planner.done:
-                return self._extend_from_hold(pos, heading_rad, lead_m)
-            return None
-        if self._fresh:
-            fresh = EllipseArray([self._known[k] for k in self._fresh])
-            planned = [self.on_route(pos, r), *self.route[r:]]
-            if first_conflict(fresh, planned) >= 0:
-                return self._replan(pos, heading_rad, r, lead_m)
-            self._fresh = []
-        if (self._planner is not None and not self._planner.done
-                and r >= len(self.route) - 1):
-            return self._extend(pos, heading_rad, r)
-        return None
-
-    def _origin(self, pos: Point, r: int) -> Point:
-        """Where to plan from: the vehicle, or its projection on the planned leg when it has
-        drifted into an obstacle's safety margin (it is never inside the real one there)."""
-        exact = EllipseArray(self._known)
-        if len(exact) and exact.containing(*pos).any():
-            return self.on_route(pos, r)
-        return pos
-
-    def _triggers(self) -> tuple[str, ...]:
-        return tuple(s.label for s in self.sensed[-3:]) if self.sensed else ()
-
-    def _replan(self, vehicle_pos: Point, heading_rad: float | None, r: int,
-                lead_m: float, *, reason: str = "conflict") -> Decision | ReplanFailure:
-        t0 = time.perf_counter()
-        self._planned_with = len(self._known)
-        exact = EllipseArray(self._known)
-        ahead = self.route[r:]
-        pos = self._origin(vehicle_pos, r)
-        # What triggered it: the new obstacles that the planned remaining route enters.
-        pts = np.array([self.on_route(vehicle_pos, r), *ahead])
-        trigger: tuple[str, ...] = ()
-        if len(pts) > 1:
-            hits = exact.segments_hit_matrix(pts[:-1], pts[1:]).any(axis=0)
-            trigger = tuple(self.known_labels[k] for k in np.flatnonzero(hits)
-                            if k in self._fresh)
-        turn_r = self.vehicle.min_turn_radius_m if self.vehicle.type is VehicleType.FIXED_WING \
-            else 0.0
-        if self._planner is None:
-            rp = replan(pos, ahead, self._known, bounds_m=self.world.bounds_m,
-                        heading_rad=heading_rad, turn_radius_m=turn_r, lead_m=lead_m,
-                        detour_limit=self.detour_limit)
-            if not rp.ok:
-                return ReplanFailure(reason, rp.message, trigger)
-            route, flags, tnote, _ = self._turns(_pts(rp.route_m),
-                                                 [True] * len(rp.route_m), heading_rad)
-            ms = (time.perf_counter() - t0) * 1e3
-            lead = rp.heading_note.startswith("lead point")
-            note = "; ".join(x for x in (rp.heading_note, tnote) if x)
-            return Decision(reason, tuple(route), trigger, ms, ", ".join(rp.planner),
-                            note, lead, tuple(flags))
-        # Unknown world: re-anchor Algorithm 2 at the vehicle (or its lead point).
-        planner = self._planner
-        planner.discard_unflown(sum(self.is_pa[r:]))
-        # No further ahead than R - l: the first leg from the lead point must lie in what
-        # the sensor has seen from here (a lead of 2 x a latency EMA swollen by one slow
-        # upload was 1.6 km at a SITL speed-up of 20, past the 1.5 km sensor range).
-        lead_m = min(lead_m, max(0.0, self.sensor_range_m - self.vehicle.leg_limit_m))
-        anchor = self._lead(pos, heading_rad, lead_m)
-        built = self._reanchored(pos, heading_rad, anchor)
-        if anchor is not None and (isinstance(built, str) or built.blocked):
-            # From the lead point the next legs turn back with no clear way round (a lead
-            # along the course, while the way on lies behind): plan from the vehicle and
-            # turn there instead, if that is better.
-            if not isinstance(built, str):
-                planner.discard_unflown(built.planner_points)
-            alt = self._reanchored(pos, heading_rad, None)
-            if not isinstance(alt, str) and (isinstance(built, str)
-                                             or alt.blocked < built.blocked):
-                built, anchor = alt, None
-            elif not isinstance(built, str):
-                if not isinstance(alt, str):
-                    planner.discard_unflown(alt.planner_points)
-                built = self._reanchored(pos, heading_rad, anchor)  # as it was
-        if isinstance(built, str):
-            return ReplanFailure(reason, built, trigger)
-        route, flags, cut = self._holdable(built.route, built.flags)
-        note = "; ".join(x for x in (built.note, cut) if x)
-        ms = (time.perf_counter() - t0) * 1e3
-        return Decision(reason, tuple(route), trigger, ms, built.planner, note,
-                        anchor is not None, tuple(flags))
-
-    def _reanchored(self, pos: Point, heading_rad: float | None, anchor: Point | None
-                    ) -> _Legs | str:
-        """Algorithm 2's next two legs from ``anchor`` (a lead point) or the vehicle, with
-        the vehicle's turn onto them and their sharp turns made flyable, or the planner's
-        failure."""
-        assert self._planner is not None
-        turn_r = self.vehicle.min_turn_radius_m if self.vehicle.type is VehicleType.FIXED_WING \
-            else 0.0
-        start = anchor if anchor is not None else pos
-        step = self._planner.next_waypoints(start, legs=2)
-        if not step.ok:
-            return step.message
-        legs = _pts(step.waypoints_m)
-        route = [pos, *([start] if anchor is not None else []), *legs]
-        flags = [True] * len(route)
-        note = "lead point" if anchor is not None else ""
-        blocked = 0
-        if heading_rad is not None and turn_r > 0.0 and legs:
-            turned, tnote = departure_turn(route[1:] if anchor is not None else route,
-                                           heading_rad, self._known, turn_radius_m=turn_r,
-                                           bounds_m=self.world.bounds_m)
-            tpts = _pts(turned)
-            blocked += "not possible" in tnote
-            if tnote.startswith("turn arc") and tpts[-len(legs):] == legs:
-                head = [pos] if anchor is not None else []
-                extra = len(tpts) - len(legs) - 1
-                route = [*head, *tpts]
-                flags = [True] * len(head) + [True] + [False] * extra + [True] * len(legs)
-                note = f"{note}; {tnote}" if note else tnote
-        route, flags, tnote, tblocked = self._turns(route, flags, heading_rad)
-        note = "; ".join(x for x in (note, tnote) if x)
-        return _Legs(route, flags, note, step.planner, blocked + tblocked)
-
-    def _extend_from_hold(self, pos: Point, heading_rad: float | None,
-                          lead_m: float) -> Decision | ReplanFailure:
-        """The next legs for a vehicle at the end of its mission.
-
-        A fixed wing orbits its finish circle, whose whole disc is clear: the next legs go
-        on from the orbit's entry point. The vehicle flies on round the orbit until it faces
-        the first new waypoint and leaves it there (arc waypoints at the loiter radius, in
-        the orbit's direction, checked like every turn) — not back to the entry, which is
-        a reversal as often as not; when that way is blocked, the chord to the entry (a
-        chord of the clear disc, checked all the same). A multirotor, a vehicle that has
-        strayed from its orbit, or a blocked chord: Algorithm 2 re-anchored at the vehicle.
-        """
-        assert self._planner is not None
-        hold = self.hold
-        if hold is not None and not (self._known and EllipseArray(self._known).first_hit(
-                pos, hold.entry_m) >= 0):
-            t0 = time.perf_counter()
-            self._planned_with = len(self._known)
-            step = self._planner.next_waypoints(hold.entry_m, legs=2)
-            if not step.ok:
-                return ReplanFailure("extend", step.message, ())
-            legs = _pts(step.waypoints_m)
-            exit_arc = None if heading_rad is None or not legs else fly_over_arc(
-                EllipseArray(self._known), pos, heading_rad, legs[0], hold.radius_m,
-                not hold.clockwise, self.world.bounds_m)
-            if exit_arc is not None:
-                # the entry is the planner's, flown already in effect: the arc replaces it
-                route, flags = [pos, *exit_arc, *legs], [True, *([False] * len(exit_arc)),
-                                                         *([True] * len(legs))]
-                how = "round the holding orbit"
-            else:
-                route, flags = [pos, hold.entry_m, *legs], [True] * (2 + len(legs))
-                how = "from the holding orbit's entry"
-            route, flags, tnote, _ = self._turns(route, flags, heading_rad)
-            route, flags, note = self._holdable(route, flags)
-            note = "; ".join(x for x in (how, tnote, note) if x)
-            ms = (time.perf_counter() - t0) * 1e3
-            return Decision("extend", tuple(route), (), ms, step.planner, note, False,
-                            tuple(flags))
-        return self._replan(pos, heading_rad, len(self.route), lead_m, reason="extend")
-
-    def _extend(self, pos: Point, heading_rad: float | None, r: int
-                ) -> Decision | ReplanFailure:
-        assert self._planner is not None
-        t0 = time.perf_counter()
-        self._planned_with = len(self._known)
-        step = self._planner.next_waypoints(self.route[-1], legs=1)
-        if not step.ok:
-            return ReplanFailure("extend", step.message, ())
-        legs = _pts(step.waypoints_m)
-        route, flags, tnote, _ = self._turns(
-            [pos, *self.route[r:], *legs], [True, *self.is_pa[r:], *([True] * len(legs))],
-            heading_rad)
-        route, flags, note = self._holdable(route, flags)
-        note = "; ".join(x for x in (tnote, note) if x)
-        ms = (time.perf_counter() - t0) * 1e3
-        return Decision("extend", tuple(route), (), ms, step.planner, note, False,
-                        tuple(flags))
 
 
 # ---------------------------------------------------------------------------------------
@@ -752,24 +277,6 @@ class _Clock:
             self.scale = max(0.1, (boot_s - b0) / (now_s - t0))
 
 
-def first_not_passed(route: Sequence[Point], position_m: Point, start: int,
-                     acceptance_m: float) -> int:
-    """The first index ``i >= start`` of ``route`` whose point the vehicle at ``position_m``
-    has not reached (within ``acceptance_m``) nor passed (beyond the line through it square
-    to the leg ``route[i-1] -> route[i]``, the fixed-wing rule of both autopilots);
-    ``len(route)`` when it passed them all.
-
-    >>> first_not_passed([(0.0, 0.0), (10.0, 0.0), (20.0, 0.0)], (12.0, 1.0), 1, 1.0)
-    2
-    """
-    i = start
-    while i < len(route):
-        a, b = route[i - 1], route[i]
-        along = (position_m[0] - b[0]) * (b[0] - a[0]) + (position_m[1] - b[1]) * (b[1] - a[1])
-        if math.dist(position_m, b) > acceptance_m and along <= 0.0:
-            break
-        i += 1
-    return i
 
 
 def record_position(track: list[TrackPoint], point: TrackPoint) -> None:
@@ -794,14 +301,6 @@ def record_position(track: list[TrackPoint], point: TrackPoint) -> None:
     track.append(point)
 
 
-def _hold_radius_m(vehicle: VehicleProfile) -> float:
-    """How far from a loiter point the vehicle may stray while it settles into the loiter:
-    a fixed wing passing the point must turn round onto its orbit (observed on the SITL
-    stub: up to ~1.8 turn radii), so 2 turn radii plus the acceptance radius; a multirotor
-    twice its acceptance radius."""
-    if vehicle.type is VehicleType.FIXED_WING and vehicle.min_turn_radius_m > 0.0:
-        return 2.0 * vehicle.min_turn_radius_m + vehicle.acceptance_radius_m
-    return 2.0 * vehicle.acceptance_radius_m
 
 
 def _course(pos: telemetry.Position) -> float | None:
@@ -919,7 +418,7 @@ class Flight:
             return replace(options, loiter_radius_m=loiter.radius_m,
                            loiter_center_m=loiter.center_m,
                            loiter_clockwise=loiter.clockwise), entry, loiter
-        radius = _hold_radius_m(self.vehicle)
+        radius = hold_radius_m(self.vehicle)
         hold = hold_point(route, known, radius_m=radius, bounds_m=self.world.bounds_m)
         if hold is None:
             self.say(f"warning: no clear place to hold at the end of the route (no clear "
@@ -961,7 +460,7 @@ class Flight:
         try:
             rep = await replace_mission(self.client, items, previous=previous, verify=False)
         except MissionUploadError as exc:
-            self._log_failure(decision.reason, decision.trigger, pos_m, boot_s,
+            self._log_failure(decision.reason.value, decision.trigger, pos_m, boot_s,
                               decision.plan_ms, f"upload failed, old mission kept: {exc}")
             self._retry_after = link.now_s() + 1.0
             return
@@ -976,7 +475,7 @@ class Flight:
         target = first + self._passed_items(decision.route_m)
         confirmed = False
         pose = self._latest_pose()
-        if (decision.reason != "transition" and pose is not None
+        if (decision.reason is not RouteReason.TRANSITION and pose is not None
                 and not self.keeper.transition_ok(pose[0], pose[1], new.target_index(target))):
             # Planned for where the vehicle was: from where it is now the way to the item
             # is blocked or its turn is not the autopilot's to fly. Leave the vehicle on what
@@ -1008,14 +507,14 @@ class Flight:
         self.latency_s = 0.5 * self.latency_s + 0.5 * latency
         rec = ReplanRecord(
             index=len(self.report.replans) + 1, t_s=t0 - self.t_start, boot_s=boot_s,
-            reason=decision.reason, trigger=decision.trigger, position_m=pos_m,
+            reason=decision.reason.value, trigger=decision.trigger, position_m=pos_m,
             plan_ms=decision.plan_ms, ack_ms=(t_ack - t0) * 1e3,
             current_ms=(t_cur - t0) * 1e3 if confirmed else math.nan,
             verify_ms=verify_ms, planner=decision.planner, note=decision.note,
             items=len(items), first_seq=target, message=f"{rep.upload.resends} resends")
         self.report.replans.append(rec)
         trig = f" by {', '.join(decision.trigger)}" if decision.trigger else ""
-        self.say(f"replan {rec.index} ({decision.reason}{trig}) at t={rec.t_s:.1f} s "
+        self.say(f"replan {rec.index} ({decision.reason.value}{trig}) at t={rec.t_s:.1f} s "
                  f"(vehicle {boot_s:.0f} s) from ({pos_m[0]:.0f}, {pos_m[1]:.0f}) m: plan "
                  f"{rec.plan_ms:.1f} ms, ACK {rec.ack_ms:.0f} ms, current item {target} "
                  f"confirmed {rec.current_ms:.0f} ms, {len(items)} items, {decision.planner}"
@@ -1032,7 +531,7 @@ class Flight:
         tangent point cuts the safety margin). The fillers are copies of that first item.
         0 when not applicable (PX4, a conflict replan, another item, more than
         ``_MAX_FILLERS``)."""
-        if (not self.flavour.has_home_at_seq0 or decision.reason != "extend"
+        if (not self.flavour.has_home_at_seq0 or decision.reason is not RouteReason.EXTEND
                 or self.mission is None or len(items) <= self.home_shift):
             return 0
         seq = _current_seq(self.link)
@@ -1280,7 +779,7 @@ class Flight:
         if decision is None:
             return False
         if isinstance(decision, ReplanFailure):
-            self._log_failure(decision.reason, decision.trigger, local, pos.time_boot_s, 0.0,
+            self._log_failure(decision.reason.value, decision.trigger, local, pos.time_boot_s, 0.0,
                               decision.message)
             self._retry_after = now + 1.0
             return False

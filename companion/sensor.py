@@ -14,23 +14,13 @@ knows nothing about time, so it works the same whatever the SITL stub's ``--spee
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
 from typing import Protocol
 
-from mission.geometry import Ellipse, EllipseArray, Point
-from mission.sensing import sensed_mask
+from mission.geometry import EllipseArray, Point
+from mission.sensing import SensedObstacle, sensed_mask
 from mission.world import Obstacle, World
 
 __all__ = ["SensedObstacle", "Sensor", "SimulatedSensor"]
-
-
-@dataclass(frozen=True, slots=True)
-class SensedObstacle:
-    """One sensed obstacle: its label, real ellipse and the inflated one the planner avoids."""
-
-    label: str
-    real: Ellipse
-    inflated: Ellipse
 
 
 class Sensor(Protocol):

@@ -19,17 +19,27 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
 
 from mission.geometry import Ellipse, EllipseArray, FloatArray, Point
 
-__all__ = ["distance_to_ellipses", "outside_distance_local", "polyline_distance_m",
-           "sensed_mask"]
+__all__ = ["SensedObstacle", "distance_to_ellipses", "outside_distance_local",
+           "polyline_distance_m", "sensed_mask"]
 
 _BISECT = 80
 _GOLDEN = 60
+
+
+@dataclass(frozen=True, slots=True)
+class SensedObstacle:
+    """One sensed obstacle: its label, real ellipse and the inflated one the planner avoids."""
+
+    label: str
+    real: Ellipse
+    inflated: Ellipse
 
 
 def distance_to_ellipses(ellipses: EllipseArray | Sequence[Ellipse],

@@ -8,16 +8,13 @@ import pytest
 
 from companion.fly_cmd import report_json
 from companion.replan import (
-    Decision,
     FlightReport,
-    ReplanFailure,
-    RouteKeeper,
-    Strategy,
     TrackPoint,
     _Clock,
     _Mission,
 )
 from companion.sensor import SimulatedSensor
+from mission.flight_route import Decision, ReplanFailure, RouteKeeper, RouteReason, Strategy
 from mission.geometry import EllipseArray
 from mission.turns import flyable_turns
 from mission.vehicle import DEFAULT_VEHICLE, VehicleProfile, VehicleType
@@ -79,7 +76,7 @@ def test_popup_conflict_replans_from_the_vehicle_with_a_lead_point() -> None:
     assert k.learn(sensor.sense((3200.0, 3000.0))) == ["unknown_obstacles[0]"]
     d = k.decide((3200.0, 3000.0), 0.0, 1, lead_m=400.0)
     assert isinstance(d, Decision)
-    assert d.reason == "conflict" and d.trigger == ("unknown_obstacles[0]",)
+    assert d.reason is RouteReason.CONFLICT and d.trigger == ("unknown_obstacles[0]",)
     assert d.lead and d.route_m[:2] == ((3200.0, 3000.0), (3600.0, 3000.0))
     assert d.route_m[-1] == w.goal_m
     assert EllipseArray(list(k.known)).polyline_min_value(np.array(d.route_m)) >= 1.0
@@ -138,7 +135,7 @@ def test_unknown_world_keeps_two_legs_ahead_and_extends() -> None:
     assert [round(p[0]) for p in k.route] == [500, 1000, 1500]
     assert k.decide((600.0, 3000.0), 0.0, 1) is None  # two legs ahead: nothing to do
     d = k.decide((1050.0, 3000.0), 0.0, 2)  # on the last planned leg: one more
-    assert isinstance(d, Decision) and d.reason == "extend"
+    assert isinstance(d, Decision) and d.reason is RouteReason.EXTEND
     assert [round(p[0]) for p in d.route_m] == [1050, 1500, 2000]
     k.accept(d)
     assert k.decide((1100.0, 3000.0), 0.0, 1) is None
@@ -148,7 +145,7 @@ def test_unknown_world_keeps_two_legs_ahead_and_extends() -> None:
 def test_unknown_world_carries_on_from_the_end_of_a_partial_mission() -> None:
     k = _keeper(_world([], [POPUP]))
     d = k.decide((1500.0, 3100.0), 0.0, 3)  # loitering at the last planned point
-    assert isinstance(d, Decision) and d.reason == "extend"
+    assert isinstance(d, Decision) and d.reason is RouteReason.EXTEND
     assert d.route_m[0] == (1500.0, 3100.0) and round(d.route_m[1][0]) == 2000
 
 
@@ -157,7 +154,7 @@ def test_unknown_world_conflict_reanchors_at_the_vehicle() -> None:
     k = _keeper(w)
     k.learn(SimulatedSensor(w, 2000.0).sense((600.0, 3000.0)))
     d = k.decide((700.0, 3000.0), 0.0, 1, lead_m=100.0)
-    assert isinstance(d, Decision) and d.reason == "conflict"
+    assert isinstance(d, Decision) and d.reason is RouteReason.CONFLICT
     assert d.route_m[:2] == ((700.0, 3000.0), (800.0, 3000.0))
     legs = np.hypot(*np.diff(np.array(d.route_m[1:]), axis=0).T)
     assert legs.max() <= SHORT.leg_limit_m + 1e-6
@@ -272,7 +269,7 @@ def test_a_fixed_wing_leaves_its_holding_orbit_where_it_faces_the_next_leg() -> 
     pos = (cx + hold.radius_m * math.cos(ang), cy + hold.radius_m * math.sin(ang))
     heading = ang + (-math.pi / 2 if hold.clockwise else math.pi / 2)
     d = k.decide(pos, heading, len(k.route))
-    assert isinstance(d, Decision) and d.reason == "extend"
+    assert isinstance(d, Decision) and d.reason is RouteReason.EXTEND
     assert "round the holding orbit" in d.note
     route = np.array(d.route_m)
     arc = route[1:-2]
@@ -298,7 +295,7 @@ def test_a_late_route_is_checked_from_where_the_vehicle_is() -> None:
     assert k.transition_ok((2500.0, 2000.0), 0.0, 1)
     assert not k.transition_ok((2500.0, 2500.0), 0.0, 1)  # the straight crosses it
     d = k.rebase((2900.0, 3000.0), -3 * math.pi / 4, 1, lead_m=100.0)
-    assert isinstance(d, Decision) and d.reason == "transition"
+    assert isinstance(d, Decision) and d.reason is RouteReason.TRANSITION
     assert d.route_m[0] == (2900.0, 3000.0) and d.route_m[-1] == (9500.0, 3000.0)
     assert EllipseArray(list(k.known)).polyline_min_value(np.array(d.route_m)) >= 1.0
     t = flyable_turns(d.route_m, list(k.known), turn_radius_m=200.0,
