@@ -9,8 +9,14 @@ policies (replan flow per autopilot, heading, link loss) are described in
 :mod:`companion.replan`. A live progress line shows position, distance to go and replans;
 each replan is logged with its trigger, planning time and the time until the vehicle
 acknowledged the new mission. ``--track`` writes the reported track, the routes and the
-replans as JSON; ``--plot`` draws them over the world. Exit code 0 when the goal was
-reached, 2 on any failure (with the reason), 130 when interrupted.
+replans as JSON; ``--plot`` draws them over the world.
+
+The summary ends with the companion's own verdict: its reported track judged against every
+obstacle it knows (the world's known ones and every sensed one), real outline and inflated
+(:mod:`mission.track_check`), naming the closest. Exit code 0 when the goal was reached
+clear of every obstacle; **8 when the track entered any obstacle** (whatever else
+happened); 2 on other failures (with the reason); 130 when interrupted (the companion
+commands a clear hold first and says what the vehicle is doing).
 """
 
 from __future__ import annotations
@@ -24,16 +30,24 @@ from pathlib import Path
 from typing import Any
 
 from companion.config import load_vehicle, load_world
+from companion.errors import CompanionError
+from companion.flight_events import FinishReason
+from companion.flight_record import FlightReport
 from companion.frames import LocalFrame
 from companion.link import Link
 from companion.link_args import add_link_arguments, link_config
 from companion.mission_items import Finish
-from companion.replan import Flight, FlightReport, FlyOptions, Strategy
+from companion.replan import Flight, FlyOptions, Strategy
 from companion.sensor import SimulatedSensor
 from companion.upload_cmd import DEFAULT_ORIGIN
 from mission.world import World
 
-__all__ = ["HELP", "NAME", "add_arguments", "report_json", "run"]
+__all__ = ["EXIT_INTERRUPTED", "EXIT_OBSTACLE_ENTERED", "HELP", "NAME", "add_arguments",
+           "report_json", "run", "verdict_lines"]
+
+#: exit codes of ``fly`` (the values of ``companion.exit_codes.ExitCode`` on branch cli)
+EXIT_OBSTACLE_ENTERED = 8
+EXIT_INTERRUPTED = 130
 
 NAME = "fly"
 HELP = "fly a world: plan, upload, arm, take off, replan around sensed obstacles (DETG-TG)"
@@ -112,30 +126,48 @@ def report_json(world: World, report: FlightReport) -> dict[str, Any]:
     def num(x: float) -> float | None:
         return None if not math.isfinite(x) else round(x, 3)
 
+    verdict = report.verdict
     return {
         "world": world.name,
         "flavour": report.flavour,
         "strategy": report.strategy,
         "reached_goal": report.reached_goal,
+        "finish_reason": None if report.finish_reason is None else report.finish_reason.value,
         "message": report.message,
         "wall_s": num(report.wall_s),
         "time_scale": num(report.time_scale),
         "flown_m": num(report.flown_m),
+        "closest_goal_m": num(report.closest_goal_m),
         "link_losses": report.link_losses,
         "mode_recoveries": report.mode_recoveries,
+        "set_current_retries": report.set_current_retries,
         "sensed": report.sensed,
         "never_sensed": report.unsensed,
+        "entered": list(report.entered),
+        "clearance": [] if verdict is None else [
+            {"label": o.label, "real_m": num(o.real_m), "inflated_m": num(o.inflated_m),
+             "entered": o.entered, "entered_margin": o.entered_margin}
+            for o in verdict.obstacles],
         "initial_route_m": [[round(x, 3), round(y, 3)] for x, y in report.initial_route_m],
         "routes_m": [[[round(x, 3), round(y, 3)] for x, y in r] for r in report.routes_m],
         "replans": [
             {"index": r.index, "t_s": num(r.t_s), "vehicle_time_s": num(r.boot_s),
-             "reason": r.reason, "trigger": list(r.trigger),
+             "reason": r.reason.value, "trigger": list(r.trigger),
              "position_m": [round(r.position_m[0], 3), round(r.position_m[1], 3)],
              "plan_ms": num(r.plan_ms), "ack_ms": num(r.ack_ms),
              "current_ms": num(r.current_ms), "verify_ms": num(r.verify_ms),
              "planner": r.planner, "note": r.note, "items": r.items,
-             "first_seq": r.first_seq, "ok": r.ok, "message": r.message}
+             "first_seq": r.first_seq, "ok": r.ok, "message": r.message,
+             "attempt": r.attempt}
             for r in report.replans
+        ],
+        "holds": [
+            {"t_s": num(h.t_s), "vehicle_time_s": num(h.boot_s),
+             "position_m": [round(h.position_m[0], 3), round(h.position_m[1], 3)],
+             "center_m": [round(h.center_m[0], 3), round(h.center_m[1], 3)],
+             "radius_m": num(h.radius_m), "reason": h.reason, "conflict_m": num(h.conflict_m),
+             "budget_m": num(h.budget_m), "accepted": h.accepted, "ack_ms": num(h.ack_ms)}
+            for h in report.holds
         ],
         "track": [[num(p.t_s), num(p.boot_s), round(p.x_m, 2), round(p.y_m, 2),
                    round(p.rel_alt_m, 2), p.seq] for p in report.track],
@@ -143,15 +175,36 @@ def report_json(world: World, report: FlightReport) -> dict[str, Any]:
     }
 
 
+def verdict_lines(report: FlightReport) -> list[str]:
+    """The companion's own verdict on its reported track (every obstacle it knows)."""
+    verdict = report.verdict
+    if verdict is None or verdict.closest is None:
+        return ["verdict: no obstacle known to judge the track against"]
+    c, ci = verdict.closest, verdict.closest_inflated
+    assert ci is not None
+    lines = [f"verdict (companion, reported track vs {len(verdict.obstacles)} known and sensed "
+             f"obstacles): minimum clearance {c.real_m:.1f} m to the real outline of "
+             f"{c.label}, {ci.inflated_m:.1f} m to the inflated outline of {ci.label}"]
+    if verdict.entered:
+        lines.append(f"verdict: OBSTACLE ENTERED: the track entered {', '.join(verdict.entered)}")
+    elif verdict.entered_margin:
+        lines.append(f"verdict: the track entered the safety margin (r_safe) of "
+                     f"{', '.join(verdict.entered_margin)}, not the obstacle")
+    else:
+        lines.append("verdict: no obstacle or safety margin entered")
+    return lines
+
+
 def _summary(report: FlightReport) -> list[str]:
     ok = [r for r in report.replans if r.ok]
-    conflicts = [r for r in ok if r.reason == "conflict"]
+    conflicts = [r for r in ok if r.reason.value in ("conflict", "hold", "transition")]
     lines = [
         f"flight: {'goal reached' if report.reached_goal else 'goal NOT reached'}, "
         f"{report.flown_m / 1000:.2f} km flown in {report.wall_s:.1f} s wall "
         f"(vehicle time x{report.time_scale:.1f}), {len(conflicts)} pop-up replans, "
-        f"{len(ok) - len(conflicts)} leg extensions, {len(report.replans) - len(ok)} failed, "
-        f"{report.link_losses} link losses",
+        f"{len(ok) - len(conflicts)} leg extensions, {len(report.replans) - len(ok)} failed "
+        f"attempts (each retried), {len(report.holds)} holds, {report.link_losses} link "
+        f"losses; closest approach to the goal {report.closest_goal_m:.0f} m",
         f"sensed: {len(report.sensed)} obstacles; never sensed: {len(report.unsensed)}",
     ]
     if ok:
@@ -163,7 +216,7 @@ def _summary(report: FlightReport) -> list[str]:
                      f"{ack[-1]:.0f} ms"
                      + (f"; current item confirmed median {cur[len(cur) // 2]:.0f} ms max "
                         f"{cur[-1]:.0f} ms" if cur else ""))
-    return lines
+    return lines + verdict_lines(report)
 
 
 async def _fly(args: argparse.Namespace) -> int:
@@ -180,6 +233,7 @@ async def _fly(args: argparse.Namespace) -> int:
     progress = None if args.quiet else _Progress(tty=sys.stdout.isatty())
     config = link_config(args, NAME)
     report: FlightReport | None = None
+    error: CompanionError | None = None
     try:
         async with await Link.open(config) as link:
             info = await link.wait_vehicle(args.heartbeat_timeout)
@@ -191,6 +245,8 @@ async def _fly(args: argparse.Namespace) -> int:
             flight = Flight(link, world, vehicle, sensor, frame, options, progress)
             try:
                 report = await flight.run()
+            except CompanionError as exc:
+                error = exc
             finally:
                 report = flight.report
     finally:
@@ -206,6 +262,14 @@ async def _fly(args: argparse.Namespace) -> int:
 
                 sys.stdout.write(f"plot: {plot_flight(world, report, args.plot)}\n")
             sys.stdout.flush()
+    if report is not None and report.entered:
+        if error is not None:
+            sys.stderr.write(f"error: {error}\n")
+        return EXIT_OBSTACLE_ENTERED
+    if error is not None:
+        raise error
+    if report is not None and report.finish_reason is FinishReason.INTERRUPTED:
+        return EXIT_INTERRUPTED
     return 0 if report is not None and report.reached_goal else 2
 
 

@@ -8,7 +8,8 @@ from typing import Any
 
 import numpy as np
 
-from companion.replan import FlightReport
+from companion.flight_record import FlightReport
+from mission.flight_route import RouteReason
 from mission.world import World
 
 __all__ = ["plot_flight"]
@@ -20,12 +21,16 @@ def plot_flight(world: World, report: FlightReport, path: Path | str, *,
 
     Known obstacles are gold, sensed pop-ups red, never-sensed ones grey (hatched), each with
     its inflated outline dashed; the initial route is black dashed, later uploaded routes
-    thin green, the reported track blue, replans numbered red crosses.
+    thin green, the reported track blue, replans numbered red crosses, the companion's
+    holds orange circles. The title gives the companion's own verdict: the goal, and
+    "OBSTACLE ENTERED: <labels>" when the track entered a known or sensed obstacle, else
+    the minimum clearance and its obstacle.
     """
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.patches import Circle
 
     out = Path(path)
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -69,18 +74,25 @@ def plot_flight(world: World, report: FlightReport, path: Path | str, *,
         tr = np.array([(p.x_m, p.y_m) for p in report.track])
         ax.plot(tr[:, 0] / unit, tr[:, 1] / unit, "-", color="royalblue", lw=2.0,
                 label="flown track (reported)")
-    ok = [r for r in report.replans if r.ok and r.reason == "conflict"]
+    ok = [r for r in report.replans if r.ok and r.reason is not RouteReason.EXTEND]
     for r in ok:
         ax.plot(r.position_m[0] / unit, r.position_m[1] / unit, "x", color="red", ms=10, mew=2)
         ax.annotate(str(r.index), (r.position_m[0] / unit, r.position_m[1] / unit),
                     textcoords="offset points", xytext=(5, 5), color="red", fontsize=9)
     if ok:
         ax.plot([], [], "x", color="red", ms=8, mew=2, label="replan (pop-up conflict)")
-    ext = [r for r in report.replans if r.ok and r.reason == "extend"]
+    ext = [r for r in report.replans if r.ok and r.reason is RouteReason.EXTEND]
     if ext:
         pts = np.array([r.position_m for r in ext])
         ax.plot(pts[:, 0] / unit, pts[:, 1] / unit, ".", color="purple", ms=5,
                 label="next legs planned (unknown world)")
+    for i, h in enumerate(report.holds):
+        if not h.accepted:
+            continue
+        circle = Circle((h.center_m[0] / unit, h.center_m[1] / unit), h.radius_m / unit,
+                            fill=False, color="darkorange", lw=1.2,
+                            label="companion's hold" if i == 0 else None)
+        ax.add_patch(circle)
     ax.plot(world.start_m[0] / unit, world.start_m[1] / unit, "*", color="red", ms=15,
             label="start / goal")
     ax.plot(world.goal_m[0] / unit, world.goal_m[1] / unit, "*", color="red", ms=15)
@@ -92,8 +104,18 @@ def plot_flight(world: World, report: FlightReport, path: Path | str, *,
     ax.set_ylabel(f"north [{world.units}]")
     n_rep = len(ok)
     status = "goal reached" if report.reached_goal else "goal NOT reached"
+    verdict = report.verdict
+    if report.entered:
+        judged = f"OBSTACLE ENTERED: {', '.join(report.entered)}"
+    elif verdict is not None and verdict.closest is not None:
+        judged = f"min clearance {verdict.closest.real_m:.0f} m ({verdict.closest.label})"
+    else:
+        judged = "no obstacle known"
     ax.set_title(title or f"{world.name}: {report.flavour}, {report.strategy}, {status}, "
-                 f"{n_rep} replan{'' if n_rep == 1 else 's'}, {report.flown_m / 1000:.1f} km flown")
+                 f"{judged}\n{n_rep} replan{'' if n_rep == 1 else 's'}, "
+                 f"{len(report.holds)} hold{'' if len(report.holds) == 1 else 's'}, "
+                 f"{report.flown_m / 1000:.1f} km flown",
+                 color="red" if report.entered else "black")
     ax.legend(loc="best", fontsize=8)
     ax.grid(True, lw=0.3)
     fig.tight_layout()

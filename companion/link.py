@@ -247,6 +247,7 @@ _WIRE_NAME: dict[type[Any], str] = {
     m.MissionCurrent: "MISSION_CURRENT",
     m.MissionItemReached: "MISSION_ITEM_REACHED",
     m.CommandLong: "COMMAND_LONG",
+    m.CommandInt: "COMMAND_INT",
     m.CommandAck: "COMMAND_ACK",
     m.GlobalPositionInt: "GLOBAL_POSITION_INT",
     m.GpsRawInt: "GPS_RAW_INT",

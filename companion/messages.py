@@ -22,6 +22,7 @@ from enum import Enum, IntEnum
 __all__ = [
     "GLOBAL_FRAMES",
     "CommandAck",
+    "CommandInt",
     "CommandLong",
     "EkfStatusReport",
     "ExtendedSysState",
@@ -387,6 +388,26 @@ class CommandLong:
 
 
 @dataclass(frozen=True, slots=True)
+class CommandInt:
+    """COMMAND_INT (75): a command with a position (``x``/``y`` degE7, ``z`` metres in
+    ``frame``), e.g. MAV_CMD_DO_REPOSITION, which ArduPilot takes only this way."""
+
+    target_system: int
+    target_component: int
+    frame: int
+    command: int
+    current: int = 0
+    autocontinue: int = 0
+    param1: float = 0.0
+    param2: float = 0.0
+    param3: float = 0.0
+    param4: float = 0.0
+    x: int = 0
+    y: int = 0
+    z: float = 0.0
+
+
+@dataclass(frozen=True, slots=True)
 class CommandAck:
     """COMMAND_ACK (77); ``result`` is a :class:`MavResult` code."""
 
@@ -465,8 +486,8 @@ class StatusText:
 Message = (
     Heartbeat | MissionCount | MissionRequest | MissionRequestInt | MissionItemInt | MissionAck
     | MissionRequestList | MissionSetCurrent | MissionCurrent | MissionItemReached | CommandLong
-    | CommandAck | GlobalPositionInt | GpsRawInt | SysStatus | HomePosition | ExtendedSysState
-    | EkfStatusReport | StatusText
+    | CommandInt | CommandAck | GlobalPositionInt | GpsRawInt | SysStatus | HomePosition
+    | ExtendedSysState | EkfStatusReport | StatusText
 )
 
 

@@ -539,6 +539,27 @@ class UnknownWorldPlanner:
                 new += 1
         return new
 
+    def checkpoint(self) -> object:
+        """An opaque copy of the planning state (``Pa``, ``Ca``, ``Ba``), for
+        :meth:`rollback` when the legs planned after it were never accepted (an upload that
+        failed); the known obstacles are not part of it (what was learnt stays learnt)."""
+        st = self._st
+        return _State(list(st.pa), list(st.ca), list(st.ba), set(st.seen), st.fallbacks)
+
+    def rollback(self, token: object) -> None:
+        """Return to the state of :meth:`checkpoint`.
+
+        >>> p = UnknownWorldPlanner((0.0, 0.0), (10.0, 0.0), leg_limit_m=3.0)
+        >>> cp = p.checkpoint()
+        >>> _ = p.next_waypoints((0.0, 0.0), [], legs=2)
+        >>> p.rollback(cp); p.route_m.tolist()
+        [[0.0, 0.0]]
+        """
+        if not isinstance(token, _State):
+            raise TypeError("rollback needs a token from checkpoint()")
+        self._st = _State(list(token.pa), list(token.ca), list(token.ba), set(token.seen),
+                          token.fallbacks)
+
     def discard_unflown(self, n: int) -> int:
         """Drop the last ``n`` points of ``Pa`` (legs returned but never flown, before
         re-anchoring at the vehicle); the start is always kept. Returns how many were

@@ -12,6 +12,7 @@ and ``docs/flight_controller.md``.
 
 from __future__ import annotations
 
+import itertools
 import math
 import time
 from collections.abc import Sequence
@@ -40,6 +41,7 @@ __all__ = [
     "RouteKeeper",
     "RouteReason",
     "Strategy",
+    "conflict_distance_m",
     "first_not_passed",
     "hold_radius_m",
 ]
@@ -207,6 +209,21 @@ class RouteKeeper:
         # obstacles learnt after that can conflict with it.
         self._fresh = [k for k in self._fresh if k >= self._planned_with]
 
+    def checkpoint(self) -> object:
+        """The planning state before a decision (:meth:`rollback` when its upload failed:
+        the unknown world's planner must not keep legs the vehicle never held)."""
+        return (self._planned_with,
+                None if self._planner is None else self._planner.checkpoint())
+
+    def rollback(self, token: object) -> None:
+        """Undo the planning since :meth:`checkpoint` (obstacles learnt since stay known,
+        and stay fresh: they are checked against the route the vehicle still holds)."""
+        assert isinstance(token, tuple) and len(token) == 2
+        planned_with, planner = token
+        self._planned_with = int(planned_with)
+        if self._planner is not None and planner is not None:
+            self._planner.rollback(planner)
+
     # -- holding --------------------------------------------------------------------------
     def loiter_for(self, route: Sequence[Point]) -> Loiter | None:
         """The fixed wing's finish orbit for ``route`` (:func:`mission.loiter.tangent_loiter`
@@ -318,12 +335,31 @@ class RouteKeeper:
         return not (t.changed or t.blocked)
 
     def rebase(self, position_m: Point, heading_rad: float | None, target_index: int, *,
-               lead_m: float = 0.0) -> Decision | ReplanFailure:
+               lead_m: float = 0.0, reason: RouteReason = RouteReason.TRANSITION
+               ) -> Decision | ReplanFailure:
         """A new route from the vehicle's pose now (its lead point, turn and all): what
-        follows a route whose :meth:`transition_ok` failed when it was to take effect."""
+        follows a route whose :meth:`transition_ok` failed when it was to take effect, a
+        conflict whose upload failed (the vehicle has flown on), or the companion's hold."""
         pos = (float(position_m[0]), float(position_m[1]))
         r = max(1, min(target_index, len(self.route)))
-        return self._replan(pos, heading_rad, r, lead_m, reason=RouteReason.TRANSITION)
+        if r >= len(self.route) and self._planner is None:
+            r = len(self.route) - 1  # at the end: replan the last leg's way to the goal
+        return self._replan(pos, heading_rad, r, lead_m, reason=reason)
+
+    def held_path(self, position_m: Point, target_index: int,
+                  flying_to_m: Point | None = None) -> list[Point]:
+        """The path the vehicle flies on the route it holds, from its projection on the leg
+        it flies (where the autopilot's track controller holds it; a fixed wing's turn
+        may take it into a margin, which is not a conflict). ``flying_to_m``: the item it
+        really flies to when that is not the route's (ArduPilot's cached item after an
+        upload whose new item is not current yet), straight from the vehicle."""
+        r = max(1, target_index)
+        if flying_to_m is not None:
+            return [(float(position_m[0]), float(position_m[1])), flying_to_m,
+                    *self.route[r:]]
+        if not self.route or r >= len(self.route):
+            return [(float(position_m[0]), float(position_m[1]))]
+        return [self.on_route(position_m, r), *self.route[r:]]
 
     def on_route(self, position_m: Point, target_index: int) -> Point:
         """The vehicle's position projected onto the leg it flies (``route[r-1] -> route[r]``):
@@ -373,7 +409,29 @@ class RouteKeeper:
         drifted into an obstacle's safety margin (it is never inside the real one there)."""
         exact = EllipseArray(self._known)
         if len(exact) and exact.containing(*pos).any():
-            return self.on_route(pos, r)
+            proj = self.on_route(pos, r)
+            if not exact.containing(*proj).any():
+                return proj
+            return self._outside(exact, pos)
+        return pos
+
+    def _outside(self, exact: EllipseArray, pos: Point) -> Point:
+        """The nearest point outside every inflated obstacle, straight away from the centre
+        of the one(s) containing ``pos`` (a vehicle holding or turning in a safety margin:
+        the margin is the planner's, the real outline is still ``r_safe`` further in), in
+        steps of a tenth of ``r_safe``; ``pos`` itself when none is found within 4 r_safe."""
+        step = max(self.world.r_safe_m / 10.0, 1.0)
+        inside = np.flatnonzero(exact.containing(*pos))
+        if len(inside) == 0:
+            return pos
+        e = exact[int(inside[0])]
+        dx, dy = pos[0] - e.cx_m, pos[1] - e.cy_m
+        norm = math.hypot(dx, dy) or 1.0
+        ux, uy = dx / norm, dy / norm
+        for k in range(1, 41):
+            q = (pos[0] + k * step * ux, pos[1] + k * step * uy)
+            if not exact.containing(*q).any():
+                return q
         return pos
 
     def _triggers(self) -> tuple[str, ...]:
@@ -557,6 +615,34 @@ def first_not_passed(route: Sequence[Point], position_m: Point, start: int,
             break
         i += 1
     return i
+
+
+def conflict_distance_m(path_m: Sequence[Point], obstacles: Sequence[Ellipse]
+                        ) -> tuple[float, int]:
+    """Distance along ``path_m`` to where it first enters one of ``obstacles``, and that
+    obstacle's index; ``(inf, -1)`` when it enters none. An obstacle containing the path's
+    first point is not counted (the vehicle is in a margin; it is leaving it).
+
+    >>> from mission.geometry import Ellipse
+    >>> conflict_distance_m([(0.0, 0.0), (10.0, 0.0), (10.0, 10.0)],
+    ...                     [Ellipse(10.0, 6.0, 1.0, 1.0)])
+    (15.0, 0)
+    """
+    if len(path_m) < 2 or not obstacles:
+        return math.inf, -1
+    arr = EllipseArray(obstacles)
+    skip = arr.containing(*path_m[0])
+    done = 0.0
+    for p, q in itertools.pairwise(path_m):
+        t_in, _t_out, hit = arr.segment_params(p, q)
+        hit = hit & ~skip
+        seg = math.dist(p, q)
+        if hit.any():
+            key = np.where(hit, np.maximum(t_in, 0.0), np.inf)
+            k = int(np.argmin(key))
+            return done + float(key[k]) * seg, k
+        done += seg
+    return math.inf, -1
 
 
 def hold_radius_m(vehicle: VehicleProfile) -> float:

@@ -181,6 +181,9 @@ class Autopilot:
         self._notices: list[Notice] = []
         self._revert_pending = False
         self._hold: tuple[float, float, float] = (start_xy_m[0], start_xy_m[1], self.ground_alt_m)
+        #: the orbit of a DO_REPOSITION hold (radius or None for the default, clockwise);
+        #: any other change of the hold point resets it
+        self._hold_orbit: tuple[float | None, bool] = (None, True)
         self._route_from: tuple[float, float] = start_xy_m
         self._takeoff_alt_m: float | None = None
         self._rtl_arrived = False
@@ -308,7 +311,8 @@ class Autopilot:
 
     def _hold_guidance(self) -> Guidance:
         x, y, alt = self._hold
-        return HoldAt(x, y, alt)
+        radius, clockwise = self._hold_orbit
+        return HoldAt(x, y, alt, radius, clockwise)
 
     def _takeoff_guidance(self) -> Guidance:
         target = self._takeoff_alt_m
@@ -320,6 +324,7 @@ class Autopilot:
         log.info("takeoff complete at %.1f m AMSL", v.alt_m)
         self._takeoff_alt_m = None
         self._hold = (v.x_m, v.y_m, v.alt_m)
+        self._hold_orbit = (None, True)
         if self.mode is FlightMode.TAKEOFF and self.traits.flavour is Flavour.PX4:
             self._enter_mode(FlightMode.HOLD)
         return self._hold_guidance()
@@ -459,12 +464,14 @@ class Autopilot:
             FlightMode.MANUAL,
         ):
             self._hold = (v.x_m, v.y_m, v.alt_m)
+            self._hold_orbit = (None, True)
         elif mode is FlightMode.TAKEOFF:
             if self._takeoff_alt_m is None:
                 self._takeoff_alt_m = self._default_alt()
         elif mode is FlightMode.RTL:
             self._route_from = (v.x_m, v.y_m)
             self._hold = (v.x_m, v.y_m, max(v.alt_m, self._default_alt()))
+            self._hold_orbit = (None, True)
         elif mode is FlightMode.LAND:
             x, y = v.x_m, v.y_m
             if self.fixed_wing and not v.on_ground:
@@ -567,6 +574,7 @@ class Autopilot:
             if self._paused:
                 v = self.vehicle
                 self._hold = (v.x_m, v.y_m, v.alt_m)
+                self._hold_orbit = (None, True)
             else:
                 self.navigator.start(self.vehicle)
             return RESULT_ACCEPTED
@@ -595,10 +603,19 @@ class Autopilot:
         return RESULT_ACCEPTED
 
     def _reposition(self, req: CommandRequest) -> int:
+        """MAV_CMD_DO_REPOSITION: go to the point and hold there (PX4: Hold mode; ArduPilot:
+        GUIDED, and only with MAV_DO_REPOSITION_FLAGS_CHANGE_MODE unless already in GUIDED,
+        as ``handle_command_int_do_reposition`` does). param3 is a fixed wing's loiter radius
+        (0 / NaN: the default), param4 its direction (0 clockwise, else counter-clockwise;
+        MAVLink common.xml)."""
         refused = self.traits.refused_result
         v = self.vehicle
         if not self.armed or v.on_ground:
             return refused
+        change_mode = math.isfinite(req.param2) and int(req.param2) & 1 == 1
+        if (self.traits.flavour is Flavour.ARDUPILOT and not change_mode
+                and self.mode is not FlightMode.GUIDED):
+            return RESULT_DENIED
         x, y = v.x_m, v.y_m
         if math.isfinite(req.lat_deg) and math.isfinite(req.lon_deg):
             x, y = self.frame.to_local(req.lat_deg, req.lon_deg)
@@ -611,6 +628,9 @@ class Autopilot:
         result = self.request_mode(target)
         if result == RESULT_ACCEPTED:
             self._hold = (x, y, alt)
+            radius = req.param3 if math.isfinite(req.param3) and req.param3 > 0.0 else None
+            ccw = math.isfinite(req.param4) and req.param4 != 0.0
+            self._hold_orbit = (radius, not ccw)
         return result
 
     def _set_home_command(self, req: CommandRequest) -> int:

@@ -168,11 +168,14 @@ class Orbit:
 
 @dataclass(frozen=True, slots=True)
 class HoldAt:
-    """Hold a point: a multirotor hovers, a fixed wing orbits at its loiter radius."""
+    """Hold a point: a multirotor hovers, a fixed wing orbits at its loiter radius (or
+    ``radius_m`` when given, never tighter than the loiter radius), ``clockwise`` or not."""
 
     x_m: float
     y_m: float
     alt_m: float
+    radius_m: float | None = None
+    clockwise: bool = True
 
 
 @dataclass(frozen=True, slots=True)
@@ -269,7 +272,8 @@ def _fw_turn_rate(s: VehicleState, g: Guidance, p: VehicleParams) -> float:
         radius = max(g.radius_m, p.loiter_radius_m)
         return orbit_turn_rate(s, g.center_x_m, g.center_y_m, radius, g.clockwise, p)
     if isinstance(g, HoldAt):
-        return orbit_turn_rate(s, g.x_m, g.y_m, p.loiter_radius_m, True, p)
+        radius = p.loiter_radius_m if g.radius_m is None else max(g.radius_m, p.loiter_radius_m)
+        return orbit_turn_rate(s, g.x_m, g.y_m, radius, g.clockwise, p)
     return 0.0
 
 

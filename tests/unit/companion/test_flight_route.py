@@ -1,5 +1,6 @@
-"""The pure parts of in-flight replanning: the simulated sensor, RouteKeeper decisions, the
-route-to-mission-item mapping and the vehicle clock."""
+"""The pure parts of in-flight replanning: the simulated sensor, RouteKeeper decisions
+(mission.flight_route), the route-to-mission-item mapping and the vehicle clock
+(companion.flight_controller), the flight record's JSON."""
 
 from __future__ import annotations
 
@@ -7,12 +8,8 @@ import numpy as np
 import pytest
 
 from companion.fly_cmd import report_json
-from companion.replan import (
-    FlightReport,
-    TrackPoint,
-    _Clock,
-    _Mission,
-)
+from companion.flight_controller import HeldMission, VehicleClock
+from companion.flight_record import FlightReport, TrackPoint
 from companion.sensor import SimulatedSensor
 from mission.flight_route import Decision, ReplanFailure, RouteKeeper, RouteReason, Strategy
 from mission.geometry import EllipseArray
@@ -169,14 +166,14 @@ def test_unknown_world_conflict_reanchors_at_the_vehicle() -> None:
 def test_target_index_maps_vehicle_seq_to_route(takeoff: bool, home: int, seq: int,
                                                 index: int) -> None:
     route = [(0.0, 0.0), (1.0, 0.0), (2.0, 0.0), (3.0, 0.0)]
-    mission = _Mission(route, takeoff, home, ())
+    mission = HeldMission(tuple(route), takeoff, home, ())
     assert mission.target_index(seq) == index
     if 1 <= index < len(route):
         assert mission.target_index(mission.vehicle_seq(index)) == index
 
 
 def test_clock_measures_the_speedup() -> None:
-    c = _Clock()
+    c = VehicleClock()
     for i in range(30):
         c.add(boot_s=40.0 * 0.1 * i, now_s=0.1 * i)
     assert c.scale == pytest.approx(40.0)
@@ -185,7 +182,8 @@ def test_clock_measures_the_speedup() -> None:
 def test_report_json_has_the_track_and_replans() -> None:
     w = _world([], [])
     rep = FlightReport("px4", "popup", reached_goal=True, track=[
-        TrackPoint(0.0, 10.0, 500.0, 3000.0, 0.0, 0), TrackPoint(1.0, 30.0, 900.0, 3000.0, 50, 1)])
+        TrackPoint(t_s=0.0, boot_s=10.0, x_m=500.0, y_m=3000.0, rel_alt_m=0.0, seq=0),
+        TrackPoint(t_s=1.0, boot_s=30.0, x_m=900.0, y_m=3000.0, rel_alt_m=50, seq=1)])
     data = report_json(w, rep)
     assert data["reached_goal"] and data["flown_m"] == 400.0
     assert data["track"][1] == [1.0, 30.0, 900.0, 3000.0, 50.0, 1]
@@ -305,6 +303,6 @@ def test_a_late_route_is_checked_from_where_the_vehicle_is() -> None:
 
 def test_fillers_shift_the_mapping() -> None:
     route = [(0.0, 0.0), (1.0, 0.0), (2.0, 0.0)]
-    mission = _Mission(route, False, 1, (), 3)  # home, 3 fillers, route[1] at seq 4
+    mission = HeldMission(tuple(route), False, 1, (), 3)  # home, 3 fillers, route[1] at seq 4
     assert mission.vehicle_seq(1) == 4 and mission.vehicle_seq(2) == 5
     assert [mission.target_index(s) for s in (1, 2, 3, 4, 5, 6)] == [1, 1, 1, 1, 2, 3]

@@ -1,0 +1,1189 @@
+"""The in-flight controller: a pure state machine from events to commands.
+
+``FlightController.handle(event)`` takes one :mod:`companion.flight_events` event and returns
+the commands to execute; it never reads a clock, a socket or a file (the time is in every
+event). It plans with :class:`mission.flight_route.RouteKeeper` and builds the mission items
+with :mod:`companion.mission_items`. ``docs/flight_controller.md`` has the states, the
+transitions and the per-autopilot hold; :mod:`companion.replan` is the asyncio shell.
+
+The policies (issue 12):
+
+* **A conflict is never dropped.** While the mission the vehicle holds crosses a known
+  obstacle (``FlightState.RESOLVING``), every failure — an upload not accepted, a mission the
+  vehicle may hold only in part, a set-current not confirmed — is followed at once by the
+  next attempt, planned again from the vehicle's latest state; from the third attempt on the
+  upload holds only the next legs and a clear hold at their end.
+* **Time to conflict, in vehicle time.** The distance along the held path to the first
+  known (inflated) obstacle is compared with what one more attempt and a hold cost at the
+  vehicle's ground speed and time scale (measured latencies); below it the controller
+  commands a hold at a place that is itself clear (``FlightState.HOLDING``), and resumes
+  the mission once a clear route is uploaded.
+* **The pilot.** A mode the companion did not command ends the flight; its own hold mode
+  (``FlightMode.hold``) while it holds does not.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from companion.flight_events import (
+    Command,
+    Event,
+    Finish,
+    FinishReason,
+    FlightState,
+    HoldAt,
+    HoldDone,
+    HoldMethod,
+    Interrupted,
+    Launch,
+    LaunchDone,
+    MissionEndReported,
+    Notify,
+    ObstaclesSensed,
+    Resume,
+    ResumeDone,
+    SetCurrent,
+    SetCurrentDone,
+    Tick,
+    UploadDone,
+    UploadMission,
+    UploadOutcome,
+    VehicleState,
+    VerifyDone,
+    VerifyMission,
+)
+from companion.flight_record import (
+    FlightReport,
+    HoldRecord,
+    ReplanRecord,
+    TrackPoint,
+    record_position,
+)
+from companion.frames import LocalFrame
+from companion.messages import Flavour, MavCmd, MissionItem
+from companion.mission_items import (
+    Finish as FinishItem,
+)
+from companion.mission_items import (
+    HomeLocation,
+    MissionOptions,
+    build_mission,
+    for_vehicle,
+    tail_fillers,
+    with_current,
+    with_fillers,
+)
+from mission.detg_tg import hold_point
+from mission.flight_route import (
+    Decision,
+    ReplanFailure,
+    RouteKeeper,
+    RouteReason,
+    Strategy,
+    conflict_distance_m,
+    first_not_passed,
+    hold_radius_m,
+)
+from mission.geometry import EllipseArray, Point, path_length_m
+from mission.loiter import Loiter, tangent_loiter
+from mission.sensing import SensedObstacle
+from mission.track_check import ClearanceTracker, TrackVerdict
+from mission.vehicle import VehicleProfile, VehicleType
+from mission.world import World
+
+__all__ = ["ControllerOptions", "ControllerSetup", "FlightController", "HeldMission",
+           "VehicleClock"]
+
+log = logging.getLogger(__name__)
+
+_MIN_COURSE_SPEED_MPS = 2.0
+#: one DO_SET_MISSION_CURRENT attempt (short: the item is worked out again before each)
+_SET_CURRENT_TIMEOUT_S = 0.5
+#: attempts at confirming the item of a leg extension (a conflict is retried for ever)
+_SET_CURRENT_ATTEMPTS = 12
+#: PX4 takes the upload's current flag; wait this long for MISSION_CURRENT to show it
+_FLAGGED_CURRENT_WAIT_S = 1.0
+#: most filler items put in front of an extension to keep its numbering
+_MAX_FILLERS = 16
+#: how long a mode change waits for the autopilot's word that its mission ended
+_MODE_GRACE_S = 1.5
+#: from this attempt at one conflict on, the upload is only the next legs and a hold
+_SHORT_UPLOAD_ATTEMPT = 3
+#: how many legs a shortened upload keeps
+_SHORT_LEGS = 2
+#: a multirotor's braking deceleration for the hold budget (m/s^2)
+_BRAKE_MPS2 = 2.5
+#: wall seconds between a failed upload and the next attempt (stray answers drain)
+_UPLOAD_SETTLE_S = 0.5
+#: attempts at the initial upload (the vehicle is on the ground)
+_INITIAL_ATTEMPTS = 5
+#: latency samples kept per operation kind
+_LATENCY_SAMPLES = 5
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class ControllerOptions:
+    """How the controller behaves (the ``fly`` options it needs)."""
+
+    strategy: Strategy = Strategy.AUTO
+    finish: FinishItem | None = None
+    link_loss_s: float = 3.0
+    give_up_s: float = 60.0
+    timeout_s: float | None = None
+    progress_period_s: float = 0.5
+    verify_replans: bool = True
+    #: the latency assumed before any was measured (upload, set-current, hold), wall s
+    initial_latency_s: float = 0.25
+    detour_limit: float | None = 1.3
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class ControllerSetup:
+    """Everything the controller is built from."""
+
+    world: World
+    vehicle: VehicleProfile
+    flavour: Flavour
+    frame: LocalFrame
+    home: HomeLocation
+    start_m: Point
+    sensor_range_m: float
+    options: ControllerOptions = ControllerOptions()
+
+
+@dataclass(frozen=True, slots=True)
+class HeldMission:
+    """The mission the vehicle holds, as the keeper's route maps onto its items."""
+
+    route: tuple[Point, ...]
+    takeoff: bool
+    home_shift: int
+    items: tuple[MissionItem, ...]
+    fillers: int = 0  # copies of route[1]'s item in front of it
+
+    def target_index(self, vehicle_seq: int) -> int:
+        """The route index of the item at ``vehicle_seq``."""
+        plan_seq = vehicle_seq - self.home_shift - self.fillers
+        if self.takeoff and plan_seq <= 0:
+            return 1
+        return max(1, min(plan_seq - (1 if self.takeoff else 0) + 1, len(self.route)))
+
+    def vehicle_seq(self, route_index: int) -> int:
+        """The vehicle seq of ``route[route_index]``."""
+        return route_index - 1 + (1 if self.takeoff else 0) + self.home_shift + self.fillers
+
+    @property
+    def in_takeoff_seq(self) -> int | None:
+        """The take-off item's seq (None: no take-off item)."""
+        return self.home_shift if self.takeoff else None
+
+
+class VehicleClock:
+    """The vehicle's time scale: its ``time_boot`` against our clock (SITL speed-up)."""
+
+    def __init__(self) -> None:
+        self._samples: list[tuple[float, float]] = []
+        self.scale = 1.0
+
+    def add(self, boot_s: float, now_s: float) -> None:
+        """One (vehicle time, our time) pair."""
+        if self._samples and boot_s < self._samples[-1][0]:
+            self._samples.clear()  # the vehicle rebooted
+        self._samples.append((boot_s, now_s))
+        while len(self._samples) > 2 and now_s - self._samples[0][1] > 3.0:
+            self._samples.pop(0)
+        b0, t0 = self._samples[0]
+        if now_s - t0 > 0.5 and boot_s > b0:
+            self.scale = max(0.1, (boot_s - b0) / (now_s - t0))
+
+
+class _Latency:
+    """Recent latencies of one operation kind (wall seconds); the estimate is the larger
+    of their median and the latest (a loaded machine gets slower before it gets faster)."""
+
+    def __init__(self, initial_s: float) -> None:
+        self._samples: list[float] = []
+        self._initial = initial_s
+
+    def add(self, seconds: float) -> None:
+        if math.isfinite(seconds) and seconds >= 0.0:
+            self._samples.append(seconds)
+            del self._samples[:-_LATENCY_SAMPLES]
+
+    @property
+    def estimate_s(self) -> float:
+        if not self._samples:
+            return self._initial
+        return max(float(np.median(self._samples)), self._samples[-1])
+
+
+@dataclass(frozen=True, slots=True)
+class _Pending:
+    """A route being uploaded: the decision, where and when it was planned, the mission
+    items and the numbering."""
+
+    decision: Decision
+    position_m: Point
+    boot_s: float
+    started_s: float
+    items: tuple[MissionItem, ...]
+    loiter: Loiter | None
+    fillers: int
+    first_seq: int
+    attempt: int
+    checkpoint: object
+
+
+@dataclass(frozen=True, slots=True)
+class _Confirming:
+    """An accepted route whose first item is being made current."""
+
+    pending: _Pending
+    ack_s: float
+    resends: int
+    attempts: int = 0
+    flagged_until_s: float | None = None  # PX4's flagged current: wait for it until then
+
+
+class FlightController:
+    """One flight's decisions (module notes; ``docs/flight_controller.md``)."""
+
+    def __init__(self, setup: ControllerSetup) -> None:
+        self.setup = setup
+        self.world = setup.world
+        self.vehicle = setup.vehicle
+        self.flavour = setup.flavour
+        self.options = setup.options
+        self.home_shift = 1 if setup.flavour.has_home_at_seq0 else 0
+        self.finish_item = self.options.finish or FinishItem.default_for(setup.vehicle)
+        self.keeper = RouteKeeper(setup.world, setup.vehicle, strategy=self.options.strategy,
+                                  start_m=setup.start_m, detour_limit=self.options.detour_limit,
+                                  sensor_range_m=setup.sensor_range_m)
+        self.report = FlightReport(setup.flavour.value, self.keeper.strategy.value)
+        self.state = FlightState.STARTING
+        self.clock = VehicleClock()
+        self.mission: HeldMission | None = None
+        self._clearance = ClearanceTracker()
+        for o in setup.world.obstacles:
+            self._clearance.add_obstacle(o.label, o.ellipse, o.ellipse.inflated(
+                setup.world.r_safe_m))
+        initial = self.options.initial_latency_s
+        self._upload_lat = _Latency(initial)
+        self._current_lat = _Latency(initial)
+        self._hold_lat = _Latency(initial)
+        self._next_op = 1
+        self._op: Command | None = None  # the outstanding operation (one at a time) ...
+        self._hold_op: HoldAt | None = None  # ... but a hold may overlap an upload
+        self._hold_op_started_s = 0.0
+        self._hold_budget = (math.inf, math.inf)
+        self._op_started_s = 0.0
+        self._pending: _Pending | None = None
+        self._confirming: _Confirming | None = None
+        self._verify_items: tuple[MissionItem, ...] | None = None
+        self._last: VehicleState | None = None
+        self._last_time_s: float | None = None
+        self._t_start: float | None = None
+        self._lost_since: float | None = None
+        self._state_before_loss = FlightState.FLYING
+        self._last_progress = -math.inf
+        self._retry_after = -math.inf
+        self._finish_item_since_s: float | None = None
+        self._seen_mission_mode = False
+        self._left_mode_since: float | None = None
+        self._mission_ended_seen = False
+        self._mission_since_s = -math.inf
+        self._rebase_due = False
+        self._mission_unknown = False  # the vehicle may hold a part of some mission
+        self._flying_to_m: Point | None = None  # the cached item it flies to, not the route's
+        self._attempt = 0  # attempts at the current conflict
+        self._holding: HoldAt | None = None
+        self._interrupted = False
+        self._resume_kind = ""  # "hold" or "rtl": what a Resume is taking the vehicle out of
+        self._conflict_m = math.inf
+        self._initial_retry: tuple[Decision, float] | None = None
+
+    # -- helpers --------------------------------------------------------------------------
+    def _op_id(self) -> int:
+        k = self._next_op
+        self._next_op += 1
+        return k
+
+    def _t(self, time_s: float) -> float:
+        return time_s - (self._t_start if self._t_start is not None else time_s)
+
+    @property
+    def holding(self) -> bool:
+        """True while the companion's own hold is commanded or held."""
+        return self._holding is not None or self._hold_op is not None
+
+    def verdict(self) -> TrackVerdict:
+        """The reported track so far against every obstacle known (known and sensed)."""
+        return self._clearance.verdict()
+
+    @property
+    def conflict_m(self) -> float:
+        """Distance along the held path to the first known obstacle (inf: clear)."""
+        return self._conflict_m
+
+    def _finish(self, reason: FinishReason, message: str, time_s: float) -> list[Command]:
+        self.state = FlightState.DONE
+        self.report.finish_reason = reason
+        self.report.reached_goal = reason is FinishReason.GOAL_REACHED
+        self.report.message = message
+        self._close_report(time_s)
+        return [Finish(reason=reason, message=message,
+                       wait_landed=(reason is FinishReason.GOAL_REACHED
+                                    and self.finish_item is FinishItem.LAND))]
+
+    def _close_report(self, time_s: float) -> None:
+        r = self.report
+        r.wall_s = self._t(time_s)
+        r.sensed = [s.label for s in self.keeper.sensed]
+        r.unsensed = [o.label for o in self.world.unknown_obstacles if o.label not in r.sensed]
+        r.time_scale = self.clock.scale
+        r.verdict = self._clearance.verdict()
+
+    # -- the mission ----------------------------------------------------------------------
+    def _items(self, route: Sequence[Point], *, takeoff: bool
+               ) -> tuple[tuple[MissionItem, ...], Loiter | None, list[str]]:
+        """The mission for ``route`` (``route[0]`` where it was planned from), ending in the
+        finish item — a loiter where its circle is clear — and the fixed wing's finish orbit
+        when it has one; warnings to say."""
+        finish = self.finish_item
+        if math.dist(route[-1], self.world.goal_m) > 1e-6:
+            finish = FinishItem.LOITER  # hold at the end of a partial route, never land there
+        pts = list(route)
+        options = MissionOptions(takeoff=takeoff, finish=finish)
+        loiter = None
+        notes: list[str] = []
+        if finish is FinishItem.LOITER:
+            loiter = self.keeper.loiter_for(route)
+            if loiter is not None:
+                if math.dist(loiter.entry_m, route[-1]) > 1e-6:
+                    pts.append(loiter.entry_m)
+                options = replace(options, loiter_radius_m=loiter.radius_m,
+                                  loiter_center_m=loiter.center_m,
+                                  loiter_clockwise=loiter.clockwise)
+            else:
+                radius = hold_radius_m(self.vehicle)
+                hold = hold_point(route, self.keeper.known, radius_m=radius,
+                                  bounds_m=self.world.bounds_m)
+                if hold is None:
+                    notes.append(f"no clear place to hold at the end of the route (no clear "
+                                 f"tangent orbit, no {radius:.0f} m disc on the route); the "
+                                 f"vehicle loiters at its end if the next upload is late")
+                elif math.dist(hold, route[-1]) > 1e-6:
+                    pts.append(hold)
+        items = build_mission(np.array(pts), self.setup.frame, self.vehicle, options)
+        return for_vehicle(items, self.flavour, self.setup.home), loiter, notes
+
+    def _aligned_fillers(self, decision: Decision, items: Sequence[MissionItem],
+                         seq: int | None) -> int:
+        """How many filler items put an extension's first item at the vehicle's current
+        seq on ArduPilot (its cached-item hybrid is then the new mission itself)."""
+        if (not self.flavour.has_home_at_seq0 or decision.reason is not RouteReason.EXTEND
+                or self.mission is None or len(items) <= self.home_shift or seq is None
+                or not 0 <= seq < len(self.mission.items)):
+            return 0
+        pad = seq - self.home_shift
+        cached, first = self.mission.items[seq], items[self.home_shift]
+        if not 0 < pad <= _MAX_FILLERS or (cached.command, cached.x, cached.y) != (
+                first.command, first.x, first.y):
+            return 0
+        return pad
+
+    def _tail_fillers(self, items: Sequence[MissionItem], seq: int | None) -> int:
+        """Copies of the final orbit that keep an ArduPilot mission going past the
+        vehicle's cached seq; 0 on PX4."""
+        if not self.flavour.has_home_at_seq0 or self.mission is None:
+            return 0
+        held = self.mission.items
+        n = len(held)
+        while n >= 2 and (held[n - 1].command, held[n - 1].x, held[n - 1].y) == (
+                held[n - 2].command, held[n - 2].x, held[n - 2].y):
+            n -= 1
+        return tail_fillers(items, max(seq or 0, n if n < len(held) else n - 1),
+                            max_count=_MAX_FILLERS)
+
+    def _passed_items(self, route: Sequence[Point]) -> int:
+        """How many of ``route[1:]`` the vehicle has reached or passed by its latest
+        position (it flew on while we planned and uploaded)."""
+        if self._last is None:
+            return 0
+        return first_not_passed(route, self._last.position_m, 1,
+                                self.vehicle.acceptance_radius_m) - 1
+
+    # -- geometry of the vehicle ------------------------------------------------------------
+    @staticmethod
+    def _course(st: VehicleState) -> float | None:
+        ve, vn = st.velocity_mps
+        if math.hypot(ve, vn) >= _MIN_COURSE_SPEED_MPS:
+            return math.atan2(vn, ve)
+        if st.heading_deg is not None:
+            return math.radians(90.0 - st.heading_deg)
+        return None
+
+    def _lead_m(self, speed_mps: float) -> float:
+        margin = (self.vehicle.min_turn_radius_m if self.vehicle.type is VehicleType.FIXED_WING
+                  else self.vehicle.acceptance_radius_m)
+        latency = self._upload_lat.estimate_s + self._current_lat.estimate_s
+        return speed_mps * self.clock.scale * 2.0 * latency + margin
+
+    def _target_index(self, st: VehicleState) -> int:
+        assert self.mission is not None
+        seq = st.seq if st.seq is not None else 0
+        return self.keeper.target_ahead(st.position_m, self.mission.target_index(seq),
+                                        self.vehicle.acceptance_radius_m)
+
+    def _budget_m(self, st: VehicleState) -> tuple[float, float]:
+        """(what one more upload and set-current cost, what the hold costs) in metres of
+        flight at the vehicle's ground speed and time scale (module notes)."""
+        speed = math.hypot(*st.velocity_mps)
+        v = speed * self.clock.scale
+        attempt = v * (self._upload_lat.estimate_s + self._current_lat.estimate_s
+                       + _UPLOAD_SETTLE_S)
+        if self.vehicle.type is VehicleType.FIXED_WING:
+            turn = hold_radius_m(self.vehicle)
+        else:
+            turn = speed * speed / (2.0 * _BRAKE_MPS2) + 2.0 * self.vehicle.acceptance_radius_m
+        return attempt, v * self._hold_lat.estimate_s + turn
+
+    def _measure_conflict(self, st: VehicleState) -> float:
+        """Distance along the path the vehicle flies to the first known obstacle."""
+        if self.mission is None or not self.keeper.route:
+            return math.inf
+        r = self._target_index(st)
+        path = self.keeper.held_path(st.position_m, r, self._flying_to_m)
+        d, _k = conflict_distance_m(path, self.keeper.known)
+        if self._mission_unknown:
+            # Beyond the item it flies to, what it holds is not known.
+            d = min(d, math.dist(st.position_m, path[1]) if len(path) > 1 else 0.0)
+        return d
+
+    def _hold_place(self, st: VehicleState) -> tuple[Point, float, bool, str]:
+        """A hold that is itself clear: (centre, radius, clockwise, note)."""
+        known = self.keeper.known
+        pos = st.position_m
+        ve, vn = st.velocity_mps
+        speed = math.hypot(ve, vn)
+        lead_s = self.clock.scale * self._hold_lat.estimate_s
+        heading = self._course(st)
+        hx, hy = (math.cos(heading), math.sin(heading)) if heading is not None else (1.0, 0.0)
+        ahead = (pos[0] + ve * lead_s, pos[1] + vn * lead_s)
+        exact = EllipseArray(known)
+        if len(exact) and exact.first_hit(pos, ahead) >= 0:
+            ahead = pos
+        if self.vehicle.type is VehicleType.FIXED_WING:
+            loiter_r = max(self.vehicle.loiter_radius_m, self.vehicle.min_turn_radius_m, 1.0)
+            r_safe = self.world.r_safe_m
+            # clear of the inflated outlines; failing that, of half the margin; failing
+            # that, of the real outlines (said as such)
+            grades = ((0.0, "clear orbit"), (0.5 * r_safe, "orbit clear of half the margin"),
+                      (r_safe, "orbit clear of the real outlines only"))
+            for shrink, note in grades:
+                obstacles = [e.inflated(-shrink) for e in known] if shrink > 0.0 else known
+                for p in (ahead, pos):
+                    for radius in sorted({loiter_r, max(self.vehicle.min_turn_radius_m, 1.0)},
+                                         reverse=True):
+                        back = (p[0] - hx * radius, p[1] - hy * radius)
+                        loiter = tangent_loiter([back, p], obstacles, radius_m=radius,
+                                                bounds_m=self.world.bounds_m,
+                                                max_extension_m=0.0)
+                        if loiter is not None:
+                            return loiter.center_m, radius, loiter.clockwise, note
+            # nothing clear: the side away from the nearest obstacle, said as such
+            left = (pos[0] - hy * loiter_r, pos[1] + hx * loiter_r)
+            right = (pos[0] + hy * loiter_r, pos[1] - hx * loiter_r)
+            if not len(exact):
+                return left, loiter_r, False, "orbit on the left"
+            vals = [float(exact.values(np.array([c])).min()) for c in (left, right)]
+            if vals[0] >= vals[1]:
+                return left, loiter_r, False, "NO clear orbit found: orbiting on the left"
+            return right, loiter_r, True, "NO clear orbit found: orbiting on the right"
+        stop = speed * speed / (2.0 * _BRAKE_MPS2)
+        brake = (pos[0] + hx * stop, pos[1] + hy * stop)
+        disc = 2.0 * self.vehicle.acceptance_radius_m
+        grown = EllipseArray([e.inflated(disc) for e in known])
+        for p in (brake, pos):
+            if not len(grown) or (not grown.containing(*p).any()
+                                  and grown.first_hit(pos, p) < 0):
+                return p, self.vehicle.acceptance_radius_m, True, "clear stop"
+        return pos, self.vehicle.acceptance_radius_m, True, "stop where it is (not clear)"
+
+    # -- entry points -----------------------------------------------------------------------
+    def start(self, *, time_s: float) -> list[Command]:
+        """The first commands: the initial route's upload (or Finish when there is none)."""
+        first = self.keeper.initial_route()
+        if isinstance(first, ReplanFailure):
+            return self._finish(FinishReason.NO_ROUTE, f"no initial route: {first.message}",
+                                time_s)
+        return self._upload(first, self.setup.start_m, 0.0, time_s, takeoff=True)
+
+    def sense_at_start(self, obstacles: Sequence[SensedObstacle]) -> None:
+        """Obstacles sensed from the start position, before :meth:`start`."""
+        self._learn(obstacles)
+
+    def handle(self, event: Event) -> list[Command]:
+        """One event in; the commands to execute out (module notes)."""
+        if self.state is FlightState.DONE:
+            return []
+        if isinstance(event, VehicleState):
+            return self._on_state(event)
+        if isinstance(event, ObstaclesSensed):
+            return self._on_sensed(event)
+        if isinstance(event, MissionEndReported):
+            if self.mission is not None and event.time_s >= self._mission_since_s and (
+                    event.seq is None or event.seq >= len(self.mission.items) - 1):
+                self._mission_ended_seen = True
+            return []
+        if isinstance(event, UploadDone):
+            return self._on_upload(event)
+        if isinstance(event, SetCurrentDone):
+            return self._on_set_current(event)
+        if isinstance(event, LaunchDone):
+            return self._on_launch(event)
+        if isinstance(event, HoldDone):
+            return self._on_hold(event)
+        if isinstance(event, ResumeDone):
+            return self._on_resume(event)
+        if isinstance(event, VerifyDone):
+            return self._on_verify(event)
+        if isinstance(event, Tick):
+            return self._on_tick(event.time_s)
+        if isinstance(event, Interrupted):
+            return self._on_interrupt(event.time_s)
+        raise TypeError(f"not a flight event: {event!r}")
+
+    # -- events -----------------------------------------------------------------------------
+    def _learn(self, obstacles: Sequence[SensedObstacle]) -> list[str]:
+        new = self.keeper.learn(obstacles)
+        for s in obstacles:
+            if s.label in new:
+                self._clearance.add_obstacle(s.label, s.real, s.inflated)
+        return new
+
+    def _on_sensed(self, ev: ObstaclesSensed) -> list[Command]:
+        new = self._learn(ev.obstacles)
+        if not new:
+            return []
+        where = ""
+        if self._last is not None:
+            where = f" at ({self._last.position_m[0]:.0f}, {self._last.position_m[1]:.0f}) m"
+        out: list[Command] = [Notify(text=f"sensed {', '.join(new)}{where}")]
+        if self._last is not None and self.state is not FlightState.STARTING:
+            out += self._on_state(self._last, fresh=False)
+        return out
+
+    def _on_tick(self, now: float) -> list[Command]:
+        out: list[Command] = []
+        if self.state is FlightState.STARTING:
+            retry = self._initial_retry
+            if retry is not None and now >= retry[1] and self._op is None:
+                self._initial_retry = None
+                if self._interrupted:
+                    return self._finish(FinishReason.INTERRUPTED,
+                                        "interrupted before the vehicle was launched", now)
+                return self._upload(retry[0], self.setup.start_m, 0.0, now, takeoff=True)
+            return out
+        if self.options.timeout_s is not None and self._t_start is not None \
+                and now - self._t_start > self.options.timeout_s:
+            return self._finish(FinishReason.TIMEOUT,
+                                f"goal not reached within {self.options.timeout_s:.0f} s", now)
+        if self._last_time_s is not None and now - self._last_time_s > self.options.link_loss_s:
+            if self.state is not FlightState.LINK_LOST:
+                self._state_before_loss = self.state
+                self.state = FlightState.LINK_LOST
+                self._lost_since = self._last_time_s
+                self.report.link_losses += 1
+                out.append(Notify(
+                    text=f"link lost: no position for {self.options.link_loss_s:.0f} s; the "
+                         f"vehicle flies its last accepted (complete) mission"
+                         + (" or holds where the companion put it" if self.holding else "")
+                         + " under its own failsafe; no uploads until the link is back",
+                    warning=True))
+            if self._interrupted:
+                return out + self._finish(FinishReason.INTERRUPTED, self._interrupt_message(
+                    "the link is lost"), now)
+            assert self._lost_since is not None
+            if now - self._lost_since > self.options.give_up_s:
+                return out + self._finish(
+                    FinishReason.LINK_GONE,
+                    f"no position from the vehicle for {self.options.give_up_s:.0f} s; "
+                    f"giving up (the vehicle keeps its mission and failsafe)", now)
+            return out
+        c = self._confirming
+        if (c is not None and c.flagged_until_s is not None and now >= c.flagged_until_s
+                and self._op is None):
+            self._confirming = replace(c, flagged_until_s=None)
+            out += self._set_current(now)
+        return out
+
+    def _on_state(self, st: VehicleState, *, fresh: bool = True) -> list[Command]:
+        out: list[Command] = []
+        now = st.time_s
+        if fresh:
+            self.clock.add(st.boot_s, now)
+            self._last, self._last_time_s = st, now
+            if self.state is FlightState.STARTING:
+                return out
+            self._clearance.add_point(st.position_m)
+            seq = st.seq if st.seq is not None else 0
+            record_position(self.report.track, TrackPoint(
+                t_s=self._t(now), boot_s=st.boot_s, x_m=st.position_m[0],
+                y_m=st.position_m[1], rel_alt_m=st.rel_alt_m, seq=seq))
+            self.report.closest_goal_m = min(self.report.closest_goal_m,
+                                             math.dist(st.position_m, self.world.goal_m))
+            if self.state is FlightState.LINK_LOST:
+                assert self._lost_since is not None
+                out.append(Notify(text=f"link back after {now - self._lost_since:.1f} s"))
+                self.state = self._state_before_loss
+                self._lost_since = None
+            out += self._progress(st)
+        if self.state in (FlightState.STARTING, FlightState.DONE, FlightState.LINK_LOST):
+            return out
+        assert self.mission is not None
+        if self.options.timeout_s is not None and self._t_start is not None \
+                and now - self._t_start > self.options.timeout_s:
+            return out + self._finish(
+                FinishReason.TIMEOUT, f"goal not reached within {self.options.timeout_s:.0f} s",
+                now)
+        mode = st.mode
+        if mode is not None and mode.mission:
+            self._seen_mission_mode = True
+        # -- the mode: whose change was it? --------------------------------------------
+        if mode is not None and not mode.mission and self._seen_mission_mode \
+                and not isinstance(self._op, Resume):
+            ours = mode.hold and self.holding
+            rtl_item = bool(self.mission.items) and \
+                self.mission.items[-1].command == MavCmd.NAV_RETURN_TO_LAUNCH
+            if not ours and not (mode.rtl and rtl_item):
+                if self._left_mode_since is None:
+                    self._left_mode_since = now
+                if self._mission_ended_seen or now - self._left_mode_since >= _MODE_GRACE_S:
+                    return out + self._left_mission_mode(st, now)
+                return out
+        self._left_mode_since = None
+        # -- finished? ---------------------------------------------------------------------
+        if not self.holding and self._finished(st):
+            return out + self._finish(
+                FinishReason.GOAL_REACHED,
+                f"goal reached ({self.finish_item.value} there) after {self._t(now):.1f} s; "
+                f"closest approach to the goal {self.report.closest_goal_m:.0f} m", now)
+        if self._interrupted:
+            return out
+        # -- the conflict ------------------------------------------------------------------
+        self._conflict_m = d = self._measure_conflict(st)
+        conflict = math.isfinite(d) or self._mission_unknown
+        if conflict and self.state is FlightState.FLYING:
+            self.state = FlightState.RESOLVING
+            self._attempt = 0
+        if (self.state is FlightState.RESOLVING and not conflict and self._op is None
+                and self._confirming is None and self._pending is None):
+            self.state = FlightState.FLYING
+            out.append(Notify(text="the vehicle holds a clear mission"))
+        if self.state is FlightState.RESOLVING and not self.holding:
+            attempt_m, hold_m = self._budget_m(st)
+            if d <= attempt_m + hold_m:
+                out += self._hold(st, reason="time to conflict below the cost of another "
+                                  "attempt", budget=(attempt_m, hold_m))
+        if self._op is not None or self._hold_op is not None:
+            return out
+        if self._confirming is not None:
+            c = self._confirming
+            if c.flagged_until_s is not None:
+                if st.seq is not None and st.seq == c.pending.first_seq:
+                    return out + self._confirmed(st.seq, now)
+                if now < c.flagged_until_s:
+                    return out
+                self._confirming = replace(c, flagged_until_s=None)
+            if now >= self._retry_after:
+                out += self._set_current(now)
+            return out
+        if now < self._retry_after:
+            return out
+        # -- what to upload next -----------------------------------------------------------
+        if self.mission.in_takeoff_seq == st.seq and self.state is FlightState.FLYING:
+            return out
+        heading = self._course(st)
+        r = self._target_index(st)
+        lead_m = self._lead_m(math.hypot(*st.velocity_mps))
+        decision: Decision | ReplanFailure | None
+        if self.state is FlightState.HOLDING:
+            decision = self.keeper.rebase(st.position_m, heading, r, lead_m=0.0,
+                                          reason=RouteReason.HOLD)
+        elif self._rebase_due:
+            self._rebase_due = False
+            decision = self.keeper.rebase(st.position_m, heading, r, lead_m=lead_m)
+        elif self.state is FlightState.RESOLVING:
+            decision = self.keeper.decide(st.position_m, heading, r, lead_m=lead_m)
+            if decision is None or (isinstance(decision, Decision)
+                                    and decision.reason is RouteReason.EXTEND):
+                decision = self.keeper.rebase(st.position_m, heading, r, lead_m=lead_m,
+                                              reason=RouteReason.CONFLICT)
+        else:
+            decision = self.keeper.decide(st.position_m, heading, r, lead_m=lead_m)
+        if decision is None:
+            if self._verify_items is not None and self.state is FlightState.FLYING:
+                items, self._verify_items = self._verify_items, None
+                out += self._issue(VerifyMission(op_id=self._op_id(), items=items), now)
+            return out
+        if isinstance(decision, ReplanFailure):
+            self._log_failure(decision.reason, decision.trigger, st, 0.0, decision.message,
+                              now)
+            out.append(Notify(text=f"replan ({decision.reason.value}) failed: "
+                                   f"{decision.message}; the vehicle keeps its mission",
+                              warning=True))
+            self._retry_after = now + (0.2 if self.state is FlightState.RESOLVING else 1.0)
+            return out
+        if self.state is FlightState.RESOLVING:
+            self._attempt += 1
+            if self._attempt >= _SHORT_UPLOAD_ATTEMPT:
+                decision = self._shortened(decision)
+        return out + self._upload(decision, st.position_m, st.boot_s, now, takeoff=False)
+
+    def _shortened(self, decision: Decision) -> Decision:
+        """Only the next legs of ``decision`` (the vehicle then holds at their end, on the
+        finish loiter): fewer items, so a lossy link gets it through sooner."""
+        keep = 1 + _SHORT_LEGS
+        if len(decision.route_m) <= keep + 1:
+            return decision
+        if self.vehicle.type is VehicleType.FIXED_WING and self.keeper.loiter_for(
+                decision.route_m[:keep + 1]) is None:
+            return decision
+        note = "; ".join(x for x in (decision.note, f"shortened to {_SHORT_LEGS} legs") if x)
+        return replace(decision, route_m=decision.route_m[:keep + 1],
+                       is_pa=decision.is_pa[:keep + 1], note=note)
+
+    def _progress(self, st: VehicleState) -> list[Command]:
+        now = st.time_s
+        if now - self._last_progress < self.options.progress_period_s or self.mission is None:
+            return []
+        self._last_progress = now
+        pos = st.position_m
+        r = self.mission.target_index(st.seq if st.seq is not None else 0)
+        ahead = [pos, *self.mission.route[r:]]
+        to_go = path_length_m(np.array(ahead)) if len(ahead) > 1 else 0.0
+        if not self.keeper.at_goal_route:
+            to_go = math.dist(pos, self.world.goal_m)
+        conflict = (f"  conflict in {self._conflict_m:.0f} m"
+                    if math.isfinite(self._conflict_m) else "")
+        return [Notify(text=f"t {self._t(now):6.1f} s  pos ({pos[0] / 1000:7.2f}, "
+                            f"{pos[1] / 1000:7.2f}) km  to go {to_go / 1000:7.2f} km  item "
+                            f"{st.seq}  replans {sum(1 for x in self.report.replans if x.ok)}"
+                            f"  sensed {len(self.keeper.sensed)}  x{self.clock.scale:.0f}  "
+                            f"{self.state.value}{conflict}", progress=True)]
+
+    def _finished(self, st: VehicleState) -> bool:
+        """The autopilot moved on from the goal waypoint to the finish item, and the vehicle
+        has been within the acceptance radius of the goal — or has flown one full finish
+        orbit since (a fixed wing moves on when it passes the waypoint's finish line)."""
+        assert self.mission is not None
+        seq = st.seq if st.seq is not None else 0
+        if not self.keeper.at_goal_route or self.mission.target_index(seq) < len(
+                self.mission.route) or self._pending is not None:
+            self._finish_item_since_s = None
+            return False
+        if self._finish_item_since_s is None:
+            self._finish_item_since_s = st.boot_s
+        if self.report.closest_goal_m <= self.vehicle.acceptance_radius_m:
+            return True
+        radius = max(self.vehicle.loiter_radius_m, self.vehicle.acceptance_radius_m)
+        orbit_s = 2.0 * math.pi * radius / max(self.vehicle.cruise_speed_mps, 0.1)
+        return st.boot_s - self._finish_item_since_s >= orbit_s
+
+    def _left_mission_mode(self, st: VehicleState, now: float) -> list[Command]:
+        """ArduPlane's RTL at the end of a mission that ran out is ours to undo (Resume);
+        any other mode change is the pilot's or a failsafe's: the flight ends."""
+        mode = st.mode
+        assert mode is not None and self.mission is not None
+        if mode.rtl and self._mission_ended_seen and self.flavour is Flavour.ARDUPILOT \
+                and self._op is None:
+            seq = self.mission.vehicle_seq(1) + self._passed_items(self.mission.route)
+            self._resume_kind = "rtl"
+            return [Notify(text=f"the vehicle went to {mode.describe()} at the end of its "
+                                f"mission (the new mission was not current yet); taking it "
+                                f"back into AUTO"), *self._issue(Resume(op_id=self._op_id(),
+                                                                        seq=seq), now)]
+        if mode.rtl and self._mission_ended_seen and self.flavour is Flavour.ARDUPILOT:
+            return []  # after the outstanding operation
+        return self._finish(
+            FinishReason.PILOT_TOOK_OVER,
+            f"the vehicle left its mission for {mode.describe()} without finishing it: the "
+            f"pilot or a failsafe has it; the companion stops commanding it", now)
+
+    def _issue(self, op: Command, now: float) -> list[Command]:
+        self._op = op
+        self._op_started_s = now
+        return [op]
+
+    # -- uploads ----------------------------------------------------------------------------
+    def _upload(self, decision: Decision, pos: Point, boot_s: float, now: float, *,
+                takeoff: bool) -> list[Command]:
+        checkpoint = self.keeper.checkpoint()
+        items, loiter, notes = self._items(decision.route_m, takeoff=takeoff)
+        seq = self._last.seq if self._last is not None else None
+        pad = 0 if takeoff else self._aligned_fillers(decision, items, seq)
+        if pad:
+            items = with_fillers(items, self.home_shift, pad)
+        tail = 0 if takeoff else self._tail_fillers(items, seq)
+        if tail:
+            items = with_fillers(items, len(items) - 1, tail)
+        first = self.home_shift + pad + (1 if takeoff else 0)
+        if not takeoff and not self.flavour.has_home_at_seq0:
+            items = with_current(items, first)
+        self._pending = _Pending(decision, pos, boot_s, now, items, loiter, pad, first,
+                                 max(self._attempt, 1), checkpoint)
+        op = UploadMission(op_id=self._op_id(), reason=decision.reason, items=items,
+                           previous=self.mission.items if self.mission is not None else (),
+                           route_m=decision.route_m, first_seq=first,
+                           attempt=max(self._attempt, 1))
+        return [Notify(text=n, warning=True) for n in notes] + self._issue(op, now)
+
+    def _on_upload(self, ev: UploadDone) -> list[Command]:
+        if not isinstance(self._op, UploadMission) or ev.op_id != self._op.op_id:
+            return []
+        self._op = None
+        p = self._pending
+        assert p is not None
+        self._upload_lat.add(ev.elapsed_s)
+        d = p.decision
+        if d.reason is RouteReason.INITIAL:
+            self._pending = None
+            if ev.outcome is not UploadOutcome.ACCEPTED:
+                if p.attempt >= _INITIAL_ATTEMPTS or self._interrupted:
+                    return self._finish(
+                        FinishReason.UPLOAD_FAILED,
+                        f"the initial mission was not accepted ({p.attempt} attempts): "
+                        f"{ev.message}", ev.time_s)
+                # on the ground nothing is at stake: upload the same mission again, once
+                # the failed transfer's last messages have drained (module notes)
+                self._attempt = p.attempt + 1
+                self._initial_retry = (d, ev.time_s + _UPLOAD_SETTLE_S)
+                return [Notify(text=f"initial upload attempt {p.attempt} failed: "
+                                    f"{ev.message}; trying again", warning=True)]
+            self._attempt = 0
+            self.mission = HeldMission(d.route_m, True, self.home_shift, p.items)
+            self._mission_since_s, self._mission_ended_seen = ev.time_s, False
+            self.keeper.accept(d, hold=p.loiter)
+            self.report.initial_route_m = list(d.route_m)
+            self.report.routes_m.append(list(d.route_m))
+            return [Notify(text=f"mission: {len(p.items)} items uploaded in "
+                                f"{ev.elapsed_s:.3f} s ({d.planner}, "
+                                f"{path_length_m(np.array(d.route_m)) / 1000:.2f} km, plan "
+                                f"{d.plan_ms:.1f} ms)"),
+                    *self._issue(Launch(op_id=self._op_id()), ev.time_s)]
+        if ev.outcome is not UploadOutcome.ACCEPTED:
+            self._pending = None
+            self.keeper.rollback(p.checkpoint)
+            if ev.outcome is UploadOutcome.UNKNOWN:
+                self._mission_unknown = True
+                if self.state is FlightState.FLYING:
+                    self.state = FlightState.RESOLVING
+            what = ("the vehicle's mission is not known now (treated as a conflict)"
+                    if ev.outcome is UploadOutcome.UNKNOWN else "old mission kept")
+            self._log_failure(d.reason, d.trigger, self._last, d.plan_ms,
+                              f"upload failed, {what}: {ev.message}", ev.time_s,
+                              attempt=p.attempt)
+            out: list[Command] = [Notify(
+                text=f"replan ({d.reason.value}, attempt {p.attempt}) failed: upload failed, "
+                     f"{what}: {ev.message}; trying again from where the vehicle is",
+                warning=True)]
+            # A retry waits for the failed transfer's stray answers to drain: started at
+            # once, its MISSION_COUNT met the vehicle's MISSION_ACK(ERROR) to the old
+            # transfer's late items and failed too (seen on the SITL stub under load).
+            self._retry_after = ev.time_s + (
+                _UPLOAD_SETTLE_S if self.state in (FlightState.RESOLVING, FlightState.HOLDING)
+                else 1.0)
+            if self._last is not None:
+                out += self._on_state(self._last, fresh=False)
+            return out
+        # accepted
+        self.mission = HeldMission(d.route_m, False, self.home_shift, p.items, p.fillers)
+        self._mission_since_s, self._mission_ended_seen = p.started_s, False
+        self._mission_unknown = False
+        self.keeper.accept(d, hold=p.loiter)
+        self.report.routes_m.append(list(d.route_m))
+        self._pending = None
+        self._confirming = _Confirming(p, ev.elapsed_s, ev.resends)
+        st = self._last
+        target = p.first_seq + self._passed_items(d.route_m)
+        if self.state is FlightState.HOLDING:
+            if st is not None and not self.keeper.transition_ok(
+                    st.position_m, self._course(st), self.mission.target_index(target)):
+                # from where it orbits now the way onto the route is not clear: plan again
+                self._confirming = None
+                rec = self._record(p, ev.elapsed_s, math.nan, target, ev.resends, ev.time_s)
+                return [rec, Notify(text=f"new mission uploaded; not resumed: from "
+                                         f"({st.position_m[0]:.0f}, {st.position_m[1]:.0f}) "
+                                         f"m the way onto item {target} is not clear; "
+                                         f"planning again from the hold")]
+            self._resume_kind = "hold"
+            return self._issue(Resume(op_id=self._op_id(), seq=target), ev.time_s)
+        if (d.reason not in (RouteReason.TRANSITION, RouteReason.HOLD) and st is not None
+                and not self.keeper.transition_ok(st.position_m, self._course(st),
+                                                  self.mission.target_index(target))):
+            self._rebase_due = True
+            self._flying_to_m = None
+            self._confirming = None
+            rec = self._record(p, ev.elapsed_s, math.nan, target, ev.resends, ev.time_s)
+            return [rec, Notify(text=f"new mission uploaded; item {target} not made current: the "
+                                f"vehicle at ({st.position_m[0]:.0f}, {st.position_m[1]:.0f}) "
+                                f"m cannot turn onto it clear of the obstacles; replanning "
+                                f"from there")]
+        if (not self.flavour.has_home_at_seq0 or p.fillers) and target == p.first_seq:
+            # PX4 takes the upload's current flag; ArduPilot's aligned extension goes on
+            # from the item it flies to: wait a moment for MISSION_CURRENT to show it.
+            self._confirming = replace(self._confirming,
+                                       flagged_until_s=ev.time_s + _FLAGGED_CURRENT_WAIT_S)
+            if st is not None and st.seq == target:
+                return self._confirmed(target, ev.time_s)
+            return []
+        if self.flavour.has_home_at_seq0:
+            # ArduPilot flies its cached item until the new one is current
+            self._flying_to_m = self._cached_target()
+        return self._set_current(ev.time_s)
+
+    def _cached_target(self) -> Point | None:
+        """Where ArduPilot's cached item is (the previous route's target), if known."""
+        if self._last is None or len(self.report.routes_m) < 2:
+            return None
+        prev = self.report.routes_m[-2]
+        seq = self._last.seq
+        if seq is None:
+            return None
+        # the previous mission's numbering: seq -> route index (no take-off after the first)
+        takeoff = len(self.report.routes_m) == 2
+        idx = seq - self.home_shift - (1 if takeoff else 0) + 1
+        if 1 <= idx < len(prev):
+            return prev[idx]
+        return None
+
+    def _set_current(self, now: float) -> list[Command]:
+        c = self._confirming
+        assert c is not None
+        target = c.pending.first_seq + self._passed_items(c.pending.decision.route_m)
+        return self._issue(SetCurrent(op_id=self._op_id(), seq=target,
+                                      timeout_s=_SET_CURRENT_TIMEOUT_S), now)
+
+    def _on_set_current(self, ev: SetCurrentDone) -> list[Command]:
+        if not isinstance(self._op, SetCurrent) or ev.op_id != self._op.op_id:
+            return []
+        self._op = None
+        c = self._confirming
+        if c is None:
+            return []
+        if ev.confirmed:
+            self._current_lat.add(ev.elapsed_s)
+            return self._confirmed(ev.seq, ev.time_s)
+        self.report.set_current_retries += 1
+        c = replace(c, attempts=c.attempts + 1)
+        self._confirming = c
+        out: list[Command] = []
+        if ev.refused:
+            out.append(Notify(text=f"item {ev.seq} was not made current: {ev.message}",
+                              warning=True))
+            self._retry_after = ev.time_s + 0.2
+        if self.state is not FlightState.RESOLVING and c.attempts >= _SET_CURRENT_ATTEMPTS:
+            self._confirming = None
+            self._flying_to_m = None
+            rec = self._record(c.pending, c.ack_s, math.nan, ev.seq, c.resends, ev.time_s)
+            return [*out, rec, Notify(text=f"new mission uploaded but item {ev.seq} was "
+                                           f"not confirmed current after {c.attempts} "
+                                           f"attempts", warning=True)]
+        if ev.time_s >= self._retry_after:
+            out += self._set_current(ev.time_s)
+        return out
+
+    def _confirmed(self, seq: int, now: float) -> list[Command]:
+        c = self._confirming
+        assert c is not None
+        self._confirming = None
+        self._flying_to_m = None
+        current_s = now - c.pending.started_s
+        out: list[Command] = [self._record(c.pending, c.ack_s, current_s, seq, c.resends, now)]
+        if self.options.verify_replans:
+            self._verify_items = c.pending.items
+        if self._last is not None:
+            out += self._on_state(self._last, fresh=False)
+        if self._op is None and self._hold_op is None and self._verify_items is not None \
+                and self.state is FlightState.FLYING:
+            items, self._verify_items = self._verify_items, None
+            out += self._issue(VerifyMission(op_id=self._op_id(), items=items), now)
+        return out
+
+    def _record(self, p: _Pending, ack_s: float, current_s: float, seq: int, resends: int,
+                now: float) -> Notify:
+        d = p.decision
+        rec = ReplanRecord(
+            index=len(self.report.replans) + 1, t_s=self._t(p.started_s), boot_s=p.boot_s,
+            reason=d.reason, trigger=d.trigger, position_m=p.position_m, plan_ms=d.plan_ms,
+            ack_ms=ack_s * 1e3, current_ms=current_s * 1e3, verify_ms=0.0,
+            planner=d.planner, note=d.note, items=len(p.items), first_seq=seq,
+            message=f"{resends} resends", attempt=p.attempt)
+        self.report.replans.append(rec)
+        trig = f" by {', '.join(d.trigger)}" if d.trigger else ""
+        log.info("replan %d (%s%s) attempt %d: ACK %.0f ms, current %.0f ms", rec.index,
+                 d.reason.value, trig, p.attempt, rec.ack_ms, rec.current_ms)
+        return Notify(text=(
+            f"replan {rec.index} ({d.reason.value}{trig}"
+            + (f", attempt {p.attempt}" if p.attempt > 1 else "")
+            + f") at t={rec.t_s:.1f} s (vehicle {p.boot_s:.0f} s) from "
+              f"({p.position_m[0]:.0f}, {p.position_m[1]:.0f}) m: plan {rec.plan_ms:.1f} ms, "
+              f"ACK {rec.ack_ms:.0f} ms, current item {seq} confirmed {rec.current_ms:.0f} ms, "
+              f"{len(p.items)} items, {d.planner}" + (f"; {d.note}" if d.note else "")))
+
+    def _log_failure(self, reason: RouteReason, trigger: tuple[str, ...],
+                     st: VehicleState | None, plan_ms: float, message: str, now: float, *,
+                     attempt: int = 1) -> None:
+        pos = st.position_m if st is not None else self.setup.start_m
+        boot = st.boot_s if st is not None else 0.0
+        self.report.replans.append(ReplanRecord(
+            index=len(self.report.replans) + 1, t_s=self._t(now), boot_s=boot, reason=reason,
+            trigger=trigger, position_m=pos, plan_ms=plan_ms, ack_ms=math.nan,
+            current_ms=math.nan, verify_ms=0.0, planner="", note="", items=0, first_seq=-1,
+            ok=False, message=message, attempt=attempt))
+
+    def _on_verify(self, ev: VerifyDone) -> list[Command]:
+        if not isinstance(self._op, VerifyMission) or ev.op_id != self._op.op_id:
+            return []
+        self._op = None
+        out: list[Command] = []
+        if ev.message:
+            out.append(Notify(text=f"read-back of the new mission failed: {ev.message}",
+                              warning=True))
+        elif ev.mismatches:
+            out.append(Notify(text=f"mission read back differs: {'; '.join(ev.mismatches[:3])}",
+                              warning=True))
+        if self._last is not None:
+            out += self._on_state(self._last, fresh=False)
+        return out
+
+    # -- launch -----------------------------------------------------------------------------
+    def _on_launch(self, ev: LaunchDone) -> list[Command]:
+        if not isinstance(self._op, Launch) or ev.op_id != self._op.op_id:
+            return []
+        self._op = None
+        if not ev.ok:
+            return self._finish(FinishReason.LAUNCH_FAILED, ev.message, ev.time_s)
+        self._t_start = ev.time_s
+        self.state = FlightState.FLYING
+        if self._interrupted:
+            return self._on_interrupt(ev.time_s)
+        return [Notify(text=f"armed, mission started ({self.flavour.value}, strategy "
+                            f"{self.keeper.strategy.value}, R "
+                            f"{self.setup.sensor_range_m / 1000:g} km, l "
+                            f"{self.vehicle.leg_limit_m / 1000:g} km)")]
+
+    # -- the hold ---------------------------------------------------------------------------
+    def _hold(self, st: VehicleState, *, reason: str,
+              budget: tuple[float, float]) -> list[Command]:
+        center, radius, clockwise, note = self._hold_place(st)
+        op = HoldAt(op_id=self._op_id(), method=HoldMethod.REPOSITION, center_m=center,
+                    radius_m=radius, clockwise=clockwise, rel_alt_m=st.rel_alt_m,
+                    reason=reason)
+        self._hold_op = op
+        self._hold_op_started_s = st.time_s
+        self._hold_budget = budget
+        d = self._conflict_m
+        return [Notify(text=f"holding: {reason} ({d:.0f} m to the conflict, budget "
+                            f"{budget[0]:.0f} + {budget[1]:.0f} m); {note} at "
+                            f"({center[0]:.0f}, {center[1]:.0f}) m, radius {radius:.0f} m",
+                       warning=True), op]
+
+    def _on_hold(self, ev: HoldDone) -> list[Command]:
+        op = self._hold_op
+        if op is None or ev.op_id != op.op_id:
+            return []
+        self._hold_op = None
+        st = self._last
+        self.report.holds.append(HoldRecord(
+            t_s=self._t(self._hold_op_started_s), boot_s=st.boot_s if st else 0.0,
+            position_m=st.position_m if st else self.setup.start_m, center_m=op.center_m,
+            radius_m=op.radius_m, reason=op.reason, conflict_m=self._conflict_m,
+            budget_m=sum(self._hold_budget), accepted=ev.accepted,
+            ack_ms=ev.elapsed_s * 1e3 if ev.accepted else math.nan))
+        if ev.accepted:
+            self._hold_lat.add(ev.elapsed_s)
+            self._holding = op
+            if self._interrupted:
+                return self._finish(FinishReason.INTERRUPTED, self._interrupt_message(
+                    f"the vehicle holds at ({op.center_m[0]:.0f}, {op.center_m[1]:.0f}) m"),
+                    ev.time_s)
+            if self.state is not FlightState.LINK_LOST:
+                self.state = FlightState.HOLDING
+            out: list[Command] = [Notify(text=f"holding at ({op.center_m[0]:.0f}, "
+                                              f"{op.center_m[1]:.0f}) m (accepted in "
+                                              f"{ev.elapsed_s * 1e3:.0f} ms); planning a "
+                                              f"clear route from there")]
+            if self._last is not None:
+                out += self._on_state(self._last, fresh=False)
+            return out
+        out = [Notify(text=f"hold not accepted: {ev.message}", warning=True)]
+        if self._interrupted:
+            if st is None or self.state is FlightState.LINK_LOST:
+                return self._finish(FinishReason.INTERRUPTED, self._interrupt_message(
+                    "the hold was not accepted"), ev.time_s)
+            return out + self._hold(st, reason=op.reason, budget=(0.0, 0.0))
+        if st is not None:
+            out += self._on_state(st, fresh=False)  # decides again: hold, or replan
+        return out
+
+    def _on_resume(self, ev: ResumeDone) -> list[Command]:
+        if not isinstance(self._op, Resume) or ev.op_id != self._op.op_id:
+            return []
+        self._op = None
+        kind, self._resume_kind = self._resume_kind, ""
+        if not ev.accepted:
+            self._resume_kind = kind
+            out: list[Command] = [Notify(text=f"could not resume the mission: {ev.message}; "
+                                              f"trying again", warning=True)]
+            return out + self._issue(Resume(op_id=self._op_id(), seq=ev.seq), ev.time_s)
+        if kind == "rtl":
+            self._mission_ended_seen = False
+            self.report.mode_recoveries += 1
+        out = []
+        if self._confirming is not None:
+            c = self._confirming
+            self._confirming = None
+            out.append(self._record(c.pending, c.ack_s, (ev.time_s - c.pending.started_s)
+                                    if ev.confirmed else math.nan, ev.seq, c.resends,
+                                    ev.time_s))
+        self._holding = None
+        self._flying_to_m = None
+        self.state = FlightState.FLYING
+        out.append(Notify(text=f"back in AUTO (the mission mode), flying item {ev.seq}"
+                               + ("" if ev.confirmed else " (not confirmed)")))
+        if self._last is not None:
+            out += self._on_state(self._last, fresh=False)
+        return out
+
+    # -- interrupt --------------------------------------------------------------------------
+    def _interrupt_message(self, what: str) -> str:
+        mode = self._last.mode.describe() if self._last and self._last.mode else "unknown"
+        return (f"interrupted: {what}; the vehicle is armed and in {mode}, "
+                f"last reported item {self._last.seq if self._last else None}")
+
+    def _on_interrupt(self, now: float) -> list[Command]:
+        self._interrupted = True
+        if self.state is FlightState.STARTING:
+            if isinstance(self._op, Launch):
+                return []  # answered at LaunchDone
+            return self._finish(FinishReason.INTERRUPTED,
+                                "interrupted before the vehicle was launched", now)
+        if self.state is FlightState.LINK_LOST or self._last is None:
+            return self._finish(FinishReason.INTERRUPTED, self._interrupt_message(
+                "the link is lost; the vehicle keeps its mission"), now)
+        if self._holding is not None:
+            return self._finish(FinishReason.INTERRUPTED, self._interrupt_message(
+                "the vehicle is in the companion's hold"), now)
+        if self._hold_op is not None:
+            return []
+        return self._hold(self._last, reason="interrupted by the user",
+                          budget=(0.0, 0.0))
+

@@ -1,0 +1,363 @@
+"""The pure in-flight controller (companion.flight_controller): events in, commands out,
+in simulated time (no sockets, no clock: every event carries its time)."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import TypeVar
+
+import pytest
+
+from companion.flight_controller import ControllerOptions, ControllerSetup, FlightController
+from companion.flight_events import (
+    Command,
+    Finish,
+    FinishReason,
+    FlightState,
+    HoldAt,
+    HoldDone,
+    Interrupted,
+    Launch,
+    LaunchDone,
+    MissionEndReported,
+    Notify,
+    ObstaclesSensed,
+    Resume,
+    ResumeDone,
+    SetCurrent,
+    SetCurrentDone,
+    Tick,
+    UploadDone,
+    UploadMission,
+    UploadOutcome,
+    VehicleState,
+)
+from companion.frames import LocalFrame
+from companion.messages import Flavour
+from companion.mission_items import HomeLocation
+from companion.modes import FlightMode
+from companion.sensor import SimulatedSensor
+from mission.flight_route import RouteReason
+from mission.geometry import EllipseArray
+from mission.loiter import circle_enters
+from mission.vehicle import VehicleProfile
+from mission.world import World, world_from_mapping
+
+SHORT = VehicleProfile(sensor_range_m=1500.0, leg_limit_m=500.0)
+POPUP = {"center": [5000, 3000], "a": 400, "b": 300}
+MISSION = FlightMode(mission=True, rtl=False, custom_mode=10)
+RTL = FlightMode(mission=False, rtl=True, custom_mode=11)
+GUIDED = FlightMode(mission=False, rtl=False, custom_mode=15, hold=True)
+MANUAL = FlightMode(mission=False, rtl=False, custom_mode=0)
+
+C = TypeVar("C", bound=Command)
+
+
+def _world(unknown: Sequence[dict[str, object]] = (POPUP,)) -> World:
+    return world_from_mapping({"bounds": [0, 0, 10000, 6000], "r_safe": 50,
+                               "start": [500, 3000], "goal": [9500, 3000],
+                               "obstacles": [{"center": [2500, 5000], "a": 300, "b": 300}],
+                               "unknown_obstacles": list(unknown)})
+
+
+def only(commands: Sequence[Command], kind: type[C]) -> C:
+    found = [c for c in commands if isinstance(c, kind)]
+    assert len(found) == 1, f"expected one {kind.__name__} in {commands}"
+    return found[0]
+
+
+def kinds(commands: Sequence[Command]) -> list[str]:
+    return [type(c).__name__ for c in commands if not isinstance(c, Notify)]
+
+
+class Sim:
+    """A controller and a simple clock: ``scale`` vehicle seconds per wall second."""
+
+    def __init__(self, world: World, *, flavour: Flavour = Flavour.PX4, scale: float = 1.0,
+                 **options: object) -> None:
+        self.world = world
+        self.scale = scale
+        self.t = 0.0
+        self.sensor = SimulatedSensor(world, SHORT.sensor_range_m)
+        self.ctrl = FlightController(ControllerSetup(
+            world=world, vehicle=SHORT, flavour=flavour, frame=LocalFrame(47.0, 8.0),
+            home=HomeLocation(47.0, 8.0, 0.0), start_m=world.start_m,
+            sensor_range_m=SHORT.sensor_range_m,
+            options=ControllerOptions(**options)))  # type: ignore[arg-type]
+
+    def launch(self) -> list[Command]:
+        up = only(self.ctrl.start(time_s=self.t), UploadMission)
+        assert up.reason is RouteReason.INITIAL and up.attempt == 1
+        self.t += 0.3
+        launch = only(self.ctrl.handle(UploadDone(time_s=self.t, op_id=up.op_id,
+                                                  outcome=UploadOutcome.ACCEPTED,
+                                                  elapsed_s=0.3)), Launch)
+        self.t += 0.2
+        out = self.ctrl.handle(LaunchDone(time_s=self.t, op_id=launch.op_id, ok=True))
+        assert self.ctrl.state is FlightState.FLYING
+        return out
+
+    def state(self, pos: tuple[float, float], *, v: tuple[float, float] = (20.0, 0.0),
+              seq: int | None = 1, mode: FlightMode | None = MISSION, dt: float = 0.1,
+              sense: bool = True) -> list[Command]:
+        self.t += dt
+        out = self.ctrl.handle(VehicleState(
+            time_s=self.t, boot_s=self.t * self.scale, position_m=pos, rel_alt_m=100.0,
+            velocity_mps=v, heading_deg=None, seq=seq, mode=mode))
+        if sense:
+            sensed = self.sensor.sense(pos)
+            if sensed:
+                out += self.ctrl.handle(ObstaclesSensed(time_s=self.t, obstacles=sensed))
+        return out
+
+    def warm_clock(self, pos: tuple[float, float], n: int = 8) -> None:
+        """Positions for a second of wall time, so the controller knows the time scale."""
+        for _ in range(n):
+            assert kinds(self.state(pos, sense=False)) == []
+
+
+def test_start_uploads_then_launches_then_flies() -> None:
+    sim = Sim(_world())
+    out = sim.launch()
+    assert any(isinstance(c, Notify) and "armed, mission started" in c.text for c in out)
+    assert sim.ctrl.report.initial_route_m[0] == sim.world.start_m
+
+
+def test_no_initial_route_finishes_with_its_reason() -> None:
+    w = world_from_mapping({"bounds": [0, 0, 1000, 1000], "r_safe": 1, "start": [100, 500],
+                            "goal": [900, 500],
+                            "obstacles": [{"center": [500, 500], "a": 100, "b": 2000}]})
+    fin = only(Sim(w).ctrl.start(time_s=0.0), Finish)
+    assert fin.reason is FinishReason.NO_ROUTE and "no initial route" in fin.message
+
+
+def test_the_initial_upload_is_retried_on_the_ground() -> None:
+    sim = Sim(_world())
+    up = only(sim.ctrl.start(time_s=0.0), UploadMission)
+    out = sim.ctrl.handle(UploadDone(time_s=1.0, op_id=up.op_id,
+                                     outcome=UploadOutcome.OLD_KEPT, elapsed_s=1.0,
+                                     message="timed out"))
+    assert kinds(out) == [] and sim.ctrl.state is FlightState.STARTING
+    assert kinds(sim.ctrl.handle(Tick(time_s=1.2))) == []
+    again = only(sim.ctrl.handle(Tick(time_s=1.6)), UploadMission)
+    assert again.reason is RouteReason.INITIAL and again.attempt == 2
+    assert again.items == up.items
+
+
+def test_a_sensed_conflict_is_replanned_and_made_current() -> None:
+    sim = Sim(_world())
+    sim.launch()
+    sim.warm_clock((3000.0, 3000.0))
+    out = sim.state((3200.0, 3000.0))
+    up = only(out, UploadMission)
+    assert up.reason is RouteReason.CONFLICT
+    assert sim.ctrl.state is FlightState.RESOLVING
+    assert math.isfinite(sim.ctrl.conflict_m) and sim.ctrl.conflict_m > 1000.0
+    # the new route is clear of what is known
+    arr = EllipseArray(list(sim.ctrl.keeper.known))
+    import numpy as np
+
+    assert arr.polyline_min_value(np.array(up.route_m[1:])) >= 1.0
+    out = sim.ctrl.handle(UploadDone(time_s=sim.t + 0.4, op_id=up.op_id,
+                                     outcome=UploadOutcome.ACCEPTED, elapsed_s=0.4))
+    assert kinds(out) == []  # PX4: the current flag of the upload; wait for MISSION_CURRENT
+    out = sim.state((3210.0, 3000.0), seq=up.first_seq)
+    assert sim.ctrl.state is FlightState.FLYING, out
+    rec = sim.ctrl.report.replans[-1]
+    assert rec.ok and rec.reason is RouteReason.CONFLICT and math.isfinite(rec.current_ms)
+    assert "unknown_obstacles[0]" in rec.trigger
+
+
+def test_a_failed_upload_is_retried_at_once_and_shortened() -> None:
+    """12.1: a conflict is never dropped — every failure is followed by another attempt
+    from where the vehicle is, the third one shorter."""
+    sim = Sim(_world())
+    sim.launch()
+    sim.warm_clock((3000.0, 3000.0))
+    up = only(sim.state((3200.0, 3000.0)), UploadMission)
+    sizes = [len(up.route_m)]
+    for attempt in range(2, 7):
+        outcome = UploadOutcome.UNKNOWN if attempt == 4 else UploadOutcome.OLD_KEPT
+        out = sim.ctrl.handle(UploadDone(time_s=sim.t + 0.05, op_id=up.op_id, outcome=outcome,
+                                         elapsed_s=0.05, message="MAV_MISSION_ERROR"))
+        assert kinds(out) == []  # the failed transfer's stray answers drain first
+        assert sim.ctrl.state is FlightState.RESOLVING
+        sim.t += 0.5
+        up = only(sim.state((3200.0 + 2.0 * attempt, 3000.0)), UploadMission)
+        assert up.attempt == attempt and up.reason is RouteReason.CONFLICT
+        sizes.append(len(up.route_m))
+    assert max(sizes[2:]) <= 4 < sizes[0] or sizes[0] <= 4
+    failed = [r for r in sim.ctrl.report.replans if not r.ok]
+    assert len(failed) == 5 and {r.attempt for r in failed} == {1, 2, 3, 4, 5}
+
+
+def test_set_current_is_retried_while_in_conflict() -> None:
+    sim = Sim(_world(), flavour=Flavour.ARDUPILOT)
+    sim.launch()
+    sim.warm_clock((3000.0, 3000.0), n=8)
+    up = only(sim.state((3200.0, 3000.0), seq=2), UploadMission)
+    out = sim.ctrl.handle(UploadDone(time_s=sim.t + 0.2, op_id=up.op_id,
+                                     outcome=UploadOutcome.ACCEPTED, elapsed_s=0.2))
+    sc = only(out, SetCurrent)
+    for _ in range(20):
+        out = sim.ctrl.handle(SetCurrentDone(time_s=sim.t + 0.5, op_id=sc.op_id, seq=sc.seq,
+                                             confirmed=False, elapsed_s=0.5))
+        sc = only(out, SetCurrent)
+    assert sim.ctrl.report.set_current_retries == 20
+    out = sim.ctrl.handle(SetCurrentDone(time_s=sim.t + 0.6, op_id=sc.op_id, seq=sc.seq,
+                                         confirmed=True, elapsed_s=0.1))
+    assert sim.ctrl.report.replans[-1].ok
+
+
+def _hold_scene(scale: float = 20.0) -> tuple[Sim, HoldAt, list[Command]]:
+    """At 20x the conflict is sensed with less room than an attempt and a hold cost."""
+    sim = Sim(_world(), scale=scale)
+    sim.launch()
+    sim.warm_clock((3850.0, 3000.0), n=10)
+    out = sim.state((3900.0, 3000.0))
+    return sim, only(out, HoldAt), out
+
+
+def test_too_little_time_to_conflict_commands_a_clear_hold() -> None:
+    """12.2: time to conflict in vehicle time; the hold is itself clear."""
+    sim, hold, out = _hold_scene()
+    assert sim.ctrl.state is FlightState.RESOLVING and sim.ctrl.holding
+    assert sim.ctrl.conflict_m < 800.0
+    known = EllipseArray(list(sim.ctrl.keeper.known))
+    assert not circle_enters(known, hold.center_m, hold.radius_m)
+    # the orbit passes (about) through where the vehicle will be, tangent to its course
+    assert abs(math.dist(hold.center_m, (3900.0, 3000.0)) - hold.radius_m) < 600.0
+    assert hold.radius_m >= SHORT.min_turn_radius_m
+    # nothing else until the hold is answered: the route is planned from the hold
+    assert kinds(out) == ["HoldAt"]
+
+
+def test_at_low_speed_up_the_same_conflict_needs_no_hold() -> None:
+    sim, = [Sim(_world(), scale=1.0)]
+    sim.launch()
+    sim.warm_clock((3850.0, 3000.0), n=10)
+    out = sim.state((3900.0, 3000.0))
+    assert "HoldAt" not in kinds(out) and "UploadMission" in kinds(out)
+
+
+def test_from_the_hold_a_clear_route_is_uploaded_and_the_mission_resumed() -> None:
+    sim, hold, out = _hold_scene()
+    out = sim.ctrl.handle(HoldDone(time_s=sim.t + 0.1, op_id=hold.op_id, accepted=True,
+                                   elapsed_s=0.1))
+    assert sim.ctrl.state is FlightState.HOLDING
+    up = only(out, UploadMission)
+    assert up.reason is RouteReason.HOLD
+    # the companion's own hold mode is not the pilot's
+    for k in range(30):
+        out = sim.state((3950.0 + k, 3000.0 - 10.0 * k), mode=GUIDED)
+        assert not any(isinstance(c, Finish) for c in out), out
+    out = sim.ctrl.handle(UploadDone(time_s=sim.t + 0.1, op_id=up.op_id,
+                                     outcome=UploadOutcome.OLD_KEPT, elapsed_s=0.5,
+                                     message="lost"))
+    assert kinds(out) == []  # the failed transfer drains first
+    sim.t += 0.6
+    up = only(sim.state((3990.0, 2700.0), mode=GUIDED), UploadMission)
+    assert up.reason is RouteReason.HOLD and up.attempt >= 1
+    out = sim.ctrl.handle(UploadDone(time_s=sim.t + 0.1, op_id=up.op_id,
+                                     outcome=UploadOutcome.ACCEPTED, elapsed_s=0.3))
+    resume = only(out, Resume)
+    out = sim.ctrl.handle(ResumeDone(time_s=sim.t + 0.3, op_id=resume.op_id, seq=resume.seq,
+                                     accepted=True, confirmed=True, elapsed_s=0.3))
+    assert sim.ctrl.state is FlightState.FLYING and not sim.ctrl.holding
+    assert any(isinstance(c, Notify) and "back in AUTO" in c.text for c in out)
+    assert sim.ctrl.report.holds[0].accepted
+
+
+def test_a_mode_change_that_is_not_ours_ends_the_flight() -> None:
+    sim = Sim(_world())
+    sim.launch()
+    sim.state((1000.0, 3000.0))
+    out = sim.state((1010.0, 3000.0), mode=GUIDED)  # a hold mode, but not commanded
+    assert not any(isinstance(c, Finish) for c in out)
+    for _ in range(20):
+        out = sim.state((1020.0, 3000.0), mode=GUIDED)
+        if any(isinstance(c, Finish) for c in out):
+            break
+    fin = only(out, Finish)
+    assert fin.reason is FinishReason.PILOT_TOOK_OVER
+    assert sim.ctrl.state is FlightState.DONE
+    assert sim.ctrl.handle(Tick(time_s=sim.t + 1.0)) == []
+
+
+def test_arduplane_mission_end_rtl_is_resumed() -> None:
+    sim = Sim(_world([]), flavour=Flavour.ARDUPILOT)
+    sim.launch()
+    sim.state((1000.0, 3000.0), seq=2)
+    sim.ctrl.handle(MissionEndReported(time_s=sim.t, seq=None))
+    resume = only(sim.state((1010.0, 3000.0), seq=2, mode=RTL), Resume)
+    out = sim.ctrl.handle(ResumeDone(time_s=sim.t + 0.5, op_id=resume.op_id, seq=resume.seq,
+                                     accepted=True, confirmed=True, elapsed_s=0.5))
+    assert any(isinstance(c, Notify) and "back in AUTO" in c.text for c in out)
+    assert sim.ctrl.report.mode_recoveries == 1
+
+
+def test_link_loss_then_give_up() -> None:
+    sim = Sim(_world([]), link_loss_s=1.0, give_up_s=3.0)
+    sim.launch()
+    sim.state((1000.0, 3000.0))
+    out = sim.ctrl.handle(Tick(time_s=sim.t + 1.5))
+    assert sim.ctrl.state is FlightState.LINK_LOST
+    assert any(isinstance(c, Notify) and "link lost" in c.text for c in out)
+    out = sim.ctrl.handle(Tick(time_s=sim.t + 2.5))
+    assert sim.ctrl.state is FlightState.LINK_LOST and not kinds(out)
+    out = sim.ctrl.handle(Tick(time_s=sim.t + 3.5))
+    assert only(out, Finish).reason is FinishReason.LINK_GONE
+    assert sim.ctrl.report.link_losses == 1
+
+
+def test_link_back_restores_the_state() -> None:
+    sim = Sim(_world([]), link_loss_s=1.0)
+    sim.launch()
+    sim.state((1000.0, 3000.0))
+    sim.ctrl.handle(Tick(time_s=sim.t + 1.5))
+    sim.t += 2.0
+    out = sim.state((1040.0, 3000.0))
+    assert sim.ctrl.state is FlightState.FLYING
+    assert any(isinstance(c, Notify) and "link back" in c.text for c in out)
+
+
+def test_interrupt_holds_clear_then_finishes() -> None:
+    sim = Sim(_world([]))
+    sim.launch()
+    sim.state((1000.0, 3000.0))
+    hold = only(sim.ctrl.handle(Interrupted(time_s=sim.t)), HoldAt)
+    fin = only(sim.ctrl.handle(HoldDone(time_s=sim.t + 0.2, op_id=hold.op_id, accepted=True,
+                                        elapsed_s=0.2)), Finish)
+    assert fin.reason is FinishReason.INTERRUPTED and "holds at" in fin.message
+    assert "armed" in fin.message
+
+
+def test_the_goal_is_reached_on_the_finish_item() -> None:
+    sim = Sim(_world([]))
+    sim.launch()
+    route = sim.ctrl.keeper.route
+    assert route[-1] == sim.world.goal_m
+    out = sim.state((9490.0, 3000.0), seq=2)  # the finish loiter after the goal waypoint
+    fin = only(out, Finish)
+    assert fin.reason is FinishReason.GOAL_REACHED
+    assert "closest approach to the goal" in fin.message
+
+
+def test_the_verdict_names_an_entered_obstacle() -> None:
+    """12.3: the track judged against every obstacle the companion knows — a sensed one
+    against the track flown before it was sensed too."""
+    sim = Sim(_world())
+    sim.launch()
+    for x in range(3000, 6000, 100):  # straight through the pop-up, never sensed
+        sim.state((float(x), 3000.0), sense=False)
+    assert sim.ctrl.verdict().entered == ()
+    sensed = SimulatedSensor(sim.world, 5000.0).sense((6000.0, 3000.0))
+    sim.ctrl.handle(ObstaclesSensed(time_s=sim.t, obstacles=sensed))
+    verdict = sim.ctrl.verdict()
+    assert verdict.entered == ("unknown_obstacles[0]",)
+    closest = verdict.closest
+    assert closest is not None and closest.real_m == 0.0 and closest.label == sensed[0].label
+    known = [o for o in verdict.obstacles if o.label == "obstacles[0]"][0]
+    assert known.real_m == pytest.approx(math.dist((3000.0, 3000.0), (2500.0, 5000.0)) - 300.0,
+                                         rel=0.05)
