@@ -7,9 +7,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from companion.fly_cmd import report_json
 from companion.flight_controller import HeldMission, VehicleClock
 from companion.flight_record import FlightReport, TrackPoint
+from companion.fly_cmd import report_json
 from companion.sensor import SimulatedSensor
 from mission.flight_route import Decision, ReplanFailure, RouteKeeper, RouteReason, Strategy
 from mission.geometry import EllipseArray
