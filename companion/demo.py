@@ -2,11 +2,14 @@
 
 Starts ``python -m sitl_stub`` (PX4 flavour, 20x speed-up) on a free UDP port of 127.0.0.1,
 runs ``python -m companion fly`` against it with the live progress line, stops the stub,
-and prints what the stub itself measured (goal reached, closest approach to every real and
-inflated obstacle). The picture of the flight — known, sensed and never-sensed obstacles,
-the initial and replanned routes, the reported track and the replans — is saved to
-``out/demo.png``; the companion's track to ``out/demo_track.json`` and the stub's report to
-``out/demo_stub_report.json``. Bounded in time: the flight is given 90 s, the whole demo
+and prints both verdicts: the companion's own (its reported track against every obstacle it
+knows, known and sensed, real and inflated outline; ``fly`` exits 8 when the track entered
+one) and what the stub itself measured (goal reached, closest approach to every real and
+inflated obstacle, including ones the companion never sensed). The picture of the flight —
+known, sensed and never-sensed obstacles, the initial and replanned routes, the reported
+track and the replans — is saved to ``out/demo.png``; the companion's track to
+``out/demo_track.json`` and the stub's report to ``out/demo_stub_report.json``. Bounded in
+time: the flight is given 90 s, the whole demo
 stops within about two minutes whatever happens, and the stub is always stopped.
 
 Options: ``--flavour px4|ardupilot``, ``--speedup N``, ``--world W``, ``--vehicle V``,
@@ -73,6 +76,23 @@ def _verdict(report: dict[str, Any]) -> list[str]:
     return lines
 
 
+def _companion_verdict(track: dict[str, Any], fly_rc: int | None) -> list[str]:
+    """The companion's own verdict, from its ``--track`` file."""
+    rows = track.get("clearance", [])
+    lines = [f"companion: goal {'reached' if track.get('reached_goal') else 'NOT reached'} "
+             f"(fly exit {fly_rc}, {track.get('finish_reason')}), "
+             f"{sum(1 for r in track.get('replans', []) if r['ok'])} replans, "
+             f"{sum(1 for r in track.get('replans', []) if not r['ok'])} failed attempts "
+             f"(retried), {len(track.get('holds', []))} holds"]
+    if rows:
+        closest = min(rows, key=lambda r: r["real_m"] if r["real_m"] is not None else 1e18)
+        entered = track.get("entered", [])
+        lines.append(f"companion: minimum clearance {closest['real_m']:.1f} m to the real "
+                     f"outline of {closest['label']} (entered: "
+                     f"{', '.join(entered) if entered else 'none'})")
+    return lines
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the demo; returns 0 when the stub reports the goal reached without collision."""
     parser = argparse.ArgumentParser(prog="python -m companion.demo", description=__doc__)
@@ -87,6 +107,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     port = _free_udp_port()
     stub_report = out / "demo_stub_report.json"
     stub_report.unlink(missing_ok=True)
+    (out / "demo_track.json").unlink(missing_ok=True)
     started = time.monotonic()
     _say(f"demo: {args.world.name} with {args.vehicle.name}, SITL stub ({args.flavour}, "
          f"x{args.speedup:g}) on udp 127.0.0.1:{port}")
@@ -117,10 +138,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         _say(f"demo: the stub wrote no report (exit {stub.returncode}): {stub_err.strip()}")
         return 1
     report = json.loads(stub_report.read_text())
+    track_file = out / "demo_track.json"
+    track: dict[str, Any] = json.loads(track_file.read_text()) if track_file.exists() else {}
+    for line in _companion_verdict(track, fly_rc):
+        _say(line)
     for line in _verdict(report):
         _say(line)
     ok = (fly_rc == 0 and report["goal"]["reached"]
-          and not report["clearance"]["entered_obstacle"])
+          and not report["clearance"]["entered_obstacle"] and not track.get("entered"))
     _say(f"demo: {'OK' if ok else 'FAILED'} in {time.monotonic() - started:.1f} s; picture "
          f"{out / 'demo.png'}")
     return 0 if ok else 1

@@ -303,10 +303,12 @@ class FlightController:
         self._flying_to_m: Point | None = None  # the cached item it flies to, not the route's
         self._attempt = 0  # attempts at the current conflict
         self._holding: HoldAt | None = None
+        self._last_hold: HoldAt | None = None  # the last hold sent, until a resume
         self._interrupted = False
         self._resume_kind = ""  # "hold" or "rtl": what a Resume is taking the vehicle out of
         self._conflict_m = math.inf
         self._initial_retry: tuple[Decision, float] | None = None
+        self._resume_wait_since = 0.0
 
     # -- helpers --------------------------------------------------------------------------
     def _op_id(self) -> int:
@@ -659,7 +661,14 @@ class FlightController:
         # -- the mode: whose change was it? --------------------------------------------
         if mode is not None and not mode.mission and self._seen_mission_mode \
                 and not isinstance(self._op, Resume):
-            ours = mode.hold and self.holding
+            ours = mode.hold and (self.holding or self._last_hold is not None)
+            if ours and self._holding is None and self.state is not FlightState.HOLDING:
+                # a hold we commanded whose answer is lost or late: it took effect
+                assert self._last_hold is not None
+                self._holding = self._last_hold
+                self.state = FlightState.HOLDING
+                out.append(Notify(text="the vehicle is in the companion's hold (its answer "
+                                       "was lost); planning a clear route from there"))
             rtl_item = bool(self.mission.items) and \
                 self.mission.items[-1].command == MavCmd.NAV_RETURN_TO_LAUNCH
             if not ours and not (mode.rtl and rtl_item):
@@ -678,7 +687,8 @@ class FlightController:
         if self._interrupted:
             return out
         # -- the conflict ------------------------------------------------------------------
-        self._conflict_m = d = self._measure_conflict(st)
+        self._conflict_m = d = (math.inf if self.state is FlightState.HOLDING
+                                else self._measure_conflict(st))
         conflict = math.isfinite(d) or self._mission_unknown
         if conflict and self.state is FlightState.FLYING:
             self.state = FlightState.RESOLVING
@@ -694,6 +704,8 @@ class FlightController:
                                   "attempt", budget=(attempt_m, hold_m))
         if self._op is not None or self._hold_op is not None:
             return out
+        if self._confirming is not None and self.state is FlightState.HOLDING:
+            return out + self._resume_when_clear(st, now)
         if self._confirming is not None:
             c = self._confirming
             if c.flagged_until_s is not None:
@@ -746,6 +758,39 @@ class FlightController:
             if self._attempt >= _SHORT_UPLOAD_ATTEMPT:
                 decision = self._shortened(decision)
         return out + self._upload(decision, st.position_m, st.boot_s, now, takeoff=False)
+
+    def _resume_when_clear(self, st: VehicleState, now: float) -> list[Command]:
+        """In the hold with a clear route uploaded: Resume when the way from here onto it is
+        clear — from where the vehicle is now and from where it will be when the command
+        lands (round its orbit) — or plan again after two orbits without such a moment."""
+        c = self._confirming
+        assert c is not None and self.mission is not None
+        d = c.pending.decision
+        target = c.pending.first_seq + self._passed_items(d.route_m)
+        idx = self.mission.target_index(target)
+        heading = self._course(st)
+        poses = [(st.position_m, heading)]
+        hold = self._holding
+        if hold is not None and heading is not None and hold.radius_m > 0.0:
+            lead = math.hypot(*st.velocity_mps) * self.clock.scale * (
+                self._current_lat.estimate_s + self._hold_lat.estimate_s)
+            ang = lead / hold.radius_m * (-1.0 if hold.clockwise else 1.0)
+            cx, cy = hold.center_m
+            dx, dy = st.position_m[0] - cx, st.position_m[1] - cy
+            ca, sa = math.cos(ang), math.sin(ang)
+            poses.append(((cx + ca * dx - sa * dy, cy + sa * dx + ca * dy), heading + ang))
+        if all(self.keeper.transition_ok(p, h, idx) for p, h in poses):
+            self._resume_kind = "hold"
+            return self._issue(Resume(op_id=self._op_id(), seq=target), now)
+        radius = max(self.vehicle.loiter_radius_m, self.vehicle.acceptance_radius_m)
+        orbit_s = 2.0 * math.pi * radius / max(self.vehicle.cruise_speed_mps, 0.1)
+        if st.boot_s - self._resume_wait_since > 2.0 * orbit_s:
+            self._confirming = None
+            rec = self._record(c.pending, c.ack_s, math.nan, target, c.resends, now)
+            return [rec, Notify(text=f"new mission uploaded; not resumed: in two orbits the "
+                                     f"way onto item {target} was never clear; planning "
+                                     f"again from the hold")]
+        return []
 
     def _shortened(self, decision: Decision) -> Decision:
         """Only the next legs of ``decision`` (the vehicle then holds at their end, on the
@@ -914,17 +959,13 @@ class FlightController:
         st = self._last
         target = p.first_seq + self._passed_items(d.route_m)
         if self.state is FlightState.HOLDING:
-            if st is not None and not self.keeper.transition_ok(
-                    st.position_m, self._course(st), self.mission.target_index(target)):
-                # from where it orbits now the way onto the route is not clear: plan again
-                self._confirming = None
-                rec = self._record(p, ev.elapsed_s, math.nan, target, ev.resends, ev.time_s)
-                return [rec, Notify(text=f"new mission uploaded; not resumed: from "
-                                         f"({st.position_m[0]:.0f}, {st.position_m[1]:.0f}) "
-                                         f"m the way onto item {target} is not clear; "
-                                         f"planning again from the hold")]
-            self._resume_kind = "hold"
-            return self._issue(Resume(op_id=self._op_id(), seq=target), ev.time_s)
+            # resumed from the point of the orbit where the way onto the route is clear
+            # (checked at every position, _resume_when_clear); planned again after two
+            # orbits without one
+            self._resume_wait_since = st.boot_s if st is not None else 0.0
+            if st is not None:
+                return self._resume_when_clear(st, ev.time_s)
+            return []
         if (d.reason not in (RouteReason.TRANSITION, RouteReason.HOLD) and st is not None
                 and not self.keeper.transition_ok(st.position_m, self._course(st),
                                                   self.mission.target_index(target))):
@@ -1073,6 +1114,11 @@ class FlightController:
             return self._finish(FinishReason.LAUNCH_FAILED, ev.message, ev.time_s)
         self._t_start = ev.time_s
         self.state = FlightState.FLYING
+        # two commands (arm, start) with their COMMAND_ACKs: the first measure of what a
+        # command costs here, for the hold's and set-current's budgets
+        per_command_s = 0.5 * (ev.time_s - self._op_started_s)
+        self._hold_lat.add(per_command_s)
+        self._current_lat.add(per_command_s)
         if self._interrupted:
             return self._on_interrupt(ev.time_s)
         return [Notify(text=f"armed, mission started ({self.flavour.value}, strategy "
@@ -1088,6 +1134,7 @@ class FlightController:
                     radius_m=radius, clockwise=clockwise, rel_alt_m=st.rel_alt_m,
                     reason=reason)
         self._hold_op = op
+        self._last_hold = op
         self._hold_op_started_s = st.time_s
         self._hold_budget = budget
         d = self._conflict_m
@@ -1155,6 +1202,7 @@ class FlightController:
                                     if ev.confirmed else math.nan, ev.seq, c.resends,
                                     ev.time_s))
         self._holding = None
+        self._last_hold = None
         self._flying_to_m = None
         self.state = FlightState.FLYING
         out.append(Notify(text=f"back in AUTO (the mission mode), flying item {ev.seq}"

@@ -86,6 +86,7 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import logging
+import math
 import signal
 from collections.abc import Callable, Coroutine
 from dataclasses import dataclass
@@ -158,6 +159,12 @@ CMD_DO_REPOSITION = 192
 _REPOSITION_CHANGE_MODE = 1
 _FRAME_GLOBAL_RELATIVE_ALT_INT = 6
 _LANDED_ON_GROUND = 1
+#: the sensor is asked every this many metres of reported track (it costs milliseconds;
+#: a SITL speed-up reports hundreds of positions a second, a few metres apart)
+_SENSE_SPACING_M = 10.0
+#: positions reach the controller at most this often (wall s); the rest are dropped (at a
+#: SITL speed-up of 40 the stub reports 400 a second, and each costs the loop milliseconds)
+_STATE_PERIOD_S = 0.02
 #: how often the controller gets a Tick
 _TICK_S = 0.1
 #: how long a commanded hold / resume waits for HEARTBEAT to show the mode
@@ -251,6 +258,8 @@ class Flight:
         #: events, and None for "a new position waits in the slot" (Flight._positions)
         self._events: asyncio.Queue[Event | None] = asyncio.Queue()
         self._position: m.Packet | None = None
+        self._sensed_at: tuple[float, float] | None = None
+        self._state_posted_s = -math.inf
         self._ops: set[asyncio.Task[None]] = set()
         self._finish: Finish | None = None
 
@@ -274,10 +283,11 @@ class Flight:
         return None if cur is None else int(cur.seq)
 
     async def _positions(self) -> None:
-        """Reported positions, coalesced: at a SITL speed-up the stub streams hundreds a
-        second, and a loop that handled each in turn fell seconds behind on a busy machine
-        (and starved the mission transfers of the same loop). The latest position waits in
-        a slot; the controller gets it (and the sensor senses at it) when it is ready."""
+        """Reported positions, coalesced and thinned: at a SITL speed-up the stub streams
+        hundreds a second, and a loop that handled each in turn fell seconds behind on a busy
+        machine (and starved the mission transfers of the same loop). The latest position
+        waits in a slot; the controller gets it (and the sensor senses at it) when it is
+        ready, at most every ``_STATE_PERIOD_S``."""
         link = self.link
         with link.subscribe(m.GlobalPositionInt, source=(link.vehicle_source()[0], None)) as sub:
             while True:
@@ -286,8 +296,11 @@ class Flight:
                     continue
                 fresh = self._position is None
                 self._position = packet
-                if fresh:
+                if fresh and packet.time_s - self._state_posted_s >= _STATE_PERIOD_S:
+                    self._state_posted_s = packet.time_s
                     self._events.put_nowait(None)
+                elif fresh:
+                    self._position = None  # too soon after the last one: the next one goes
 
     def _state_event(self) -> list[Event]:
         """The latest position as a VehicleState (and what the sensor senses there)."""
@@ -300,9 +313,12 @@ class Flight:
             time_s=packet.time_s, boot_s=pos.time_boot_s, position_m=local,
             rel_alt_m=pos.rel_alt_m, velocity_mps=(pos.ve_mps, pos.vn_mps),
             heading_deg=pos.heading_deg, seq=self._seq(), mode=self._mode())]
-        sensed = self.sensor.sense(local)
-        if sensed:
-            out.append(ObstaclesSensed(time_s=packet.time_s, obstacles=sensed))
+        last = self._sensed_at
+        if last is None or math.dist(last, local) >= _SENSE_SPACING_M:
+            self._sensed_at = local
+            sensed = self.sensor.sense(local)
+            if sensed:
+                out.append(ObstaclesSensed(time_s=packet.time_s, obstacles=sensed))
         return out
 
     async def _mission_ends(self) -> None:
@@ -410,25 +426,42 @@ class Flight:
 
     async def _hold(self, cmd: HoldAt) -> None:
         """MAV_CMD_DO_REPOSITION as COMMAND_INT with the change-mode flag (docs/
-        flight_controller.md): PX4 Hold, ArduPilot GUIDED; accepted once HEARTBEAT shows it."""
+        flight_controller.md): PX4 Hold, ArduPilot GUIDED. Accepted when the COMMAND_ACK
+        accepts it and HEARTBEAT shows the hold mode — or when the hold mode shows although
+        the ACK was lost (the command is idempotent: it is resent meanwhile)."""
         link = self.link
         t0 = link.now_s()
         lat, lon = self.frame.to_latlon(*cmd.center_m)
         direction = 0.0 if cmd.clockwise else 1.0
         accepted, message = False, ""
+        sending = asyncio.create_task(command_int(
+            link, CMD_DO_REPOSITION, frame=_FRAME_GLOBAL_RELATIVE_ALT_INT,
+            x=deg_to_e7(lat), y=deg_to_e7(lon), z=cmd.rel_alt_m,
+            params=(-1.0, float(_REPOSITION_CHANGE_MODE), cmd.radius_m, direction),
+            timeout_s=0.5, retries=7, what="DO_REPOSITION (hold)"))
+        seen = asyncio.create_task(self._wait_mode(lambda mode: mode.hold, 4.5))
         try:
-            ack = await command_int(
-                link, CMD_DO_REPOSITION, frame=_FRAME_GLOBAL_RELATIVE_ALT_INT,
-                x=deg_to_e7(lat), y=deg_to_e7(lon), z=cmd.rel_alt_m,
-                params=(-1.0, float(_REPOSITION_CHANGE_MODE), cmd.radius_m, direction),
-                timeout_s=0.5, retries=3, what="DO_REPOSITION (hold)")
-            require_accepted(ack, "DO_REPOSITION (hold)")
-            accepted = await self._wait_mode(lambda mode: mode.hold, _MODE_WAIT_S)
-            if not accepted:
-                message = f"DO_REPOSITION accepted but the vehicle did not show its hold " \
-                          f"mode within {_MODE_WAIT_S:g} s"
+            done, _pending = await asyncio.wait({sending, seen},
+                                                return_when=asyncio.FIRST_COMPLETED)
+            if seen in done and seen.result():
+                accepted = True
+                if not sending.done():
+                    message = "hold mode seen before the COMMAND_ACK"
+            else:
+                ack = await sending
+                require_accepted(ack, "DO_REPOSITION (hold)")
+                accepted = await seen
+                if not accepted:
+                    message = "DO_REPOSITION accepted but the vehicle did not show its hold mode"
         except CompanionError as exc:
-            message = str(exc)
+            mode = self._mode()
+            accepted = mode is not None and mode.hold
+            message = str(exc) + (" (but the hold mode shows)" if accepted else "")
+        finally:
+            for t in (sending, seen):
+                if not t.done():
+                    t.cancel()
+            await asyncio.gather(sending, seen, return_exceptions=True)
         self._post(HoldDone(time_s=link.now_s(), op_id=cmd.op_id, accepted=accepted,
                             elapsed_s=link.now_s() - t0, message=message))
 

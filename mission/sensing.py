@@ -65,18 +65,21 @@ def distance_to_ellipses(ellipses: EllipseArray | Sequence[Ellipse],
 
 
 def _distance(cx: FloatArray, cy: FloatArray, cos: FloatArray, sin: FloatArray,
-              a: FloatArray, b: FloatArray, px: FloatArray, py: FloatArray) -> FloatArray:
-    """Point-ellipse distance, every argument broadcast together (module notes)."""
+              a: FloatArray, b: FloatArray, px: FloatArray, py: FloatArray, *,
+              iterations: int = _BISECT) -> FloatArray:
+    """Point-ellipse distance, every argument broadcast together (module notes);
+    ``iterations`` of the bisection (each halves the bracket ``[0, |e y|]``)."""
     dx = px - cx
     dy = py - cy
     y0 = np.abs(dx * cos + dy * sin)
     y1 = np.abs(dy * cos - dx * sin)
     outside = (y0 / a) ** 2 + (y1 / b) ** 2 - 1.0 > 0.0
-    return np.asarray(np.where(outside, outside_distance_local(y0, y1, a, b), 0.0))
+    return np.asarray(np.where(outside, outside_distance_local(y0, y1, a, b,
+                                                               iterations=iterations), 0.0))
 
 
 def outside_distance_local(y0: FloatArray, y1: FloatArray, a: FloatArray,
-                           b: FloatArray) -> FloatArray:
+                           b: FloatArray, *, iterations: int = _BISECT) -> FloatArray:
     """Distance from points outside ellipses, given in the ellipses' own axes as
     ``(|x|, |y|) = (y0, y1)``, to ellipses of semi-axes ``(a, b)`` (broadcast together).
 
@@ -86,7 +89,7 @@ def outside_distance_local(y0: FloatArray, y1: FloatArray, a: FloatArray,
     """
     lo = np.zeros_like(y0)
     hi = np.sqrt((a * y0) ** 2 + (b * y1) ** 2)
-    for _ in range(_BISECT):
+    for _ in range(iterations):
         mid = 0.5 * (lo + hi)
         f = (a * y0 / (mid + a * a)) ** 2 + (b * y1 / (mid + b * b)) ** 2 - 1.0
         pos = f > 0.0

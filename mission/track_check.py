@@ -156,8 +156,8 @@ class _Side:
         self.min_m = np.append(self.min_m, _track_distance_m(ellipse, track))
 
     def extend(self, p: Point, q: Point) -> None:
-        """The segment p -> q: exact entry (chord parameters), the distance at q, and, for
-        an obstacle the segment may pass closer to than its ends, at 8 points along it.
+        """The segment p -> q: exact entry (chord parameters), the distance at q, and at 8
+        points along it for an obstacle closer than twice its length.
         Obstacles whose lower bound (centre distance less the bounding radius) cannot beat
         their recorded minimum are skipped (the cost stays with the near ones)."""
         arr = self.arr
@@ -171,19 +171,28 @@ class _Side:
         if len(need) == 0:
             return
         sub = arr.subset(need)
-        n = 8 if seg > 1.0 else 1
-        t = np.linspace(1.0 / n, 1.0, n)[:, None]
-        xs = p[0] + t * (q[0] - p[0])
-        ys = p[1] + t * (q[1] - p[1])
-        d = np.asarray(_distance(sub.cx, sub.cy, sub.cos, sub.sin, sub.a, sub.b, xs, ys))
-        self.min_m[need] = np.minimum(self.min_m[need], d.min(axis=0))
+        # the distance at the new position (positions come at >= 5 Hz: metres apart), to
+        # 2^-40 of the bisection's bracket (micrometres)
+        d = np.asarray(_distance(sub.cx, sub.cy, sub.cos, sub.sin, sub.a, sub.b,
+                                 np.asarray(q[0]), np.asarray(q[1]), iterations=40))
+        self.min_m[need] = np.minimum(self.min_m[need], d)
+        near = need[d < 2.0 * seg]
+        if len(near):
+            # a segment long against the distance may pass closer than its ends: 8 points
+            sub = arr.subset(near)
+            t = np.linspace(0.125, 1.0, 8)[:, None]
+            xs = p[0] + t * (q[0] - p[0])
+            ys = p[1] + t * (q[1] - p[1])
+            dd = np.asarray(_distance(sub.cx, sub.cy, sub.cos, sub.sin, sub.a, sub.b, xs, ys,
+                                      iterations=40))
+            self.min_m[near] = np.minimum(self.min_m[near], dd.min(axis=0))
 
 
 class ClearanceTracker:
     """The track's clearance from each obstacle, kept up to date position by position.
 
     :meth:`add_point` measures the new segment against every obstacle known so far (exact
-    entry; the distance sampled along the segment, 1/8 of it apart, near an obstacle);
+    entry, the distance at each reported position);
     :meth:`add_obstacle` measures the whole track flown so far against an obstacle learnt
     late (a sensed one: the track before it was sensed counts too).
 

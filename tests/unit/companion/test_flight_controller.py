@@ -361,3 +361,17 @@ def test_the_verdict_names_an_entered_obstacle() -> None:
     known = next(o for o in verdict.obstacles if o.label == "obstacles[0]")
     assert known.real_m == pytest.approx(math.dist((3000.0, 3000.0), (2500.0, 5000.0)) - 300.0,
                                          rel=0.05)
+
+
+def test_a_hold_whose_answer_was_lost_is_still_ours() -> None:
+    """The vehicle shows the hold mode after a HoldAt the shell reported as not accepted
+    (the COMMAND_ACK lost): that is the companion's hold, not the pilot's."""
+    sim, hold, _out = _hold_scene()
+    out = sim.ctrl.handle(HoldDone(time_s=sim.t + 2.0, op_id=hold.op_id, accepted=False,
+                                   elapsed_s=2.0, message="no COMMAND_ACK"))
+    for k in range(30):
+        out = sim.state((3950.0 + k, 2950.0), mode=GUIDED)
+        assert not any(isinstance(c, Finish) for c in out), out
+        if sim.ctrl.state is FlightState.HOLDING:
+            break
+    assert sim.ctrl.state is FlightState.HOLDING
