@@ -185,11 +185,16 @@ class HeldMission:
 
 
 class VehicleClock:
-    """The vehicle's time scale: its ``time_boot`` against our clock (SITL speed-up)."""
+    """The vehicle's time scale: its ``time_boot`` against our clock (SITL speed-up).
+
+    ``scale`` is the rate over the last 3 s; ``peak`` the fastest rate over any 0.3 s
+    within them — a loaded SITL runs in bursts (x12 one second, x39 the next), and a
+    budget in vehicle time must hold for the fast ones."""
 
     def __init__(self) -> None:
         self._samples: list[tuple[float, float]] = []
         self.scale = 1.0
+        self.peak = 1.0
 
     def add(self, boot_s: float, now_s: float) -> None:
         """One (vehicle time, our time) pair."""
@@ -201,6 +206,17 @@ class VehicleClock:
         b0, t0 = self._samples[0]
         if now_s - t0 > 0.5 and boot_s > b0:
             self.scale = max(0.1, (boot_s - b0) / (now_s - t0))
+            peak = self.scale
+            j = 0
+            for i in range(len(self._samples)):
+                bi, ti = self._samples[i]
+                while j < len(self._samples) and self._samples[j][1] - ti < 0.3:
+                    j += 1
+                if j >= len(self._samples):
+                    break
+                bj, tj = self._samples[j]
+                peak = max(peak, (bj - bi) / (tj - ti))
+            self.peak = peak
 
 
 class _Latency:
@@ -447,7 +463,7 @@ class FlightController:
         """(what one more upload and set-current cost, what the hold costs) in metres of
         flight at the vehicle's ground speed and time scale (module notes)."""
         speed = math.hypot(*st.velocity_mps)
-        v = speed * self.clock.scale
+        v = speed * self.clock.peak
         attempt = v * (self._upload_lat.estimate_s + self._current_lat.estimate_s
                        + _UPLOAD_SETTLE_S)
         if self.vehicle.type is VehicleType.FIXED_WING:
@@ -474,7 +490,7 @@ class FlightController:
         pos = st.position_m
         ve, vn = st.velocity_mps
         speed = math.hypot(ve, vn)
-        lead_s = self.clock.scale * self._hold_lat.estimate_s
+        lead_s = self.clock.peak * self._hold_lat.estimate_s
         heading = self._course(st)
         hx, hy = (math.cos(heading), math.sin(heading)) if heading is not None else (1.0, 0.0)
         ahead = (pos[0] + ve * lead_s, pos[1] + vn * lead_s)

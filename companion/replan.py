@@ -146,6 +146,7 @@ __all__ = [
     "RouteKeeper",
     "Strategy",
     "TrackPoint",
+    "command_hold",
     "first_not_passed",
     "fly",
 ]
@@ -235,6 +236,23 @@ def _classify(flavour: Flavour, exc: Exception) -> UploadOutcome:
     if flavour.atomic_upload or "was restored" in text:
         return UploadOutcome.OLD_KEPT
     return UploadOutcome.UNKNOWN
+
+
+async def command_hold(link: Link, frame: LocalFrame, cmd: HoldAt, *,
+                       change_mode: bool = True, timeout_s: float = 0.5,
+                       retries: int = 7) -> m.CommandAck:
+    """Send the companion's hold: MAV_CMD_DO_REPOSITION as COMMAND_INT in
+    MAV_FRAME_GLOBAL_RELATIVE_ALT_INT at ``cmd.center_m`` / ``cmd.rel_alt_m``; param1 -1
+    (default speed), param2 MAV_DO_REPOSITION_FLAGS_CHANGE_MODE, param3 the loiter radius,
+    param4 the direction (0 clockwise, 1 counter-clockwise: MAVLink common.xml, ArduPlane's
+    ``loiter_ccw``). Returns the COMMAND_ACK (docs/flight_controller.md)."""
+    lat, lon = frame.to_latlon(*cmd.center_m)
+    flags = float(_REPOSITION_CHANGE_MODE) if change_mode else 0.0
+    return await command_int(
+        link, CMD_DO_REPOSITION, frame=_FRAME_GLOBAL_RELATIVE_ALT_INT, x=deg_to_e7(lat),
+        y=deg_to_e7(lon), z=cmd.rel_alt_m,
+        params=(-1.0, flags, cmd.radius_m, 0.0 if cmd.clockwise else 1.0),
+        timeout_s=timeout_s, retries=retries, what="DO_REPOSITION (hold)")
 
 
 class Flight:
@@ -431,14 +449,8 @@ class Flight:
         the ACK was lost (the command is idempotent: it is resent meanwhile)."""
         link = self.link
         t0 = link.now_s()
-        lat, lon = self.frame.to_latlon(*cmd.center_m)
-        direction = 0.0 if cmd.clockwise else 1.0
         accepted, message = False, ""
-        sending = asyncio.create_task(command_int(
-            link, CMD_DO_REPOSITION, frame=_FRAME_GLOBAL_RELATIVE_ALT_INT,
-            x=deg_to_e7(lat), y=deg_to_e7(lon), z=cmd.rel_alt_m,
-            params=(-1.0, float(_REPOSITION_CHANGE_MODE), cmd.radius_m, direction),
-            timeout_s=0.5, retries=7, what="DO_REPOSITION (hold)"))
+        sending = asyncio.create_task(command_hold(link, self.frame, cmd))
         seen = asyncio.create_task(self._wait_mode(lambda mode: mode.hold, 4.5))
         try:
             done, _pending = await asyncio.wait({sending, seen},
