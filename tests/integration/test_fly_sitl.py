@@ -244,3 +244,31 @@ async def test_fly_with_a_bad_world_fails_before_connecting(tmp_path: Path) -> N
                                         timeout_s=20.0)
     assert rc == 2
     assert "goal: [20, 1] is outside the bounds" in err
+
+
+@pytest.mark.parametrize("flavour", ["px4", "ardupilot"])
+async def test_ctrl_c_during_fly_holds_clear_and_exits_130(processes: Starter, tmp_path: Path,
+                                                           flavour: str) -> None:
+    """SIGINT mid-flight: the companion commands its clear hold (DO_REPOSITION), says what
+    the vehicle is doing, and exits 130; the stub's own report shows the hold mode."""
+    port = free_udp_port()
+    world = WORLDS / "default_popup.yaml"
+    report = tmp_path / "stub.json"
+    stub = await start_stub(processes, world, port, report, flavour, speedup="10")
+    fly = await processes("-m", "companion", "fly", str(world), "--connect",
+                          f"udpin:127.0.0.1:{port}", "--vehicle", str(VEHICLE), "--timeout",
+                          "60", "--tlog", str(tmp_path / "fly.tlog"),
+                          stdout=asyncio.subprocess.PIPE)
+    assert fly.stdout is not None
+    seen = await _read_until(fly.stdout, "armed, mission started", 30.0)
+    await asyncio.sleep(2.0)
+    fly.send_signal(signal.SIGINT)
+    out, err = await asyncio.wait_for(fly.communicate(), 30.0)
+    text = seen + out.decode() + err.decode()
+    assert fly.returncode == 130, text
+    assert "interrupted: the vehicle holds at" in text and "armed" in text, text
+    stub.send_signal(signal.SIGTERM)
+    await asyncio.wait_for(stub.wait(), 10.0)
+    data = json.loads(report.read_text())
+    assert data["final_state"]["mode"] == ("HOLD" if flavour == "px4" else "GUIDED"), text
+    assert not data["clearance"]["entered_obstacle"]
