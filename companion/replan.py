@@ -125,6 +125,7 @@ from companion.flight_events import (
 )
 from companion.flight_record import FlightReport, HoldRecord, ReplanRecord, TrackPoint
 from companion.frames import LocalFrame, deg_to_e7, e7_to_deg
+from companion.launch import launch
 from companion.link import Link
 from companion.messages import Flavour
 from companion.mission_items import Finish as FinishItem
@@ -420,15 +421,12 @@ class Flight:
                                   refused=refused, message=message))
 
     async def _launch(self, cmd: Launch) -> None:
-        """Arm and start the mission: the one call site of the launch (``companion.launch``
-        replaces the body when it lands)."""
+        """Arm, take off and start the mission the autopilot's way
+        (:func:`companion.launch.launch`; its one call site)."""
         link = self.link
         ok, message = True, ""
         try:
-            ack = await command_long(link, CMD_COMPONENT_ARM_DISARM, 1.0, what="arm")
-            require_accepted(ack, "arming")
-            ack = await command_long(link, CMD_MISSION_START, 0.0, 0.0, what="MISSION_START")
-            require_accepted(ack, "MISSION_START")
+            await launch(link)
         except CompanionError as exc:
             ok, message = False, str(exc)
         self._post(LaunchDone(time_s=link.now_s(), op_id=cmd.op_id, ok=ok, message=message))
@@ -513,7 +511,8 @@ class Flight:
                                   message=str(exc)))
             return
         skip = 1 if self.flavour.has_home_at_seq0 else 0
-        problems = item_mismatches(cmd.items[skip:], got.items[skip:])
+        problems = item_mismatches(cmd.items[skip:], got.items[skip:],
+                                   storage=self.client.storage)
         self._post(VerifyDone(time_s=link.now_s(), op_id=cmd.op_id,
                               mismatches=tuple(problems)))
 
