@@ -265,6 +265,7 @@ class _Confirming:
     resends: int
     attempts: int = 0
     flagged_until_s: float | None = None  # PX4's flagged current: wait for it until then
+    current_ok: bool = False  # in the hold: the first item is current, Resume when clear
 
 
 class FlightController:
@@ -721,7 +722,11 @@ class FlightController:
         if self._op is not None or self._hold_op is not None:
             return out
         if self._confirming is not None and self.state is FlightState.HOLDING:
-            return out + self._resume_when_clear(st, now)
+            if self._confirming.current_ok:
+                return out + self._resume_when_clear(st, now)
+            if now >= self._retry_after:
+                out += self._set_current(now)
+            return out
         if self._confirming is not None:
             c = self._confirming
             if c.flagged_until_s is not None:
@@ -781,23 +786,26 @@ class FlightController:
         lands (round its orbit) — or plan again after two orbits without such a moment."""
         c = self._confirming
         assert c is not None and self.mission is not None
-        d = c.pending.decision
-        target = c.pending.first_seq + self._passed_items(d.route_m)
+        target = c.pending.first_seq
         idx = self.mission.target_index(target)
         heading = self._course(st)
         poses = [(st.position_m, heading)]
         hold = self._holding
         if hold is not None and heading is not None and hold.radius_m > 0.0:
-            lead = math.hypot(*st.velocity_mps) * self.clock.scale * (
-                self._current_lat.estimate_s + self._hold_lat.estimate_s)
-            ang = lead / hold.radius_m * (-1.0 if hold.clockwise else 1.0)
+            # everywhere on the arc the vehicle flies until the command takes effect (twice
+            # the measured command latency, at the clock's peak rate)
+            lead = math.hypot(*st.velocity_mps) * self.clock.peak * 2.0 * max(
+                self._current_lat.estimate_s, self._hold_lat.estimate_s)
             cx, cy = hold.center_m
             dx, dy = st.position_m[0] - cx, st.position_m[1] - cy
-            ca, sa = math.cos(ang), math.sin(ang)
-            poses.append(((cx + ca * dx - sa * dy, cy + sa * dx + ca * dy), heading + ang))
+            for k in range(1, 5):
+                ang = k / 4 * lead / hold.radius_m * (-1.0 if hold.clockwise else 1.0)
+                ca, sa = math.cos(ang), math.sin(ang)
+                poses.append(((cx + ca * dx - sa * dy, cy + sa * dx + ca * dy), heading + ang))
         if all(self.keeper.transition_ok(p, h, idx) for p, h in poses):
             self._resume_kind = "hold"
-            return self._issue(Resume(op_id=self._op_id(), seq=target), now)
+            return self._issue(Resume(op_id=self._op_id(), seq=target,
+                                      set_current=not c.current_ok), now)
         radius = max(self.vehicle.loiter_radius_m, self.vehicle.acceptance_radius_m)
         orbit_s = 2.0 * math.pi * radius / max(self.vehicle.cruise_speed_mps, 0.1)
         if st.boot_s - self._resume_wait_since > 2.0 * orbit_s:
@@ -975,13 +983,11 @@ class FlightController:
         st = self._last
         target = p.first_seq + self._passed_items(d.route_m)
         if self.state is FlightState.HOLDING:
-            # resumed from the point of the orbit where the way onto the route is clear
-            # (checked at every position, _resume_when_clear); planned again after two
-            # orbits without one
+            # the first item made current while holding, then resumed (MISSION_START) from
+            # the point of the orbit where the way onto the route is clear (checked at
+            # every position, _resume_when_clear); planned again after two orbits without
             self._resume_wait_since = st.boot_s if st is not None else 0.0
-            if st is not None:
-                return self._resume_when_clear(st, ev.time_s)
-            return []
+            return self._set_current(ev.time_s)
         if (d.reason not in (RouteReason.TRANSITION, RouteReason.HOLD) and st is not None
                 and not self.keeper.transition_ok(st.position_m, self._course(st),
                                                   self.mission.target_index(target))):
@@ -1024,7 +1030,9 @@ class FlightController:
     def _set_current(self, now: float) -> list[Command]:
         c = self._confirming
         assert c is not None
-        target = c.pending.first_seq + self._passed_items(c.pending.decision.route_m)
+        target = c.pending.first_seq
+        if self.state is not FlightState.HOLDING:  # in the hold the route starts here
+            target += self._passed_items(c.pending.decision.route_m)
         return self._issue(SetCurrent(op_id=self._op_id(), seq=target,
                                       timeout_s=_SET_CURRENT_TIMEOUT_S), now)
 
@@ -1037,6 +1045,11 @@ class FlightController:
             return []
         if ev.confirmed:
             self._current_lat.add(ev.elapsed_s)
+            if self.state is FlightState.HOLDING:
+                # the item is current while the vehicle holds; MISSION_START alone at the
+                # moment of the orbit where the way onto the route is clear
+                self._confirming = replace(c, current_ok=True)
+                return self._resume_when_clear(self._last, ev.time_s) if self._last else []
             return self._confirmed(ev.seq, ev.time_s)
         self.report.set_current_retries += 1
         c = replace(c, attempts=c.attempts + 1)

@@ -286,10 +286,12 @@ class HoldAt:
 @dataclass(frozen=True, slots=True, kw_only=True)
 class Resume:
     """Leave the companion's hold (or ArduPlane's mission-end RTL): make ``seq`` current
-    and start the mission mode again (MAV_CMD_MISSION_START)."""
+    (unless ``set_current`` is False: it was made current already) and start the mission
+    mode again (MAV_CMD_MISSION_START)."""
 
     op_id: int
     seq: int
+    set_current: bool = True
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)

@@ -482,12 +482,13 @@ class Flight:
         t0 = link.now_s()
         accepted, confirmed, message = False, False, ""
         try:
-            try:
-                await self.client.set_current(cmd.seq, timeout_s=0.5, retries=2,
-                                              confirm=True)
-                confirmed = True
-            except LinkTimeoutError:
-                confirmed = False
+            if cmd.set_current:
+                try:
+                    await self.client.set_current(cmd.seq, timeout_s=0.5, retries=2,
+                                                  confirm=True)
+                    confirmed = True
+                except LinkTimeoutError:
+                    confirmed = False
             ack = await command_long(link, CMD_MISSION_START, 0.0, 0.0, timeout_s=0.5,
                                      retries=3, what="MISSION_START")
             require_accepted(ack, "MISSION_START")

@@ -261,7 +261,14 @@ def test_from_the_hold_a_clear_route_is_uploaded_and_the_mission_resumed() -> No
     assert up.reason is RouteReason.HOLD and up.attempt >= 1
     out = sim.ctrl.handle(UploadDone(time_s=sim.t + 0.1, op_id=up.op_id,
                                      outcome=UploadOutcome.ACCEPTED, elapsed_s=0.3))
+    # the first item made current while holding (not yet the mission mode) ...
+    sc = only(out, SetCurrent)
+    assert sc.seq == up.first_seq and sim.ctrl.state is FlightState.HOLDING
+    out = sim.ctrl.handle(SetCurrentDone(time_s=sim.t + 0.2, op_id=sc.op_id, seq=sc.seq,
+                                         confirmed=True, elapsed_s=0.2))
+    # ... then MISSION_START alone, where the way onto the route is clear
     resume = only(out, Resume)
+    assert resume.seq == sc.seq and not resume.set_current
     out = sim.ctrl.handle(ResumeDone(time_s=sim.t + 0.3, op_id=resume.op_id, seq=resume.seq,
                                      accepted=True, confirmed=True, elapsed_s=0.3))
     assert sim.ctrl.state is FlightState.FLYING and not sim.ctrl.holding
