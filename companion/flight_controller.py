@@ -119,8 +119,10 @@ _SHORT_UPLOAD_ATTEMPT = 3
 _SHORT_LEGS = 2
 #: a multirotor's braking deceleration for the hold budget (m/s^2)
 _BRAKE_MPS2 = 2.5
-#: wall seconds between a failed upload and the next attempt (stray answers drain)
+#: wall seconds between a failed upload and the next attempt (stray answers drain): as long
+#: as the failed attempt took, at least this, at most _MAX_SETTLE_S
 _UPLOAD_SETTLE_S = 0.5
+_MAX_SETTLE_S = 3.0
 #: attempts at the initial upload (the vehicle is on the ground)
 _INITIAL_ATTEMPTS = 5
 #: latency samples kept per operation kind
@@ -326,6 +328,7 @@ class FlightController:
         self._conflict_m = math.inf
         self._initial_retry: tuple[Decision, float] | None = None
         self._resume_wait_since = 0.0
+        self._settle_s = _UPLOAD_SETTLE_S
 
     # -- helpers --------------------------------------------------------------------------
     def _op_id(self) -> int:
@@ -466,7 +469,7 @@ class FlightController:
         speed = math.hypot(*st.velocity_mps)
         v = speed * self.clock.peak
         attempt = v * (self._upload_lat.estimate_s + self._current_lat.estimate_s
-                       + _UPLOAD_SETTLE_S)
+                       + self._settle_s)
         if self.vehicle.type is VehicleType.FIXED_WING:
             turn = hold_radius_m(self.vehicle)
         else:
@@ -480,6 +483,9 @@ class FlightController:
         r = self._target_index(st)
         path = self.keeper.held_path(st.position_m, r, self._flying_to_m)
         d, _k = conflict_distance_m(path, self.keeper.known)
+        late = self.keeper.learnt_since_route
+        if late and EllipseArray(list(late)).containing(*path[0]).any():
+            d = 0.0  # already in an obstacle the route never knew: not a margin to leave
         if self._mission_unknown:
             # Beyond the item it flies to, what it holds is not known.
             d = min(d, math.dist(st.position_m, path[1]) if len(path) > 1 else 0.0)
@@ -966,9 +972,10 @@ class FlightController:
             # A retry waits for the failed transfer's stray answers to drain: started at
             # once, its MISSION_COUNT met the vehicle's MISSION_ACK(ERROR) to the old
             # transfer's late items and failed too (seen on the SITL stub under load).
+            self._settle_s = min(max(_UPLOAD_SETTLE_S, ev.elapsed_s), _MAX_SETTLE_S)
             self._retry_after = ev.time_s + (
-                _UPLOAD_SETTLE_S if self.state in (FlightState.RESOLVING, FlightState.HOLDING)
-                else 1.0)
+                self._settle_s if self.state in (FlightState.RESOLVING, FlightState.HOLDING)
+                else max(1.0, self._settle_s))
             if self._last is not None:
                 out += self._on_state(self._last, fresh=False)
             return out

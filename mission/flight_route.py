@@ -145,6 +145,7 @@ class RouteKeeper:
         self.hold: Loiter | None = None
         self._fresh: list[int] = []  # indices into known learnt since the route was accepted
         self._planned_with = 0  # how many obstacles were known when the route was planned
+        self._route_known = 0  # ... the route the vehicle flies (accept)
         self._planner: UnknownWorldPlanner | None = None
         if self.strategy is Strategy.UNKNOWN:
             self._planner = UnknownWorldPlanner(self.start_m, world.goal_m,
@@ -157,6 +158,12 @@ class RouteKeeper:
     def known(self) -> tuple[Ellipse, ...]:
         """Every inflated obstacle known now (world's known ones, then sensed ones)."""
         return tuple(self._known)
+
+    @property
+    def learnt_since_route(self) -> tuple[Ellipse, ...]:
+        """The inflated obstacles learnt after the route the vehicle flies was planned (the
+        only ones it can conflict with)."""
+        return tuple(self._known[self._route_known:])
 
     @property
     def at_goal_route(self) -> bool:
@@ -208,6 +215,7 @@ class RouteKeeper:
         # The new route is verified against everything known when it was planned; only
         # obstacles learnt after that can conflict with it.
         self._fresh = [k for k in self._fresh if k >= self._planned_with]
+        self._route_known = self._planned_with
 
     def checkpoint(self) -> object:
         """The planning state before a decision (:meth:`rollback` when its upload failed:

@@ -382,3 +382,18 @@ def test_a_hold_whose_answer_was_lost_is_still_ours() -> None:
         if sim.ctrl.state is FlightState.HOLDING:
             break
     assert sim.ctrl.state is FlightState.HOLDING
+
+
+def test_inside_an_obstacle_the_route_never_knew_is_still_a_conflict() -> None:
+    """A vehicle that flew into a pop-up (its hold too late) does not hold a clear mission
+    just because the path starts inside the obstacle (margins are left, obstacles not)."""
+    sim = Sim(_world())
+    sim.launch()
+    sim.warm_clock((3000.0, 3000.0))
+    up = only(sim.state((3200.0, 3000.0)), UploadMission)
+    out = sim.state((4800.0, 3000.0))  # inside unknown_obstacles[0], the upload unanswered
+    assert sim.ctrl.state is FlightState.RESOLVING and sim.ctrl.conflict_m == 0.0
+    out = sim.ctrl.handle(UploadDone(time_s=sim.t, op_id=up.op_id,
+                                     outcome=UploadOutcome.OLD_KEPT, elapsed_s=1.0))
+    assert sim.ctrl.state is FlightState.RESOLVING
+    assert not any(isinstance(c, Notify) and "clear mission" in c.text for c in out)
