@@ -9,10 +9,17 @@ policies (replan flow per autopilot, heading, link loss) are described in
 :mod:`companion.replan`. A live progress line shows position, distance to go and replans;
 each replan is logged with its trigger, planning time and the time until the vehicle
 acknowledged the new mission. ``--track`` writes the reported track, the routes and the
-replans as JSON; ``--plot`` draws them over the world. Exit codes are those of
-:class:`companion.exit_codes.ExitCode`: 0 when the goal was reached, 7 when the flight
-ended without it (a mode change by the pilot or a failsafe), 5 for a link failure, 6 when
-the vehicle refused arming or a command, 130 when interrupted.
+replans as JSON; ``--plot`` draws them over the world.
+
+The summary ends with the companion's own verdict: its reported track judged against every
+obstacle it knows (the world's known ones and every sensed one), real outline and inflated
+(:mod:`mission.track_check`), naming the closest. Exit code 0 when the goal was reached
+clear of every obstacle; **8 when the track entered any obstacle** (whatever else
+happened); 130 when interrupted (the companion commands a clear hold first and says what
+the vehicle is doing); otherwise the :class:`companion.exit_codes.ExitCode` of why the
+flight ended (:func:`_ended`): 7 the goal not reached (the pilot's or a failsafe's mode
+change, ``--timeout``), 5 the link gone, 6 the vehicle refused the mission, arming or the
+start, 3 no route.
 """
 
 from __future__ import annotations
@@ -26,19 +33,26 @@ from pathlib import Path
 from typing import Any
 
 from companion.config import load_vehicle, load_world
-from companion.errors import CompanionError, FlightNotCompleted, OutputError
+from companion.errors import CompanionError, FlightNotCompleted, OutputError, VehicleRefused
 from companion.exit_codes import ExitCode
+from companion.flight_events import FinishReason
+from companion.flight_record import FlightReport
 from companion.frames import LocalFrame
 from companion.link import Link
 from companion.link_args import add_link_arguments, link_config, wait_for_vehicle
 from companion.mission_items import Finish
 from companion.outputs import check_output
-from companion.replan import Flight, FlightReport, FlyOptions, Strategy
+from companion.replan import Flight, FlightEnded, FlyOptions, Strategy
 from companion.sensor import SimulatedSensor
 from companion.upload_cmd import DEFAULT_ORIGIN
 from mission.world import World
 
-__all__ = ["HELP", "NAME", "add_arguments", "report_json", "run"]
+__all__ = ["EXIT_INTERRUPTED", "EXIT_OBSTACLE_ENTERED", "HELP", "NAME", "add_arguments",
+           "report_json", "run", "verdict_lines"]
+
+#: exit codes of ``fly`` (kept for callers of this module; see companion.exit_codes)
+EXIT_OBSTACLE_ENTERED = int(ExitCode.OBSTACLE_ENTERED)
+EXIT_INTERRUPTED = int(ExitCode.INTERRUPTED)
 
 NAME = "fly"
 HELP = "fly a world: plan, upload, arm, take off, replan around sensed obstacles (DETG-TG)"
@@ -117,30 +131,48 @@ def report_json(world: World, report: FlightReport) -> dict[str, Any]:
     def num(x: float) -> float | None:
         return None if not math.isfinite(x) else round(x, 3)
 
+    verdict = report.verdict
     return {
         "world": world.name,
         "flavour": report.flavour,
         "strategy": report.strategy,
         "reached_goal": report.reached_goal,
+        "finish_reason": None if report.finish_reason is None else report.finish_reason.value,
         "message": report.message,
         "wall_s": num(report.wall_s),
         "time_scale": num(report.time_scale),
         "flown_m": num(report.flown_m),
+        "closest_goal_m": num(report.closest_goal_m),
         "link_losses": report.link_losses,
         "mode_recoveries": report.mode_recoveries,
+        "set_current_retries": report.set_current_retries,
         "sensed": report.sensed,
         "never_sensed": report.unsensed,
+        "entered": list(report.entered),
+        "clearance": [] if verdict is None else [
+            {"label": o.label, "real_m": num(o.real_m), "inflated_m": num(o.inflated_m),
+             "entered": o.entered, "entered_margin": o.entered_margin}
+            for o in verdict.obstacles],
         "initial_route_m": [[round(x, 3), round(y, 3)] for x, y in report.initial_route_m],
         "routes_m": [[[round(x, 3), round(y, 3)] for x, y in r] for r in report.routes_m],
         "replans": [
             {"index": r.index, "t_s": num(r.t_s), "vehicle_time_s": num(r.boot_s),
-             "reason": r.reason, "trigger": list(r.trigger),
+             "reason": r.reason.value, "trigger": list(r.trigger),
              "position_m": [round(r.position_m[0], 3), round(r.position_m[1], 3)],
              "plan_ms": num(r.plan_ms), "ack_ms": num(r.ack_ms),
              "current_ms": num(r.current_ms), "verify_ms": num(r.verify_ms),
              "planner": r.planner, "note": r.note, "items": r.items,
-             "first_seq": r.first_seq, "ok": r.ok, "message": r.message}
+             "first_seq": r.first_seq, "ok": r.ok, "message": r.message,
+             "attempt": r.attempt}
             for r in report.replans
+        ],
+        "holds": [
+            {"t_s": num(h.t_s), "vehicle_time_s": num(h.boot_s),
+             "position_m": [round(h.position_m[0], 3), round(h.position_m[1], 3)],
+             "center_m": [round(h.center_m[0], 3), round(h.center_m[1], 3)],
+             "radius_m": num(h.radius_m), "reason": h.reason, "conflict_m": num(h.conflict_m),
+             "budget_m": num(h.budget_m), "accepted": h.accepted, "ack_ms": num(h.ack_ms)}
+            for h in report.holds
         ],
         "track": [[num(p.t_s), num(p.boot_s), round(p.x_m, 2), round(p.y_m, 2),
                    round(p.rel_alt_m, 2), p.seq] for p in report.track],
@@ -148,15 +180,36 @@ def report_json(world: World, report: FlightReport) -> dict[str, Any]:
     }
 
 
+def verdict_lines(report: FlightReport) -> list[str]:
+    """The companion's own verdict on its reported track (every obstacle it knows)."""
+    verdict = report.verdict
+    if verdict is None or verdict.closest is None:
+        return ["verdict: no obstacle known to judge the track against"]
+    c, ci = verdict.closest, verdict.closest_inflated
+    assert ci is not None
+    lines = [f"verdict (companion, reported track vs {len(verdict.obstacles)} known and sensed "
+             f"obstacles): minimum clearance {c.real_m:.1f} m to the real outline of "
+             f"{c.label}, {ci.inflated_m:.1f} m to the inflated outline of {ci.label}"]
+    if verdict.entered:
+        lines.append(f"verdict: OBSTACLE ENTERED: the track entered {', '.join(verdict.entered)}")
+    elif verdict.entered_margin:
+        lines.append(f"verdict: the track entered the safety margin (r_safe) of "
+                     f"{', '.join(verdict.entered_margin)}, not the obstacle")
+    else:
+        lines.append("verdict: no obstacle or safety margin entered")
+    return lines
+
+
 def _summary(report: FlightReport) -> list[str]:
     ok = [r for r in report.replans if r.ok]
-    conflicts = [r for r in ok if r.reason == "conflict"]
+    conflicts = [r for r in ok if r.reason.value in ("conflict", "hold", "transition")]
     lines = [
         f"flight: {'goal reached' if report.reached_goal else 'goal NOT reached'}, "
         f"{report.flown_m / 1000:.2f} km flown in {report.wall_s:.1f} s wall "
         f"(vehicle time x{report.time_scale:.1f}), {len(conflicts)} pop-up replans, "
-        f"{len(ok) - len(conflicts)} leg extensions, {len(report.replans) - len(ok)} failed, "
-        f"{report.link_losses} link losses",
+        f"{len(ok) - len(conflicts)} leg extensions, {len(report.replans) - len(ok)} failed "
+        f"attempts (each retried), {len(report.holds)} holds, {report.link_losses} link "
+        f"losses; closest approach to the goal {report.closest_goal_m:.0f} m",
         f"sensed: {len(report.sensed)} obstacles; never sensed: {len(report.unsensed)}",
     ]
     if ok:
@@ -168,7 +221,27 @@ def _summary(report: FlightReport) -> list[str]:
                      f"{ack[-1]:.0f} ms"
                      + (f"; current item confirmed median {cur[len(cur) // 2]:.0f} ms max "
                         f"{cur[-1]:.0f} ms" if cur else ""))
-    return lines
+    return lines + verdict_lines(report)
+
+
+def _ended(error: CompanionError) -> CompanionError:
+    """The error a flight ended with, as the type whose exit code says why (cli.main maps
+    types to codes): a flight that ended by its reason becomes FlightNotCompleted (7),
+    VehicleRefused (6) or NoPathError (3); a lost link stays a LinkError (5)."""
+    if not isinstance(error, FlightEnded):
+        return error
+    reason = error.reason
+    if reason in (FinishReason.PILOT_TOOK_OVER, FinishReason.TIMEOUT):
+        return FlightNotCompleted(str(error))
+    if reason in (FinishReason.UPLOAD_FAILED, FinishReason.LAUNCH_FAILED):
+        return VehicleRefused(str(error))
+    if reason is FinishReason.NO_ROUTE:
+        return _NoRoute(str(error))
+    return error
+
+
+class _NoRoute(CompanionError):
+    """No initial route from where the vehicle is (exit 3, like ``plan``)."""
 
 
 async def _fly(args: argparse.Namespace) -> int:
@@ -188,6 +261,7 @@ async def _fly(args: argparse.Namespace) -> int:
     progress = None if args.quiet else _Progress(tty=sys.stdout.isatty())
     config = link_config(args, NAME)
     report: FlightReport | None = None
+    error: CompanionError | None = None
     try:
         async with await Link.open(config) as link:
             info = await wait_for_vehicle(link, args)
@@ -200,11 +274,7 @@ async def _fly(args: argparse.Namespace) -> int:
             try:
                 report = await flight.run()
             except CompanionError as exc:
-                if type(exc) is CompanionError:
-                    # the flight loop's plain errors are the flight ending early (the
-                    # vehicle left its mission mode, no initial route): not a link fault
-                    raise FlightNotCompleted(str(exc)) from exc
-                raise
+                error = exc
             finally:
                 report = flight.report
     finally:
@@ -223,6 +293,14 @@ async def _fly(args: argparse.Namespace) -> int:
 
                 sys.stdout.write(f"plot: {plot_flight(world, report, args.plot)}\n")
             sys.stdout.flush()
+    if report is not None and report.entered:
+        if error is not None:
+            sys.stderr.write(f"error: {error}\n")
+        return EXIT_OBSTACLE_ENTERED
+    if error is not None:
+        raise _ended(error) from error
+    if report is not None and report.finish_reason is FinishReason.INTERRUPTED:
+        return EXIT_INTERRUPTED
     if report is not None and report.reached_goal:
         return ExitCode.OK
     return ExitCode.NOT_REACHED

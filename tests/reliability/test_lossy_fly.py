@@ -205,7 +205,7 @@ async def test_fly_stands_down_when_the_pilot_switches_to_rtl(rigs, tmp_path: Pa
     rc, out, track = await fly
     await asyncio.sleep(0.5)
     report = rig.final_report()
-    assert rc != 0, out
+    assert rc == 7, out  # ExitCode.NOT_REACHED: the pilot (or a failsafe) took it
     assert "left its mission for RTL without finishing it" in out, out
     assert "taking it back into AUTO" not in out, out
     assert track["mode_recoveries"] == 0
