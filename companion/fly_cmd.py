@@ -45,6 +45,7 @@ from companion.outputs import check_output
 from companion.replan import Flight, FlightEnded, FlyOptions, Strategy
 from companion.sensor import SimulatedSensor
 from companion.upload_cmd import DEFAULT_ORIGIN
+from mission.errors import NoPathError
 from mission.world import World
 
 __all__ = ["EXIT_INTERRUPTED", "EXIT_OBSTACLE_ENTERED", "HELP", "NAME", "add_arguments",
@@ -224,7 +225,7 @@ def _summary(report: FlightReport) -> list[str]:
     return lines + verdict_lines(report)
 
 
-def _ended(error: CompanionError) -> CompanionError:
+def _ended(error: CompanionError) -> CompanionError | NoPathError:
     """The error a flight ended with, as the type whose exit code says why (cli.main maps
     types to codes): a flight that ended by its reason becomes FlightNotCompleted (7),
     VehicleRefused (6) or NoPathError (3); a lost link stays a LinkError (5)."""
@@ -236,12 +237,8 @@ def _ended(error: CompanionError) -> CompanionError:
     if reason in (FinishReason.UPLOAD_FAILED, FinishReason.LAUNCH_FAILED):
         return VehicleRefused(str(error))
     if reason is FinishReason.NO_ROUTE:
-        return _NoRoute(str(error))
+        return NoPathError(str(error))  # exit 3, as for ``plan``
     return error
-
-
-class _NoRoute(CompanionError):
-    """No initial route from where the vehicle is (exit 3, like ``plan``)."""
 
 
 async def _fly(args: argparse.Namespace) -> int:

@@ -378,3 +378,17 @@ def test_plan_plot_draws_unknown_obstacles_dashed_and_start_apart_from_goal(
     markers = {str(ln.get_label()): ln.get_marker() for ln in ax.lines}
     assert markers["start"] != markers["goal"]
     assert "e+" not in ax.get_title()
+
+
+@pytest.mark.parametrize(("reason", "code"), [
+    ("PILOT_TOOK_OVER", 7), ("TIMEOUT", 7), ("UPLOAD_FAILED", 6), ("LAUNCH_FAILED", 6),
+    ("NO_ROUTE", 3), ("LINK_GONE", 5),
+])
+def test_a_flight_ended_maps_to_the_code_of_its_reason(reason: str, code: int) -> None:
+    from companion.flight_events import FinishReason
+    from companion.fly_cmd import _ended
+    from companion.replan import FlightEnded, _FlightTimeout
+
+    why = FinishReason[reason]
+    cls = _FlightTimeout if why in (FinishReason.LINK_GONE, FinishReason.TIMEOUT) else FlightEnded
+    assert exit_code_for(_ended(cls("x", reason=why))) == code
