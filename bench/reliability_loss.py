@@ -6,7 +6,8 @@
 For every flavour, loss rate (each way) and seed: a stub at speedup 1 (real protocol
 timers) behind :class:`tests.faults.relay.Relay`, and ``python -m companion upload
 configs/worlds/default.yaml`` through it. The row counts uploads that completed and
-verified (exit 0), clean failures (exit 2 with a one-line reason), and anything else
+verified (exit 0), clean failures (exit 5 link or 6 refused, see companion.exit_codes,
+with a one-line reason), and anything else
 (a crash or a hang: must be 0), with the median time and the reasons seen. The stub's
 mission after a failure is not checked here (the tests do that).
 """
@@ -26,6 +27,9 @@ from typing import Any
 
 from tests.faults.relay import Faults, Relay
 from tests.integration.conftest import free_udp_port, run_companion
+
+#: The exit codes of a failure with a reason (companion.exit_codes: link, refused).
+_CLEAN_FAIL = frozenset({5, 6})
 
 REPO = Path(__file__).resolve().parents[1]
 WORLD = REPO / "configs" / "worlds" / "default.yaml"
@@ -90,8 +94,9 @@ def main(argv: list[str] | None = None) -> int:
             runs = [asyncio.run(one(flavour, loss, seed, tmp)) for seed in range(args.seeds)]
             rows += runs
             ok = sum(1 for r in runs if r["rc"] == 0)
-            clean = sum(1 for r in runs if r["rc"] == 2 and r["reason"] and not r["traceback"])
-            reasons = Counter(short(r["reason"]) for r in runs if r["rc"] == 2)
+            clean = sum(1 for r in runs if r["rc"] in _CLEAN_FAIL and r["reason"]
+                        and not r["traceback"])
+            reasons = Counter(short(r["reason"]) for r in runs if r["rc"] in _CLEAN_FAIL)
             print(f"{flavour:<10} {loss:>5.2f} {ok:>4} {clean:>10} {len(runs) - ok - clean:>5} "
                   f"{statistics.median(r['wall_s'] for r in runs):>8.1f}  "
                   f"{sum(r['lost_ack_recovered'] for r in runs):>18}  {dict(reasons)}",
