@@ -329,6 +329,7 @@ class FlightController:
         self._initial_retry: tuple[Decision, float] | None = None
         self._resume_wait_since = 0.0
         self._settle_s = _UPLOAD_SETTLE_S
+        self._sent_current_seq = -1
 
     # -- helpers --------------------------------------------------------------------------
     def _op_id(self) -> int:
@@ -725,6 +726,13 @@ class FlightController:
             if d <= attempt_m + hold_m:
                 out += self._hold(st, reason="time to conflict below the cost of another "
                                   "attempt", budget=(attempt_m, hold_m))
+        c = self._confirming
+        if (c is not None and isinstance(self._op, SetCurrent) and st.seq is not None
+                and st.seq == self._sent_current_seq and self.state is not FlightState.HOLDING):
+            # MISSION_CURRENT shows the item: that confirms the attempt whose own answer is
+            # late (round trips over the attempt's timeout)
+            self._current_lat.add(now - self._op_started_s)
+            return out + self._confirmed(st.seq, now)
         if self._op is not None or self._hold_op is not None:
             return out
         if self._confirming is not None and self.state is FlightState.HOLDING:
@@ -1040,8 +1048,12 @@ class FlightController:
         target = c.pending.first_seq
         if self.state is not FlightState.HOLDING:  # in the hold the route starts here
             target += self._passed_items(c.pending.decision.route_m)
-        return self._issue(SetCurrent(op_id=self._op_id(), seq=target,
-                                      timeout_s=_SET_CURRENT_TIMEOUT_S), now)
+        # one attempt waits for the COMMAND_ACK as long as a command took here (the first
+        # measure is the launch's), at least _SET_CURRENT_TIMEOUT_S
+        timeout_s = max(_SET_CURRENT_TIMEOUT_S, 1.5 * self._hold_lat.estimate_s)
+        self._sent_current_seq = target
+        return self._issue(SetCurrent(op_id=self._op_id(), seq=target, timeout_s=timeout_s),
+                           now)
 
     def _on_set_current(self, ev: SetCurrentDone) -> list[Command]:
         if not isinstance(self._op, SetCurrent) or ev.op_id != self._op.op_id:
@@ -1226,7 +1238,10 @@ class FlightController:
             self._resume_kind = kind
             out: list[Command] = [Notify(text=f"could not resume the mission: {ev.message}; "
                                               f"trying again", warning=True)]
-            return out + self._issue(Resume(op_id=self._op_id(), seq=ev.seq), ev.time_s)
+            # the item was made current by the first attempt: only MISSION_START again (a
+            # DO_SET_MISSION_CURRENT each time pulled a vehicle that had resumed back)
+            return out + self._issue(Resume(op_id=self._op_id(), seq=ev.seq,
+                                            set_current=False), ev.time_s)
         if kind == "rtl":
             self._mission_ended_seen = False
             self.report.mode_recoveries += 1

@@ -489,9 +489,12 @@ class Flight:
                     confirmed = True
                 except LinkTimeoutError:
                     confirmed = False
-            ack = await command_long(link, CMD_MISSION_START, 0.0, 0.0, timeout_s=0.5,
-                                     retries=3, what="MISSION_START")
-            require_accepted(ack, "MISSION_START")
+            try:
+                ack = await command_long(link, CMD_MISSION_START, 0.0, 0.0, timeout_s=0.5,
+                                         retries=3, what="MISSION_START")
+                require_accepted(ack, "MISSION_START")
+            except LinkTimeoutError:
+                pass  # a late or lost COMMAND_ACK: the mode says whether it took effect
             accepted = await self._wait_mode(lambda mode: mode.mission, _MODE_WAIT_S)
             if not accepted:
                 message = f"the vehicle did not return to its mission mode within " \

@@ -172,9 +172,9 @@ class _Side:
             return
         sub = arr.subset(need)
         # the distance at the new position (positions come at >= 5 Hz: metres apart), to
-        # 2^-40 of the bisection's bracket (micrometres)
+        # 2^-30 of the bisection's bracket (well under a millimetre)
         d = np.asarray(_distance(sub.cx, sub.cy, sub.cos, sub.sin, sub.a, sub.b,
-                                 np.asarray(q[0]), np.asarray(q[1]), iterations=40))
+                                 np.asarray(q[0]), np.asarray(q[1]), iterations=30))
         self.min_m[need] = np.minimum(self.min_m[need], d)
         near = need[d < 2.0 * seg]
         if len(near):
@@ -184,7 +184,7 @@ class _Side:
             xs = p[0] + t * (q[0] - p[0])
             ys = p[1] + t * (q[1] - p[1])
             dd = np.asarray(_distance(sub.cx, sub.cy, sub.cos, sub.sin, sub.a, sub.b, xs, ys,
-                                      iterations=40))
+                                      iterations=30))
             self.min_m[near] = np.minimum(self.min_m[near], dd.min(axis=0))
 
 

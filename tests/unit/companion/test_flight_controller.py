@@ -397,3 +397,23 @@ def test_inside_an_obstacle_the_route_never_knew_is_still_a_conflict() -> None:
                                      outcome=UploadOutcome.OLD_KEPT, elapsed_s=1.0))
     assert sim.ctrl.state is FlightState.RESOLVING
     assert not any(isinstance(c, Notify) and "clear mission" in c.text for c in out)
+
+
+def test_mission_current_confirms_a_set_current_whose_answer_is_late() -> None:
+    sim = Sim(_world(), flavour=Flavour.ARDUPILOT)
+    sim.launch()
+    sim.warm_clock((3000.0, 3000.0))
+    up = only(sim.state((3200.0, 3000.0), seq=2), UploadMission)
+    sc = only(sim.ctrl.handle(UploadDone(time_s=sim.t + 0.2, op_id=up.op_id,
+                                         outcome=UploadOutcome.ACCEPTED, elapsed_s=0.2)),
+              SetCurrent)
+    sim.state((3210.0, 3000.0), seq=sc.seq)  # MISSION_CURRENT shows it, no answer yet
+    rec = sim.ctrl.report.replans[-1]
+    assert rec.ok and math.isfinite(rec.current_ms)
+    # the late answer changes nothing: no retry; the clear mission is seen as such
+    out = sim.ctrl.handle(SetCurrentDone(time_s=sim.t + 1.0, op_id=sc.op_id, seq=sc.seq,
+                                         confirmed=False, elapsed_s=1.0))
+    assert "SetCurrent" not in kinds(out)
+    sim.state((3220.0, 3000.0), seq=sc.seq)
+    assert sim.ctrl.state is FlightState.FLYING
+    assert sim.ctrl.report.set_current_retries == 0
