@@ -167,6 +167,8 @@ _SENSE_SPACING_M = 10.0
 #: positions reach the controller at most this often (wall s); the rest are dropped (at a
 #: SITL speed-up of 40 the stub reports 400 a second, and each costs the loop milliseconds)
 _STATE_PERIOD_S = 0.02
+#: how long the operations still running when the flight ends may take to finish
+_SETTLE_OPS_S = 10.0
 #: how often the controller gets a Tick
 _TICK_S = 0.1
 #: how long a commanded hold / resume waits for HEARTBEAT to show the mode
@@ -569,9 +571,17 @@ class Flight:
             for t in feeders:
                 t.cancel()
             await asyncio.gather(*feeders, return_exceptions=True)
-            # never cut a transfer short: let the operations running now finish
+            # never cut a transfer short: let the operations running now finish — within
+            # _SETTLE_OPS_S (a transfer retrying on a dead link would hold the exit for
+            # longer); then they are cancelled (the vehicle keeps what it accepted last)
             if self._ops:
-                await asyncio.gather(*list(self._ops), return_exceptions=True)
+                _done, pending = await asyncio.wait(list(self._ops), timeout=_SETTLE_OPS_S)
+                for t in pending:
+                    t.cancel()
+                await asyncio.gather(*pending, return_exceptions=True)
+                if pending:
+                    self.say(f"\nwarning: {len(pending)} operation(s) still running "
+                             f"{_SETTLE_OPS_S:g} s after the flight ended were cancelled")
         fin = self._finish
         assert fin is not None
         if fin.wait_landed:
