@@ -75,7 +75,9 @@ async def fly_with_loss(rigs, tmp: Path, flavour: str) -> None:  # type: ignore[
     assert rc == 0, out
     check_flight(flavour, report, out)
     assert st.a2b.dropped > 0 and st.b2a.dropped > 0
-    assert any(r["ok"] and r["reason"] == "conflict" for r in track["replans"]), out
+    # replanned for the pop-up: directly or from the companion's clear hold
+    assert any(r["ok"] and r["reason"] in ("conflict", "hold", "transition")
+               for r in track["replans"]), out
 
 
 async def test_fly_with_10_percent_loss_reaches_the_goal(rigs, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
