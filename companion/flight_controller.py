@@ -762,7 +762,9 @@ class FlightController:
         lead_m = self._lead_m(math.hypot(*st.velocity_mps))
         decision: Decision | ReplanFailure | None
         if self.state is FlightState.HOLDING:
-            decision = self.keeper.rebase(st.position_m, heading, r, lead_m=0.0,
+            # no heading: the vehicle orbits, its course now is not the one it leaves on
+            # (a turn arc for it would only be points inside the orbit it cannot face)
+            decision = self.keeper.rebase(st.position_m, None, r, lead_m=0.0,
                                           reason=RouteReason.HOLD)
         elif self._rebase_due:
             self._rebase_due = False
@@ -802,9 +804,16 @@ class FlightController:
         assert c is not None and self.mission is not None
         target = c.pending.first_seq
         idx = self.mission.target_index(target)
+        hold = self._holding
+        route = self.mission.route
+        if hold is not None:
+            # items within the orbit (and a turn radius) are not for a vehicle on it
+            near = hold.radius_m + self.vehicle.min_turn_radius_m
+            while idx < len(route) - 1 and math.dist(route[idx], hold.center_m) < near:
+                idx += 1
+            target = self.mission.vehicle_seq(idx)
         heading = self._course(st)
         poses = [(st.position_m, heading)]
-        hold = self._holding
         if hold is not None and heading is not None and hold.radius_m > 0.0:
             # everywhere on the arc the vehicle flies until the command takes effect (twice
             # the measured command latency, at the clock's peak rate)
@@ -819,7 +828,8 @@ class FlightController:
         if all(self.keeper.transition_ok(p, h, idx) for p, h in poses):
             self._resume_kind = "hold"
             return self._issue(Resume(op_id=self._op_id(), seq=target,
-                                      set_current=not c.current_ok), now)
+                                      set_current=not c.current_ok
+                                      or target != c.pending.first_seq), now)
         radius = max(self.vehicle.loiter_radius_m, self.vehicle.acceptance_radius_m)
         orbit_s = 2.0 * math.pi * radius / max(self.vehicle.cruise_speed_mps, 0.1)
         if st.boot_s - self._resume_wait_since > 2.0 * orbit_s:
