@@ -1108,8 +1108,20 @@ class FlightController:
         out: list[Command] = [self._record(c.pending, c.ack_s, current_s, seq, c.resends, now)]
         if self.options.verify_replans:
             self._verify_items = c.pending.items
-        if self._last is not None:
-            out += self._on_state(self._last, fresh=False)
+        st = self._last
+        if (st is not None and self.mission is not None
+                and c.pending.decision.reason is not RouteReason.TRANSITION
+                and not self.keeper.transition_ok(st.position_m, self._course(st),
+                                                  self.mission.target_index(seq))):
+            # checked again where the vehicle is when the item took effect (a slow
+            # confirmation: the vehicle turned on round its orbit meanwhile): its own turn
+            # onto the item is not clear — plan again from here at once
+            self._rebase_due = True
+            out.append(Notify(text=f"item {seq} is current, but from ({st.position_m[0]:.0f}, "
+                                   f"{st.position_m[1]:.0f}) m the turn onto it is not clear "
+                                   f"of the obstacles; replanning from there", warning=True))
+        if st is not None:
+            out += self._on_state(st, fresh=False)
         if self._op is None and self._hold_op is None and self._verify_items is not None \
                 and self.state is FlightState.FLYING:
             items, self._verify_items = self._verify_items, None
