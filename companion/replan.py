@@ -168,7 +168,7 @@ _SENSE_SPACING_M = 10.0
 #: SITL speed-up of 40 the stub reports 400 a second, and each costs the loop milliseconds)
 _STATE_PERIOD_S = 0.02
 #: how long the operations still running when the flight ends may take to finish
-_SETTLE_OPS_S = 10.0
+_SETTLE_OPS_S = 5.0
 #: how often the controller gets a Tick
 _TICK_S = 0.1
 #: how long a commanded hold / resume waits for HEARTBEAT to show the mode
@@ -572,10 +572,13 @@ class Flight:
                 t.cancel()
             await asyncio.gather(*feeders, return_exceptions=True)
             # never cut a transfer short: let the operations running now finish — within
-            # _SETTLE_OPS_S (a transfer retrying on a dead link would hold the exit for
-            # longer); then they are cancelled (the vehicle keeps what it accepted last)
+            # _SETTLE_OPS_S, and not at all when the link is gone (a transfer retrying on a
+            # dead link would hold the exit); then they are cancelled (the vehicle keeps
+            # what it accepted last)
             if self._ops:
-                _done, pending = await asyncio.wait(list(self._ops), timeout=_SETTLE_OPS_S)
+                gone = self._finish is not None and self._finish.reason is FinishReason.LINK_GONE
+                _done, pending = await asyncio.wait(list(self._ops),
+                                                    timeout=0.0 if gone else _SETTLE_OPS_S)
                 for t in pending:
                     t.cancel()
                 await asyncio.gather(*pending, return_exceptions=True)
