@@ -329,6 +329,7 @@ class FlightController:
         self._initial_retry: tuple[Decision, float] | None = None
         self._resume_wait_since = 0.0
         self._settle_s = _UPLOAD_SETTLE_S
+        self._sent_current_seq = -1
 
     # -- helpers --------------------------------------------------------------------------
     def _op_id(self) -> int:
@@ -725,6 +726,13 @@ class FlightController:
             if d <= attempt_m + hold_m:
                 out += self._hold(st, reason="time to conflict below the cost of another "
                                   "attempt", budget=(attempt_m, hold_m))
+        c = self._confirming
+        if (c is not None and isinstance(self._op, SetCurrent) and st.seq is not None
+                and st.seq == self._sent_current_seq and self.state is not FlightState.HOLDING):
+            # MISSION_CURRENT shows the item: that confirms the attempt whose own answer is
+            # late (round trips over the attempt's timeout)
+            self._current_lat.add(now - self._op_started_s)
+            return out + self._confirmed(st.seq, now)
         if self._op is not None or self._hold_op is not None:
             return out
         if self._confirming is not None and self.state is FlightState.HOLDING:
@@ -754,7 +762,9 @@ class FlightController:
         lead_m = self._lead_m(math.hypot(*st.velocity_mps))
         decision: Decision | ReplanFailure | None
         if self.state is FlightState.HOLDING:
-            decision = self.keeper.rebase(st.position_m, heading, r, lead_m=0.0,
+            # no heading: the vehicle orbits, its course now is not the one it leaves on
+            # (a turn arc for it would only be points inside the orbit it cannot face)
+            decision = self.keeper.rebase(st.position_m, None, r, lead_m=0.0,
                                           reason=RouteReason.HOLD)
         elif self._rebase_due:
             self._rebase_due = False
@@ -794,9 +804,16 @@ class FlightController:
         assert c is not None and self.mission is not None
         target = c.pending.first_seq
         idx = self.mission.target_index(target)
+        hold = self._holding
+        route = self.mission.route
+        if hold is not None:
+            # items within the orbit (and a turn radius) are not for a vehicle on it
+            near = hold.radius_m + self.vehicle.min_turn_radius_m
+            while idx < len(route) - 1 and math.dist(route[idx], hold.center_m) < near:
+                idx += 1
+            target = self.mission.vehicle_seq(idx)
         heading = self._course(st)
         poses = [(st.position_m, heading)]
-        hold = self._holding
         if hold is not None and heading is not None and hold.radius_m > 0.0:
             # everywhere on the arc the vehicle flies until the command takes effect (twice
             # the measured command latency, at the clock's peak rate)
@@ -811,7 +828,8 @@ class FlightController:
         if all(self.keeper.transition_ok(p, h, idx) for p, h in poses):
             self._resume_kind = "hold"
             return self._issue(Resume(op_id=self._op_id(), seq=target,
-                                      set_current=not c.current_ok), now)
+                                      set_current=not c.current_ok
+                                      or target != c.pending.first_seq), now)
         radius = max(self.vehicle.loiter_radius_m, self.vehicle.acceptance_radius_m)
         orbit_s = 2.0 * math.pi * radius / max(self.vehicle.cruise_speed_mps, 0.1)
         if st.boot_s - self._resume_wait_since > 2.0 * orbit_s:
@@ -1040,8 +1058,12 @@ class FlightController:
         target = c.pending.first_seq
         if self.state is not FlightState.HOLDING:  # in the hold the route starts here
             target += self._passed_items(c.pending.decision.route_m)
-        return self._issue(SetCurrent(op_id=self._op_id(), seq=target,
-                                      timeout_s=_SET_CURRENT_TIMEOUT_S), now)
+        # one attempt waits for the COMMAND_ACK as long as a command took here (the first
+        # measure is the launch's), at least _SET_CURRENT_TIMEOUT_S
+        timeout_s = max(_SET_CURRENT_TIMEOUT_S, 1.5 * self._hold_lat.estimate_s)
+        self._sent_current_seq = target
+        return self._issue(SetCurrent(op_id=self._op_id(), seq=target, timeout_s=timeout_s),
+                           now)
 
     def _on_set_current(self, ev: SetCurrentDone) -> list[Command]:
         if not isinstance(self._op, SetCurrent) or ev.op_id != self._op.op_id:
@@ -1086,8 +1108,20 @@ class FlightController:
         out: list[Command] = [self._record(c.pending, c.ack_s, current_s, seq, c.resends, now)]
         if self.options.verify_replans:
             self._verify_items = c.pending.items
-        if self._last is not None:
-            out += self._on_state(self._last, fresh=False)
+        st = self._last
+        if (st is not None and self.mission is not None
+                and c.pending.decision.reason is not RouteReason.TRANSITION
+                and not self.keeper.transition_ok(st.position_m, self._course(st),
+                                                  self.mission.target_index(seq))):
+            # checked again where the vehicle is when the item took effect (a slow
+            # confirmation: the vehicle turned on round its orbit meanwhile): its own turn
+            # onto the item is not clear — plan again from here at once
+            self._rebase_due = True
+            out.append(Notify(text=f"item {seq} is current, but from ({st.position_m[0]:.0f}, "
+                                   f"{st.position_m[1]:.0f}) m the turn onto it is not clear "
+                                   f"of the obstacles; replanning from there", warning=True))
+        if st is not None:
+            out += self._on_state(st, fresh=False)
         if self._op is None and self._hold_op is None and self._verify_items is not None \
                 and self.state is FlightState.FLYING:
             items, self._verify_items = self._verify_items, None
@@ -1226,7 +1260,10 @@ class FlightController:
             self._resume_kind = kind
             out: list[Command] = [Notify(text=f"could not resume the mission: {ev.message}; "
                                               f"trying again", warning=True)]
-            return out + self._issue(Resume(op_id=self._op_id(), seq=ev.seq), ev.time_s)
+            # the item was made current by the first attempt: only MISSION_START again (a
+            # DO_SET_MISSION_CURRENT each time pulled a vehicle that had resumed back)
+            return out + self._issue(Resume(op_id=self._op_id(), seq=ev.seq,
+                                            set_current=False), ev.time_s)
         if kind == "rtl":
             self._mission_ended_seen = False
             self.report.mode_recoveries += 1

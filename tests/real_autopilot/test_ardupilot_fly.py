@@ -22,7 +22,7 @@ from tests.real_autopilot.conftest import StartArduPilot
 from tests.real_autopilot.flying import assert_clean_flight, assert_landed, fly_and_judge
 from tests.real_autopilot.sitl import ArduPilotKind
 
-pytestmark = [pytest.mark.real_autopilot, pytest.mark.timeout(240)]
+pytestmark = [pytest.mark.real_autopilot, pytest.mark.sitl, pytest.mark.timeout(240)]
 
 PLANE_SPEEDUP = 10
 COPTER_SPEEDUP = 10
@@ -59,6 +59,9 @@ def test_arducopter_popup_obstacle_lands_at_the_goal(ardupilot: StartArduPilot,
     assert_clean_flight(result, goal_radius_m=COPTER_GOAL_M)
     conflicts = result.conflicts()
     assert conflicts and "unknown_obstacles[0]" in conflicts[0]["trigger"], result.text
+    # ArduCopter takes a changed current waypoint up at once (the stub copies this)
+    assert any("Auto mission changed, restarted command" in t for t in result.texts), \
+        result.texts
     assert_landed(result)
     print("\n" + result.summary("ArduCopter real_copter_popup"))
 
