@@ -40,14 +40,16 @@ import argparse
 import csv
 import importlib
 import json
+import logging
 import math
+import multiprocessing
 import os
+import signal
 import statistics
 import sys
 import time
 from collections import defaultdict
 from collections.abc import Callable, Iterable, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
@@ -57,6 +59,8 @@ import numpy as np
 from mission.bench_worlds import BenchInstance, InstanceSpec, generate, instances, to_yaml
 from mission.result import PlannerKind, PlanResult
 from mission.world import World
+
+log = logging.getLogger(__name__)
 
 __all__ = [
     "DYNAMIC_PLANNERS",
@@ -278,6 +282,11 @@ def _progress(total: int, enabled: bool) -> Any:
     return tqdm(total=total, unit="world", file=sys.stderr, dynamic_ncols=True)
 
 
+def _ignore_sigint() -> None:
+    """Pool worker initializer: Ctrl-C is the parent's to handle (it terminates us)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
 def run_tasks(tasks: Sequence[Task], *, jobs: int, progress: bool = True
               ) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
     """Run tasks (in ``jobs`` processes when > 1); rows sorted, and the kept paths."""
@@ -296,9 +305,23 @@ def run_tasks(tasks: Sequence[Task], *, jobs: int, progress: bool = True
         for t in tasks:
             take(run_task(t))
     else:
-        with ProcessPoolExecutor(max_workers=jobs) as pool:
-            for fut in as_completed([pool.submit(run_task, t) for t in tasks]):
-                take(fut.result())
+        # multiprocessing.Pool, not ProcessPoolExecutor: on Ctrl-C the workers (which ignore
+        # SIGINT, so only this process decides) are terminated at once; an executor's
+        # shutdown would wait for every queued world to finish.
+        pool = multiprocessing.Pool(jobs, initializer=_ignore_sigint)
+        try:
+            for out in pool.imap_unordered(run_task, tasks):
+                take(out)
+        except KeyboardInterrupt:
+            pool.terminate()
+            pool.join()
+            if bar is not None:
+                bar.close()
+            log.warning("interrupted after %d of %d worlds; workers stopped, nothing written",
+                        len({r["instance"] for r in rows}), len(tasks))
+            raise
+        pool.close()
+        pool.join()
     if bar is not None:
         bar.close()
     order = {t.spec.name: i for i, t in enumerate(tasks)}
@@ -660,9 +683,26 @@ def _bars(out: Path, rows: Sequence[dict[str, Any]], suite: str, plt: Any) -> li
         fig, ax = plt.subplots(figsize=(max(8.0, 0.6 * len(insts) * 1.5), 4.5))
         width = 0.8 / max(1, len(planners))
         x = np.arange(len(insts))
+        failed_label = True
         for k, p in enumerate(planners):
             vals = [look[(i, p)][field] if (i, p) in look else math.nan for i in insts]
-            ax.bar(x + k * width - 0.4 + width / 2, vals, width, label=p)
+            xs = x + k * width - 0.4 + width / 2
+            ax.bar(xs, vals, width, label=p)
+            # a run that failed is marked, not left as a missing bar: a red cross at the
+            # foot for "no route on any seed", the success rate over a bar that failed on
+            # some seeds
+            for j, i in enumerate(insts):
+                summary = look.get((i, p))
+                if summary is None:
+                    continue
+                if summary["success"] == 0.0:
+                    ax.plot([xs[j]], [0.03], "x", color="red", ms=7, mew=2,
+                            transform=ax.get_xaxis_transform(),
+                            label="failed: no route on any seed" if failed_label else None)
+                    failed_label = False
+                elif summary["success"] < 1.0 and math.isfinite(vals[j]):
+                    ax.annotate(f"{summary['success']:.0%}", (xs[j], vals[j]), ha="center",
+                                va="bottom", fontsize=6, color="red")
         ax.set_xticks(x)
         ax.set_xticklabels(insts, rotation=90 if len(insts) > 20 else 0, fontsize=8)
         ax.set_ylabel("length / optimum (median)" if field == "ratio" else "CPU ms (median)")
