@@ -1184,6 +1184,8 @@ class FlightController:
             return self._finish(FinishReason.LAUNCH_FAILED, ev.message, ev.time_s)
         self._t_start = ev.time_s
         self.state = FlightState.FLYING
+        if self._last_time_s is None:
+            self._last_time_s = ev.time_s  # the vehicle answered: the link-loss clock starts
         # two commands (arm, start) with their COMMAND_ACKs: the first measure of what a
         # command costs here, for the hold's and set-current's budgets
         per_command_s = 0.5 * (ev.time_s - self._op_started_s)

@@ -417,3 +417,13 @@ def test_mission_current_confirms_a_set_current_whose_answer_is_late() -> None:
     sim.state((3220.0, 3000.0), seq=sc.seq)
     assert sim.ctrl.state is FlightState.FLYING
     assert sim.ctrl.report.set_current_retries == 0
+
+
+def test_the_link_lost_right_after_the_launch_is_noticed() -> None:
+    """No position ever after the launch (the vehicle gone at once): lost, then give up."""
+    sim = Sim(_world([]), link_loss_s=1.0, give_up_s=2.0)
+    sim.launch()
+    out = sim.ctrl.handle(Tick(time_s=sim.t + 1.5))
+    assert sim.ctrl.state is FlightState.LINK_LOST and any(
+        isinstance(c, Notify) and "link lost" in c.text for c in out)
+    assert only(sim.ctrl.handle(Tick(time_s=sim.t + 3.5)), Finish).reason is FinishReason.LINK_GONE
