@@ -180,6 +180,8 @@ def verdict_lines(report: FlightReport) -> list[str]:
     verdict = report.verdict
     if verdict is None or verdict.closest is None:
         return ["verdict: no obstacle known to judge the track against"]
+    if not report.track:
+        return ["verdict: no position reported after the launch: nothing to judge"]
     c, ci = verdict.closest, verdict.closest_inflated
     assert ci is not None
     lines = [f"verdict (companion, reported track vs {len(verdict.obstacles)} known and sensed "
@@ -204,7 +206,8 @@ def _summary(report: FlightReport) -> list[str]:
         f"(vehicle time x{report.time_scale:.1f}), {len(conflicts)} pop-up replans, "
         f"{len(ok) - len(conflicts)} leg extensions, {len(report.replans) - len(ok)} failed "
         f"attempts (each retried), {len(report.holds)} holds, {report.link_losses} link "
-        f"losses; closest approach to the goal {report.closest_goal_m:.0f} m",
+        f"losses; closest approach to the goal "
+        + (f"{report.closest_goal_m:.0f} m" if math.isfinite(report.closest_goal_m) else "-"),
         f"sensed: {len(report.sensed)} obstacles; never sensed: {len(report.unsensed)}",
     ]
     if ok:
