@@ -44,7 +44,7 @@ def test_same_seed_same_timelines() -> None:
 def test_clean_link_upload_is_accepted_after_its_round_trips() -> None:
     f = LinkFaults(base_latency_s=0.2)
     t = upload_timeline(random.Random(0), f, 5.0, 4)
-    assert t.outcome is UploadOutcome.ACCEPTED
+    assert t.outcome is UploadOutcome.ACCEPTED and t.applied_at_s is not None
     # COUNT/request and 3 item/request exchanges (0.4 s each), the last item (0.2 s), ACK
     assert t.applied_at_s == pytest.approx(5.0 + 4 * 0.4 + 0.2)
     assert t.result_at_s == pytest.approx(t.applied_at_s + 0.2)
