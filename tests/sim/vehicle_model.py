@@ -108,6 +108,13 @@ class SimVehicle:
     # -- set-up -----------------------------------------------------------------------------
     def start_airborne(self, items: Sequence[CompanionItem | MissionItem]) -> None:
         """Armed, in the air at the mission altitude, on the way, flying ``items``."""
+        self.apply_upload(items)
+        self.launch()
+
+    def launch(self) -> None:
+        """Arm, take off and start the stored mission: the vehicle is put in the air at the
+        mission altitude over where it stands, at cruise speed on its heading, in mission
+        mode (ArduPilot: from seq 1, PX4: the current item)."""
         ap = self.ap
         if ap.command(_CMD_COMPONENT_ARM_DISARM, _request(_CMD_COMPONENT_ARM_DISARM, 1.0)) != 0:
             raise RuntimeError("the simulated autopilot refused to arm")
@@ -117,7 +124,6 @@ class SimVehicle:
         ap.vehicle = VehicleState(v.x_m, v.y_m, alt, v.heading_rad,
                                   speed * math.cos(v.heading_rad),
                                   speed * math.sin(v.heading_rad), on_ground=False)
-        self.apply_upload(items)
         if ap.request_mode(FlightMode.MISSION) != 0:
             raise RuntimeError("the simulated autopilot refused mission mode")
         self._track.append((self.t_s, ap.vehicle.x_m, ap.vehicle.y_m))

@@ -1,0 +1,551 @@
+"""One simulated-time flight: the pure in-flight controller against the simulated vehicle.
+
+This module takes the place of the asyncio shell (``companion/replan.py``'s ``Flight``): it
+turns what the vehicle does into the controller's events (:mod:`companion.flight_events`)
+and carries out the commands the controller returns, through the seeded channel of
+:mod:`tests.sim.channel`, under the virtual clock of :mod:`tests.sim.clock`. No sockets,
+no threads, no wall clock: a flight is a function of its :class:`Scenario`.
+
+Time. The simulation runs in vehicle time ``t``. The controller's clock (``time_s`` of
+every event: the shell's wall clock) is ``t / speedup``, and every vehicle state carries
+``boot_s = t`` at the instant it was sampled, so the controller measures the time scale as
+it does against a SITL stub. The companion's own timeouts (a set-current attempt, the
+upload's retries) are wall seconds and so last ``speedup`` times longer in vehicle time.
+
+What is simulated where:
+
+* vehicle: :class:`tests.sim.vehicle_model.SimVehicle` (the stub's autopilot), stepped at
+  ``dt_s``; it starts in the air when the controller's ``Launch`` arrives;
+* telemetry: a :class:`companion.flight_events.VehicleState` sampled every
+  ``telemetry_period_s`` of vehicle time, delayed / lost / reordered by the channel;
+  MISSION_ITEM_REACHED and ArduPlane's "Mission complete" likewise;
+* sensor: onboard, wired to the companion (not through the autopilot's link): every
+  ``sense_period_s`` the world's unknown obstacles whose real outline is within ``R`` of
+  the vehicle's *true* position are reported at once (:class:`companion.sensor.
+  SimulatedSensor`);
+* operations: one at a time, as the shell runs them: ``UploadMission`` by the channel's
+  upload timeline (applied to the vehicle when its last item arrives), ``SetCurrent`` /
+  ``HoldAt`` / ``Resume`` as COMMAND_LONG attempts with their ACK, confirmed by the
+  telemetry that reaches the companion.
+"""
+
+from __future__ import annotations
+
+import math
+import random
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field, replace
+from enum import Enum
+from typing import Any, Protocol
+
+import numpy as np
+
+from companion import flight_events as fe
+from companion.frames import LocalFrame, frame_for_world
+from companion.messages import Flavour as CompanionFlavour
+from companion.mission_items import HomeLocation
+from companion.modes import FlightMode as CompanionMode
+from companion.modes import flight_mode
+from companion.sensor import SensedObstacle, SimulatedSensor
+from mission.vehicle import VehicleProfile, VehicleType
+from mission.world import World
+from sitl_stub.autopilot import Reached, Text
+from sitl_stub.flavour import Flavour
+from sitl_stub.mission_store import MissionType
+from sitl_stub.modes import encode_custom_mode
+from tests.sim.channel import (
+    LinkFaults,
+    UploadOutcome,
+    command_timeline,
+    telemetry_delay_s,
+    upload_timeline,
+)
+from tests.sim.clock import EventQueue, VirtualClock
+from tests.sim.missions import companion_flavour
+from tests.sim.truth import Clearance, track_clearance
+from tests.sim.vehicle_model import SimVehicle, VehicleSample
+from tests.sim.worlds import FIXED_WING, MULTIROTOR, WorldKind, draw_world, optimum_m
+
+__all__ = ["Airframe", "ControllerLike", "FlightInputs", "FlightOutcome", "Scenario",
+           "fly_scenario", "fly_world"]
+
+_CMD_NAV_WAYPOINT = 16
+_CMD_DO_REPOSITION = 192
+_CMD_DO_SET_MISSION_CURRENT = 224
+_CMD_MISSION_START = 300
+_FRAME_GLOBAL_RELATIVE_ALT_INT = 6
+_REPOSITION_CHANGE_MODE = 1.0
+#: the companion's COMMAND_ACK timeout (companion.commands.command_long), wall seconds
+_COMMAND_TIMEOUT_S = 1.5
+
+
+class Airframe(Enum):
+    """Which vehicle profile a scenario flies."""
+
+    FIXED_WING = "fixed_wing"
+    MULTIROTOR = "multirotor"
+
+    @property
+    def profile(self) -> VehicleProfile:
+        """The profile (configs/vehicles/fixed_wing_short_sensor.yaml or multirotor.yaml)."""
+        return FIXED_WING if self is Airframe.FIXED_WING else MULTIROTOR
+
+
+@dataclass(frozen=True, slots=True)
+class Scenario:
+    """Everything one flight depends on."""
+
+    seed: int
+    kind: WorldKind
+    airframe: Airframe
+    flavour: Flavour
+    #: link faults; latencies in vehicle seconds, retry timeouts in the companion's (wall)
+    #: seconds (scaled by ``speedup`` here)
+    faults: LinkFaults = field(default_factory=LinkFaults)
+    speedup: float = 1.0
+    #: override of the profile's sensor range R (metres)
+    sensor_range_m: float | None = None
+
+    def vehicle(self) -> VehicleProfile:
+        """The flown profile (with the sensor range override)."""
+        p = self.airframe.profile
+        if self.sensor_range_m is None:
+            return p
+        return replace(p, sensor_range_m=self.sensor_range_m)
+
+    def world(self) -> World:
+        """The scenario's world."""
+        return draw_world(self.seed, self.kind, self.airframe.profile)
+
+
+@dataclass(frozen=True, slots=True)
+class FlightInputs:
+    """What the controller is built from (the shell's set-up)."""
+
+    world: World
+    vehicle: VehicleProfile
+    flavour: CompanionFlavour
+    frame: LocalFrame
+    home: HomeLocation
+    start_m: tuple[float, float]
+
+
+class ControllerLike(Protocol):
+    """The pure controller (``companion.flight_controller.FlightController``)."""
+
+    @property
+    def state(self) -> fe.FlightState: ...
+
+    def start(self, *, time_s: float) -> list[fe.Command]: ...
+
+    def handle(self, event: fe.Event) -> list[fe.Command]: ...
+
+
+ControllerFactory = Callable[[FlightInputs], ControllerLike]
+
+
+@dataclass(frozen=True)
+class FlightOutcome:
+    """What one flight did, judged against the ground truth."""
+
+    scenario: Scenario
+    reached_goal: bool
+    #: the controller's Finish reason (None: it never finished within the time limit)
+    finish: fe.FinishReason | None
+    finish_message: str
+    clearance: Clearance
+    flown_m: float
+    optimum_m: float
+    vehicle_time_s: float
+    cpu_s: float
+    holds: int
+    uploads: int
+    upload_failures: int
+    upload_unknown: int
+    set_current_attempts: int
+    #: vehicle seconds spent RESOLVING per conflict (until FLYING or HOLDING)
+    resolve_s: tuple[float, ...]
+    #: vehicle seconds spent HOLDING per hold
+    hold_s: tuple[float, ...]
+    states: tuple[str, ...] = ()
+    warnings: tuple[str, ...] = ()
+    track_m: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)), repr=False)
+
+    @property
+    def entered(self) -> bool:
+        """The track went inside a real obstacle outline."""
+        return self.clearance.intrusion_m > 0.0
+
+    @property
+    def detour_ratio(self) -> float:
+        """Flown length to the goal over the full-knowledge optimum (nan when not reached)."""
+        if not self.reached_goal or not math.isfinite(self.optimum_m) or self.optimum_m <= 0:
+            return math.nan
+        return self.flown_m / self.optimum_m
+
+
+def _stub_mode_to_companion(v: SimVehicle, s: VehicleSample) -> CompanionMode:
+    fw = v.profile.is_fixed_wing
+    custom = encode_custom_mode(v.flavour, fw, s.mode)
+    return flight_mode(companion_flavour(v.flavour), 1 if fw else 2, custom)
+
+
+class _Shell:
+    """The harness's stand-in for the asyncio shell."""
+
+    def __init__(self, sc: Scenario, ctrl: ControllerLike, world: World, vehicle: VehicleProfile,
+                 *, dt_s: float, telemetry_period_s: float, sense_period_s: float) -> None:
+        self.sc = sc
+        self.ctrl = ctrl
+        self.world = world
+        self.vehicle_profile = vehicle
+        self.clock = VirtualClock()
+        self.q = EventQueue(self.clock)
+        self.rng = random.Random(sc.seed * 7919 + 17)
+        s = sc.speedup
+        f = sc.faults
+        # the companion's timeouts in vehicle time
+        self.faults = LinkFaults(
+            loss=f.loss, base_latency_s=f.base_latency_s, jitter_s=f.jitter_s,
+            ack_loss=f.ack_loss, reject=f.reject, item_retry_s=f.item_retry_s * s,
+            ack_timeout_s=f.ack_timeout_s * s, max_retries=f.max_retries,
+            transfer_timeout_s=f.transfer_timeout_s)
+        self.v = SimVehicle(world, vehicle, sc.flavour, dt_s=dt_s)
+        self.sensor = _Sensor(world, vehicle.sensor_range_m)
+        self.telemetry_period_s = telemetry_period_s
+        self.sense_period_s = sense_period_s
+        self.finished: fe.Finish | None = None
+        self.launched = False
+        self.pending_op: int | None = None
+        self.latest_delivered: VehicleSample | None = None
+        self.latest_delivered_t = -math.inf
+        self.watch: tuple[int, int, float] | None = None  # (op_id, seq, deadline) set-current
+        self.holds = 0
+        self.uploads = 0
+        self.upload_failures = 0
+        self.upload_unknown = 0
+        self.set_current_attempts = 0
+        self.warnings: list[str] = []
+        self.states: list[str] = []
+        self._state_since = 0.0
+        self._state = fe.FlightState.STARTING
+        self.resolve_s: list[float] = []
+        self.hold_s: list[float] = []
+
+    # -- time --------------------------------------------------------------------------------
+    def wall(self, t_vehicle_s: float | None = None) -> float:
+        t = self.clock.now_s() if t_vehicle_s is None else t_vehicle_s
+        return t / self.sc.speedup
+
+    # -- controller I/O ----------------------------------------------------------------------
+    def deliver(self, event: fe.Event) -> None:
+        if self.finished is not None:
+            return
+        self.execute(self.ctrl.handle(event))
+        self._note_state()
+
+    def _note_state(self) -> None:
+        st = self.ctrl.state
+        if st is self._state:
+            return
+        now = self.clock.now_s()
+        if self._state is fe.FlightState.RESOLVING:
+            self.resolve_s.append(now - self._state_since)
+        elif self._state is fe.FlightState.HOLDING:
+            self.hold_s.append(now - self._state_since)
+        self.states.append(f"{now:.1f}:{st.value}")
+        self._state, self._state_since = st, now
+
+    def execute(self, commands: Sequence[fe.Command]) -> None:
+        for c in commands:
+            if self.finished is not None:
+                return
+            if isinstance(c, fe.Notify):
+                if c.warning:
+                    self.warnings.append(f"{self.clock.now_s():.1f}: {c.text}")
+            elif isinstance(c, fe.Finish):
+                self.finished = c
+            elif isinstance(c, fe.UploadMission):
+                self._upload(c)
+            elif isinstance(c, fe.SetCurrent):
+                self._set_current(c)
+            elif isinstance(c, fe.Launch):
+                self._launch(c)
+            elif isinstance(c, fe.HoldAt):
+                self._hold(c)
+            elif isinstance(c, fe.Resume):
+                self._resume(c)
+            elif isinstance(c, fe.VerifyMission):
+                self._verify(c)
+
+    # -- operations --------------------------------------------------------------------------
+    def _upload(self, c: fe.UploadMission) -> None:
+        t0 = self.clock.now_s()
+        self.uploads += 1
+        tl = upload_timeline(self.rng, self.faults, t0, len(c.items))
+        items = c.items
+        if tl.applied_at_s is not None:
+            self.q.at(tl.applied_at_s, lambda: self.v.apply_upload(items))
+        outcome = {UploadOutcome.ACCEPTED: fe.UploadOutcome.ACCEPTED,
+                   UploadOutcome.FAILED: fe.UploadOutcome.OLD_KEPT,
+                   UploadOutcome.UNKNOWN: fe.UploadOutcome.UNKNOWN}[tl.outcome]
+        if tl.outcome is UploadOutcome.FAILED:
+            self.upload_failures += 1
+        elif tl.outcome is UploadOutcome.UNKNOWN:
+            self.upload_unknown += 1
+        elapsed = self.wall(tl.result_at_s - t0)
+        self.q.at(tl.result_at_s, lambda: self.deliver(fe.UploadDone(
+            time_s=self.wall(), op_id=c.op_id, outcome=outcome, elapsed_s=elapsed,
+            message=tl.outcome.value)))
+
+    def _set_current(self, c: fe.SetCurrent) -> None:
+        self.set_current_attempts += 1
+        t0 = self.clock.now_s()
+        tl = command_timeline(self.rng, self.faults, t0)
+        result: list[int] = []
+        if tl.executed_at_s is not None:
+            self.q.at(tl.executed_at_s, lambda: result.append(
+                self.v.command(_CMD_DO_SET_MISSION_CURRENT, float(c.seq))))
+        deadline = t0 + c.timeout_s * self.sc.speedup
+        self.watch = (c.op_id, c.seq, deadline)
+        if tl.acked_at_s is not None and tl.acked_at_s < deadline:
+            def on_ack() -> None:
+                if result and result[0] != 0 and self.watch is not None \
+                        and self.watch[0] == c.op_id:
+                    self.watch = None
+                    self.deliver(fe.SetCurrentDone(
+                        time_s=self.wall(), op_id=c.op_id, seq=c.seq, confirmed=False,
+                        elapsed_s=self.wall(self.clock.now_s() - t0), refused=True,
+                        message=f"MAV_RESULT {result[0]}"))
+            self.q.at(tl.acked_at_s, on_ack)
+
+        def on_deadline() -> None:
+            if self.watch is not None and self.watch[0] == c.op_id:
+                self.watch = None
+                self.deliver(fe.SetCurrentDone(
+                    time_s=self.wall(), op_id=c.op_id, seq=c.seq, confirmed=False,
+                    elapsed_s=self.wall(self.clock.now_s() - t0), message="not confirmed"))
+        self.q.at(deadline, on_deadline)
+        self._t_watch0 = t0
+
+    def _launch(self, c: fe.Launch) -> None:
+        # arming, take-off and MISSION_START: the vehicle is put in the air on its mission
+        self.v.launch()
+        self.launched = True
+        self.q.after(2.0 * self.faults.max_latency_s, lambda: self.deliver(
+            fe.LaunchDone(time_s=self.wall(), op_id=c.op_id, ok=True)))
+
+    def _command_op(self, t0: float, run: Callable[[], int],
+                    answer: Callable[[bool, float], None]) -> None:
+        """One COMMAND_LONG attempt: ``answer(accepted, t_answer)`` at its ACK or timeout."""
+        tl = command_timeline(self.rng, self.faults, t0)
+        result: list[int] = []
+        if tl.executed_at_s is not None:
+            self.q.at(tl.executed_at_s, lambda: result.append(run()))
+        deadline = t0 + _COMMAND_TIMEOUT_S * self.sc.speedup
+        if tl.acked_at_s is not None and tl.acked_at_s < deadline:
+            self.q.at(tl.acked_at_s, lambda: answer(bool(result) and result[0] == 0,
+                                                    self.clock.now_s()))
+        else:
+            self.q.at(deadline, lambda: answer(False, self.clock.now_s()))
+
+    def _hold(self, c: fe.HoldAt) -> None:
+        t0 = self.clock.now_s()
+        lat, lon = self.v.frame.to_geodetic(*c.center_m)
+
+        def run() -> int:
+            return self.v.command(_CMD_DO_REPOSITION, -1.0, _REPOSITION_CHANGE_MODE,
+                                  c.radius_m, 0.0 if c.clockwise else 1.0, lat_deg=lat,
+                                  lon_deg=lon, alt_m=c.rel_alt_m,
+                                  frame=_FRAME_GLOBAL_RELATIVE_ALT_INT)
+
+        def answer(ok: bool, t: float) -> None:
+            if ok:
+                self.holds += 1
+            self.deliver(fe.HoldDone(time_s=self.wall(), op_id=c.op_id, accepted=ok,
+                                     elapsed_s=self.wall(t - t0)))
+        self._command_op(t0, run, answer)
+
+    def _resume(self, c: fe.Resume) -> None:
+        t0 = self.clock.now_s()
+
+        def second(ok1: bool, t1: float) -> None:
+            def run2() -> int:
+                return self.v.command(_CMD_MISSION_START, float(c.seq), float(c.seq))
+
+            def answer(ok: bool, t: float) -> None:
+                seq_ok = self.v.sample().current_seq == c.seq
+                self.deliver(fe.ResumeDone(time_s=self.wall(), op_id=c.op_id, seq=c.seq,
+                                           accepted=ok, confirmed=ok and seq_ok,
+                                           elapsed_s=self.wall(t - t0)))
+            self._command_op(t1, run2, answer)
+
+        self._command_op(t0, lambda: self.v.command(_CMD_DO_SET_MISSION_CURRENT,
+                                                    float(c.seq)), second)
+
+    def _verify(self, c: fe.VerifyMission) -> None:
+        stored = self.v.store.plan(MissionType.MISSION)
+        want = [(it.command, it.x, it.y) for it in c.items[1:]]
+        got = [(it.command, it.x, it.y) for it in stored[1:]]
+        mism = () if want == got else (f"{len(got)} items on the vehicle, {len(want)} sent",)
+        self.q.after(4.0 * self.faults.max_latency_s + 0.1, lambda: self.deliver(
+            fe.VerifyDone(time_s=self.wall(), op_id=c.op_id, mismatches=mism)))
+
+    # -- vehicle -> companion ----------------------------------------------------------------
+    def telemetry(self) -> None:
+        s = self.v.sample()
+        delay = telemetry_delay_s(self.rng, self.faults)
+        if delay is None or not self.launched:
+            return
+        mode = _stub_mode_to_companion(self.v, s)
+        ev = fe.VehicleState(time_s=0.0, boot_s=s.t_s, position_m=(s.x_m, s.y_m),
+                             rel_alt_m=s.alt_m - self.v.ap.ground_alt_m,
+                             velocity_mps=(s.ve_m_s, s.vn_m_s),
+                             heading_deg=(90.0 - math.degrees(s.heading_rad)) % 360.0,
+                             seq=s.current_seq, mode=mode)
+
+        def arrive() -> None:
+            self.latest_delivered = s
+            w = self.watch
+            if w is not None and s.current_seq == w[1] and s.t_s >= self._t_watch0:
+                self.watch = None
+                self.deliver(fe.SetCurrentDone(
+                    time_s=self.wall(), op_id=w[0], seq=w[1], confirmed=True,
+                    elapsed_s=self.wall(self.clock.now_s() - self._t_watch0)))
+            self.deliver(fe.VehicleState(time_s=self.wall(), boot_s=ev.boot_s,
+                                         position_m=ev.position_m, rel_alt_m=ev.rel_alt_m,
+                                         velocity_mps=ev.velocity_mps,
+                                         heading_deg=ev.heading_deg, seq=ev.seq,
+                                         mode=ev.mode))
+        self.q.after(delay, arrive)
+
+    def notices(self) -> None:
+        for n in self.v.ap.drain():
+            seq: int | None
+            if isinstance(n, Reached):
+                seq = n.seq
+            elif isinstance(n, Text) and n.text.startswith("Mission complete"):
+                seq = None
+            else:
+                continue
+            delay = telemetry_delay_s(self.rng, self.faults)
+            if delay is not None:
+                self.q.after(delay, self._end_reported(seq))
+
+    def _end_reported(self, seq: int | None) -> Callable[[], None]:
+        return lambda: self.deliver(fe.MissionEndReported(time_s=self.wall(), seq=seq))
+
+    def sense(self) -> None:
+        found = self.sensor.sense(self.v.position_m)
+        if found:
+            self.deliver(fe.ObstaclesSensed(time_s=self.wall(), obstacles=found))
+
+
+class _Sensor:
+    """:class:`companion.sensor.SimulatedSensor`, asked only when an obstacle not yet
+    reported could be in range (its bounding disc within ``R``): same answers, a fraction
+    of the CPU."""
+
+    def __init__(self, world: World, range_m: float) -> None:
+        self._inner = SimulatedSensor(world, range_m)
+        obs = world.unknown_obstacles
+        self._labels = [o.label for o in obs]
+        self._cx = np.array([o.ellipse.cx_m for o in obs], dtype=float)
+        self._cy = np.array([o.ellipse.cy_m for o in obs], dtype=float)
+        self._a = np.array([max(o.ellipse.a_m, o.ellipse.b_m) for o in obs], dtype=float)
+        self._left = np.ones(len(obs), dtype=bool)
+        self._range_m = range_m
+
+    def sense(self, position_m: tuple[float, float]) -> tuple[SensedObstacle, ...]:
+        if not self._left.any():
+            return ()
+        lower = np.hypot(self._cx - position_m[0], self._cy - position_m[1]) - self._a
+        if not (self._left & (lower <= self._range_m)).any():
+            return ()
+        found = self._inner.sense(position_m)
+        for o in found:
+            self._left[self._labels.index(o.label)] = False
+        return found
+
+
+def _goal_reached(world: World, vehicle: VehicleProfile, track: np.ndarray) -> tuple[bool, int]:
+    """Did the true track reach the goal (within the acceptance radius, or the finish
+    orbit's radius + acceptance for a fixed wing)? Returns (reached, index of arrival)."""
+    gx, gy = world.goal_m
+    reach = vehicle.acceptance_radius_m
+    if vehicle.type is VehicleType.FIXED_WING:
+        reach += vehicle.loiter_radius_m
+    d = np.hypot(track[:, 1] - gx, track[:, 2] - gy)
+    hit = np.nonzero(d <= reach)[0]
+    return (True, int(hit[0])) if len(hit) else (False, len(track) - 1)
+
+
+def fly_world(sc: Scenario, world: World, factory: ControllerFactory, *,
+              dt_s: float = 0.1, telemetry_period_s: float = 0.2,
+              sense_period_s: float = 0.2, post_s: float = 60.0,
+              max_time_s: float | None = None) -> FlightOutcome:
+    """Fly ``world`` under scenario ``sc`` with a controller from ``factory``."""
+    cpu0 = time.process_time()
+    vehicle = sc.vehicle()
+    frame = frame_for_world(world)
+    inputs = FlightInputs(world=world, vehicle=vehicle, flavour=companion_flavour(sc.flavour),
+                          frame=frame, home=HomeLocation(frame.lat0_deg, frame.lon0_deg,
+                                                         frame.alt0_m),
+                          start_m=world.start_m)
+    ctrl = factory(inputs)
+    sh = _Shell(sc, ctrl, world, vehicle, dt_s=dt_s, telemetry_period_s=telemetry_period_s,
+                sense_period_s=sense_period_s)
+    opt = optimum_m(world)
+    straight = math.dist(world.start_m, world.goal_m)
+    limit = max_time_s if max_time_s is not None else (
+        3.0 * (opt if math.isfinite(opt) else 2.0 * straight) / vehicle.cruise_speed_mps + 300.0)
+    sh.sense()  # what is in range of the start is known before the first plan
+    sh.execute(ctrl.start(time_s=sh.wall()))
+    sh._note_state()
+    v = sh.v
+    next_tel = next_sense = next_tick = 0.0
+    end_at: float | None = None
+    while True:
+        t = v.t_s
+        if sh.finished is not None and end_at is None:
+            end_at = t + post_s
+        if (end_at is not None and t >= end_at) or t >= limit:
+            break
+        sh.q.run_until(t)
+        if t >= next_tick:
+            next_tick = t + 0.2 * sc.speedup
+            sh.deliver(fe.Tick(time_s=sh.wall()))
+        if sh.launched:
+            if t >= next_tel:
+                next_tel = t + telemetry_period_s
+                sh.telemetry()
+            if t >= next_sense:
+                next_sense = t + sense_period_s
+                sh.sense()
+        # before the launch the vehicle sits on the ground, disarmed: time passes all the same
+        v.step()
+        sh.notices()
+    sh._note_state()
+    track = v.track_m()
+    reached, k = _goal_reached(world, vehicle, track) if len(track) else (False, 0)
+    xy = track[:, 1:3]
+    flown = float(np.hypot(*np.diff(xy[: k + 1], axis=0).T).sum()) if len(xy) > 1 else 0.0
+    if reached:  # on to the goal point itself from where its acceptance circle was met
+        flown += math.dist((float(xy[k, 0]), float(xy[k, 1])), world.goal_m)
+    fin = sh.finished
+    return FlightOutcome(
+        scenario=sc, reached_goal=reached, finish=None if fin is None else fin.reason,
+        finish_message="" if fin is None else fin.message,
+        clearance=track_clearance(world, xy), flown_m=flown, optimum_m=opt,
+        vehicle_time_s=v.t_s, cpu_s=time.process_time() - cpu0, holds=sh.holds,
+        uploads=sh.uploads, upload_failures=sh.upload_failures,
+        upload_unknown=sh.upload_unknown, set_current_attempts=sh.set_current_attempts,
+        resolve_s=tuple(sh.resolve_s), hold_s=tuple(sh.hold_s), states=tuple(sh.states),
+        warnings=tuple(sh.warnings), track_m=track)
+
+
+def fly_scenario(sc: Scenario, factory: ControllerFactory, **kw: Any) -> FlightOutcome:
+    """Draw the scenario's world and fly it."""
+    return fly_world(sc, sc.world(), factory, **kw)
+
