@@ -37,6 +37,7 @@ from enum import Enum
 __all__ = [
     "CommandTimeline",
     "LinkFaults",
+    "LinkRandom",
     "UploadOutcome",
     "UploadTimeline",
     "command_timeline",
@@ -64,6 +65,8 @@ class LinkFaults:
     max_retries: int = 5
     #: The vehicle abandons an upload after this long without the next item (PX4 5 s, AP 8 s).
     transfer_timeout_s: float = 5.0
+    #: At most this many messages in a row are lost (None: no bound); needs a LinkRandom.
+    max_burst: int | None = None
 
     def __post_init__(self) -> None:
         for name in ("loss", "ack_loss", "reject"):
@@ -77,11 +80,22 @@ class LinkFaults:
                 raise ValueError(f"{name} must be a finite number >= 0, got {v!r}")
         if self.max_retries < 0:
             raise ValueError(f"max_retries must be >= 0, got {self.max_retries!r}")
+        if self.max_burst is not None and self.max_burst < 0:
+            raise ValueError(f"max_burst must be >= 0 or None, got {self.max_burst!r}")
 
     @property
     def max_latency_s(self) -> float:
         """Worst one-way latency of a message that gets through."""
         return self.base_latency_s + self.jitter_s
+
+
+class LinkRandom(random.Random):
+    """The channel's random stream; it also counts the messages lost in a row, so that
+    :attr:`LinkFaults.max_burst` can bound a burst of losses."""
+
+    def __init__(self, seed: int) -> None:
+        super().__init__(seed)
+        self.lost_in_a_row = 0
 
 
 def _latency(rng: random.Random, f: LinkFaults) -> float:
@@ -90,8 +104,14 @@ def _latency(rng: random.Random, f: LinkFaults) -> float:
 
 def _leg(rng: random.Random, f: LinkFaults, extra_loss: float = 0.0) -> float | None:
     """One message: its latency, or None when it is lost."""
-    lost = rng.random() < f.loss or (extra_loss > 0.0 and rng.random() < extra_loss)
+    lost = rng.random() < f.loss
+    if extra_loss > 0.0 and rng.random() < extra_loss:
+        lost = True
     latency = _latency(rng, f)  # drawn either way, so the stream of draws does not branch
+    if isinstance(rng, LinkRandom):
+        if lost and f.max_burst is not None and rng.lost_in_a_row >= f.max_burst:
+            lost = False
+        rng.lost_in_a_row = rng.lost_in_a_row + 1 if lost else 0
     return None if lost else latency
 
 

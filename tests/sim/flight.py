@@ -32,7 +32,6 @@ What is simulated where:
 from __future__ import annotations
 
 import math
-import random
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
@@ -56,6 +55,7 @@ from sitl_stub.mission_store import MissionType
 from sitl_stub.modes import encode_custom_mode
 from tests.sim.channel import (
     LinkFaults,
+    LinkRandom,
     UploadOutcome,
     command_timeline,
     telemetry_delay_s,
@@ -101,7 +101,7 @@ class Scenario:
     airframe: Airframe
     flavour: Flavour
     #: link faults; latencies in vehicle seconds, retry timeouts in the companion's (wall)
-    #: seconds (scaled by ``speedup`` here)
+    #: seconds (scaled by ``speedup`` here); the transfer timeout is the flavour's own
     faults: LinkFaults = field(default_factory=LinkFaults)
     speedup: float = 1.0
     #: override of the profile's sensor range R (metres)
@@ -202,16 +202,20 @@ class _Shell:
         self.vehicle_profile = vehicle
         self.clock = VirtualClock()
         self.q = EventQueue(self.clock)
-        self.rng = random.Random(sc.seed * 7919 + 17)
+        self.rng = LinkRandom(sc.seed * 7919 + 17)
         s = sc.speedup
         f = sc.faults
-        # the companion's timeouts in vehicle time
+        self.v = SimVehicle(world, vehicle, sc.flavour, dt_s=dt_s)
+        traits = self.v.traits
+        # in vehicle time: the companion's timeouts (wall) scaled by the speed-up; an item
+        # exchange is retried by whichever side re-requests first (the vehicle re-requests
+        # in its own time); the vehicle's transfer timeout is its own (vehicle time)
         self.faults = LinkFaults(
             loss=f.loss, base_latency_s=f.base_latency_s, jitter_s=f.jitter_s,
-            ack_loss=f.ack_loss, reject=f.reject, item_retry_s=f.item_retry_s * s,
+            ack_loss=f.ack_loss, reject=f.reject,
+            item_retry_s=min(f.item_retry_s * s, traits.item_retry_s),
             ack_timeout_s=f.ack_timeout_s * s, max_retries=f.max_retries,
-            transfer_timeout_s=f.transfer_timeout_s)
-        self.v = SimVehicle(world, vehicle, sc.flavour, dt_s=dt_s)
+            transfer_timeout_s=traits.transfer_timeout_s, max_burst=f.max_burst)
         self.sensor = _Sensor(world, vehicle.sensor_range_m)
         self.telemetry_period_s = telemetry_period_s
         self.sense_period_s = sense_period_s

@@ -9,6 +9,7 @@ import pytest
 
 from tests.sim.channel import (
     LinkFaults,
+    LinkRandom,
     UploadOutcome,
     command_timeline,
     telemetry_delay_s,
@@ -98,3 +99,14 @@ def test_bad_faults_are_refused_with_the_field() -> None:
         LinkFaults(loss=1.0)
     with pytest.raises(ValueError, match="jitter_s must be"):
         LinkFaults(jitter_s=-1.0)
+
+
+def test_burst_bound_limits_losses_in_a_row() -> None:
+    f = LinkFaults(loss=0.6, max_burst=2)
+    rng = LinkRandom(11)
+    lost = [telemetry_delay_s(rng, f) is None for _ in range(3000)]
+    run = longest = 0
+    for x in lost:
+        run = run + 1 if x else 0
+        longest = max(longest, run)
+    assert longest == 2 and 0.4 < sum(lost) / len(lost) < 0.6
