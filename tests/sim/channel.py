@@ -224,14 +224,16 @@ class CommandTimeline:
     acked_at_s: float | None
 
 
-def command_timeline(rng: random.Random, f: LinkFaults, start_s: float) -> CommandTimeline:
-    """Draw one command attempt.
+def command_timeline(rng: random.Random, f: LinkFaults, start_s: float, *,
+                     ack_rng: random.Random | None = None) -> CommandTimeline:
+    """Draw one command attempt; the COMMAND_ACK from ``ack_rng`` when given (so that the
+    burst bound of a :class:`LinkRandom` ``rng`` counts the commands alone).
 
     >>> command_timeline(random.Random(0), LinkFaults(base_latency_s=0.5), 1.0)
     CommandTimeline(executed_at_s=1.5, acked_at_s=2.0)
     """
     out = _leg(rng, f)
-    back = _leg(rng, f, f.ack_loss)
+    back = _leg(rng if ack_rng is None else ack_rng, f, f.ack_loss)
     if out is None:
         return CommandTimeline(None, None)
     executed = start_s + out

@@ -203,6 +203,11 @@ class _Shell:
         self.clock = VirtualClock()
         self.q = EventQueue(self.clock)
         self.rng = LinkRandom(sc.seed * 7919 + 17)
+        #: commands on their way to the vehicle: their own stream, so that the burst bound
+        #: says how many command attempts in a row can be lost
+        self.cmd_rng = LinkRandom(sc.seed * 7919 + 29)
+        #: position reports likewise (the bound is on reports lost in a row)
+        self.tel_rng = LinkRandom(sc.seed * 7919 + 41)
         s = sc.speedup
         f = sc.faults
         self.v = SimVehicle(world, vehicle, sc.flavour, dt_s=dt_s)
@@ -306,7 +311,7 @@ class _Shell:
     def _set_current(self, c: fe.SetCurrent) -> None:
         self.set_current_attempts += 1
         t0 = self.clock.now_s()
-        tl = command_timeline(self.rng, self.faults, t0)
+        tl = command_timeline(self.cmd_rng, self.faults, t0, ack_rng=self.rng)
         result: list[int] = []
         if tl.executed_at_s is not None:
             self.q.at(tl.executed_at_s, lambda: result.append(
@@ -343,7 +348,7 @@ class _Shell:
     def _command_op(self, t0: float, run: Callable[[], int],
                     answer: Callable[[bool, float], None]) -> None:
         """One COMMAND_LONG attempt: ``answer(accepted, t_answer)`` at its ACK or timeout."""
-        tl = command_timeline(self.rng, self.faults, t0)
+        tl = command_timeline(self.cmd_rng, self.faults, t0, ack_rng=self.rng)
         result: list[int] = []
         if tl.executed_at_s is not None:
             self.q.at(tl.executed_at_s, lambda: result.append(run()))
@@ -399,7 +404,7 @@ class _Shell:
     # -- vehicle -> companion ----------------------------------------------------------------
     def telemetry(self) -> None:
         s = self.v.sample()
-        delay = telemetry_delay_s(self.rng, self.faults)
+        delay = telemetry_delay_s(self.tel_rng, self.faults)
         if delay is None or not self.launched:
             return
         mode = _stub_mode_to_companion(self.v, s)
