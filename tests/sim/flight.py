@@ -509,7 +509,13 @@ def fly_world(sc: Scenario, world: World, factory: ControllerFactory, *,
     straight = math.dist(world.start_m, world.goal_m)
     limit = max_time_s if max_time_s is not None else (
         3.0 * (opt if math.isfinite(opt) else 2.0 * straight) / vehicle.cruise_speed_mps + 300.0)
-    sh.sense()  # what is in range of the start is known before the first plan
+    # what is in range of the start is known before the first plan
+    at_start = sh.sensor.sense(world.start_m)
+    hook = getattr(ctrl, "sense_at_start", None)
+    if at_start and hook is not None:
+        hook(at_start)
+    elif at_start:
+        sh.deliver(fe.ObstaclesSensed(time_s=sh.wall(), obstacles=at_start))
     sh.execute(ctrl.start(time_s=sh.wall()))
     sh._note_state()
     v = sh.v
