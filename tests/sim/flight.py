@@ -76,8 +76,13 @@ _CMD_DO_SET_MISSION_CURRENT = 224
 _CMD_MISSION_START = 300
 _FRAME_GLOBAL_RELATIVE_ALT_INT = 6
 _REPOSITION_CHANGE_MODE = 1.0
-#: the companion's COMMAND_ACK timeout (companion.commands.command_long), wall seconds
-_COMMAND_TIMEOUT_S = 1.5
+#: companion.replan.Flight._hold: DO_REPOSITION resent every 0.5 s, 8 attempts, and the
+#: hold mode awaited for 4.5 s (wall seconds of the companion)
+HOLD_RETRY_S = 0.5
+HOLD_ATTEMPTS = 8
+HOLD_WAIT_S = 4.5
+#: companion.replan._MODE_WAIT_S: the mission mode awaited after MISSION_START
+MODE_WAIT_S = 3.0
 
 
 class Airframe(Enum):
@@ -230,6 +235,7 @@ class _Shell:
         self.latest_delivered: VehicleSample | None = None
         self.latest_delivered_t = -math.inf
         self.watch: tuple[int, int, float] | None = None  # (op_id, seq, deadline) set-current
+        self.mode_watchers: list[Callable[[CompanionMode], None]] = []
         self.holds = 0
         self.uploads = 0
         self.upload_failures = 0
@@ -345,23 +351,63 @@ class _Shell:
         self.q.after(2.0 * self.faults.max_latency_s, lambda: self.deliver(
             fe.LaunchDone(time_s=self.wall(), op_id=c.op_id, ok=True)))
 
-    def _command_op(self, t0: float, run: Callable[[], int],
-                    answer: Callable[[bool, float], None]) -> None:
-        """One COMMAND_LONG attempt: ``answer(accepted, t_answer)`` at its ACK or timeout."""
-        tl = command_timeline(self.cmd_rng, self.faults, t0, ack_rng=self.rng)
-        result: list[int] = []
-        if tl.executed_at_s is not None:
-            self.q.at(tl.executed_at_s, lambda: result.append(run()))
-        deadline = t0 + _COMMAND_TIMEOUT_S * self.sc.speedup
-        if tl.acked_at_s is not None and tl.acked_at_s < deadline:
-            self.q.at(tl.acked_at_s, lambda: answer(bool(result) and result[0] == 0,
-                                                    self.clock.now_s()))
-        else:
-            self.q.at(deadline, lambda: answer(False, self.clock.now_s()))
+    def _attempts(self, t0: float, run: Callable[[], int], *, attempts: int,
+                  period_s: float, on_ack: Callable[[int], None]) -> Callable[[], None]:
+        """COMMAND_LONG sent at ``t0`` and resent every ``period_s`` (vehicle s) until an
+        ACK arrives, at most ``attempts`` times, as :func:`companion.commands.command_long`
+        does; ``on_ack(result)`` at the first ACK. Returns a function that stops the
+        resending."""
+        state = {"stopped": False}
+
+        def send(k: int) -> None:
+            if state["stopped"]:
+                return
+            tl = command_timeline(self.cmd_rng, self.faults, self.clock.now_s(),
+                                  ack_rng=self.rng)
+            result: list[int] = []
+            if tl.executed_at_s is not None:
+                self.q.at(tl.executed_at_s, lambda: result.append(run()))
+            if tl.acked_at_s is not None:
+                def ack() -> None:
+                    if not state["stopped"] and result:
+                        state["stopped"] = True
+                        on_ack(result[0])
+                self.q.at(tl.acked_at_s, ack)
+            if k + 1 < attempts:
+                self.q.after(period_s, lambda: send(k + 1))
+
+        self.q.at(t0, lambda: send(0))
+
+        def stop() -> None:
+            state["stopped"] = True
+        return stop
+
+    def _watch_mode(self, want: Callable[[CompanionMode], bool], deadline_s: float,
+                    done: Callable[[bool], None]) -> None:
+        """``done(True)`` when a delivered state shows a mode ``want`` accepts, else
+        ``done(False)`` at ``deadline_s`` (vehicle time)."""
+        fired = {"v": False}
+
+        def check(mode: CompanionMode) -> None:
+            if not fired["v"] and want(mode):
+                fired["v"] = True
+                self.mode_watchers.remove(check)
+                done(True)
+
+        def expire() -> None:
+            if not fired["v"]:
+                fired["v"] = True
+                self.mode_watchers.remove(check)
+                done(False)
+        self.mode_watchers.append(check)
+        self.q.at(deadline_s, expire)
 
     def _hold(self, c: fe.HoldAt) -> None:
+        """As ``companion.replan.Flight._hold``: DO_REPOSITION resent every 0.5 s (8
+        attempts); accepted once the hold mode shows (within 4.5 s)."""
         t0 = self.clock.now_s()
         lat, lon = self.v.frame.to_geodetic(*c.center_m)
+        s = self.sc.speedup
 
         def run() -> int:
             return self.v.command(_CMD_DO_REPOSITION, -1.0, _REPOSITION_CHANGE_MODE,
@@ -369,29 +415,53 @@ class _Shell:
                                   lon_deg=lon, alt_m=c.rel_alt_m,
                                   frame=_FRAME_GLOBAL_RELATIVE_ALT_INT)
 
-        def answer(ok: bool, t: float) -> None:
+        stop = self._attempts(t0, run, attempts=HOLD_ATTEMPTS, period_s=HOLD_RETRY_S * s,
+                              on_ack=lambda result: None)
+
+        def done(ok: bool) -> None:
+            stop()
             if ok:
                 self.holds += 1
             self.deliver(fe.HoldDone(time_s=self.wall(), op_id=c.op_id, accepted=ok,
-                                     elapsed_s=self.wall(t - t0)))
-        self._command_op(t0, run, answer)
+                                     elapsed_s=self.wall(self.clock.now_s() - t0)))
+        self._watch_mode(lambda m: m.hold, t0 + HOLD_WAIT_S * s, done)
 
     def _resume(self, c: fe.Resume) -> None:
+        """As ``companion.replan.Flight._resume``: set-current (3 attempts of 0.5 s,
+        confirmed by MISSION_CURRENT), then MISSION_START (4 attempts of 0.5 s), accepted
+        once the mission mode shows (within 3 s)."""
         t0 = self.clock.now_s()
+        s = self.sc.speedup
+        stop1 = self._attempts(t0, lambda: self.v.command(_CMD_DO_SET_MISSION_CURRENT,
+                                                         float(c.seq)),
+                               attempts=3, period_s=0.5 * s, on_ack=lambda r: None)
+        t1 = t0 + 1.5 * s
 
-        def second(ok1: bool, t1: float) -> None:
-            def run2() -> int:
-                return self.v.command(_CMD_MISSION_START, float(c.seq), float(c.seq))
+        def start_mission() -> None:
+            stop1()
+            acked: list[int] = []
+            self._attempts(self.clock.now_s(), lambda: self.v.command(_CMD_MISSION_START),
+                           attempts=4, period_s=0.5 * s, on_ack=acked.append)
 
-            def answer(ok: bool, t: float) -> None:
-                seq_ok = self.v.sample().current_seq == c.seq
-                self.deliver(fe.ResumeDone(time_s=self.wall(), op_id=c.op_id, seq=c.seq,
-                                           accepted=ok, confirmed=ok and seq_ok,
-                                           elapsed_s=self.wall(t - t0)))
-            self._command_op(t1, run2, answer)
+            def after_start() -> None:
+                if not acked or acked[0] != 0:
+                    self.deliver(fe.ResumeDone(
+                        time_s=self.wall(), op_id=c.op_id, seq=c.seq, accepted=False,
+                        confirmed=False, elapsed_s=self.wall(self.clock.now_s() - t0),
+                        message="MISSION_START not acknowledged"))
+                    return
 
-        self._command_op(t0, lambda: self.v.command(_CMD_DO_SET_MISSION_CURRENT,
-                                                    float(c.seq)), second)
+                def done(ok: bool) -> None:
+                    seen = self.latest_delivered
+                    confirmed = seen is not None and seen.current_seq == c.seq
+                    self.deliver(fe.ResumeDone(
+                        time_s=self.wall(), op_id=c.op_id, seq=c.seq, accepted=ok,
+                        confirmed=ok and confirmed,
+                        elapsed_s=self.wall(self.clock.now_s() - t0)))
+                self._watch_mode(lambda m: m.mission, self.clock.now_s() + MODE_WAIT_S * s,
+                                 done)
+            self.q.after(2.0 * s, after_start)
+        self.q.at(t1, start_mission)
 
     def _verify(self, c: fe.VerifyMission) -> None:
         stored = self.v.store.plan(MissionType.MISSION)
@@ -416,6 +486,8 @@ class _Shell:
 
         def arrive() -> None:
             self.latest_delivered = s
+            for check in list(self.mode_watchers):
+                check(mode)
             w = self.watch
             if w is not None and s.current_seq == w[1] and s.t_s >= self._t_watch0:
                 self.watch = None

@@ -8,8 +8,9 @@ centre). In vehicle time, with
 * ``T_sense`` — the sensor's period (the obstacle is reported at most that late),
 * ``L`` — the worst one-way latency of a message that gets through (``base + jitter``),
 * ``B`` — the most command attempts in a row lost on their way to the vehicle (the
-  channel's burst bound), each given up after the companion's command timeout ``T_cmd``
-  (1.5 s of the companion's wall clock = ``1.5 * speedup`` s of vehicle time),
+  channel's burst bound); the shell resends DO_REPOSITION every ``T_cmd`` until it is
+  acknowledged (``companion.replan.Flight._hold``: 0.5 s of the companion's wall clock =
+  ``0.5 * speedup`` s of vehicle time),
 * ``V`` — the cruise (ground) speed, and
 * ``D_stop`` — the distance the vehicle needs to come to a hold once it is commanded:
   a fixed wing enters an orbit of radius ``r_l = 1.25 R_min`` tangent to its course, which
@@ -37,11 +38,9 @@ from dataclasses import dataclass
 
 from mission.vehicle import VehicleProfile, VehicleType
 from tests.sim.channel import LinkFaults
+from tests.sim.flight import HOLD_RETRY_S
 
-__all__ = ["COMMAND_TIMEOUT_S", "Room", "room"]
-
-#: the companion's COMMAND_ACK timeout (companion.commands.command_long), wall seconds
-COMMAND_TIMEOUT_S = 1.5
+__all__ = ["Room", "room"]
 _MC_ACCEL_M_S2 = 3.0  # sitl_stub.vehicle.VehicleParams.accel_m_s2
 _MC_BRAKE_FRACTION = 0.8  # sitl_stub.vehicle._approach_speed
 
@@ -69,12 +68,12 @@ def room(vehicle: VehicleProfile, faults: LinkFaults, *, r_safe_m: float, speedu
     >>> r = room(FIXED_WING, LinkFaults(base_latency_s=1.0, jitter_s=2.0, max_burst=2),
     ...          r_safe_m=50.0, speedup=1.0, sense_period_s=0.2)
     >>> round(r.reaction_s, 2), r.stop_m, round(r.needed_m, 1), r.ok
-    (6.2, 500.0, 674.0, True)
+    (4.2, 500.0, 634.0, True)
     """
     if faults.max_burst is None:
         raise ValueError("max_burst must be set: with unbounded bursts there is never room")
     v = vehicle.cruise_speed_mps
-    reaction = sense_period_s + faults.max_burst * COMMAND_TIMEOUT_S * speedup \
+    reaction = sense_period_s + faults.max_burst * HOLD_RETRY_S * speedup \
         + faults.max_latency_s
     if vehicle.type is VehicleType.FIXED_WING:
         stop = 2.0 * vehicle.loiter_radius_m

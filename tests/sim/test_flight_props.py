@@ -1,0 +1,82 @@
+"""Property: simulated flights never enter an obstacle when the sensor range leaves room.
+
+Hypothesis draws a world (pop-up, completely unknown, or a goal ringed by unknown
+obstacles), the airframe, the autopilot flavour, the SITL speed-up and the link's faults
+(loss up to 20 %, one-way latency up to 3 s of vehicle time, lost ACKs, rejected uploads,
+at most ``B`` command attempts or position reports lost in a row). Each flight is the
+companion's own controller (:mod:`companion.flight_controller`) against the simulated
+vehicle (:mod:`tests.sim.flight`). Asserted, from the ground truth:
+
+* whenever the room condition of :mod:`tests.sim.room` holds
+  (``R >= r_safe + V (T_sense + B T_cmd + L) + D_stop``), the track never enters the real
+  outline of any obstacle, known or unknown;
+* in a world where the goal is enclosed (no path exists) the vehicle holds clear: it never
+  enters an obstacle and the controller does not claim the goal;
+* the controller never claims the goal when the vehicle did not get there.
+
+Example counts: 12 per run (CI and default profiles; the ``ci`` profile derandomizes),
+300 with ``HYPOTHESIS_PROFILE=thorough``.
+"""
+
+from __future__ import annotations
+
+import os
+
+from hypothesis import HealthCheck, event, given, note, settings
+from hypothesis import strategies as st
+
+from companion.flight_events import FinishReason
+from sitl_stub.flavour import Flavour
+from tests.sim.channel import LinkFaults
+from tests.sim.controller import companion_controller
+from tests.sim.flight import Airframe, Scenario, fly_scenario
+from tests.sim.room import room
+from tests.sim.worlds import WorldKind, scale_for
+
+EXAMPLES = 300 if os.environ.get("HYPOTHESIS_PROFILE") == "thorough" else 12
+SENSE_PERIOD_S = 0.2
+
+
+@st.composite
+def scenarios(draw: st.DrawFn) -> Scenario:
+    base = draw(st.floats(0.0, 1.5))
+    faults = LinkFaults(
+        loss=draw(st.floats(0.0, 0.2)),
+        base_latency_s=base,
+        jitter_s=draw(st.floats(0.0, 3.0 - base)),
+        ack_loss=draw(st.floats(0.0, 0.2)),
+        reject=draw(st.sampled_from([0.0, 0.0, 0.1])),
+        max_burst=draw(st.integers(0, 3)),
+    )
+    return Scenario(
+        seed=draw(st.integers(0, 10_000)),
+        kind=draw(st.sampled_from([WorldKind.POPUP, WorldKind.POPUP, WorldKind.UNKNOWN,
+                                   WorldKind.UNKNOWN, WorldKind.ENCLOSED])),
+        airframe=draw(st.sampled_from(list(Airframe))),
+        flavour=draw(st.sampled_from(list(Flavour))),
+        faults=faults,
+        speedup=draw(st.sampled_from([1.0, 1.0, 1.0, 5.0])),
+    )
+
+
+@settings(max_examples=EXAMPLES, deadline=None,
+          suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
+@given(sc=scenarios())
+def test_no_obstacle_entered_when_the_sensor_leaves_room(sc: Scenario) -> None:
+    vehicle = sc.vehicle()
+    r = room(vehicle, sc.faults, r_safe_m=scale_for(vehicle).r_safe_m, speedup=sc.speedup,
+             sense_period_s=SENSE_PERIOD_S)
+    event(f"room {'ok' if r.ok else 'short'}")
+    event(sc.kind.value)
+    out = fly_scenario(sc, companion_controller, sense_period_s=SENSE_PERIOD_S)
+    note(f"{sc}\nroom needed {r.needed_m:.0f} m of R = {r.sensor_range_m:.0f} m; "
+         f"finish {out.finish} {out.finish_message!r}; clearance {out.clearance}; "
+         f"states {out.states[:20]}; warnings {out.warnings[:8]}")
+    if out.finish is FinishReason.GOAL_REACHED:
+        assert out.reached_goal, "the controller claimed the goal; the vehicle never got there"
+    if r.ok:
+        assert not out.entered, (
+            f"entered {out.clearance.label} by {out.clearance.intrusion_m:.1f} m")
+    if sc.kind is WorldKind.ENCLOSED:
+        assert not out.reached_goal
+        assert out.finish is not FinishReason.GOAL_REACHED
