@@ -464,12 +464,16 @@ class _Shell:
         self.q.at(t1, start_mission)
 
     def _verify(self, c: fe.VerifyMission) -> None:
-        stored = self.v.store.plan(MissionType.MISSION)
-        want = [(it.command, it.x, it.y) for it in c.items[1:]]
-        got = [(it.command, it.x, it.y) for it in stored[1:]]
-        mism = () if want == got else (f"{len(got)} items on the vehicle, {len(want)} sent",)
-        self.q.after(4.0 * self.faults.max_latency_s + 0.1, lambda: self.deliver(
-            fe.VerifyDone(time_s=self.wall(), op_id=c.op_id, mismatches=mism)))
+        """The download: what the vehicle holds a round trip later, compared item by item
+        (command and position, ArduPilot's home slot left out)."""
+        def done() -> None:
+            stored = self.v.store.plan(MissionType.MISSION)
+            want = [(it.command, it.x, it.y) for it in c.items[1:]]
+            got = [(it.command, it.x, it.y) for it in stored[1:]]
+            mism = () if want == got else (
+                f"{len(got)} items on the vehicle, {len(want)} sent",)
+            self.deliver(fe.VerifyDone(time_s=self.wall(), op_id=c.op_id, mismatches=mism))
+        self.q.after(2.0 * self.faults.max_latency_s + 0.1, done)
 
     # -- vehicle -> companion ----------------------------------------------------------------
     def telemetry(self) -> None:
@@ -580,7 +584,7 @@ def fly_world(sc: Scenario, world: World, factory: ControllerFactory, *,
     opt = optimum_m(world)
     straight = math.dist(world.start_m, world.goal_m)
     limit = max_time_s if max_time_s is not None else (
-        3.0 * (opt if math.isfinite(opt) else 2.0 * straight) / vehicle.cruise_speed_mps + 300.0)
+        2.0 * (opt if math.isfinite(opt) else 1.5 * straight) / vehicle.cruise_speed_mps + 180.0)
     # what is in range of the start is known before the first plan
     at_start = sh.sensor.sense(world.start_m)
     hook = getattr(ctrl, "sense_at_start", None)
