@@ -32,6 +32,7 @@ import json
 import math
 import multiprocessing
 import random
+import signal
 import statistics
 import time
 import traceback
@@ -198,33 +199,59 @@ def markdown(s: dict[str, Any], command: str) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _worker_init() -> None:
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)  # Pool.terminate() must end a worker
+
+
+def _write(out: Path, rows: list[dict[str, Any]], wall_s: float, jobs: int, requested: int,
+           command: str) -> str:
+    rows = sorted(rows, key=lambda r: r["i"])
+    s = summarise(rows, wall_s, jobs)
+    s["requested"] = requested
+    md = markdown(s, command)
+    if len(rows) < requested:
+        md = (f"**Partial: {len(rows)} of the {requested} flights requested were flown when "
+              f"the run was stopped or this snapshot was written.**\n\n") + md
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "sim_flights.json").write_text(json.dumps({"summary": s, "flights": rows}, indent=1))
+    (out / "sim_flights.md").write_text(md)
+    return md
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--flights", type=int, default=10_000)
     ap.add_argument("--first", type=int, default=0, help="index of the first flight")
     ap.add_argument("--jobs", type=int, default=1)
     ap.add_argument("--out", type=Path, default=Path("out/sim_flights"))
+    ap.add_argument("--write-every", type=int, default=50,
+                    help="write the figures so far every this many flights")
     args = ap.parse_args(argv)
-    if args.flights < 1 or args.jobs < 1:
-        ap.error("--flights and --jobs must be >= 1")
+    if args.flights < 1 or args.jobs < 1 or args.write_every < 1:
+        ap.error("--flights, --jobs and --write-every must be >= 1")
     idx = range(args.first, args.first + args.flights)
-    t0 = time.monotonic()
-    rows: list[dict[str, Any]] = []
-    with multiprocessing.get_context("fork").Pool(args.jobs) as pool:
-        for k, row in enumerate(pool.imap_unordered(fly_one, idx, chunksize=8), 1):
-            rows.append(row)
-            if k % 500 == 0 or k == args.flights:
-                print(f"{k}/{args.flights} flights, {time.monotonic() - t0:.0f} s", flush=True)
-    rows.sort(key=lambda r: r["i"])
-    s = summarise(rows, time.monotonic() - t0, args.jobs)
     command = (f"python -m bench.sim_flights --flights {args.flights} --first {args.first} "
                f"--jobs {args.jobs}")
-    md = markdown(s, command)
+    stop = {"now": False}
+
+    def on_term(signum: int, frame: object) -> None:
+        stop["now"] = True
+
+    signal.signal(signal.SIGTERM, on_term)
+    t0 = time.monotonic()
+    rows: list[dict[str, Any]] = []
+    with multiprocessing.get_context("fork").Pool(args.jobs, initializer=_worker_init) as pool:
+        for k, row in enumerate(pool.imap_unordered(fly_one, idx, chunksize=1), 1):
+            rows.append(row)
+            if k % args.write_every == 0:
+                _write(args.out, rows, time.monotonic() - t0, args.jobs, args.flights, command)
+                print(f"{k}/{args.flights} flights, {time.monotonic() - t0:.0f} s", flush=True)
+            if stop["now"]:
+                print(f"stopped after {k} flights", flush=True)
+                pool.terminate()
+                break
+    md = _write(args.out, rows, time.monotonic() - t0, args.jobs, args.flights, command)
     print(md)
-    args.out.mkdir(parents=True, exist_ok=True)
-    (args.out / "sim_flights.json").write_text(json.dumps({"summary": s, "flights": rows},
-                                                          indent=1))
-    (args.out / "sim_flights.md").write_text(md)
     print(f"wrote {args.out / 'sim_flights.json'} and {args.out / 'sim_flights.md'}")
     return 0
 
