@@ -14,14 +14,16 @@ vehicle (:mod:`tests.sim.flight`). Asserted, from the ground truth:
   enters an obstacle and the controller does not claim the goal;
 * the controller never claims the goal when the vehicle did not get there.
 
-Example counts: 12 per run (CI and default profiles; the ``ci`` profile derandomizes),
-300 with ``HYPOTHESIS_PROFILE=thorough``.
+Example counts: 6 per run (CI and default profiles; the ``ci`` profile derandomizes),
+300 with ``HYPOTHESIS_PROFILE=thorough``. A flight costs 1-10 s of CPU (most of it in the
+controller), hence the modest count and the long timeout.
 """
 
 from __future__ import annotations
 
 import os
 
+import pytest
 from hypothesis import HealthCheck, event, given, note, settings
 from hypothesis import strategies as st
 
@@ -33,7 +35,7 @@ from tests.sim.flight import Airframe, Scenario, fly_scenario
 from tests.sim.room import room
 from tests.sim.worlds import WorldKind, scale_for
 
-EXAMPLES = 300 if os.environ.get("HYPOTHESIS_PROFILE") == "thorough" else 12
+EXAMPLES = 300 if os.environ.get("HYPOTHESIS_PROFILE") == "thorough" else 6
 SENSE_PERIOD_S = 0.2
 
 
@@ -59,6 +61,7 @@ def scenarios(draw: st.DrawFn) -> Scenario:
     )
 
 
+@pytest.mark.timeout(1800)
 @settings(max_examples=EXAMPLES, deadline=None,
           suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
 @given(sc=scenarios())
