@@ -119,8 +119,10 @@ _SHORT_UPLOAD_ATTEMPT = 3
 _SHORT_LEGS = 2
 #: a multirotor's braking deceleration for the hold budget (m/s^2)
 _BRAKE_MPS2 = 2.5
-#: wall seconds between a failed upload and the next attempt (stray answers drain)
+#: wall seconds between a failed upload and the next attempt (stray answers drain): as long
+#: as the failed attempt took, at least this, at most _MAX_SETTLE_S
 _UPLOAD_SETTLE_S = 0.5
+_MAX_SETTLE_S = 3.0
 #: attempts at the initial upload (the vehicle is on the ground)
 _INITIAL_ATTEMPTS = 5
 #: latency samples kept per operation kind
@@ -185,11 +187,16 @@ class HeldMission:
 
 
 class VehicleClock:
-    """The vehicle's time scale: its ``time_boot`` against our clock (SITL speed-up)."""
+    """The vehicle's time scale: its ``time_boot`` against our clock (SITL speed-up).
+
+    ``scale`` is the rate over the last 3 s; ``peak`` the fastest rate over any 0.3 s
+    within them — a loaded SITL runs in bursts (x12 one second, x39 the next), and a
+    budget in vehicle time must hold for the fast ones."""
 
     def __init__(self) -> None:
         self._samples: list[tuple[float, float]] = []
         self.scale = 1.0
+        self.peak = 1.0
 
     def add(self, boot_s: float, now_s: float) -> None:
         """One (vehicle time, our time) pair."""
@@ -201,6 +208,17 @@ class VehicleClock:
         b0, t0 = self._samples[0]
         if now_s - t0 > 0.5 and boot_s > b0:
             self.scale = max(0.1, (boot_s - b0) / (now_s - t0))
+            peak = self.scale
+            j = 0
+            for i in range(len(self._samples)):
+                bi, ti = self._samples[i]
+                while j < len(self._samples) and self._samples[j][1] - ti < 0.3:
+                    j += 1
+                if j >= len(self._samples):
+                    break
+                bj, tj = self._samples[j]
+                peak = max(peak, (bj - bi) / (tj - ti))
+            self.peak = peak
 
 
 class _Latency:
@@ -249,6 +267,7 @@ class _Confirming:
     resends: int
     attempts: int = 0
     flagged_until_s: float | None = None  # PX4's flagged current: wait for it until then
+    current_ok: bool = False  # in the hold: the first item is current, Resume when clear
 
 
 class FlightController:
@@ -309,6 +328,8 @@ class FlightController:
         self._conflict_m = math.inf
         self._initial_retry: tuple[Decision, float] | None = None
         self._resume_wait_since = 0.0
+        self._settle_s = _UPLOAD_SETTLE_S
+        self._sent_current_seq = -1
 
     # -- helpers --------------------------------------------------------------------------
     def _op_id(self) -> int:
@@ -447,9 +468,9 @@ class FlightController:
         """(what one more upload and set-current cost, what the hold costs) in metres of
         flight at the vehicle's ground speed and time scale (module notes)."""
         speed = math.hypot(*st.velocity_mps)
-        v = speed * self.clock.scale
+        v = speed * self.clock.peak
         attempt = v * (self._upload_lat.estimate_s + self._current_lat.estimate_s
-                       + _UPLOAD_SETTLE_S)
+                       + self._settle_s)
         if self.vehicle.type is VehicleType.FIXED_WING:
             turn = hold_radius_m(self.vehicle)
         else:
@@ -463,6 +484,9 @@ class FlightController:
         r = self._target_index(st)
         path = self.keeper.held_path(st.position_m, r, self._flying_to_m)
         d, _k = conflict_distance_m(path, self.keeper.known)
+        late = self.keeper.learnt_since_route
+        if late and EllipseArray(list(late)).containing(*path[0]).any():
+            d = 0.0  # already in an obstacle the route never knew: not a margin to leave
         if self._mission_unknown:
             # Beyond the item it flies to, what it holds is not known.
             d = min(d, math.dist(st.position_m, path[1]) if len(path) > 1 else 0.0)
@@ -474,7 +498,7 @@ class FlightController:
         pos = st.position_m
         ve, vn = st.velocity_mps
         speed = math.hypot(ve, vn)
-        lead_s = self.clock.scale * self._hold_lat.estimate_s
+        lead_s = self.clock.peak * self._hold_lat.estimate_s
         heading = self._course(st)
         hx, hy = (math.cos(heading), math.sin(heading)) if heading is not None else (1.0, 0.0)
         ahead = (pos[0] + ve * lead_s, pos[1] + vn * lead_s)
@@ -702,10 +726,21 @@ class FlightController:
             if d <= attempt_m + hold_m:
                 out += self._hold(st, reason="time to conflict below the cost of another "
                                   "attempt", budget=(attempt_m, hold_m))
+        c = self._confirming
+        if (c is not None and isinstance(self._op, SetCurrent) and st.seq is not None
+                and st.seq == self._sent_current_seq and self.state is not FlightState.HOLDING):
+            # MISSION_CURRENT shows the item: that confirms the attempt whose own answer is
+            # late (round trips over the attempt's timeout)
+            self._current_lat.add(now - self._op_started_s)
+            return out + self._confirmed(st.seq, now)
         if self._op is not None or self._hold_op is not None:
             return out
         if self._confirming is not None and self.state is FlightState.HOLDING:
-            return out + self._resume_when_clear(st, now)
+            if self._confirming.current_ok:
+                return out + self._resume_when_clear(st, now)
+            if now >= self._retry_after:
+                out += self._set_current(now)
+            return out
         if self._confirming is not None:
             c = self._confirming
             if c.flagged_until_s is not None:
@@ -765,23 +800,26 @@ class FlightController:
         lands (round its orbit) — or plan again after two orbits without such a moment."""
         c = self._confirming
         assert c is not None and self.mission is not None
-        d = c.pending.decision
-        target = c.pending.first_seq + self._passed_items(d.route_m)
+        target = c.pending.first_seq
         idx = self.mission.target_index(target)
         heading = self._course(st)
         poses = [(st.position_m, heading)]
         hold = self._holding
         if hold is not None and heading is not None and hold.radius_m > 0.0:
-            lead = math.hypot(*st.velocity_mps) * self.clock.scale * (
-                self._current_lat.estimate_s + self._hold_lat.estimate_s)
-            ang = lead / hold.radius_m * (-1.0 if hold.clockwise else 1.0)
+            # everywhere on the arc the vehicle flies until the command takes effect (twice
+            # the measured command latency, at the clock's peak rate)
+            lead = math.hypot(*st.velocity_mps) * self.clock.peak * 2.0 * max(
+                self._current_lat.estimate_s, self._hold_lat.estimate_s)
             cx, cy = hold.center_m
             dx, dy = st.position_m[0] - cx, st.position_m[1] - cy
-            ca, sa = math.cos(ang), math.sin(ang)
-            poses.append(((cx + ca * dx - sa * dy, cy + sa * dx + ca * dy), heading + ang))
+            for k in range(1, 5):
+                ang = k / 4 * lead / hold.radius_m * (-1.0 if hold.clockwise else 1.0)
+                ca, sa = math.cos(ang), math.sin(ang)
+                poses.append(((cx + ca * dx - sa * dy, cy + sa * dx + ca * dy), heading + ang))
         if all(self.keeper.transition_ok(p, h, idx) for p, h in poses):
             self._resume_kind = "hold"
-            return self._issue(Resume(op_id=self._op_id(), seq=target), now)
+            return self._issue(Resume(op_id=self._op_id(), seq=target,
+                                      set_current=not c.current_ok), now)
         radius = max(self.vehicle.loiter_radius_m, self.vehicle.acceptance_radius_m)
         orbit_s = 2.0 * math.pi * radius / max(self.vehicle.cruise_speed_mps, 0.1)
         if st.boot_s - self._resume_wait_since > 2.0 * orbit_s:
@@ -942,9 +980,10 @@ class FlightController:
             # A retry waits for the failed transfer's stray answers to drain: started at
             # once, its MISSION_COUNT met the vehicle's MISSION_ACK(ERROR) to the old
             # transfer's late items and failed too (seen on the SITL stub under load).
+            self._settle_s = min(max(_UPLOAD_SETTLE_S, ev.elapsed_s), _MAX_SETTLE_S)
             self._retry_after = ev.time_s + (
-                _UPLOAD_SETTLE_S if self.state in (FlightState.RESOLVING, FlightState.HOLDING)
-                else 1.0)
+                self._settle_s if self.state in (FlightState.RESOLVING, FlightState.HOLDING)
+                else max(1.0, self._settle_s))
             if self._last is not None:
                 out += self._on_state(self._last, fresh=False)
             return out
@@ -959,13 +998,11 @@ class FlightController:
         st = self._last
         target = p.first_seq + self._passed_items(d.route_m)
         if self.state is FlightState.HOLDING:
-            # resumed from the point of the orbit where the way onto the route is clear
-            # (checked at every position, _resume_when_clear); planned again after two
-            # orbits without one
+            # the first item made current while holding, then resumed (MISSION_START) from
+            # the point of the orbit where the way onto the route is clear (checked at
+            # every position, _resume_when_clear); planned again after two orbits without
             self._resume_wait_since = st.boot_s if st is not None else 0.0
-            if st is not None:
-                return self._resume_when_clear(st, ev.time_s)
-            return []
+            return self._set_current(ev.time_s)
         if (d.reason not in (RouteReason.TRANSITION, RouteReason.HOLD) and st is not None
                 and not self.keeper.transition_ok(st.position_m, self._course(st),
                                                   self.mission.target_index(target))):
@@ -1008,9 +1045,15 @@ class FlightController:
     def _set_current(self, now: float) -> list[Command]:
         c = self._confirming
         assert c is not None
-        target = c.pending.first_seq + self._passed_items(c.pending.decision.route_m)
-        return self._issue(SetCurrent(op_id=self._op_id(), seq=target,
-                                      timeout_s=_SET_CURRENT_TIMEOUT_S), now)
+        target = c.pending.first_seq
+        if self.state is not FlightState.HOLDING:  # in the hold the route starts here
+            target += self._passed_items(c.pending.decision.route_m)
+        # one attempt waits for the COMMAND_ACK as long as a command took here (the first
+        # measure is the launch's), at least _SET_CURRENT_TIMEOUT_S
+        timeout_s = max(_SET_CURRENT_TIMEOUT_S, 1.5 * self._hold_lat.estimate_s)
+        self._sent_current_seq = target
+        return self._issue(SetCurrent(op_id=self._op_id(), seq=target, timeout_s=timeout_s),
+                           now)
 
     def _on_set_current(self, ev: SetCurrentDone) -> list[Command]:
         if not isinstance(self._op, SetCurrent) or ev.op_id != self._op.op_id:
@@ -1021,6 +1064,11 @@ class FlightController:
             return []
         if ev.confirmed:
             self._current_lat.add(ev.elapsed_s)
+            if self.state is FlightState.HOLDING:
+                # the item is current while the vehicle holds; MISSION_START alone at the
+                # moment of the orbit where the way onto the route is clear
+                self._confirming = replace(c, current_ok=True)
+                return self._resume_when_clear(self._last, ev.time_s) if self._last else []
             return self._confirmed(ev.seq, ev.time_s)
         self.report.set_current_retries += 1
         c = replace(c, attempts=c.attempts + 1)
@@ -1190,7 +1238,10 @@ class FlightController:
             self._resume_kind = kind
             out: list[Command] = [Notify(text=f"could not resume the mission: {ev.message}; "
                                               f"trying again", warning=True)]
-            return out + self._issue(Resume(op_id=self._op_id(), seq=ev.seq), ev.time_s)
+            # the item was made current by the first attempt: only MISSION_START again (a
+            # DO_SET_MISSION_CURRENT each time pulled a vehicle that had resumed back)
+            return out + self._issue(Resume(op_id=self._op_id(), seq=ev.seq,
+                                            set_current=False), ev.time_s)
         if kind == "rtl":
             self._mission_ended_seen = False
             self.report.mode_recoveries += 1

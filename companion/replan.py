@@ -125,6 +125,7 @@ from companion.flight_events import (
 )
 from companion.flight_record import FlightReport, HoldRecord, ReplanRecord, TrackPoint
 from companion.frames import LocalFrame, deg_to_e7, e7_to_deg
+from companion.launch import launch
 from companion.link import Link
 from companion.messages import Flavour
 from companion.mission_items import Finish as FinishItem
@@ -146,6 +147,7 @@ __all__ = [
     "RouteKeeper",
     "Strategy",
     "TrackPoint",
+    "command_hold",
     "first_not_passed",
     "fly",
 ]
@@ -235,6 +237,23 @@ def _classify(flavour: Flavour, exc: Exception) -> UploadOutcome:
     if flavour.atomic_upload or "was restored" in text:
         return UploadOutcome.OLD_KEPT
     return UploadOutcome.UNKNOWN
+
+
+async def command_hold(link: Link, frame: LocalFrame, cmd: HoldAt, *,
+                       change_mode: bool = True, timeout_s: float = 0.5,
+                       retries: int = 7) -> m.CommandAck:
+    """Send the companion's hold: MAV_CMD_DO_REPOSITION as COMMAND_INT in
+    MAV_FRAME_GLOBAL_RELATIVE_ALT_INT at ``cmd.center_m`` / ``cmd.rel_alt_m``; param1 -1
+    (default speed), param2 MAV_DO_REPOSITION_FLAGS_CHANGE_MODE, param3 the loiter radius,
+    param4 the direction (0 clockwise, 1 counter-clockwise: MAVLink common.xml, ArduPlane's
+    ``loiter_ccw``). Returns the COMMAND_ACK (docs/flight_controller.md)."""
+    lat, lon = frame.to_latlon(*cmd.center_m)
+    flags = float(_REPOSITION_CHANGE_MODE) if change_mode else 0.0
+    return await command_int(
+        link, CMD_DO_REPOSITION, frame=_FRAME_GLOBAL_RELATIVE_ALT_INT, x=deg_to_e7(lat),
+        y=deg_to_e7(lon), z=cmd.rel_alt_m,
+        params=(-1.0, flags, cmd.radius_m, 0.0 if cmd.clockwise else 1.0),
+        timeout_s=timeout_s, retries=retries, what="DO_REPOSITION (hold)")
 
 
 class Flight:
@@ -402,15 +421,12 @@ class Flight:
                                   refused=refused, message=message))
 
     async def _launch(self, cmd: Launch) -> None:
-        """Arm and start the mission: the one call site of the launch (``companion.launch``
-        replaces the body when it lands)."""
+        """Arm, take off and start the mission the autopilot's way
+        (:func:`companion.launch.launch`; its one call site)."""
         link = self.link
         ok, message = True, ""
         try:
-            ack = await command_long(link, CMD_COMPONENT_ARM_DISARM, 1.0, what="arm")
-            require_accepted(ack, "arming")
-            ack = await command_long(link, CMD_MISSION_START, 0.0, 0.0, what="MISSION_START")
-            require_accepted(ack, "MISSION_START")
+            await launch(link)
         except CompanionError as exc:
             ok, message = False, str(exc)
         self._post(LaunchDone(time_s=link.now_s(), op_id=cmd.op_id, ok=ok, message=message))
@@ -431,14 +447,8 @@ class Flight:
         the ACK was lost (the command is idempotent: it is resent meanwhile)."""
         link = self.link
         t0 = link.now_s()
-        lat, lon = self.frame.to_latlon(*cmd.center_m)
-        direction = 0.0 if cmd.clockwise else 1.0
         accepted, message = False, ""
-        sending = asyncio.create_task(command_int(
-            link, CMD_DO_REPOSITION, frame=_FRAME_GLOBAL_RELATIVE_ALT_INT,
-            x=deg_to_e7(lat), y=deg_to_e7(lon), z=cmd.rel_alt_m,
-            params=(-1.0, float(_REPOSITION_CHANGE_MODE), cmd.radius_m, direction),
-            timeout_s=0.5, retries=7, what="DO_REPOSITION (hold)"))
+        sending = asyncio.create_task(command_hold(link, self.frame, cmd))
         seen = asyncio.create_task(self._wait_mode(lambda mode: mode.hold, 4.5))
         try:
             done, _pending = await asyncio.wait({sending, seen},
@@ -472,15 +482,19 @@ class Flight:
         t0 = link.now_s()
         accepted, confirmed, message = False, False, ""
         try:
+            if cmd.set_current:
+                try:
+                    await self.client.set_current(cmd.seq, timeout_s=0.5, retries=2,
+                                                  confirm=True)
+                    confirmed = True
+                except LinkTimeoutError:
+                    confirmed = False
             try:
-                await self.client.set_current(cmd.seq, timeout_s=0.5, retries=2,
-                                              confirm=True)
-                confirmed = True
+                ack = await command_long(link, CMD_MISSION_START, 0.0, 0.0, timeout_s=0.5,
+                                         retries=3, what="MISSION_START")
+                require_accepted(ack, "MISSION_START")
             except LinkTimeoutError:
-                confirmed = False
-            ack = await command_long(link, CMD_MISSION_START, 0.0, 0.0, timeout_s=0.5,
-                                     retries=3, what="MISSION_START")
-            require_accepted(ack, "MISSION_START")
+                pass  # a late or lost COMMAND_ACK: the mode says whether it took effect
             accepted = await self._wait_mode(lambda mode: mode.mission, _MODE_WAIT_S)
             if not accepted:
                 message = f"the vehicle did not return to its mission mode within " \
@@ -501,7 +515,8 @@ class Flight:
                                   message=str(exc)))
             return
         skip = 1 if self.flavour.has_home_at_seq0 else 0
-        problems = item_mismatches(cmd.items[skip:], got.items[skip:])
+        problems = item_mismatches(cmd.items[skip:], got.items[skip:],
+                                   storage=self.client.storage)
         self._post(VerifyDone(time_s=link.now_s(), op_id=cmd.op_id,
                               mismatches=tuple(problems)))
 

@@ -261,7 +261,14 @@ def test_from_the_hold_a_clear_route_is_uploaded_and_the_mission_resumed() -> No
     assert up.reason is RouteReason.HOLD and up.attempt >= 1
     out = sim.ctrl.handle(UploadDone(time_s=sim.t + 0.1, op_id=up.op_id,
                                      outcome=UploadOutcome.ACCEPTED, elapsed_s=0.3))
+    # the first item made current while holding (not yet the mission mode) ...
+    sc = only(out, SetCurrent)
+    assert sc.seq == up.first_seq and sim.ctrl.state is FlightState.HOLDING
+    out = sim.ctrl.handle(SetCurrentDone(time_s=sim.t + 0.2, op_id=sc.op_id, seq=sc.seq,
+                                         confirmed=True, elapsed_s=0.2))
+    # ... then MISSION_START alone, where the way onto the route is clear
     resume = only(out, Resume)
+    assert resume.seq == sc.seq and not resume.set_current
     out = sim.ctrl.handle(ResumeDone(time_s=sim.t + 0.3, op_id=resume.op_id, seq=resume.seq,
                                      accepted=True, confirmed=True, elapsed_s=0.3))
     assert sim.ctrl.state is FlightState.FLYING and not sim.ctrl.holding
@@ -375,3 +382,38 @@ def test_a_hold_whose_answer_was_lost_is_still_ours() -> None:
         if sim.ctrl.state is FlightState.HOLDING:
             break
     assert sim.ctrl.state is FlightState.HOLDING
+
+
+def test_inside_an_obstacle_the_route_never_knew_is_still_a_conflict() -> None:
+    """A vehicle that flew into a pop-up (its hold too late) does not hold a clear mission
+    just because the path starts inside the obstacle (margins are left, obstacles not)."""
+    sim = Sim(_world())
+    sim.launch()
+    sim.warm_clock((3000.0, 3000.0))
+    up = only(sim.state((3200.0, 3000.0)), UploadMission)
+    out = sim.state((4800.0, 3000.0))  # inside unknown_obstacles[0], the upload unanswered
+    assert sim.ctrl.state is FlightState.RESOLVING and sim.ctrl.conflict_m == 0.0
+    out = sim.ctrl.handle(UploadDone(time_s=sim.t, op_id=up.op_id,
+                                     outcome=UploadOutcome.OLD_KEPT, elapsed_s=1.0))
+    assert sim.ctrl.state is FlightState.RESOLVING
+    assert not any(isinstance(c, Notify) and "clear mission" in c.text for c in out)
+
+
+def test_mission_current_confirms_a_set_current_whose_answer_is_late() -> None:
+    sim = Sim(_world(), flavour=Flavour.ARDUPILOT)
+    sim.launch()
+    sim.warm_clock((3000.0, 3000.0))
+    up = only(sim.state((3200.0, 3000.0), seq=2), UploadMission)
+    sc = only(sim.ctrl.handle(UploadDone(time_s=sim.t + 0.2, op_id=up.op_id,
+                                         outcome=UploadOutcome.ACCEPTED, elapsed_s=0.2)),
+              SetCurrent)
+    sim.state((3210.0, 3000.0), seq=sc.seq)  # MISSION_CURRENT shows it, no answer yet
+    rec = sim.ctrl.report.replans[-1]
+    assert rec.ok and math.isfinite(rec.current_ms)
+    # the late answer changes nothing: no retry; the clear mission is seen as such
+    out = sim.ctrl.handle(SetCurrentDone(time_s=sim.t + 1.0, op_id=sc.op_id, seq=sc.seq,
+                                         confirmed=False, elapsed_s=1.0))
+    assert "SetCurrent" not in kinds(out)
+    sim.state((3220.0, 3000.0), seq=sc.seq)
+    assert sim.ctrl.state is FlightState.FLYING
+    assert sim.ctrl.report.set_current_retries == 0
