@@ -427,15 +427,19 @@ class _Shell:
         self._watch_mode(lambda m: m.hold, t0 + HOLD_WAIT_S * s, done)
 
     def _resume(self, c: fe.Resume) -> None:
-        """As ``companion.replan.Flight._resume``: set-current (3 attempts of 0.5 s,
-        confirmed by MISSION_CURRENT), then MISSION_START (4 attempts of 0.5 s), accepted
+        """As ``companion.replan.Flight._resume``: set-current unless ``c.set_current`` is
+        False (3 attempts of 0.5 s, confirmed by MISSION_CURRENT), then MISSION_START (4
+        attempts of 0.5 s; a late or lost ACK is not an error: the mode decides), accepted
         once the mission mode shows (within 3 s)."""
         t0 = self.clock.now_s()
         s = self.sc.speedup
-        stop1 = self._attempts(t0, lambda: self.v.command(_CMD_DO_SET_MISSION_CURRENT,
-                                                         float(c.seq)),
-                               attempts=3, period_s=0.5 * s, on_ack=lambda r: None)
-        t1 = t0 + 1.5 * s
+        stop1: Callable[[], None] = lambda: None  # noqa: E731
+        t1 = t0
+        if c.set_current:
+            stop1 = self._attempts(t0, lambda: self.v.command(_CMD_DO_SET_MISSION_CURRENT,
+                                                             float(c.seq)),
+                                   attempts=3, period_s=0.5 * s, on_ack=lambda r: None)
+            t1 = t0 + 1.5 * s
 
         def start_mission() -> None:
             stop1()
@@ -444,11 +448,11 @@ class _Shell:
                            attempts=4, period_s=0.5 * s, on_ack=acked.append)
 
             def after_start() -> None:
-                if not acked or acked[0] != 0:
+                if acked and acked[0] != 0:
                     self.deliver(fe.ResumeDone(
                         time_s=self.wall(), op_id=c.op_id, seq=c.seq, accepted=False,
                         confirmed=False, elapsed_s=self.wall(self.clock.now_s() - t0),
-                        message="MISSION_START not acknowledged"))
+                        message=f"MISSION_START refused: MAV_RESULT {acked[0]}"))
                     return
 
                 def done(ok: bool) -> None:
