@@ -241,15 +241,20 @@ def main(argv: list[str] | None = None) -> int:
     t0 = time.monotonic()
     rows: list[dict[str, Any]] = []
     with multiprocessing.get_context("fork").Pool(args.jobs, initializer=_worker_init) as pool:
-        for k, row in enumerate(pool.imap_unordered(fly_one, idx, chunksize=1), 1):
+        results = pool.imap_unordered(fly_one, idx, chunksize=1)
+        while len(rows) < args.flights and not stop["now"]:
+            try:
+                row = results.next(timeout=1.0)
+            except multiprocessing.TimeoutError:
+                continue
             rows.append(row)
+            k = len(rows)
             if k % args.write_every == 0:
                 _write(args.out, rows, time.monotonic() - t0, args.jobs, args.flights, command)
                 print(f"{k}/{args.flights} flights, {time.monotonic() - t0:.0f} s", flush=True)
-            if stop["now"]:
-                print(f"stopped after {k} flights", flush=True)
-                pool.terminate()
-                break
+        if stop["now"]:
+            print(f"stopped after {len(rows)} flights", flush=True)
+            pool.terminate()
     md = _write(args.out, rows, time.monotonic() - t0, args.jobs, args.flights, command)
     print(md)
     print(f"wrote {args.out / 'sim_flights.json'} and {args.out / 'sim_flights.md'}")
