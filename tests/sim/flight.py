@@ -470,10 +470,12 @@ class _Shell:
     def _verify(self, c: fe.VerifyMission) -> None:
         """The download: what the vehicle holds a round trip later, compared item by item
         (command and position, ArduPilot's home slot left out)."""
+        skip = 1 if self.v.traits.home_at_seq0 else 0
+
         def done() -> None:
             stored = self.v.store.plan(MissionType.MISSION)
-            want = [(it.command, it.x, it.y) for it in c.items[1:]]
-            got = [(it.command, it.x, it.y) for it in stored[1:]]
+            want = [(it.command, it.x, it.y) for it in c.items[skip:]]
+            got = [(it.command, it.x, it.y) for it in stored[skip:]]
             mism = () if want == got else (
                 f"{len(got)} items on the vehicle, {len(want)} sent",)
             self.deliver(fe.VerifyDone(time_s=self.wall(), op_id=c.op_id, mismatches=mism))
