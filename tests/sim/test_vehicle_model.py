@@ -70,7 +70,8 @@ def test_multirotor_reposition_holds_where_told(flavour: Flavour) -> None:
     _fly(v, 20.0)
     x0, _ = v.position_m
     lat, lon = v.frame.to_geodetic(x0, 0.0)
-    assert v.command(192, -1.0, lat_deg=lat, lon_deg=lon) == 0  # DO_REPOSITION here
+    # DO_REPOSITION here, with MAV_DO_REPOSITION_FLAGS_CHANGE_MODE (ArduPilot needs it)
+    assert v.command(192, -1.0, 1.0, lat_deg=lat, lon_deg=lon) == 0
     _fly(v, 40.0)
     x1, y1 = v.position_m
     assert math.hypot(x1 - x0, y1) < 30.0  # braked and held (10 m/s, 3 m/s^2)
