@@ -762,7 +762,9 @@ class FlightController:
         lead_m = self._lead_m(math.hypot(*st.velocity_mps))
         decision: Decision | ReplanFailure | None
         if self.state is FlightState.HOLDING:
-            decision = self.keeper.rebase(st.position_m, heading, r, lead_m=0.0,
+            # no heading: the vehicle orbits, its course now is not the one it leaves on
+            # (a turn arc for it would only be points inside the orbit it cannot face)
+            decision = self.keeper.rebase(st.position_m, None, r, lead_m=0.0,
                                           reason=RouteReason.HOLD)
         elif self._rebase_due:
             self._rebase_due = False
@@ -802,9 +804,16 @@ class FlightController:
         assert c is not None and self.mission is not None
         target = c.pending.first_seq
         idx = self.mission.target_index(target)
+        hold = self._holding
+        route = self.mission.route
+        if hold is not None:
+            # items within the orbit (and a turn radius) are not for a vehicle on it
+            near = hold.radius_m + self.vehicle.min_turn_radius_m
+            while idx < len(route) - 1 and math.dist(route[idx], hold.center_m) < near:
+                idx += 1
+            target = self.mission.vehicle_seq(idx)
         heading = self._course(st)
         poses = [(st.position_m, heading)]
-        hold = self._holding
         if hold is not None and heading is not None and hold.radius_m > 0.0:
             # everywhere on the arc the vehicle flies until the command takes effect (twice
             # the measured command latency, at the clock's peak rate)
@@ -819,7 +828,8 @@ class FlightController:
         if all(self.keeper.transition_ok(p, h, idx) for p, h in poses):
             self._resume_kind = "hold"
             return self._issue(Resume(op_id=self._op_id(), seq=target,
-                                      set_current=not c.current_ok), now)
+                                      set_current=not c.current_ok
+                                      or target != c.pending.first_seq), now)
         radius = max(self.vehicle.loiter_radius_m, self.vehicle.acceptance_radius_m)
         orbit_s = 2.0 * math.pi * radius / max(self.vehicle.cruise_speed_mps, 0.1)
         if st.boot_s - self._resume_wait_since > 2.0 * orbit_s:
@@ -1098,8 +1108,20 @@ class FlightController:
         out: list[Command] = [self._record(c.pending, c.ack_s, current_s, seq, c.resends, now)]
         if self.options.verify_replans:
             self._verify_items = c.pending.items
-        if self._last is not None:
-            out += self._on_state(self._last, fresh=False)
+        st = self._last
+        if (st is not None and self.mission is not None
+                and c.pending.decision.reason is not RouteReason.TRANSITION
+                and not self.keeper.transition_ok(st.position_m, self._course(st),
+                                                  self.mission.target_index(seq))):
+            # checked again where the vehicle is when the item took effect (a slow
+            # confirmation: the vehicle turned on round its orbit meanwhile): its own turn
+            # onto the item is not clear — plan again from here at once
+            self._rebase_due = True
+            out.append(Notify(text=f"item {seq} is current, but from ({st.position_m[0]:.0f}, "
+                                   f"{st.position_m[1]:.0f}) m the turn onto it is not clear "
+                                   f"of the obstacles; replanning from there", warning=True))
+        if st is not None:
+            out += self._on_state(st, fresh=False)
         if self._op is None and self._hold_op is None and self._verify_items is not None \
                 and self.state is FlightState.FLYING:
             items, self._verify_items = self._verify_items, None
@@ -1162,6 +1184,8 @@ class FlightController:
             return self._finish(FinishReason.LAUNCH_FAILED, ev.message, ev.time_s)
         self._t_start = ev.time_s
         self.state = FlightState.FLYING
+        if self._last_time_s is None:
+            self._last_time_s = ev.time_s  # the vehicle answered: the link-loss clock starts
         # two commands (arm, start) with their COMMAND_ACKs: the first measure of what a
         # command costs here, for the hold's and set-current's budgets
         per_command_s = 0.5 * (ev.time_s - self._op_started_s)

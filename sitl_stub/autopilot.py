@@ -387,6 +387,8 @@ class Autopilot:
         self.last_position_reached = False
         in_mission = self.mode is FlightMode.MISSION
         self.navigator.plan_replaced(current_hint, in_mission=in_mission, vs=self.vehicle)
+        if self.navigator.restarted_on_change:
+            self.text(SEVERITY_CRITICAL, "Auto mission changed, restarted command")
         if in_mission and not self.navigator.has_mission and self.traits.flavour is Flavour.PX4:
             self._enter_mode(FlightMode.HOLD)
 
@@ -542,6 +544,8 @@ class Autopilot:
                 return refused
             return self.request_mode(FlightMode.MISSION)
         if cmd == CMD_DO_SET_MISSION_CURRENT:
+            if not self.traits.set_current_command:
+                return RESULT_UNSUPPORTED  # real PX4 (MISSION_SET_CURRENT works)
             seq = req.param1
             if not math.isfinite(seq) or seq < 0:
                 if req.param2 >= 0.5 and self.navigator.has_mission:

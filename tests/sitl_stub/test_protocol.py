@@ -48,9 +48,29 @@ def mission(flavour: str, points: list[tuple[float, float]], *, frame: int = 3) 
     return items
 
 
+#: What real PX4 keeps of param1..4 per command (mavlink_mission.cpp, checked on PX4 SIH):
+#: "=" as sent, "0" dropped, "y" a yaw wrapped to [0, 360).
+_PX4_KEEPS = {16: "==0y", 17: "00=y", 21: "0=0y", 22: "000y"}
+
+
+def _px4_param(keep: str, value: float) -> float:
+    if keep == "0":
+        return 0.0
+    if keep == "y" and not math.isnan(value):
+        return value % 360.0
+    return value
+
+
 def expected_readback(flavour: str, items: list[Item]) -> list[Item]:
     if flavour == "px4":
-        return items
+        out = []
+        for it in items:
+            keeps = _PX4_KEEPS.get(it.command, "====") if it.frame != 2 else "===="
+            p = [_px4_param(k, v) for k, v in zip(keeps, (it.param1, it.param2, it.param3,
+                                                            it.param4), strict=True)]
+            out.append(replace(it, frame={0: 5, 3: 6}.get(it.frame, it.frame), param1=p[0],
+                               param2=p[1], param3=p[2], param4=p[3]))
+        return out
     out = []
     for it in items[1:]:
         frame = {5: 0, 6: 3, 11: 10}.get(it.frame, it.frame)
@@ -95,7 +115,7 @@ def test_px4_heartbeat_and_default_streams(stub_factory: StubFactory) -> None:
     assert (hb.type, hb.autopilot) == (1, 12)
     assert hb.base_mode & 1 and not hb.base_mode & 128  # custom mode enabled, disarmed
     assert hb.custom_mode == (4 << 16) | (3 << 24)  # AUTO.LOITER (Hold)
-    seen = s.gcs.collect(0.5)  # 10 s of simulated time
+    seen = s.gcs.collect_vehicle_s(10.0)
     kinds = {m.get_type() for m in seen}
     for kind in (
         "SYS_STATUS",
@@ -110,12 +130,12 @@ def test_px4_heartbeat_and_default_streams(stub_factory: StubFactory) -> None:
         assert kind in kinds, f"{kind} not streamed by default"
     n_pos = sum(m.get_type() == "GLOBAL_POSITION_INT" for m in seen)
     n_hb = sum(m.get_type() == "HEARTBEAT" for m in seen)
-    assert 35 <= n_pos <= 65, n_pos  # 5 Hz simulated x 10 s
-    assert 7 <= n_hb <= 13, n_hb  # 1 Hz simulated
+    assert 49 <= n_pos <= 51, n_pos  # 5 Hz simulated x 10 s
+    assert 9 <= n_hb <= 11, n_hb  # 1 Hz simulated
     # SET_MESSAGE_INTERVAL: GLOBAL_POSITION_INT at 1 Hz, then off
     assert s.gcs.set_message_interval(33, 1.0) == MAV_RESULT_ACCEPTED
-    n_pos = sum(m.get_type() == "GLOBAL_POSITION_INT" for m in s.gcs.collect(0.5))
-    assert 6 <= n_pos <= 14, n_pos
+    n_pos = sum(m.get_type() == "GLOBAL_POSITION_INT" for m in s.gcs.collect_vehicle_s(10.0))
+    assert 9 <= n_pos <= 11, n_pos
     assert s.gcs.command(511, 33, -1) == MAV_RESULT_ACCEPTED
     assert not any(m.get_type() == "GLOBAL_POSITION_INT" for m in s.gcs.collect(0.3))
     assert s.gcs.command(511, 9999, 1e5) == MAV_RESULT_DENIED  # nothing to stream
@@ -128,12 +148,12 @@ def test_ardupilot_streams_only_once_requested(stub_factory: StubFactory) -> Non
     kinds = {m.get_type() for m in s.gcs.collect(0.3)}
     assert kinds <= {"HEARTBEAT", "STATUSTEXT", "MISSION_CURRENT", "TIMESYNC"}, kinds
     assert s.gcs.set_message_interval(33, 2.0) == MAV_RESULT_ACCEPTED
-    seen = s.gcs.collect(0.5)
-    assert 12 <= sum(m.get_type() == "GLOBAL_POSITION_INT" for m in seen) <= 28
+    seen = s.gcs.collect_vehicle_s(10.0)
+    assert 19 <= sum(m.get_type() == "GLOBAL_POSITION_INT" for m in seen) <= 21
     assert "ATTITUDE" not in {m.get_type() for m in seen}
     # REQUEST_DATA_STREAM (ALL, 4 Hz) switches on everything else
     s.gcs.send(mavlink.MAVLink_request_data_stream_message(1, 1, 0, 4, 1))
-    kinds = {m.get_type() for m in s.gcs.collect(0.5)}
+    kinds = {m.get_type() for m in s.gcs.collect_vehicle_s(10.0)}
     assert {"ATTITUDE", "SYS_STATUS", "GPS_RAW_INT", "VFR_HUD", "EKF_STATUS_REPORT"} <= kinds
 
 
@@ -171,7 +191,8 @@ def test_upload_download_round_trip(shared_stub: Stub) -> None:
         assert {g.frame for g in got[1:]} == {3}
         assert all(g.current == 0 for g in got)
     else:
-        assert [g.frame for g in got] == [it.frame for it in items]
+        # real PX4 reads frames 3/0 back as their _INT twins 6/5
+        assert [g.frame for g in got] == [{0: 5, 3: 6}.get(it.frame, it.frame) for it in items]
         assert [g.current for g in got] == [1, 0, 0, 0]  # PX4 marks the current item
     report = s.report()
     assert report["mission"]["count"] == len(items)
@@ -259,7 +280,9 @@ def test_download_with_repeated_and_out_of_order_requests(shared_stub: Stub) -> 
         if seq > 0 or flavour == "px4":
             assert got.command == items[seq].command and got.x == items[seq].x
     s.gcs.send(mavlink.MAVLink_mission_request_int_message(1, 1, 99, 0))
-    assert s.gcs.expect("MISSION_ACK", 2.0).type == INVALID_SEQUENCE
+    # a late repeat of the upload's ACCEPTED (a slow stub re-acknowledges) is not the answer
+    ack = s.gcs.expect("MISSION_ACK", 2.0, cond=lambda m: int(m.type) != ACCEPTED)
+    assert ack.type == INVALID_SEQUENCE
     # the deprecated float request is answered with a float MISSION_ITEM
     s.gcs.send(mavlink.MAVLink_mission_request_message(1, 1, 2, 0))
     item = s.gcs.expect("MISSION_ITEM", 2.0)
@@ -399,11 +422,18 @@ def test_set_current(shared_stub: Stub) -> None:
     s.gcs.send(mavlink.MAVLink_mission_set_current_message(1, 1, 2))
     cur = s.gcs.expect("MISSION_CURRENT", 2.0, cond=lambda m: m.seq == 2)
     assert cur.total == (len(items) - 1 if flavour == "ardupilot" else len(items))
-    assert s.gcs.command(224, 3) == MAV_RESULT_ACCEPTED
+    if flavour == "px4":
+        # real PX4 (shared revision) answers the command UNSUPPORTED and keeps its item
+        assert s.gcs.command(224, 3) == MAV_RESULT_UNSUPPORTED
+        s.gcs.send(mavlink.MAVLink_mission_set_current_message(1, 1, 3))
+    else:
+        assert s.gcs.command(224, 3) == MAV_RESULT_ACCEPTED
     s.gcs.expect("MISSION_CURRENT", 2.0, cond=lambda m: m.seq == 3)
-    assert s.gcs.command(224, 17) == refused(flavour)
+    if flavour != "px4":
+        assert s.gcs.command(224, 17) == refused(flavour)
     s.gcs.send(mavlink.MAVLink_mission_set_current_message(1, 1, 17))
-    assert "invalid" in s.gcs.expect("STATUSTEXT", 2.0).text
+    # (a "Flight plan received" of the upload above may still be on its way on a busy machine)
+    s.gcs.expect("STATUSTEXT", 2.0, cond=lambda m: "invalid" in m.text)
     assert custom_mode(s.gcs) == mode_before  # set-current never switches to mission mode
     assert s.report()["mission"]["state"] == "NOT_STARTED"
 
@@ -423,7 +453,6 @@ def test_every_command_is_answered(shared_stub: Stub) -> None:
         179: (1,),
         192: (-1, 1, 0, nan, nan, nan, nan),  # reposition on the ground: refused
         193: (0,),
-        224: (0,),
         300: (0, 0),
         20: (),
         22: (0, 0, 0, nan, nan, nan, 30),  # takeoff while disarmed: refused
@@ -432,6 +461,10 @@ def test_every_command_is_answered(shared_stub: Stub) -> None:
     for cmd, params in known.items():
         result = s.gcs.command(cmd, *params)
         assert result in (MAV_RESULT_ACCEPTED, MAV_RESULT_DENIED, MAV_RESULT_FAILED), (cmd, result)
+    # DO_SET_MISSION_CURRENT: real PX4 answers UNSUPPORTED (MISSION_SET_CURRENT works)
+    assert s.gcs.command(224, 0) in (
+        (MAV_RESULT_UNSUPPORTED,) if flavour == "px4" else (MAV_RESULT_ACCEPTED,
+                                                            MAV_RESULT_FAILED))
     assert s.gcs.command(22, 0, 0, 0, nan, nan, nan, 30) == refused(flavour)
     assert s.gcs.command(300) == refused(flavour)  # no mission
     assert s.report()["internal_errors"] == 0
@@ -526,10 +559,13 @@ def _local(msg: mavlink.MAVLink_global_position_int_message) -> tuple[float, flo
     return float(e), float(n)
 
 
-def _distance_trend(client: MavClient, target: tuple[float, float], duration_s: float) -> float:
-    """Change of the distance to ``target`` over ``duration_s`` wall seconds (< 0: closing)."""
+def _distance_trend(client: MavClient, target: tuple[float, float], vehicle_s: float) -> float:
+    """Change of the distance to ``target`` over ``vehicle_s`` seconds of the vehicle's
+    clock (< 0: closing)."""
     first = client.expect("GLOBAL_POSITION_INT", 2.0)
-    seen = [m for m in client.collect(duration_s) if m.get_type() == "GLOBAL_POSITION_INT"]
+    seen = [
+        m for m in client.collect_vehicle_s(vehicle_s) if m.get_type() == "GLOBAL_POSITION_INT"
+    ]
     d0 = math.dist(_local(first), target)
     d1 = math.dist(_local(seen[-1]), target)
     return d1 - d0
@@ -550,11 +586,11 @@ def test_ardupilot_in_flight_reupload_keeps_the_cached_item(stub_factory: StubFa
     new = mission("ardupilot", [(1000, 3000), (-1000, 3000)])
     assert gcs.upload(new) == ACCEPTED
     # still flying to the cached old item 2 (east), MISSION_CURRENT unchanged
-    assert _distance_trend(gcs, (6000, 0), 0.3) < -150
+    assert _distance_trend(gcs, (6000, 0), 45.0) < -150  # 0.3 s wall at x150
     assert gcs.expect("MISSION_CURRENT", 2.0).seq == 2
     assert gcs.command(224, 2) == MAV_RESULT_ACCEPTED  # the fix: set current after the upload
     wait_until(
-        lambda: _distance_trend(gcs, (1000, 3000), 0.1) < 0, 8.0, "turning to the new item 2"
+        lambda: _distance_trend(gcs, (1000, 3000), 15.0) < 0, 30.0, "turning to the new item 2"
     )
     reached = gcs.expect("MISSION_ITEM_REACHED", 15.0, cond=lambda m: m.seq == 2)
     assert reached.seq == 2
@@ -615,7 +651,8 @@ def test_ardupilot_hybrid_past_the_end_of_a_shorter_mission(stub_factory: StubFa
         return
     gcs.expect("MISSION_ITEM_REACHED", 10.0, cond=lambda m: m.seq == 4)
     gcs.expect("MISSION_CURRENT", 2.0, cond=lambda m: m.seq == 5)
-    inbox = gcs.collect(2.0)  # 400 s simulated: onto the circle and round it
+    assert gcs.set_message_interval(33, 2.0) == MAV_RESULT_ACCEPTED  # the vehicle's clock
+    inbox = gcs.collect_vehicle_s(400.0, 40.0)  # onto the circle and round it
     assert not any(m.get_type() == "STATUSTEXT" and "RTL" in m.text for m in inbox)
     s.stop()
     track = s.track_path.read_text().splitlines()[1:]
@@ -637,7 +674,9 @@ def test_px4_in_flight_reupload_is_taken_up_at_once(stub_factory: StubFactory) -
     new[2] = waypoint(2, -3000, 6000, current=1)  # PX4 flies the item flagged current
     assert gcs.upload(new) == ACCEPTED
     gcs.expect("MISSION_CURRENT", 2.0, cond=lambda m: m.seq == 2)
-    wait_until(lambda: _distance_trend(gcs, (-3000, 6000), 0.2) < 0, 8.0, "heading to new item 2")
+    wait_until(
+        lambda: _distance_trend(gcs, (-3000, 6000), 20.0) < 0, 30.0, "heading to new item 2"
+    )
     assert gcs.clear(0) == ACCEPTED  # PX4 allows it; the vehicle holds
     gcs.expect("HEARTBEAT", 2.0, cond=lambda m: m.custom_mode == (4 << 16) | (3 << 24))
     assert s.report()["internal_errors"] == 0
@@ -690,8 +729,12 @@ def test_px4_loiter_unlim_then_rtl_item(stub_factory: StubFactory) -> None:
     alt = gcs.expect("GLOBAL_POSITION_INT", 2.0).alt / 1000.0
     assert alt == pytest.approx(588.0, abs=3.0)
     gcs.expect("MISSION_CURRENT", 2.0, cond=lambda m: m.seq == 2)
-    gcs.collect(1.0)  # 200 s simulated: onto the circle
-    pts = [_local(m) for m in gcs.collect(1.0) if m.get_type() == "GLOBAL_POSITION_INT"]
+    gcs.collect_vehicle_s(200.0, 20.0)  # onto the circle
+    pts = [
+        _local(m)
+        for m in gcs.collect_vehicle_s(200.0, 20.0)
+        if m.get_type() == "GLOBAL_POSITION_INT"
+    ]
     radii = [math.dist(p, (1500, 1500)) for p in pts]
     assert max(abs(r - 300.0) for r in radii) < 5.0, (min(radii), max(radii))
     ang = [math.atan2(p[1] - 1500, p[0] - 1500) for p in pts]
@@ -701,7 +744,7 @@ def test_px4_loiter_unlim_then_rtl_item(stub_factory: StubFactory) -> None:
     assert gcs.command(224, 3) == MAV_RESULT_ACCEPTED
     gcs.expect("MISSION_ITEM_REACHED", 2.0, cond=lambda m: m.seq == 3)
     gcs.expect("HEARTBEAT", 2.0, cond=lambda m: m.custom_mode == (4 << 16) | (5 << 24))  # RTL
-    gcs.collect(1.0)  # the inbox is empty afterwards: the next position is a fresh one
+    gcs.collect_vehicle_s(200.0, 20.0)  # 2.1 km home at 20 m/s; the inbox is empty after
     pos = _local(gcs.expect("GLOBAL_POSITION_INT", 2.0))
     assert math.dist(pos, (0, 0)) < 300.0  # back home, loitering
     report = s.report()
@@ -739,3 +782,24 @@ def test_a_truncated_datagram_does_not_swallow_the_next_one(shared_stub: Stub) -
         if gcs.recv("COMMAND_ACK", 1.0, lambda m: m.command == 512) is not None:
             answered += 1
     assert answered == 20, f"only {answered} of 20 requests answered"
+
+
+def test_ardupilot_copter_restarts_a_changed_current_waypoint(stub_factory: StubFactory) -> None:
+    """Real ArduCopter (ModeAuto::run's mission change detector, seen on the real SITL in
+    tests/real_autopilot): a new mission whose item at the current index differs restarts
+    that waypoint from the new mission at once; ArduPlane keeps its cached item."""
+    vehicle = REPO / "configs" / "vehicles" / "multirotor.yaml"
+    s = stub_factory("ardupilot", vehicle=vehicle, speedup=40.0)
+    gcs = s.gcs
+    assert gcs.set_message_interval(33, 5.0) == MAV_RESULT_ACCEPTED
+    assert gcs.set_message_interval(42, 2.0) == MAV_RESULT_ACCEPTED
+    assert gcs.upload(mission("ardupilot", [(800, 0), (800, 800)])) == ACCEPTED
+    assert gcs.command(400, 1) == MAV_RESULT_ACCEPTED
+    assert gcs.command(300) == MAV_RESULT_ACCEPTED  # MISSION_START
+    gcs.expect("MISSION_CURRENT", 10.0, cond=lambda m: m.seq == 2)
+    gcs.flush()
+    assert gcs.upload(mission("ardupilot", [(-800, 0), (-800, 800)])) == ACCEPTED
+    gcs.expect("STATUSTEXT", 2.0, cond=lambda m: "Auto mission changed, restarted" in m.text)
+    # no set-current sent: heading for the new item 2 (west), away from the old one (east)
+    wait_until(lambda: _distance_trend(gcs, (-800, 0), 0.2) < 0, 5.0, "turning to new item 2")
+    assert _distance_trend(gcs, (800, 0), 0.3) > 0
