@@ -17,7 +17,7 @@ from companion.config import load_vehicle, load_world
 from companion.errors import ConfigError
 from companion.route_file import route_document, write_route_json
 from mission.constraints import Check
-from mission.pipeline import RouteReport, RouteStatus, check_route
+from mission.pipeline import RouteReport, RouteStatus, check_or_fallback
 from mission.planner import plan_world
 from mission.result import PlannerKind
 from mission.smoothing import DEFAULT_SPACING_M
@@ -119,7 +119,9 @@ def run(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     plan = plan_world(world, planner=planner, shorten=args.shorten)
     t1 = time.perf_counter()
-    report = check_route(world, vehicle, plan, spacing_m=spacing)
+    # A SETG-TG route that fails a check is replaced by the optimal planner's when that one
+    # passes (its planning time is then part of the second figure).
+    report = check_or_fallback(world, vehicle, plan, spacing_m=spacing)
     t2 = time.perf_counter()
     planner_ms, check_ms = (t1 - t0) * 1e3, (t2 - t1) * 1e3
 

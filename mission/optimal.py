@@ -594,11 +594,12 @@ def plan(
     route = found.polyline_m
     return PlanResult(PlanStatus.OK, "optimal", route, path_length_m(route),
                       message=f"arc-exact optimum {found.arc_length_m:.6g} m",
-                      raw_waypoints_m=route.copy())
+                      raw_waypoints_m=route.copy(), lower_bound_m=found.arc_length_m)
 
 
 def as_fallback(result: PlanResult, *, reason: str, iterations: int) -> PlanResult:
     """Label a complete-planner result as the fallback after SETG-TG stopped."""
     return PlanResult(result.status, f"optimal (fallback: {reason})", result.waypoints_m.copy(),
                       result.raw_length_m, message=result.message or reason,
-                      iterations=iterations, raw_waypoints_m=result.raw_waypoints_m.copy())
+                      iterations=iterations, raw_waypoints_m=result.raw_waypoints_m.copy(),
+                      lower_bound_m=result.lower_bound_m)

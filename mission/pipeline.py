@@ -5,6 +5,15 @@ planner), proposes a flyable smoothed curve (:func:`mission.repair.flyable_path`
 it against every inflated obstacle (metric clearance and eq. 2 on the sampled curve) and runs
 the section III checks. :func:`check_route` does the same for a route planned elsewhere.
 
+**Never a failure where the complete planner's route passes.** When a SETG-TG route fails
+a check (range, turn radius, a smoothing it cannot repair), :func:`check_or_fallback` plans
+the world again with the optimal planner and checks that route; if it passes, the report is
+the optimal one and its ``planner`` says ``optimal (fallback: SETG-TG route failed ...)``.
+Only when the optimal route fails too is the status FAILED; the message then names what the
+optimal route fails, and when that is the range it says that the shortest collision-free
+route itself (the arc-exact optimum, :attr:`~mission.result.PlanResult.lower_bound_m`) is
+over the range: then no route at all can pass.
+
 The smoothed curve is exposed (:attr:`RouteReport.smoothed`) only when it is verified
 collision-free; otherwise it is ``None`` and the report says where the proposal failed.
 The pipeline is pure and does no timing: callers time it at the edge.
@@ -12,11 +21,12 @@ The pipeline is pure and does no timing: callers time it at the edge.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from enum import Enum
 
 from mission.constraints import Check, Clearance, curve_clearance, dense_samples, flight_checks
 from mission.geometry import EllipseArray, FloatArray
+from mission.optimal import as_fallback
 from mission.planner import plan_world
 from mission.repair import Flyable, flyable_path
 from mission.result import PlannerKind, PlanResult
@@ -24,7 +34,8 @@ from mission.smoothing import DEFAULT_SPACING_M, SmoothedPath
 from mission.vehicle import DEFAULT_VEHICLE, VehicleProfile
 from mission.world import World
 
-__all__ = ["COLLISION_CHECKS", "RouteReport", "RouteStatus", "check_route", "plan_and_check"]
+__all__ = ["COLLISION_CHECKS", "RouteReport", "RouteStatus", "check_or_fallback", "check_route",
+           "plan_and_check"]
 
 #: The checks that make a smoothed curve collision-free.
 COLLISION_CHECKS = frozenset({"min_clearance_m", "eq2_min_value"})
@@ -118,6 +129,73 @@ def check_route(
                        checks, message)
 
 
+def _is_optimal(plan: PlanResult) -> bool:
+    return plan.planner.startswith("optimal")
+
+
+def _length_text(length_m: float, world: World) -> str:
+    return f"{length_m / world.unit_m:.6g} {world.units}"
+
+
+def _no_route_message(report: RouteReport, world: World, vehicle: VehicleProfile,
+                      setg_failed: str) -> str:
+    """The FAILED message when the optimal route fails too."""
+    bound = report.plan.lower_bound_m
+    names = {c.name for c in report.failed}
+    if "route_length_m" in names and bound > vehicle.max_range_m:
+        head = (f"no route can pass: the shortest collision-free route is "
+                f"{_length_text(bound, world)}, over the {_length_text(vehicle.max_range_m, world)}"
+                f" range")
+    else:
+        head = "the shortest route fails too"
+    if setg_failed:
+        head = f"SETG-TG's route failed ({setg_failed}); {head}"
+    return f"{head}: {report.message}"
+
+
+def check_or_fallback(
+    world: World,
+    vehicle: VehicleProfile,
+    plan: PlanResult,
+    *,
+    spacing_m: float = DEFAULT_SPACING_M,
+) -> RouteReport:
+    """:func:`check_route`, then the optimal planner's route where a SETG-TG route fails.
+
+    A route that already comes from the optimal planner (``--planner optimal`` or the
+    planner's own fallback) is not planned again. See the module docstring.
+
+    Examples
+    --------
+    >>> from mission.world import world_from_mapping
+    >>> w = world_from_mapping({"bounds": [0, 0, 3000, 2000], "r_safe": 50,
+    ...     "start": [200, 1000], "goal": [2800, 1000],
+    ...     "obstacles": [{"center": [1500, 1000], "a": 400, "b": 250}]})
+    >>> short = VehicleProfile(max_range_m=2000.0)
+    >>> r = check_or_fallback(w, short, plan_world(w))
+    >>> r.status.value, r.plan.planner
+    ('failed', 'optimal (fallback: SETG-TG route failed route_length_m, smoothed_length_m)')
+    >>> r.message.split(":")[0]
+    "SETG-TG's route failed (route_length_m, smoothed_length_m); no route can pass"
+    """
+    report = check_route(world, vehicle, plan, spacing_m=spacing_m)
+    if report.status is not RouteStatus.FAILED:
+        return report
+    if _is_optimal(plan):
+        return replace(report, message=_no_route_message(report, world, vehicle, ""))
+    failed = ", ".join(c.name for c in report.failed)
+    optimum = plan_world(world, planner=PlannerKind.OPTIMAL)
+    fallback = as_fallback(optimum, reason=f"SETG-TG route failed {failed}",
+                           iterations=plan.iterations)
+    alternative = check_route(world, vehicle, fallback, spacing_m=spacing_m)
+    if alternative.status is RouteStatus.OK:
+        return alternative
+    if alternative.status is RouteStatus.NO_PATH:  # cannot happen when SETG-TG found one
+        return report
+    return replace(alternative,
+                   message=_no_route_message(alternative, world, vehicle, failed))
+
+
 def plan_and_check(
     world: World,
     vehicle: VehicleProfile = DEFAULT_VEHICLE,
@@ -126,7 +204,7 @@ def plan_and_check(
     shorten: bool = False,
     spacing_m: float = DEFAULT_SPACING_M,
 ) -> RouteReport:
-    """Plan ``world`` and run :func:`check_route` on the result.
+    """Plan ``world`` and run :func:`check_or_fallback` on the result.
 
     >>> from mission.world import world_from_mapping
     >>> w = world_from_mapping({"bounds": [0, 0, 10, 10], "units": "km", "r_safe": 0.1,
@@ -137,4 +215,4 @@ def plan_and_check(
     (True, ['route_length_m', 'smoothed_length_m', 'min_leg_m'])
     """
     plan = plan_world(world, planner=planner, shorten=shorten)
-    return check_route(world, vehicle, plan, spacing_m=spacing_m)
+    return check_or_fallback(world, vehicle, plan, spacing_m=spacing_m)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from enum import Enum
 
@@ -34,6 +35,9 @@ class PlanResult:
     empty when ``status`` is NO_PATH. ``planner`` names the planner that produced the
     route (``"setg-tg"``, ``"optimal"``, or ``"optimal (fallback: <reason>)"``).
     ``raw_length_m`` is the length before the optional shortening pass.
+    ``lower_bound_m`` is the length no collision-free route between the same start and goal
+    can beat: the optimal planner's arc-exact optimum (among the obstacles grown by its
+    planning pad of 1e-7 of the world's extent); NaN when the planner does not know it.
     """
 
     status: PlanStatus
@@ -43,6 +47,7 @@ class PlanResult:
     message: str = ""
     iterations: int = 0
     raw_waypoints_m: FloatArray = field(default_factory=lambda: np.zeros((0, 2)))
+    lower_bound_m: float = math.nan
 
     def __post_init__(self) -> None:
         for arr in (self.waypoints_m, self.raw_waypoints_m):

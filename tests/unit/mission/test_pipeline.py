@@ -1,0 +1,88 @@
+"""mission.pipeline: the optimal planner takes over where a SETG-TG route fails a check."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+import yaml
+
+from mission.pipeline import RouteStatus, check_or_fallback, check_route, plan_and_check
+from mission.planner import plan_world
+from mission.result import PlannerKind
+from mission.vehicle import DEFAULT_VEHICLE, VehicleProfile
+from mission.world import World, world_from_mapping
+
+BENCH = Path(__file__).resolve().parents[3] / "configs" / "bench"
+
+ONE_OBSTACLE = {"bounds": [0, 0, 3000, 2000], "r_safe": 50, "start": [200, 1000],
+                "goal": [2800, 1000],
+                "obstacles": [{"center": [1500, 1000], "a": 400, "b": 250, "theta_deg": 20}]}
+
+
+def _bench_world(name: str) -> World:
+    return world_from_mapping(yaml.safe_load((BENCH / name).read_text(encoding="utf-8")))
+
+
+@pytest.fixture(scope="module")
+def c20() -> World:
+    """C20: SETG-TG's route (about 424 km) is over the 300 km range, the optimum 207 km."""
+    return _bench_world("C20-E5-s0.yaml")
+
+
+def test_setg_route_over_range_falls_back_to_the_optimal_route(c20: World) -> None:
+    setg = plan_world(c20)
+    assert setg.planner == "setg-tg"
+    alone = check_route(c20, DEFAULT_VEHICLE, setg)
+    assert alone.status is RouteStatus.FAILED
+    assert {c.name for c in alone.failed} >= {"route_length_m"}
+
+    report = check_or_fallback(c20, DEFAULT_VEHICLE, setg)
+    assert report.status is RouteStatus.OK, report.message
+    assert report.plan.planner.startswith("optimal (fallback: SETG-TG route failed route_length_m")
+    assert report.plan.length_m < DEFAULT_VEHICLE.max_range_m < setg.length_m
+    assert report.smoothed is not None and all(c.ok for c in report.checks)
+    # plan_and_check is the same pipeline.
+    again = plan_and_check(c20)
+    assert again.ok and again.plan.planner == report.plan.planner
+
+
+def test_no_route_within_range_names_the_shortest_route(c20: World) -> None:
+    vehicle = VehicleProfile(max_range_m=200_000.0)
+    report = plan_and_check(c20, vehicle)
+    assert report.status is RouteStatus.FAILED
+    bound = report.plan.lower_bound_m
+    # The bound is the arc-exact optimum: over the range, and no longer than the polyline
+    # flown round the arcs.
+    assert 200_000.0 < bound <= report.plan.length_m
+    km = bound / 1000.0
+    assert (f"no route can pass: the shortest collision-free route is {km:.6g} km, over the "
+            f"200 km range") in report.message
+    assert report.message.startswith("SETG-TG's route failed (route_length_m")
+
+
+def test_optimal_request_over_range_says_so_without_replanning() -> None:
+    world = world_from_mapping(ONE_OBSTACLE)
+    vehicle = VehicleProfile(max_range_m=2000.0)
+    report = plan_and_check(world, vehicle, planner=PlannerKind.OPTIMAL)
+    assert report.status is RouteStatus.FAILED
+    assert report.plan.planner == "optimal"
+    assert report.message.startswith("no route can pass: the shortest collision-free route is ")
+    assert "over the 2000 m range" in report.message
+
+
+def test_failure_that_is_not_the_range_is_not_called_a_proof() -> None:
+    # A turn radius no fillet can meet: both routes fail, and nothing claims no route passes.
+    world = world_from_mapping(ONE_OBSTACLE)
+    vehicle = VehicleProfile(min_turn_radius_m=50_000.0)
+    report = plan_and_check(world, vehicle)
+    assert report.status is RouteStatus.FAILED
+    assert "min_turn_radius_m" in {c.name for c in report.failed}
+    assert "no route can pass" not in report.message
+    assert "the shortest route fails too" in report.message
+
+
+def test_a_passing_setg_route_is_kept() -> None:
+    world = world_from_mapping(ONE_OBSTACLE)
+    report = plan_and_check(world)
+    assert report.ok and report.plan.planner == "setg-tg"
