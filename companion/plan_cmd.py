@@ -17,7 +17,7 @@ from companion.config import load_vehicle, load_world
 from companion.errors import ConfigError
 from companion.route_file import route_document, write_route_json
 from mission.constraints import Check
-from mission.pipeline import RouteReport, RouteStatus, check_or_fallback
+from mission.pipeline import RouteReport, RouteStatus, arc_leg_m, check_or_fallback
 from mission.planner import plan_world
 from mission.result import PlannerKind
 from mission.smoothing import DEFAULT_SPACING_M
@@ -117,7 +117,7 @@ def run(args: argparse.Namespace) -> int:
     planner = PlannerKind(args.planner)
 
     t0 = time.perf_counter()
-    plan = plan_world(world, planner=planner, shorten=args.shorten)
+    plan = plan_world(world, planner=planner, shorten=args.shorten, arc_leg_m=arc_leg_m(vehicle))
     t1 = time.perf_counter()
     # A SETG-TG route that fails a check is replaced by the optimal planner's when that one
     # passes (its planning time is then part of the second figure).

@@ -16,7 +16,11 @@ The graph's shortest path length is the converged optimum (an arc-exact path). T
 returned is a polyline: each arc is replaced by the polygon of tangent lines at steps of at
 most ``arc_step_rad`` (in the ellipse's parametric angle), which lies outside the ellipse;
 its length exceeds the optimum by about ``arc_step_rad**2 / 12`` of the arc lengths (0.02%
-at the default), and the result reports both.
+at the default), and the result reports both. With ``arc_leg_m`` (a vehicle's shortest
+useful leg) the polygon takes the most steps whose edges are all at least that long (at
+least one per :data:`MAX_ARC_STEP_RAD`), so a flyable mission gets no waypoints closer than
+the autopilot's acceptance radius along arcs; it falls back to finer steps only where the
+coarse polygon's bulge would touch a neighbour.
 
 **Only the obstacles that matter are used.** Any path of length at most ``L`` stays inside
 the ellipse with foci start and goal and major axis ``L``; obstacles, nodes and edges
@@ -43,9 +47,12 @@ from mission.geometry import Ellipse, EllipseArray, FloatArray, Point, path_leng
 from mission.result import PlanResult, PlanStatus
 from mission.setg_tg import Bounds, endpoint_problem, planning_pad_m, verify_route
 
-__all__ = ["DEFAULT_ARC_STEP_RAD", "OptimalPath", "as_fallback", "plan", "shortest_path"]
+__all__ = ["DEFAULT_ARC_STEP_RAD", "MAX_ARC_STEP_RAD", "ArcSpacing", "OptimalPath", "as_fallback",
+           "plan", "shortest_path"]
 
 DEFAULT_ARC_STEP_RAD = 0.05
+#: Largest parametric step of an arc's polygon when a minimum leg asks for long edges.
+MAX_ARC_STEP_RAD = math.pi / 2
 _GRID = 72
 # The search limit starts at this multiple of the straight-line distance; its excess over
 # that distance grows by _LIMIT_GROWTH until a path fits.
@@ -55,6 +62,22 @@ _NEWTON = 5
 _GOLDEN = 40
 _MAX_ARC_BANS = 50
 _GL_X, _GL_W = np.polynomial.legendre.leggauss(8)
+
+
+@dataclass(frozen=True, slots=True)
+class ArcSpacing:
+    """How an arc of the optimum becomes waypoints.
+
+    ``step_rad`` is the finest parametric step used without a leg limit (and the default
+    polygon), ``leg_m`` the shortest polygon edge wanted (a vehicle's minimum leg or twice
+    its acceptance radius; 0 for none).
+
+    >>> ArcSpacing().step_rad, ArcSpacing().leg_m
+    (0.05, 0.0)
+    """
+
+    step_rad: float = DEFAULT_ARC_STEP_RAD
+    leg_m: float = 0.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -258,7 +281,7 @@ def _neighbours(e: EllipseArray) -> list[NDArray[np.intp]]:
 
 
 def _solve_bounded(start: Point, goal: Point, exact: EllipseArray, padded: EllipseArray,
-                   bounds_m: Bounds | None, limit_m: float, arc_step_rad: float
+                   bounds_m: Bounds | None, limit_m: float, arc: ArcSpacing
                    ) -> OptimalPath | None:
     """Shortest path no longer than ``limit_m`` (None when there is none)."""
     sx, sy = start
@@ -444,7 +467,7 @@ def _solve_bounded(start: Point, goal: Point, exact: EllipseArray, padded: Ellip
                     continue
                 del arcs[(v, u)]
             arcs[(u, v)] = int(i)
-        built = _to_polyline(pd, ex, xy, path, arcs, (ae, a0, ad), arc_step_rad, bounds_m)
+        built = _to_polyline(pd, ex, xy, path, arcs, (ae, a0, ad), arc, bounds_m)
         if isinstance(built, int):
             arc_ok[built] = False
             continue
@@ -452,14 +475,64 @@ def _solve_bounded(start: Point, goal: Point, exact: EllipseArray, padded: Ellip
     return None
 
 
+def _arc_polygon(pd: EllipseArray, k: int, phi0: float, dphi: float, steps: int,
+                 reverse: bool) -> FloatArray:
+    """The ``steps`` vertices of the tangent polygon of an arc, in flight order.
+
+    Vertex ``i`` is where the tangents at ``phi0 + i delta`` and ``phi0 + (i + 1) delta``
+    meet (``delta = dphi / steps``): the polygon circumscribes the arc, so it stays outside
+    the (padded) ellipse.
+    """
+    delta = dphi / steps
+    phis = phi0 + (np.arange(steps) + 0.5) * delta
+    if reverse:
+        phis = phis[::-1]
+    pts = _arc_points(pd, np.array([k], dtype=np.intp), np.asarray(phis[None, :], dtype=float),
+                      1.0 / math.cos(delta / 2))
+    return np.asarray(pts[0], dtype=float)
+
+
+def _min_edge_m(verts: FloatArray) -> float:
+    if len(verts) < 2:
+        return math.inf
+    return float(np.hypot(*np.diff(verts, axis=0).T).min())
+
+
+def _arc_step_counts(pd: EllipseArray, k: int, phi0: float, dphi: float,
+                     arc: ArcSpacing) -> list[int]:
+    """The polygon step counts to try for one arc, coarsest first.
+
+    Without a leg (``arc.leg_m == 0``) the first is the finest allowed step
+    ``arc.step_rad``. With one, it is the most steps (at least one per
+    :data:`MAX_ARC_STEP_RAD`) whose polygon edges are all at least ``arc.leg_m`` long; the
+    count then doubles up to the fine count. Refinements (4, 16 and 64 times the fine
+    count) follow for bulges that touch a neighbour.
+    """
+    fine = max(1, math.ceil(dphi / arc.step_rad))
+    counts: list[int] = []
+    if arc.leg_m > 0.0 and fine > 1:
+        coarse = max(1, math.ceil(dphi / MAX_ARC_STEP_RAD - 1e-12))
+        length = float(_arc_lengths(pd, np.array([k], dtype=np.intp), np.array([phi0]),
+                                    np.array([dphi]))[0])
+        n = min(max(int(length // arc.leg_m), coarse), fine)
+        while n > coarse and _min_edge_m(_arc_polygon(pd, k, phi0, dphi, n, False)) < arc.leg_m:
+            n -= 1
+        while n < fine:
+            counts.append(n)
+            n *= 2
+    counts.extend(max(1, math.ceil(dphi / (arc.step_rad / 4**i))) for i in range(4))
+    return counts
+
+
 def _to_polyline(pd: EllipseArray, ex: EllipseArray, xy: FloatArray, path: list[int],
                  arcs: dict[tuple[int, int], int],
                  arc_data: tuple[NDArray[np.intp], FloatArray, FloatArray],
-                 arc_step_rad: float, bounds_m: Bounds | None) -> FloatArray | int:
+                 arc: ArcSpacing, bounds_m: Bounds | None) -> FloatArray | int:
     """The flyable polyline of a graph path, or the index of an arc that cannot be flown.
 
-    Each arc becomes the polygon of tangent lines at steps of at most ``arc_step_rad``
-    (refined up to 64 times where its bulge touches a neighbour).
+    Each arc becomes a circumscribed polygon of tangent lines (:func:`_arc_step_counts`:
+    edges no shorter than ``arc.leg_m`` where that polygon is clear, steps of at most
+    ``arc.step_rad`` otherwise, refined up to 64 times where its bulge touches a neighbour).
     """
     ae, a0, ad = arc_data
     pts: list[tuple[float, float]] = [(float(xy[path[0], 0]), float(xy[path[0], 1]))]
@@ -471,20 +544,11 @@ def _to_polyline(pd: EllipseArray, ex: EllipseArray, xy: FloatArray, path: list[
             reverse = idx is not None
         if idx is not None:
             k, phi0, dphi = int(ae[idx]), float(a0[idx]), float(ad[idx])
-            step = arc_step_rad
-            for _ in range(4):
-                steps = max(1, math.ceil(dphi / step))
-                delta = dphi / steps
-                phis = phi0 + (np.arange(steps) + 0.5) * delta
-                if reverse:
-                    phis = phis[::-1]
-                verts = _arc_points(pd, np.array([k], dtype=np.intp),
-                                    np.asarray(phis[None, :], dtype=float),
-                                    1.0 / math.cos(delta / 2))[0]
+            for steps in _arc_step_counts(pd, k, phi0, dphi, arc):
+                verts = _arc_polygon(pd, k, phi0, dphi, steps, reverse)
                 chain = np.vstack((pts[-1:], verts, xy[v:v + 1]))
                 if verify_route(ex, chain, bounds_m):
                     break
-                step /= 4
             else:
                 return int(idx)
             pts.extend((float(x), float(y)) for x, y in verts)
@@ -519,8 +583,12 @@ def shortest_path(
     *,
     bounds_m: Bounds | None = None,
     arc_step_rad: float = DEFAULT_ARC_STEP_RAD,
+    arc_leg_m: float = 0.0,
 ) -> OptimalPath | None:
     """The optimal path, or None when start and goal are not connected.
+
+    Arcs become circumscribed polygons with edges of at least ``arc_leg_m`` where that
+    polygon is clear (:class:`ArcSpacing`), else with steps of ``arc_step_rad``.
 
     Raises nothing for reachable inputs; start and goal must be outside the obstacles.
     """
@@ -543,7 +611,8 @@ def shortest_path(
     full = 3.0 * max(far)
     limit = max(direct * _FIRST_LIMIT, direct + 1e-6)
     while True:
-        result = _solve_bounded(start, goal, exact, padded, bounds_m, limit, arc_step_rad)
+        result = _solve_bounded(start, goal, exact, padded, bounds_m, limit,
+                                ArcSpacing(arc_step_rad, arc_leg_m))
         if result is not None:
             break
         if limit >= full:
@@ -556,7 +625,8 @@ def shortest_path(
             return result
         step /= 2
         refined = _solve_bounded(start, goal, exact, padded, bounds_m,
-                                 result.arc_length_m * (1 + 1e-9) + 1e-9, step)
+                                 result.arc_length_m * (1 + 1e-9) + 1e-9,
+                                 ArcSpacing(step, arc_leg_m))
         if refined is None:
             break
         result = refined
@@ -574,8 +644,11 @@ def plan(
     *,
     bounds_m: Bounds | None = None,
     arc_step_rad: float = DEFAULT_ARC_STEP_RAD,
+    arc_leg_m: float = 0.0,
 ) -> PlanResult:
     """The shortest verified polyline as a :class:`PlanResult` (``planner="optimal"``).
+
+    ``arc_leg_m`` asks for arc waypoints at least that far apart (see :func:`shortest_path`).
 
     >>> from mission.geometry import Ellipse
     >>> r = plan((0.0, 0.0), (10.0, 0.0), [Ellipse(5.0, 0.0, 1.0, 1.0)])
@@ -588,7 +661,7 @@ def plan(
     if problem:
         return _no_path(problem)
     found = shortest_path(start_m, goal_m, obstacles, bounds_m=bounds_m,
-                          arc_step_rad=arc_step_rad)
+                          arc_step_rad=arc_step_rad, arc_leg_m=arc_leg_m)
     if found is None:
         return _no_path("no collision-free path exists between start and goal")
     route = found.polyline_m

@@ -34,8 +34,8 @@ from mission.smoothing import DEFAULT_SPACING_M, SmoothedPath
 from mission.vehicle import DEFAULT_VEHICLE, VehicleProfile
 from mission.world import World
 
-__all__ = ["COLLISION_CHECKS", "RouteReport", "RouteStatus", "check_or_fallback", "check_route",
-           "plan_and_check"]
+__all__ = ["COLLISION_CHECKS", "RouteReport", "RouteStatus", "arc_leg_m", "check_or_fallback",
+           "check_route", "plan_and_check"]
 
 #: The checks that make a smoothed curve collision-free.
 COLLISION_CHECKS = frozenset({"min_clearance_m", "eq2_min_value"})
@@ -129,6 +129,18 @@ def check_route(
                        checks, message)
 
 
+def arc_leg_m(vehicle: VehicleProfile) -> float:
+    """The shortest leg wanted between arc waypoints: ``max(min_leg_m, 2 x acceptance)``.
+
+    A waypoint closer than the acceptance radius to the previous one is accepted on arrival
+    at that one; the autopilot then skips it.
+
+    >>> arc_leg_m(DEFAULT_VEHICLE)
+    100.0
+    """
+    return max(vehicle.min_leg_m, 2.0 * vehicle.acceptance_radius_m)
+
+
 def _is_optimal(plan: PlanResult) -> bool:
     return plan.planner.startswith("optimal")
 
@@ -184,7 +196,7 @@ def check_or_fallback(
     if _is_optimal(plan):
         return replace(report, message=_no_route_message(report, world, vehicle, ""))
     failed = ", ".join(c.name for c in report.failed)
-    optimum = plan_world(world, planner=PlannerKind.OPTIMAL)
+    optimum = plan_world(world, planner=PlannerKind.OPTIMAL, arc_leg_m=arc_leg_m(vehicle))
     fallback = as_fallback(optimum, reason=f"SETG-TG route failed {failed}",
                            iterations=plan.iterations)
     alternative = check_route(world, vehicle, fallback, spacing_m=spacing_m)
@@ -214,5 +226,5 @@ def plan_and_check(
     >>> report.ok, [c.name for c in report.checks][:3]
     (True, ['route_length_m', 'smoothed_length_m', 'min_leg_m'])
     """
-    plan = plan_world(world, planner=planner, shorten=shorten)
+    plan = plan_world(world, planner=planner, shorten=shorten, arc_leg_m=arc_leg_m(vehicle))
     return check_or_fallback(world, vehicle, plan, spacing_m=spacing_m)
