@@ -329,25 +329,36 @@ def eq2_violation(points: FloatArray, obstacles: EllipseArray) -> tuple[float, i
         near = np.nonzero(np.hypot(gx, gy) <= obstacles.radius)[0]
         if len(near) == 0:
             continue
-        sub = obstacles.subset(near)
-        value = sub.polyline_min_value(chunk)
+        vals = _segment_values(chunk, obstacles, near)
+        flat = int(np.argmin(vals))
+        value = float(vals.flat[flat])
         if value < best[0]:
-            seg, k = _locate_polyline_min(chunk, sub) if value < 1.0 else (-1, -1)
-            best = (value, seg + lo if seg >= 0 else -1, int(near[k]) if k >= 0 else -1)
+            seg, k = divmod(flat, vals.shape[1])
+            best = (value, seg + lo, int(near[k])) if value < 1.0 else (value, -1, -1)
     return best
 
 
-def _locate_polyline_min(points: FloatArray, arr: EllipseArray) -> tuple[int, int]:
-    """(segment, obstacle) of the polyline's eq. (2) minimum (same maths as
-    ``polyline_min_value``)."""
-    best = (math.inf, 0, 0)
-    for j in range(len(points) - 1):
-        vals = arr.segment_min_values((float(points[j, 0]), float(points[j, 1])),
-                                      (float(points[j + 1, 0]), float(points[j + 1, 1])))
-        k = int(np.argmin(vals))
-        if vals[k] < best[0]:
-            best = (float(vals[k]), j, k)
-    return best[1], best[2]
+def _segment_values(points: FloatArray, arr: EllipseArray, idx: NDArray[np.intp]
+                    ) -> FloatArray:
+    """Eq. (2) minimum of every segment of a polyline (n >= 2 points) against the ellipses
+    ``idx`` of ``arr``, shape (n - 1, len(idx)) (the maths of
+    :meth:`EllipseArray.polyline_min_value`, in one pass)."""
+    cx, cy, cs, sn = arr.cx[idx], arr.cy[idx], arr.cos[idx], arr.sin[idx]
+    ia, ib = arr.inv_a[idx], arr.inv_b[idx]
+    s, e = points[:-1, None, :], points[1:, None, :]
+    dx, dy = s[..., 0] - cx, s[..., 1] - cy
+    u0 = (dx * cs + dy * sn) * ia
+    v0 = (dy * cs - dx * sn) * ib
+    ddx, ddy = e[..., 0] - s[..., 0], e[..., 1] - s[..., 1]
+    du = (ddx * cs + ddy * sn) * ia
+    dv = (ddy * cs - ddx * sn) * ib
+    aa = du * du + dv * dv
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = np.where(aa > 0.0, -(u0 * du + v0 * dv) / aa, 0.0)
+    t = np.clip(t, 0.0, 1.0)
+    u = u0 + t * du
+    v = v0 + t * dv
+    return np.asarray(u * u + v * v)
 
 
 # -- checks ------------------------------------------------------------------------------

@@ -291,10 +291,11 @@ class _Local:
         if (self.near.values(pts) < 1.0).any():
             return False
         step = self.spacing / rho
-        back = self.p + rho * self._unit_at(self.arc - step)
-        ahead = self.p + rho * self._unit_at(self.arc + step)
-        starts = np.vstack((back, pts))
-        ends = np.vstack((pts, ahead))
+        n = len(self.arc)
+        shifted = self.p + rho * self._unit_at(np.concatenate((self.arc - step,
+                                                               self.arc + step)))
+        starts = np.vstack((shifted[:n], pts))
+        ends = np.vstack((pts, shifted[n:]))
         return not bool(self.near.segments_hit_matrix(starts, ends).any())
 
 

@@ -36,6 +36,7 @@ is found by a grid search plus golden-section refinement on every segment.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 
@@ -217,6 +218,13 @@ class BSplineCurve:
         seg = np.minimum(np.floor(tau).astype(np.intp), self.n_segments - 1)
         return seg, tau - seg
 
+    @functools.cached_property
+    def _arc_cum(self) -> FloatArray:
+        """Cumulative arc length at ``_SUBDIV`` sub-interval boundaries (computed once)."""
+        cum = self._arc_table()[1]
+        cum.setflags(write=False)
+        return cum
+
     def _arc_table(self) -> tuple[FloatArray, FloatArray]:
         """Cumulative arc length at ``_SUBDIV`` sub-interval boundaries of every segment."""
         m = self.n_segments
@@ -231,11 +239,11 @@ class BSplineCurve:
 
     def length_m(self) -> float:
         """Arc length of the whole curve."""
-        return float(self._arc_table()[1][-1])
+        return float(self._arc_cum[-1])
 
     def tau_at_arc(self, s_m: FloatArray) -> FloatArray:
         """Global parameters at arc lengths ``s_m`` (clipped to [0, length]), shape (m,)."""
-        _edges, cum = self._arc_table()
+        cum = self._arc_cum
         s = np.clip(np.asarray(s_m, dtype=float), 0.0, cum[-1])
         idx = np.clip(np.searchsorted(cum, s, side="right") - 1, 0, len(cum) - 2)
         seg = idx // _SUBDIV
@@ -258,8 +266,12 @@ class BSplineCurve:
         """The largest ``|curvature|`` over the whole curve and its global parameter ``tau``.
 
         A grid of ``_GRID`` points per segment brackets each segment's maximum, which a
-        golden-section search then refines (all segments at once).
+        golden-section search then refines (all segments at once). Computed once per curve.
         """
+        return self._max_curvature
+
+    @functools.cached_property
+    def _max_curvature(self) -> tuple[float, float]:
         m = self.n_segments
         grid = np.linspace(0.0, 1.0, _GRID + 1)
         c, kc = self.coeffs, self._cross_coeffs
