@@ -40,8 +40,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import dijkstra
 
 from mission.geometry import Ellipse, EllipseArray, FloatArray, Point, path_length_m
 from mission.result import PlanResult, PlanStatus
@@ -273,16 +271,170 @@ def _arc_points(e: EllipseArray, idx: NDArray[np.intp], phi: FloatArray,
 
 
 def _neighbours(e: EllipseArray) -> list[NDArray[np.intp]]:
-    """For each ellipse, the others whose bounding circles meet its bounding circle."""
-    d = np.hypot(e.cx[:, None] - e.cx[None, :], e.cy[:, None] - e.cy[None, :])
-    near = d < (e.radius[:, None] + e.radius[None, :])
-    np.fill_diagonal(near, False)
-    return [np.flatnonzero(row) for row in near]
+    """For each ellipse, the others whose bounding circles meet its bounding circle (sorted).
+
+    A KD-tree over the centres finds the candidate pairs (centres closer than twice the
+    largest radius) in O(m log m) instead of the m x m distance matrix.
+    """
+    from scipy.spatial import cKDTree  # lazy: scipy.spatial is a heavy import
+
+    m = len(e)
+    centres = np.column_stack((e.cx, e.cy))
+    pairs = cKDTree(centres).query_pairs(2.0 * float(e.radius.max()), output_type="ndarray")
+    out: list[NDArray[np.intp]] = [np.zeros(0, dtype=np.intp) for _ in range(m)]
+    if len(pairs) == 0:
+        return out
+    i, j = pairs[:, 0], pairs[:, 1]
+    d = np.hypot(e.cx[i] - e.cx[j], e.cy[i] - e.cy[j])
+    near = d < (e.radius[i] + e.radius[j])
+    i, j = i[near], j[near]
+    rows = np.concatenate((i, j))
+    cols = np.concatenate((j, i))
+    order = np.lexsort((cols, rows))
+    rows, cols = rows[order], cols[order]
+    cuts = np.searchsorted(rows, np.arange(m + 1))
+    for k in range(m):
+        out[k] = cols[cuts[k]:cuts[k + 1]].astype(np.intp)
+    return out
+
+
+_PAIR_CHUNK = 20_000
+
+
+class _TangentCache:
+    """Common tangents of ellipse pairs, computed once per pair across search limits.
+
+    :func:`shortest_path` solves with growing limits; every pair close enough at one limit
+    is close enough at the next, so its tangents (which depend on the two ellipses only)
+    are kept. Pairs are computed in chunks of :data:`_PAIR_CHUNK` to bound the memory of
+    the direction grid.
+    """
+
+    def __init__(self, padded: EllipseArray) -> None:
+        self.padded = padded
+        self.n = len(padded)
+        self.keys = np.zeros(0, dtype=np.int64)  # sorted keys of the pairs computed
+        self.tkey = np.zeros(0, dtype=np.int64)  # pair key of each tangent
+        self.ti = np.zeros(0, dtype=np.intp)
+        self.tj = np.zeros(0, dtype=np.intp)
+        self.pi = np.zeros((0, 2))
+        self.pj = np.zeros((0, 2))
+
+    def tangents(self, rel: NDArray[np.intp], pi: NDArray[np.intp], pj: NDArray[np.intp]
+                 ) -> tuple[NDArray[np.intp], NDArray[np.intp], FloatArray, FloatArray]:
+        """:func:`_bitangents` of the pairs ``(rel[pi], rel[pj])``, in local indices."""
+        gi, gj = rel[pi].astype(np.int64), rel[pj].astype(np.int64)
+        key = gi * self.n + gj
+        new = ~np.isin(key, self.keys, assume_unique=False)
+        if new.any():
+            ni, nj = gi[new].astype(np.intp), gj[new].astype(np.intp)
+            parts = [_bitangents(self.padded, ni[c:c + _PAIR_CHUNK], nj[c:c + _PAIR_CHUNK])
+                     for c in range(0, len(ni), _PAIR_CHUNK)]
+            ei = np.concatenate([p[0] for p in parts])
+            ej = np.concatenate([p[1] for p in parts])
+            self.ti = np.concatenate((self.ti, ei))
+            self.tj = np.concatenate((self.tj, ej))
+            self.pi = np.vstack([self.pi] + [p[2] for p in parts])
+            self.pj = np.vstack([self.pj] + [p[3] for p in parts])
+            self.tkey = np.concatenate((self.tkey, ei.astype(np.int64) * self.n + ej))
+            self.keys = np.union1d(self.keys, key[new])
+        sel = np.isin(self.tkey, key)
+        li = np.searchsorted(rel, self.ti[sel]).astype(np.intp)
+        lj = np.searchsorted(rel, self.tj[sel]).astype(np.intp)
+        return li, lj, self.pi[sel], self.pj[sel]
+
+
+class _Grid:
+    """A uniform grid over the ellipses' bounding squares, for point-in-ellipse probes."""
+
+    def __init__(self, e: EllipseArray) -> None:
+        self.e = e
+        x0 = float((e.cx - e.radius).min())
+        y0 = float((e.cy - e.radius).min())
+        x1 = float((e.cx + e.radius).max())
+        y1 = float((e.cy + e.radius).max())
+        extent = max(x1 - x0, y1 - y0, 1e-9)
+        self.h = max(2.0 * float(np.median(e.radius)), extent / 512.0)
+        self.x0, self.y0 = x0, y0
+        self.nx = int((x1 - x0) // self.h) + 1
+        self.ny = int((y1 - y0) // self.h) + 1
+        i0 = ((e.cx - e.radius - x0) // self.h).astype(np.intp)
+        i1 = ((e.cx + e.radius - x0) // self.h).astype(np.intp)
+        j0 = ((e.cy - e.radius - y0) // self.h).astype(np.intp)
+        j1 = ((e.cy + e.radius - y0) // self.h).astype(np.intp)
+        wx, wy = i1 - i0 + 1, j1 - j0 + 1
+        count = wx * wy
+        owner = np.repeat(np.arange(len(e), dtype=np.intp), count)
+        local = np.arange(int(count.sum()), dtype=np.intp) - np.repeat(np.cumsum(count) - count,
+                                                                        count)
+        ci = i0[owner] + local // wy[owner]
+        cj = j0[owner] + local % wy[owner]
+        cell = ci * self.ny + cj
+        order = np.argsort(cell, kind="stable")
+        self.members = owner[order]
+        self.starts = np.searchsorted(cell[order], np.arange(self.nx * self.ny + 1))
+
+    def inside_any(self, pts: FloatArray) -> NDArray[np.bool_]:
+        """Whether each point lies strictly inside some ellipse, shape (n,)."""
+        ci = np.clip(((pts[:, 0] - self.x0) // self.h).astype(np.intp), 0, self.nx - 1)
+        cj = np.clip(((pts[:, 1] - self.y0) // self.h).astype(np.intp), 0, self.ny - 1)
+        cell = ci * self.ny + cj
+        lo, hi = self.starts[cell], self.starts[cell + 1]
+        count = hi - lo
+        owner = np.repeat(np.arange(len(pts), dtype=np.intp), count)
+        if owner.size == 0:
+            return np.zeros(len(pts), dtype=bool)
+        local = np.arange(owner.size, dtype=np.intp) - np.repeat(np.cumsum(count) - count, count)
+        k = self.members[lo[owner] + local]
+        e = self.e
+        dx, dy = pts[owner, 0] - e.cx[k], pts[owner, 1] - e.cy[k]
+        u = (dx * e.cos[k] + dy * e.sin[k]) * e.inv_a[k]
+        v = (dy * e.cos[k] - dx * e.sin[k]) * e.inv_b[k]
+        hit = np.zeros(len(pts), dtype=bool)
+        hit[owner[u * u + v * v < 1.0]] = True
+        return hit
+
+
+def _segments_hit_any(e: EllipseArray, grid: _Grid, starts: FloatArray, ends: FloatArray
+                      ) -> NDArray[np.bool_]:
+    """:meth:`EllipseArray.segments_hit_any` for many segments, in two phases.
+
+    Probe points along each segment (about one per grid cell, at most 64) that fall inside
+    an ellipse prove the segment blocked at the cost of a grid lookup; only the segments no
+    probe blocks get the exact test against every ellipse (so the answer is exactly the
+    exact test's).
+    """
+    n = len(starts)
+    out = np.zeros(n, dtype=bool)
+    if n == 0 or len(e) == 0:
+        return out
+    length = np.hypot(ends[:, 0] - starts[:, 0], ends[:, 1] - starts[:, 1])
+    probes = np.clip(np.ceil(length / grid.h).astype(np.intp), 1, 64)
+    chunk_probes = 4_000_000
+    first = 0
+    cum = np.cumsum(probes)
+    while first < n:
+        base = cum[first - 1] if first else 0
+        last = max(first + 1, int(np.searchsorted(cum, base + chunk_probes, side="right")))
+        sl = slice(first, last)
+        cnt = probes[sl]
+        seg = np.repeat(np.arange(first, last, dtype=np.intp), cnt)
+        local = np.arange(seg.size, dtype=np.intp) - np.repeat(np.cumsum(cnt) - cnt, cnt)
+        t = (local + 0.5) / probes[seg]
+        pts = starts[seg] + t[:, None] * (ends[seg] - starts[seg])
+        out[seg[grid.inside_any(pts)]] = True
+        first = last
+    rest = np.flatnonzero(~out)
+    chunk = max(1, 2_000_000 // len(e))
+    for c0 in range(0, len(rest), chunk):
+        idx = rest[c0:c0 + chunk]
+        out[idx] = e.segments_hit_any(starts[idx], ends[idx])
+    return out
 
 
 def _solve_bounded(start: Point, goal: Point, exact: EllipseArray, padded: EllipseArray,
-                   bounds_m: Bounds | None, limit_m: float, arc: ArcSpacing
-                   ) -> OptimalPath | None:
+                   bounds_m: Bounds | None, limit_m: float, arc: ArcSpacing,
+                   cache: _TangentCache | None = None) -> OptimalPath | None:
     """Shortest path no longer than ``limit_m`` (None when there is none)."""
     sx, sy = start
     gx, gy = goal
@@ -332,7 +484,10 @@ def _solve_bounded(start: Point, goal: Point, exact: EllipseArray, padded: Ellip
         pi, pj = pi[close], pj[close]
         # Pairs whose bounding circles both meet the focal region: prune on the pair's
         # best possible detour through both.
-        ei, ej, p_i, p_j = _bitangents(pd, pi.astype(np.intp), pj.astype(np.intp))
+        if cache is None:
+            cache = _TangentCache(padded)
+        ei, ej, p_i, p_j = cache.tangents(rel.astype(np.intp), pi.astype(np.intp),
+                                          pj.astype(np.intp))
         if len(ei):
             lb = (np.hypot(p_i[:, 0] - sx, p_i[:, 1] - sy)
                   + np.hypot(p_i[:, 0] - p_j[:, 0], p_i[:, 1] - p_j[:, 1])
@@ -383,11 +538,7 @@ def _solve_bounded(start: Point, goal: Point, exact: EllipseArray, padded: Ellip
     good = lb <= limit_m * (1 + 1e-12) + 1e-9
     su, sv, seg_len = su[good], sv[good], seg_len[good]
     if m and len(su):
-        free = np.ones(len(su), dtype=bool)
-        chunk = max(1, 2_000_000 // max(m, 1))
-        for c0 in range(0, len(su), chunk):
-            sl = slice(c0, c0 + chunk)
-            free[sl] = ~ex.segments_hit_any(xy[su[sl]], xy[sv[sl]])
+        free = ~_segments_hit_any(ex, _Grid(ex), xy[su], xy[sv])
         su, sv, seg_len = su[free], sv[free], seg_len[free]
 
     # ---- arc edges ----------------------------------------------------------------------
@@ -439,6 +590,9 @@ def _solve_bounded(start: Point, goal: Point, exact: EllipseArray, padded: Ellip
         alen = np.zeros(0)
 
     # ---- search -------------------------------------------------------------------------
+    from scipy.sparse import coo_matrix  # lazy: 0.2 s of import, needed only here
+    from scipy.sparse.csgraph import dijkstra
+
     # Arc edges were checked on samples; an arc whose flyable polygon cannot be made free
     # (the arc itself grazes a neighbour between samples) is removed and the search redone.
     n = len(xy)
@@ -610,9 +764,10 @@ def shortest_path(
                    bounds_m[j]), goal) for i in (0, 2) for j in (1, 3))
     full = 3.0 * max(far)
     limit = max(direct * _FIRST_LIMIT, direct + 1e-6)
+    cache = _TangentCache(padded)
     while True:
         result = _solve_bounded(start, goal, exact, padded, bounds_m, limit,
-                                ArcSpacing(arc_step_rad, arc_leg_m))
+                                ArcSpacing(arc_step_rad, arc_leg_m), cache)
         if result is not None:
             break
         if limit >= full:
@@ -626,7 +781,7 @@ def shortest_path(
         step /= 2
         refined = _solve_bounded(start, goal, exact, padded, bounds_m,
                                  result.arc_length_m * (1 + 1e-9) + 1e-9,
-                                 ArcSpacing(step, arc_leg_m))
+                                 ArcSpacing(step, arc_leg_m), cache)
         if refined is None:
             break
         result = refined

@@ -1,0 +1,130 @@
+"""Scaling of the optimal planner with the number of obstacles: time and peak memory.
+
+Usage::
+
+    python tools/bench_optimal_scaling.py [--sizes 100,300,1000,2000,3000] [--repeats 3]
+                                          [--out out/optimal_scaling.json]
+
+Worlds come from :func:`mission.worldgen.dense_mapping` (seed 1) on a 100 km map with the
+same coverage as ``configs/worlds/dense.yaml`` at every size: the semi-axes shrink as
+``sqrt(120 / N)``. Generating a world (its path certificate) takes up to minutes at
+thousands of obstacles, so each is cached as ``out/scaling_worlds/N.yaml``.
+
+For each N the planner runs ``--repeats`` times untraced (the median time is reported)
+and once more under :mod:`tracemalloc` for the peak of the memory it allocates (numpy
+reports its buffers to tracemalloc). The figures are printed as a table and written as JSON
+with the optimum's length, so that two runs (before and after a change, e.g. with
+``PYTHONPATH`` pointing at another tree) can be compared: ``--compare OLD.json`` prints
+the ratio of the optima and of the times. The growth exponent is the least-squares slope of
+log(time) on log(N).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import statistics
+import sys
+import time
+import tracemalloc
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from mission import optimal
+from mission.geometry import path_length_m
+from mission.world import World, world_from_mapping
+from mission.worldgen import dense_mapping
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def scaling_world(n: int, cache: Path) -> World:
+    """The benchmark world with ``n`` obstacles (generated once, then read from ``cache``)."""
+    path = cache / f"{n}.yaml"
+    if not path.exists():
+        f = math.sqrt(120.0 / n)
+        mapping = dense_mapping(seed=1, n_obstacles=n, size_km=100.0, a_km=(2.0 * f, 7.0 * f),
+                                name=f"scaling-{n}")
+        cache.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(mapping), encoding="utf-8")
+    return world_from_mapping(yaml.safe_load(path.read_text(encoding="utf-8")))
+
+
+def _plan(world: World) -> optimal.OptimalPath | None:
+    return optimal.shortest_path(world.start_m, world.goal_m, world.inflated(),
+                                 bounds_m=world.bounds_m)
+
+
+def measure(world: World, repeats: int) -> dict[str, Any]:
+    """Median time (ms) over ``repeats`` runs, peak traced memory (MB) of one more run."""
+    times: list[float] = []
+    result = None
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        result = _plan(world)
+        times.append((time.perf_counter() - t0) * 1e3)
+    tracemalloc.start()
+    _plan(world)
+    _current, peak = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    return {"n": len(world.obstacles), "ms_median": statistics.median(times), "ms_all": times,
+            "peak_mb": peak / 2**20, "ok": result is not None,
+            "optimum_m": result.arc_length_m if result is not None else None,
+            "length_m": path_length_m(result.polyline_m) if result is not None else None}
+
+
+def exponent(rows: list[dict[str, Any]]) -> float:
+    """Least-squares slope of log(time) against log(N)."""
+    if len(rows) < 2:
+        return math.nan
+    x = np.log([r["n"] for r in rows])
+    y = np.log([r["ms_median"] for r in rows])
+    return float(np.polyfit(x, y, 1)[0])
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the benchmark; print the table and write the JSON file."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--sizes", default="100,300,1000,2000,3000")
+    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--out", type=Path, default=ROOT / "out" / "optimal_scaling.json")
+    parser.add_argument("--cache", type=Path, default=ROOT / "out" / "scaling_worlds")
+    parser.add_argument("--compare", type=Path, default=None, metavar="OLD.json")
+    args = parser.parse_args(argv)
+    sizes = [int(s) for s in args.sizes.split(",")]
+    rows = []
+    sys.stdout.write(f"{'N':>6} {'median ms':>11} {'peak MB':>9} {'optimum km':>12}\n")
+    for n in sizes:
+        row = measure(scaling_world(n, args.cache), args.repeats)
+        rows.append(row)
+        opt = f"{row['optimum_m'] / 1e3:12.6f}" if row["ok"] else f"{'no path':>12}"
+        sys.stdout.write(f"{n:6d} {row['ms_median']:11.1f} {row['peak_mb']:9.1f} {opt}\n")
+        sys.stdout.flush()
+    slope = exponent(rows)
+    sys.stdout.write(f"growth exponent (time ~ N^k): k = {slope:.2f}\n")
+    doc = {"sizes": sizes, "repeats": args.repeats, "rows": rows, "exponent": slope}
+    if args.compare is not None:
+        old = {r["n"]: r for r in json.loads(args.compare.read_text(encoding="utf-8"))["rows"]}
+        sys.stdout.write(f"{'N':>6} {'optimum new/old':>16} {'time old/new':>13} "
+                         f"{'memory old/new':>15}\n")
+        for r in rows:
+            o = old.get(r["n"])
+            if o is None or not (o["ok"] and r["ok"]):
+                continue
+            ratio = r["optimum_m"] / o["optimum_m"]
+            speed = o["ms_median"] / r["ms_median"]
+            mem = o["peak_mb"] / r["peak_mb"]
+            r["optimum_ratio_to_old"] = ratio
+            sys.stdout.write(f"{r['n']:6d} {ratio:16.7f} {speed:13.1f} {mem:15.1f}\n")
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text(json.dumps(doc, indent=1), encoding="utf-8")
+    sys.stdout.write(f"written: {args.out}\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
