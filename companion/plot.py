@@ -18,40 +18,62 @@ from mission.world import World
 __all__ = ["plot_report"]
 
 
-def _closed(points: Any) -> Any:
-    return np.vstack((points, points[:1]))
+def _ellipse_collection(ax: Any, centres: Any, a: Any, b: Any, theta_deg: Any,
+                        **style: Any) -> None:
+    """All ellipses as one :class:`~matplotlib.collections.EllipseCollection` (data units)."""
+    from matplotlib.collections import EllipseCollection
+
+    coll = EllipseCollection(2.0 * a, 2.0 * b, theta_deg, units="xy", offsets=centres,
+                             offset_transform=ax.transData, **style)
+    ax.add_collection(coll)
 
 
 def plot_report(report: RouteReport, world: World, path: Path | str) -> None:
-    """Draw ``report`` for ``world`` into the image file ``path`` (PNG, SVG, PDF ...)."""
+    """Draw ``report`` for ``world`` into the image file ``path`` (PNG, SVG, PDF ...).
+
+    Obstacles are drawn as collections (one artist for all footprints, one for all inflated
+    outlines), so thousands of obstacles cost about as much as a few.
+    """
     from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.collections import PolyCollection
     from matplotlib.figure import Figure
-    from matplotlib.patches import Polygon
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
 
     unit = world.unit_m
     fig = Figure(figsize=(10, 8), dpi=110)
     FigureCanvasAgg(fig)
     ax = fig.add_subplot(1, 1, 1)
-    first_real = first_inflated = first_enclosing = True
-    for obs in world.obstacles:
-        if obs.polygon is not None:
-            poly = np.asarray(obs.polygon) / unit
-            ax.add_patch(Polygon(poly, closed=True, facecolor="0.55", edgecolor="0.3",
-                                 label="obstacle" if first_real else None))
-            ring = _closed(obs.ellipse.boundary(180)) / unit
-            ax.plot(ring[:, 0], ring[:, 1], color="0.3", lw=0.7,
-                    label="enclosing ellipse" if first_enclosing else None)
-            first_enclosing = False
-        else:
-            ring = _closed(obs.ellipse.boundary(180)) / unit
-            ax.fill(ring[:, 0], ring[:, 1], facecolor="0.55", edgecolor="0.3",
-                    label="obstacle" if first_real else None)
-        first_real = False
-        grown = _closed(obs.ellipse.inflated(world.r_safe_m).boundary(180)) / unit
-        ax.plot(grown[:, 0], grown[:, 1], color="0.25", lw=0.8, ls="--",
-                label=f"inflated (r_safe {world.r_safe_m / unit:g} {world.units})"
-                if first_inflated else None)
-        first_inflated = False
+    obstacles = world.obstacles
+    polys = [np.asarray(o.polygon) / unit for o in obstacles if o.polygon is not None]
+    enclosing = [o.ellipse for o in obstacles if o.polygon is not None]
+    plain = [o.ellipse for o in obstacles if o.polygon is None]
+    handles: list[Any] = []
+
+    def arrays(ells: list[Any], grow_m: float) -> tuple[Any, Any, Any, Any]:
+        centres = np.array([[e.cx_m, e.cy_m] for e in ells]).reshape(-1, 2) / unit
+        a = np.array([e.a_m + grow_m for e in ells]) / unit
+        b = np.array([e.b_m + grow_m for e in ells]) / unit
+        return centres, a, b, np.degrees([e.theta_rad for e in ells])
+
+    # Inflated outlines under the footprints: where obstacles overlap, a footprint hides
+    # its neighbours' outlines.
+    if plain:
+        _ellipse_collection(ax, *arrays(plain, 0.0), facecolors="0.55", edgecolors="0.3",
+                            linewidths=0.5, zorder=1.5)
+    if polys:
+        ax.add_collection(PolyCollection(polys, closed=True, facecolors="0.55",
+                                         edgecolors="0.3", linewidths=0.5, zorder=1.5))
+        _ellipse_collection(ax, *arrays(enclosing, 0.0), facecolors="none", edgecolors="0.3",
+                            linewidths=0.7, zorder=1.6)
+        handles.append(Line2D([], [], color="0.3", lw=0.7, label="enclosing ellipse"))
+    if obstacles:
+        handles.insert(0, Patch(facecolor="0.55", edgecolor="0.3", label="obstacle"))
+        _ellipse_collection(ax, *arrays([o.ellipse for o in obstacles], world.r_safe_m),
+                            facecolors="none", edgecolors="0.25", linewidths=0.8,
+                            linestyles="--", zorder=1.0)
+        handles.append(Line2D([], [], color="0.25", lw=0.8, ls="--",
+                              label=f"inflated (r_safe {world.r_safe_m / unit:g} {world.units})"))
 
     title = f"{world.name}: no route"
     if report.plan.ok:
@@ -85,7 +107,8 @@ def plot_report(report: RouteReport, world: World, path: Path | str) -> None:
     ax.set_xlabel(f"east ({world.units})")
     ax.set_ylabel(f"north ({world.units})")
     ax.set_title(title)
-    ax.legend(loc="best", fontsize=8)
+    line_handles, _labels = ax.get_legend_handles_labels()
+    ax.legend(handles=handles + line_handles, loc="best", fontsize=8)
     ax.grid(True, lw=0.3)
     fig.tight_layout()
     try:

@@ -410,7 +410,7 @@ def _segments_hit_any(e: EllipseArray, grid: _Grid, starts: FloatArray, ends: Fl
         return out
     length = np.hypot(ends[:, 0] - starts[:, 0], ends[:, 1] - starts[:, 1])
     probes = np.clip(np.ceil(length / grid.h).astype(np.intp), 1, 64)
-    chunk_probes = 4_000_000
+    chunk_probes = 500_000
     first = 0
     cum = np.cumsum(probes)
     while first < n:
