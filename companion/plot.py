@@ -17,6 +17,8 @@ from mission.world import World
 
 __all__ = ["plot_report"]
 
+_BEST_LEGEND_MAX = 200
+
 
 def _ellipse_collection(ax: Any, centres: Any, a: Any, b: Any, theta_deg: Any,
                         **style: Any) -> None:
@@ -108,9 +110,11 @@ def plot_report(report: RouteReport, world: World, path: Path | str) -> None:
     ax.set_ylabel(f"north ({world.units})")
     ax.set_title(title)
     line_handles, _labels = ax.get_legend_handles_labels()
-    ax.legend(handles=handles + line_handles, loc="best", fontsize=8)
+    # "best" searches the data for an empty corner: seconds with thousands of obstacles.
+    ax.legend(handles=handles + line_handles, fontsize=8, framealpha=0.9,
+              loc="best" if len(obstacles) <= _BEST_LEGEND_MAX else "upper left")
     ax.grid(True, lw=0.3)
-    fig.tight_layout()
+    fig.subplots_adjust(left=0.08, right=0.97, bottom=0.07, top=0.94)  # no layout pass
     try:
         fig.savefig(str(path))
     except (OSError, ValueError) as exc:
