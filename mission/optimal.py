@@ -301,6 +301,15 @@ def _neighbours(e: EllipseArray) -> list[NDArray[np.intp]]:
 _PAIR_CHUNK = 20_000
 
 
+def _sorted_contains(sorted_keys: NDArray[np.int64], query: NDArray[np.int64]
+                     ) -> NDArray[np.bool_]:
+    """Whether each ``query`` value is in the sorted array ``sorted_keys``."""
+    if sorted_keys.size == 0:
+        return np.zeros(query.shape, dtype=bool)
+    pos = np.minimum(np.searchsorted(sorted_keys, query), sorted_keys.size - 1)
+    return np.asarray(sorted_keys[pos] == query)
+
+
 class _TangentCache:
     """Common tangents of ellipse pairs, computed once per pair across search limits.
 
@@ -325,7 +334,7 @@ class _TangentCache:
         """:func:`_bitangents` of the pairs ``(rel[pi], rel[pj])``, in local indices."""
         gi, gj = rel[pi].astype(np.int64), rel[pj].astype(np.int64)
         key = gi * self.n + gj
-        new = ~np.isin(key, self.keys, assume_unique=False)
+        new = ~_sorted_contains(self.keys, key)
         if new.any():
             ni, nj = gi[new].astype(np.intp), gj[new].astype(np.intp)
             parts = [_bitangents(self.padded, ni[c:c + _PAIR_CHUNK], nj[c:c + _PAIR_CHUNK])
@@ -338,7 +347,7 @@ class _TangentCache:
             self.pj = np.vstack([self.pj] + [p[3] for p in parts])
             self.tkey = np.concatenate((self.tkey, ei.astype(np.int64) * self.n + ej))
             self.keys = np.union1d(self.keys, key[new])
-        sel = np.isin(self.tkey, key)
+        sel = _sorted_contains(np.sort(key), self.tkey)
         li = np.searchsorted(rel, self.ti[sel]).astype(np.intp)
         lj = np.searchsorted(rel, self.tj[sel]).astype(np.intp)
         return li, lj, self.pi[sel], self.pj[sel]
@@ -395,35 +404,45 @@ class _Grid:
         return hit
 
 
+_MAX_PROBES = 64
+
+
+def _van_der_corput(k: int) -> float:
+    """The k-th point (k >= 1) of the base-2 van der Corput sequence."""
+    x, denom = 0.0, 1.0
+    while k:
+        denom *= 2.0
+        k, bit = divmod(k, 2)
+        x += bit / denom
+    return x
+
+
 def _segments_hit_any(e: EllipseArray, grid: _Grid, starts: FloatArray, ends: FloatArray
                       ) -> NDArray[np.bool_]:
     """:meth:`EllipseArray.segments_hit_any` for many segments, in two phases.
 
-    Probe points along each segment (about one per grid cell, at most 64) that fall inside
-    an ellipse prove the segment blocked at the cost of a grid lookup; only the segments no
-    probe blocks get the exact test against every ellipse (so the answer is exactly the
-    exact test's).
+    Probe points along each segment (about one per grid cell, at most 64, in rounds) that
+    fall inside an ellipse prove the segment blocked at the cost of a grid lookup; only the
+    segments no probe blocks get the exact test against every ellipse (so the answer is
+    exactly the exact test's).
     """
     n = len(starts)
     out = np.zeros(n, dtype=bool)
     if n == 0 or len(e) == 0:
         return out
     length = np.hypot(ends[:, 0] - starts[:, 0], ends[:, 1] - starts[:, 1])
-    probes = np.clip(np.ceil(length / grid.h).astype(np.intp), 1, 64)
-    chunk_probes = 500_000
-    first = 0
-    cum = np.cumsum(probes)
-    while first < n:
-        base = cum[first - 1] if first else 0
-        last = max(first + 1, int(np.searchsorted(cum, base + chunk_probes, side="right")))
-        sl = slice(first, last)
-        cnt = probes[sl]
-        seg = np.repeat(np.arange(first, last, dtype=np.intp), cnt)
-        local = np.arange(seg.size, dtype=np.intp) - np.repeat(np.cumsum(cnt) - cnt, cnt)
-        t = (local + 0.5) / probes[seg]
-        pts = starts[seg] + t[:, None] * (ends[seg] - starts[seg])
-        out[seg[grid.inside_any(pts)]] = True
-        first = last
+    probes = np.clip(np.ceil(length / grid.h).astype(np.intp), 1, _MAX_PROBES)
+    # Round k probes every segment still open at the k-th point of the van der Corput
+    # sequence (1/2, 1/4, 3/4, 1/8, ...): blocked segments mostly drop out in the first
+    # rounds, and after p rounds a segment's probes are at most 2/p of it apart.
+    active = np.arange(n, dtype=np.intp)
+    for k in range(1, _MAX_PROBES + 1):
+        active = active[(probes[active] >= k) & ~out[active]]
+        if active.size == 0:
+            break
+        t = _van_der_corput(k)
+        pts = starts[active] + t * (ends[active] - starts[active])
+        out[active[grid.inside_any(pts)]] = True
     rest = np.flatnonzero(~out)
     chunk = max(1, 2_000_000 // len(e))
     for c0 in range(0, len(rest), chunk):
