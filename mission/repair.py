@@ -339,21 +339,43 @@ def _segment_free(obstacles: EllipseArray, p: FloatArray, q: FloatArray,
                 return False
     if len(obstacles) == 0:
         return True
-    hit = obstacles.segment_hits((float(p[0]), float(p[1])), (float(q[0]), float(q[1])))
-    return not bool(hit.any())
+    # (the batch test prunes by bounding boxes first; same answer as segment_hits(...).any())
+    return not bool(obstacles.segments_hit_any(p[None, :], q[None, :])[0])
 
 
-def _gap_m(obstacles: EllipseArray, p: FloatArray, within_m: float) -> float:
-    """Distance from ``p`` to the nearest obstacle, or ``inf`` if none is within
-    ``within_m`` (bounding-circle pre-filter)."""
+def _closer_than(obstacles: EllipseArray, p: FloatArray, need_m: float) -> bool:
+    """Whether the signed distance from ``p`` to the nearest obstacle is below ``need_m``
+    (>= 0).
+
+    Decided by bounds where they settle it: a point inside is closer; outside, with
+    ``s = sqrt(eq. 2 value)``, the distance lies between ``(s - 1) min(a, b)`` (the ellipse
+    grown by that much lies inside its homothetic copy through ``p``) and the distance
+    ``|p - c| (1 - 1/s)`` to the boundary along the ray from the centre; only the obstacles
+    those leave undecided get the exact distance (:func:`ellipse_distance`).
+    """
     if len(obstacles) == 0:
-        return math.inf
-    r = np.hypot(p[0] - obstacles.cx, p[1] - obstacles.cy) - obstacles.radius
-    near = np.nonzero(r <= within_m)[0]
+        return False
+    r = np.hypot(p[0] - obstacles.cx, p[1] - obstacles.cy)
+    near = np.nonzero(r - obstacles.radius <= need_m)[0]
     if len(near) == 0:
-        return math.inf
-    pts = np.repeat(p[None, :], len(near), axis=0)
-    return float(ellipse_distance(pts, obstacles, near).min())
+        return False
+    dx, dy = p[0] - obstacles.cx[near], p[1] - obstacles.cy[near]
+    cs, sn = obstacles.cos[near], obstacles.sin[near]
+    u = (dx * cs + dy * sn) * obstacles.inv_a[near]
+    v = (dy * cs - dx * sn) * obstacles.inv_b[near]
+    value = u * u + v * v
+    if (value < 1.0).any():
+        return True
+    root = np.sqrt(value)
+    upper = r[near] * (1.0 - 1.0 / root)
+    if (upper < need_m).any():
+        return True
+    lower = (root - 1.0) * np.minimum(obstacles.a[near], obstacles.b[near])
+    open_ = near[lower < need_m]
+    if len(open_) == 0:
+        return False
+    pts = np.repeat(p[None, :], len(open_), axis=0)
+    return bool(ellipse_distance(pts, obstacles, open_).min() < need_m)
 
 
 def _tight(c: _Corner, obstacles: EllipseArray, spacing_m: float) -> bool:
@@ -367,7 +389,7 @@ def _tight(c: _Corner, obstacles: EllipseArray, spacing_m: float) -> bool:
     if c.rho_req > 0.0:
         sagitta = min(sagitta, spacing_m**2 / (8.0 * c.rho_req))
     need = 2.0 * cut + sagitta
-    return _gap_m(obstacles, c.p, need) < need
+    return _closer_than(obstacles, c.p, need)
 
 
 def _merge(poly: list[FloatArray], merged: list[int], obstacles: EllipseArray,
