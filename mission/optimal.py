@@ -328,6 +328,21 @@ class _TangentCache:
         self.tj = np.zeros(0, dtype=np.intp)
         self.pi = np.zeros((0, 2))
         self.pj = np.zeros((0, 2))
+        self._endpoints: tuple[Point, Point, FloatArray, FloatArray] | None = None
+
+    def endpoint_distances(self, start: Point, goal: Point) -> tuple[FloatArray, FloatArray]:
+        """Distances from start and from goal to every padded ellipse (computed once)."""
+        if self._endpoints is None or self._endpoints[:2] != (start, goal):
+            from mission.constraints import ellipse_distance  # (no cycle: a leaf module)
+
+            n = self.n
+            every = np.arange(n, dtype=np.intp)
+            d_s = ellipse_distance(np.tile(np.asarray(start, dtype=float), (n, 1)),
+                                   self.padded, every)
+            d_g = ellipse_distance(np.tile(np.asarray(goal, dtype=float), (n, 1)),
+                                   self.padded, every)
+            self._endpoints = (start, goal, d_s, d_g)
+        return self._endpoints[2], self._endpoints[3]
 
     def tangents(self, rel: NDArray[np.intp], pi: NDArray[np.intp], pj: NDArray[np.intp]
                  ) -> tuple[NDArray[np.intp], NDArray[np.intp], FloatArray, FloatArray]:
@@ -457,10 +472,13 @@ def _solve_bounded(start: Point, goal: Point, exact: EllipseArray, padded: Ellip
     """Shortest path no longer than ``limit_m`` (None when there is none)."""
     sx, sy = start
     gx, gy = goal
-    # Obstacles that can matter: their bounding circles meet the focal ellipse.
-    dist_c = (np.hypot(exact.cx - sx, exact.cy - sy) + np.hypot(exact.cx - gx, exact.cy - gy)
-              - 2 * padded.radius)
-    rel = np.flatnonzero(dist_c <= limit_m)
+    # Obstacles that can matter: a path that touches obstacle k is no shorter than
+    # dist(S, k) + dist(k, G) (exact point-to-ellipse distances to the padded ellipses, no
+    # larger than to the exact ones).
+    if cache is None:
+        cache = _TangentCache(padded)
+    d_s, d_g = cache.endpoint_distances(start, goal)
+    rel = np.flatnonzero(d_s + d_g <= limit_m)
     ex = exact.subset(rel)
     pd = padded.subset(rel)
     m = len(rel)
@@ -494,8 +512,7 @@ def _solve_bounded(start: Point, goal: Point, exact: EllipseArray, padded: Ellip
         # A common tangent of (i, j) is on a path no shorter than S -> circle i ->
         # circle j -> G (bounding circles, either order): drop pairs beyond the limit.
         r = pd.radius
-        cs = np.hypot(pd.cx - sx, pd.cy - sy) - r
-        cg = np.hypot(pd.cx - gx, pd.cy - gy) - r
+        cs, cg = d_s[rel], d_g[rel]
         cij = np.maximum(np.hypot(pd.cx[pi] - pd.cx[pj], pd.cy[pi] - pd.cy[pj])
                          - r[pi] - r[pj], 0.0)
         pair_lb = np.minimum(cs[pi] + cg[pj], cs[pj] + cg[pi]) + cij
@@ -503,8 +520,6 @@ def _solve_bounded(start: Point, goal: Point, exact: EllipseArray, padded: Ellip
         pi, pj = pi[close], pj[close]
         # Pairs whose bounding circles both meet the focal region: prune on the pair's
         # best possible detour through both.
-        if cache is None:
-            cache = _TangentCache(padded)
         ei, ej, p_i, p_j = cache.tangents(rel.astype(np.intp), pi.astype(np.intp),
                                           pj.astype(np.intp))
         if len(ei):
