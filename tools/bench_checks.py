@@ -3,14 +3,17 @@
 Usage::
 
     python tools/bench_checks.py [--repeats 3] [--out out/checks_time.json]
-                                 [--compare OLD.json]
+                                 [--compare OLD.json] [--against OLD_TREE]
 
 For every world under ``configs/bench`` and ``configs/worlds`` and both planners (SETG-TG
 and optimal, default profile, default spacing) the route is planned once and
 ``check_route`` timed ``--repeats`` times; the world's figure is the median. The JSON file
 keeps every check's value too, so ``--compare`` (a file written by another tree, e.g. with
 ``PYTHONPATH`` pointing at it) prints the time ratio and says whether any reported figure
-changed (relative 1e-9).
+changed (relative 1e-9). ``--against OLD_TREE`` measures both in one run, for ratios that
+a busy machine does not skew: a worker process with ``OLD_TREE`` first on ``PYTHONPATH``
+times the same route, world by world and repeat by repeat, alternating with this one; the
+JSON then has both trees' times.
 """
 
 from __future__ import annotations
@@ -18,7 +21,9 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import statistics
+import subprocess
 import sys
 import time
 from pathlib import Path
@@ -43,24 +48,72 @@ def _same(x: Any, y: Any) -> bool:
     return bool(x == y)
 
 
-def run(repeats: int) -> dict[str, Any]:
-    """Median check time (ms) and figures of every world and planner."""
-    rows: dict[str, Any] = {}
+def _files() -> list[Path]:
     files = sorted((ROOT / "configs" / "bench").glob("*.yaml"))
-    files += sorted((ROOT / "configs" / "worlds").glob("*.yaml"))
-    for f in files:
-        world = world_from_mapping(yaml.safe_load(f.read_text(encoding="utf-8")))
-        for kind in (PlannerKind.SETG_TG, PlannerKind.OPTIMAL):
-            plan = plan_world(world, planner=kind)
-            times = []
-            for _ in range(repeats):
-                t0 = time.perf_counter()
-                report = check_route(world, DEFAULT_VEHICLE, plan)
-                times.append((time.perf_counter() - t0) * 1e3)
-            rows[f"{f.stem}:{kind.value}"] = {
-                "n": len(world.obstacles), "ms": statistics.median(times),
-                "status": report.status.value,
+    return files + sorted((ROOT / "configs" / "worlds").glob("*.yaml"))
+
+
+class _Timer:
+    """Plans a world once per planner and times ``check_route`` on it."""
+
+    def __init__(self) -> None:
+        self.plans: dict[str, Any] = {}
+
+    def time_once(self, f: Path, kind: PlannerKind) -> dict[str, Any]:
+        key = f"{f.stem}:{kind.value}"
+        if key not in self.plans:
+            world = world_from_mapping(yaml.safe_load(f.read_text(encoding="utf-8")))
+            self.plans[key] = (world, plan_world(world, planner=kind))
+        world, plan = self.plans[key]
+        t0 = time.perf_counter()
+        report = check_route(world, DEFAULT_VEHICLE, plan)
+        ms = (time.perf_counter() - t0) * 1e3
+        return {"n": len(world.obstacles), "ms": ms, "status": report.status.value,
                 "checks": [[c.name, c.value, c.ok] for c in report.checks]}
+
+
+def _worker() -> int:
+    """Answer ``FILE PLANNER`` lines on stdin with one JSON line each (``--worker``)."""
+    timer = _Timer()
+    for line in sys.stdin:
+        f, kind = line.split()
+        sys.stdout.write(json.dumps(timer.time_once(Path(f), PlannerKind(kind))) + "\n")
+        sys.stdout.flush()
+    return 0
+
+
+def run(repeats: int, against: Path | None = None) -> dict[str, Any]:
+    """Median check time (ms) and figures of every world and planner (and of the tree
+    ``against``, timed alternately in a worker process)."""
+    worker = None
+    if against is not None:
+        env = dict(os.environ, PYTHONPATH=str(against))
+        worker = subprocess.Popen([sys.executable, __file__, "--worker"], env=env,
+                                  stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+    timer = _Timer()
+    rows: dict[str, Any] = {}
+    try:
+        for f in _files():
+            for kind in (PlannerKind.SETG_TG, PlannerKind.OPTIMAL):
+                mine: list[dict[str, Any]] = []
+                theirs: list[dict[str, Any]] = []
+                for _ in range(repeats):
+                    mine.append(timer.time_once(f, kind))
+                    if worker is not None:
+                        assert worker.stdin is not None and worker.stdout is not None
+                        worker.stdin.write(f"{f} {kind.value}\n")
+                        worker.stdin.flush()
+                        theirs.append(json.loads(worker.stdout.readline()))
+                row = dict(mine[-1], ms=statistics.median(r["ms"] for r in mine))
+                if theirs:
+                    row["old"] = dict(theirs[-1],
+                                      ms=statistics.median(r["ms"] for r in theirs))
+                rows[f"{f.stem}:{kind.value}"] = row
+    finally:
+        if worker is not None:
+            assert worker.stdin is not None
+            worker.stdin.close()
+            worker.wait(timeout=60)
     return rows
 
 
@@ -70,15 +123,27 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--out", type=Path, default=ROOT / "out" / "checks_time.json")
     parser.add_argument("--compare", type=Path, default=None, metavar="OLD.json")
+    parser.add_argument("--against", type=Path, default=None, metavar="OLD_TREE")
+    parser.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
-    rows = run(args.repeats)
+    if args.worker:
+        return _worker()
+    rows = run(args.repeats, args.against)
     ms = [r["ms"] for r in rows.values()]
     big = [r["ms"] for r in rows.values() if r["n"] >= 100]
     sys.stdout.write(f"{len(rows)} routes: check time median {statistics.median(ms):.1f} ms, "
                      f"max {max(ms):.1f} ms; with >= 100 obstacles median "
                      f"{statistics.median(big):.1f} ms\n")
-    if args.compare is not None:
-        old = json.loads(args.compare.read_text(encoding="utf-8"))["rows"]
+    if args.compare is not None or args.against is not None:
+        if args.compare is not None:
+            old = json.loads(args.compare.read_text(encoding="utf-8"))["rows"]
+        else:
+            old = {k: r["old"] for k, r in rows.items()}
+            old_ms = [r["ms"] for r in old.values()]
+            old_big = [r["ms"] for r in old.values() if r["n"] >= 100]
+            sys.stdout.write(f"old tree: check time median {statistics.median(old_ms):.1f} ms, "
+                             f"max {max(old_ms):.1f} ms; with >= 100 obstacles median "
+                             f"{statistics.median(old_big):.1f} ms\n")
         ratios, changed = [], []
         for key, r in rows.items():
             o = old.get(key)
