@@ -466,6 +466,40 @@ def _segments_hit_any(e: EllipseArray, grid: _Grid, starts: FloatArray, ends: Fl
     return out
 
 
+def _csr(lists: list[NDArray[np.intp]]) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+    """Lists of indices as (flat, starts): list k is ``flat[starts[k]:starts[k + 1]]``."""
+    counts = np.array([len(x) for x in lists], dtype=np.intp)
+    starts = np.concatenate(([0], np.cumsum(counts))).astype(np.intp)
+    flat = np.concatenate(lists).astype(np.intp) if len(lists) else np.zeros(0, np.intp)
+    return flat, starts
+
+
+def _inside_neighbour(e: EllipseArray, nb_flat: NDArray[np.intp], nb_start: NDArray[np.intp],
+                      owner: NDArray[np.intp], pts: FloatArray) -> NDArray[np.bool_]:
+    """Whether each point (on ellipse ``owner[i]``) lies strictly inside one of that
+    ellipse's neighbours (eq. 2 < 1), shape (n,); in chunks of point-neighbour pairs."""
+    out = np.zeros(len(pts), dtype=bool)
+    if len(pts) == 0:
+        return out
+    cnt = nb_start[owner + 1] - nb_start[owner]
+    cum = np.cumsum(cnt)
+    first, total = 0, len(pts)
+    while first < total:
+        base = int(cum[first - 1]) if first else 0
+        last = max(first + 1, int(np.searchsorted(cum, base + 1_000_000, side="right")))
+        c = cnt[first:last]
+        row = np.repeat(np.arange(first, last, dtype=np.intp), c)
+        if row.size:
+            local = np.arange(row.size, dtype=np.intp) - np.repeat(np.cumsum(c) - c, c)
+            k = nb_flat[nb_start[owner[row]] + local]
+            dx, dy = pts[row, 0] - e.cx[k], pts[row, 1] - e.cy[k]
+            u = (dx * e.cos[k] + dy * e.sin[k]) * e.inv_a[k]
+            v = (dy * e.cos[k] - dx * e.sin[k]) * e.inv_b[k]
+            out[row[u * u + v * v < 1.0]] = True
+        first = last
+    return out
+
+
 def _solve_bounded(start: Point, goal: Point, exact: EllipseArray, padded: EllipseArray,
                    bounds_m: Bounds | None, limit_m: float, arc: ArcSpacing,
                    cache: _TangentCache | None = None) -> OptimalPath | None:
@@ -551,16 +585,9 @@ def _solve_bounded(start: Point, goal: Point, exact: EllipseArray, padded: Ellip
                   & (xy[:, 1] >= bounds_m[1]) & (xy[:, 1] <= bounds_m[3]))
     neigh = _neighbours(ex) if m else []
     on_ell = np.flatnonzero((ell >= 0) & valid)
+    nb_flat, nb_start = _csr(neigh)
     if m:
-        order = on_ell[np.argsort(ell[on_ell], kind="stable")]
-        groups = np.split(order, np.flatnonzero(np.diff(ell[order])) + 1) if len(order) else []
-        for grp in groups:
-            k = int(ell[grp[0]])
-            nb = neigh[k]
-            if len(nb):
-                sub = ex.subset(nb)
-                inside = (sub.values(xy[grp]) < 1.0).any(axis=1)
-                valid[grp[inside]] = False
+        valid[on_ell[_inside_neighbour(ex, nb_flat, nb_start, ell[on_ell], xy[on_ell])]] = False
 
     # ---- segment edges ----------------------------------------------------------------
     good = valid[su] & valid[sv]
@@ -610,14 +637,9 @@ def _solve_bounded(start: Point, goal: Point, exact: EllipseArray, padded: Ellip
                    & (arc_pts[..., 1] >= bounds_m[1])
                    & (arc_pts[..., 1] <= bounds_m[3])).all(axis=1)
             ok &= inb
-        for k in np.unique(ae):
-            nb = neigh[int(k)]
-            if not len(nb):
-                continue
-            rows = np.flatnonzero(ae == k)
-            sub = ex.subset(nb)
-            vals = sub.values(arc_pts[rows].reshape(-1, 2)).reshape(len(rows), samples, -1)
-            ok[rows] &= ~(vals < 1.0).any(axis=(1, 2))
+        covered = _inside_neighbour(ex, nb_flat, nb_start, np.repeat(ae, samples),
+                                    arc_pts.reshape(-1, 2))
+        ok &= ~covered.reshape(len(ae), samples).any(axis=1)
         au, av, ae, a0, ad = au[ok], av[ok], ae[ok], a0[ok], ad[ok]
         alen = _arc_lengths(pd, ae, a0, ad)
     else:
