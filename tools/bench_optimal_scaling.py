@@ -41,20 +41,44 @@ import numpy as np
 import yaml
 
 from mission import optimal
-from mission.geometry import path_length_m
+from mission.geometry import Ellipse, path_length_m
 from mission.world import World, world_from_mapping
 from mission.worldgen import dense_mapping
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def scaling_world(n: int, cache: Path) -> World:
+def _uncertified_mapping(n: int, f: float) -> dict[str, Any]:
+    """The first attempt of :func:`dense_mapping` with these parameters, without its grid
+    certificate (minutes at thousands of obstacles): the planner's verified route is the
+    certificate (a world without one is reported as ``no path``)."""
+    unit, size = 1000.0, 100_000.0
+    start, goal = (size / 30.0, size / 30.0), (size - size / 30.0, size - size / 30.0)
+    keep = (0.2 * f + f) * unit
+    rng = np.random.default_rng([1, 0])
+    obstacles: list[dict[str, Any]] = []
+    while len(obstacles) < n:
+        a = rng.uniform(2.0 * f, 7.0 * f) * unit
+        b = a * rng.uniform(0.35, 1.0)
+        cx, cy = rng.uniform(0.0, size, 2)
+        e = Ellipse(float(cx), float(cy), float(a), float(b), float(rng.uniform(0.0, math.pi)))
+        if any(e.inflated(keep).contains(*p) for p in (start, goal)):
+            continue
+        obstacles.append({"center": [e.cx_m / unit, e.cy_m / unit], "a": e.a_m / unit,
+                          "b": e.b_m / unit, "theta_deg": math.degrees(e.theta_rad)})
+    return {"name": f"scaling-{n}-uncertified", "units": "km", "bounds": [0, 0, 100, 100],
+            "r_safe": 0.2 * f, "start": [start[0] / unit, start[1] / unit],
+            "goal": [goal[0] / unit, goal[1] / unit], "obstacles": obstacles}
+
+
+def scaling_world(n: int, cache: Path, *, certified: bool = True) -> World:
     """The benchmark world with ``n`` obstacles (generated once, then read from ``cache``)."""
-    path = cache / f"{n}.yaml"
+    path = cache / (f"{n}.yaml" if certified else f"{n}-uncertified.yaml")
     if not path.exists():
         f = math.sqrt(120.0 / n)
-        mapping = dense_mapping(seed=1, n_obstacles=n, size_km=100.0, a_km=(2.0 * f, 7.0 * f),
-                                r_safe_km=0.2 * f, clear_km=f, name=f"scaling-{n}")
+        mapping = (dense_mapping(seed=1, n_obstacles=n, size_km=100.0, a_km=(2.0 * f, 7.0 * f),
+                                 r_safe_km=0.2 * f, clear_km=f, name=f"scaling-{n}")
+                   if certified else _uncertified_mapping(n, f))
         cache.mkdir(parents=True, exist_ok=True)
         path.write_text(json.dumps(mapping), encoding="utf-8")
     return world_from_mapping(yaml.safe_load(path.read_text(encoding="utf-8")))
@@ -165,6 +189,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--cache", type=Path, default=ROOT / "out" / "scaling_worlds")
     parser.add_argument("--compare", type=Path, default=None, metavar="OLD.json")
     parser.add_argument("--against", type=Path, default=None, metavar="OLD_TREE")
+    parser.add_argument("--uncertified", action="store_true",
+                        help="skip the worlds' grid certificate (for thousands of obstacles)")
     parser.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     if args.worker:
@@ -179,7 +205,7 @@ def main(argv: list[str] | None = None) -> int:
                                   stdout=subprocess.PIPE, text=True)
     sys.stdout.write(f"{'N':>6} {'median ms':>11} {'peak MB':>9} {'optimum km':>12}\n")
     for n in sizes:
-        world = scaling_world(n, args.cache)
+        world = scaling_world(n, args.cache, certified=not args.uncertified)
         row = (measure(world, args.repeats) if worker is None
                else measure_paired(world, args.repeats, worker))
         rows.append(row)
