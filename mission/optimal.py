@@ -420,6 +420,7 @@ class _Grid:
 
 
 _MAX_PROBES = 64
+_SEGMENT_CHUNK = 100_000
 
 
 def _van_der_corput(k: int) -> float:
@@ -450,14 +451,16 @@ def _segments_hit_any(e: EllipseArray, grid: _Grid, starts: FloatArray, ends: Fl
     # Round k probes every segment still open at the k-th point of the van der Corput
     # sequence (1/2, 1/4, 3/4, 1/8, ...): blocked segments mostly drop out in the first
     # rounds, and after p rounds a segment's probes are at most 2/p of it apart.
-    active = np.arange(n, dtype=np.intp)
-    for k in range(1, _MAX_PROBES + 1):
-        active = active[(probes[active] >= k) & ~out[active]]
-        if active.size == 0:
-            break
-        t = _van_der_corput(k)
-        pts = starts[active] + t * (ends[active] - starts[active])
-        out[active[grid.inside_any(pts)]] = True
+    # (in chunks of segments: a grid lookup expands each probe to the cell's members)
+    for c0 in range(0, n, _SEGMENT_CHUNK):
+        active = np.arange(c0, min(n, c0 + _SEGMENT_CHUNK), dtype=np.intp)
+        for k in range(1, _MAX_PROBES + 1):
+            active = active[(probes[active] >= k) & ~out[active]]
+            if active.size == 0:
+                break
+            t = _van_der_corput(k)
+            pts = starts[active] + t * (ends[active] - starts[active])
+            out[active[grid.inside_any(pts)]] = True
     rest = np.flatnonzero(~out)
     chunk = max(1, 2_000_000 // len(e))
     for c0 in range(0, len(rest), chunk):
