@@ -55,7 +55,7 @@ _GRID = 72
 # The search limit starts at this multiple of the straight-line distance; its excess over
 # that distance grows by _LIMIT_GROWTH until a path fits.
 _FIRST_LIMIT = 1.03
-_LIMIT_GROWTH = 3.0
+_LIMIT_GROWTH = 2.0
 _NEWTON = 5
 _GOLDEN = 40
 _MAX_ARC_BANS = 50
