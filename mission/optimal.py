@@ -16,7 +16,11 @@ The graph's shortest path length is the converged optimum (an arc-exact path). T
 returned is a polyline: each arc is replaced by the polygon of tangent lines at steps of at
 most ``arc_step_rad`` (in the ellipse's parametric angle), which lies outside the ellipse;
 its length exceeds the optimum by about ``arc_step_rad**2 / 12`` of the arc lengths (0.02%
-at the default), and the result reports both.
+at the default), and the result reports both. With ``arc_leg_m`` (a vehicle's shortest
+useful leg) the polygon takes the most steps whose edges are all at least that long (at
+least one per :data:`MAX_ARC_STEP_RAD`), so a flyable mission gets no waypoints closer than
+the autopilot's acceptance radius along arcs; it falls back to finer steps only where the
+coarse polygon's bulge would touch a neighbour.
 
 **Only the obstacles that matter are used.** Any path of length at most ``L`` stays inside
 the ellipse with foci start and goal and major axis ``L``; obstacles, nodes and edges
@@ -36,25 +40,42 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import dijkstra
 
 from mission.geometry import Ellipse, EllipseArray, FloatArray, Point, path_length_m
 from mission.result import PlanResult, PlanStatus
 from mission.setg_tg import Bounds, endpoint_problem, planning_pad_m, verify_route
 
-__all__ = ["DEFAULT_ARC_STEP_RAD", "OptimalPath", "as_fallback", "plan", "shortest_path"]
+__all__ = ["DEFAULT_ARC_STEP_RAD", "MAX_ARC_STEP_RAD", "ArcSpacing", "OptimalPath", "as_fallback",
+           "plan", "shortest_path"]
 
 DEFAULT_ARC_STEP_RAD = 0.05
+#: Largest parametric step of an arc's polygon when a minimum leg asks for long edges.
+MAX_ARC_STEP_RAD = math.pi / 2
 _GRID = 72
 # The search limit starts at this multiple of the straight-line distance; its excess over
 # that distance grows by _LIMIT_GROWTH until a path fits.
 _FIRST_LIMIT = 1.03
-_LIMIT_GROWTH = 3.0
+_LIMIT_GROWTH = 2.0
 _NEWTON = 5
 _GOLDEN = 40
 _MAX_ARC_BANS = 50
 _GL_X, _GL_W = np.polynomial.legendre.leggauss(8)
+
+
+@dataclass(frozen=True, slots=True)
+class ArcSpacing:
+    """How an arc of the optimum becomes waypoints.
+
+    ``step_rad`` is the finest parametric step used without a leg limit (and the default
+    polygon), ``leg_m`` the shortest polygon edge wanted (a vehicle's minimum leg or twice
+    its acceptance radius; 0 for none).
+
+    >>> ArcSpacing().step_rad, ArcSpacing().leg_m
+    (0.05, 0.0)
+    """
+
+    step_rad: float = DEFAULT_ARC_STEP_RAD
+    leg_m: float = 0.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -250,23 +271,251 @@ def _arc_points(e: EllipseArray, idx: NDArray[np.intp], phi: FloatArray,
 
 
 def _neighbours(e: EllipseArray) -> list[NDArray[np.intp]]:
-    """For each ellipse, the others whose bounding circles meet its bounding circle."""
-    d = np.hypot(e.cx[:, None] - e.cx[None, :], e.cy[:, None] - e.cy[None, :])
-    near = d < (e.radius[:, None] + e.radius[None, :])
-    np.fill_diagonal(near, False)
-    return [np.flatnonzero(row) for row in near]
+    """For each ellipse, the others whose bounding circles meet its bounding circle (sorted).
+
+    A KD-tree over the centres finds the candidate pairs (centres closer than twice the
+    largest radius) in O(m log m) instead of the m x m distance matrix.
+    """
+    from scipy.spatial import cKDTree  # lazy: scipy.spatial is a heavy import
+
+    m = len(e)
+    centres = np.column_stack((e.cx, e.cy))
+    pairs = cKDTree(centres).query_pairs(2.0 * float(e.radius.max()), output_type="ndarray")
+    out: list[NDArray[np.intp]] = [np.zeros(0, dtype=np.intp) for _ in range(m)]
+    if len(pairs) == 0:
+        return out
+    i, j = pairs[:, 0], pairs[:, 1]
+    d = np.hypot(e.cx[i] - e.cx[j], e.cy[i] - e.cy[j])
+    near = d < (e.radius[i] + e.radius[j])
+    i, j = i[near], j[near]
+    rows = np.concatenate((i, j))
+    cols = np.concatenate((j, i))
+    order = np.lexsort((cols, rows))
+    rows, cols = rows[order], cols[order]
+    cuts = np.searchsorted(rows, np.arange(m + 1))
+    for k in range(m):
+        out[k] = cols[cuts[k]:cuts[k + 1]].astype(np.intp)
+    return out
+
+
+_PAIR_CHUNK = 20_000
+
+
+def _sorted_contains(sorted_keys: NDArray[np.int64], query: NDArray[np.int64]
+                     ) -> NDArray[np.bool_]:
+    """Whether each ``query`` value is in the sorted array ``sorted_keys``."""
+    if sorted_keys.size == 0:
+        return np.zeros(query.shape, dtype=bool)
+    pos = np.minimum(np.searchsorted(sorted_keys, query), sorted_keys.size - 1)
+    return np.asarray(sorted_keys[pos] == query)
+
+
+class _TangentCache:
+    """Common tangents of ellipse pairs, computed once per pair across search limits.
+
+    :func:`shortest_path` solves with growing limits; every pair close enough at one limit
+    is close enough at the next, so its tangents (which depend on the two ellipses only)
+    are kept. Pairs are computed in chunks of :data:`_PAIR_CHUNK` to bound the memory of
+    the direction grid.
+    """
+
+    def __init__(self, padded: EllipseArray) -> None:
+        self.padded = padded
+        self.n = len(padded)
+        self.keys = np.zeros(0, dtype=np.int64)  # sorted keys of the pairs computed
+        self.tkey = np.zeros(0, dtype=np.int64)  # pair key of each tangent
+        self.ti = np.zeros(0, dtype=np.intp)
+        self.tj = np.zeros(0, dtype=np.intp)
+        self.pi = np.zeros((0, 2))
+        self.pj = np.zeros((0, 2))
+        self._endpoints: tuple[Point, Point, FloatArray, FloatArray] | None = None
+
+    def endpoint_distances(self, start: Point, goal: Point) -> tuple[FloatArray, FloatArray]:
+        """Distances from start and from goal to every padded ellipse (computed once)."""
+        if self._endpoints is None or self._endpoints[:2] != (start, goal):
+            from mission.constraints import ellipse_distance  # (no cycle: a leaf module)
+
+            n = self.n
+            every = np.arange(n, dtype=np.intp)
+            d_s = ellipse_distance(np.tile(np.asarray(start, dtype=float), (n, 1)),
+                                   self.padded, every)
+            d_g = ellipse_distance(np.tile(np.asarray(goal, dtype=float), (n, 1)),
+                                   self.padded, every)
+            self._endpoints = (start, goal, d_s, d_g)
+        return self._endpoints[2], self._endpoints[3]
+
+    def tangents(self, rel: NDArray[np.intp], pi: NDArray[np.intp], pj: NDArray[np.intp]
+                 ) -> tuple[NDArray[np.intp], NDArray[np.intp], FloatArray, FloatArray]:
+        """:func:`_bitangents` of the pairs ``(rel[pi], rel[pj])``, in local indices."""
+        gi, gj = rel[pi].astype(np.int64), rel[pj].astype(np.int64)
+        key = gi * self.n + gj
+        new = ~_sorted_contains(self.keys, key)
+        if new.any():
+            ni, nj = gi[new].astype(np.intp), gj[new].astype(np.intp)
+            parts = [_bitangents(self.padded, ni[c:c + _PAIR_CHUNK], nj[c:c + _PAIR_CHUNK])
+                     for c in range(0, len(ni), _PAIR_CHUNK)]
+            ei = np.concatenate([p[0] for p in parts])
+            ej = np.concatenate([p[1] for p in parts])
+            self.ti = np.concatenate((self.ti, ei))
+            self.tj = np.concatenate((self.tj, ej))
+            self.pi = np.vstack([self.pi] + [p[2] for p in parts])
+            self.pj = np.vstack([self.pj] + [p[3] for p in parts])
+            self.tkey = np.concatenate((self.tkey, ei.astype(np.int64) * self.n + ej))
+            self.keys = np.union1d(self.keys, key[new])
+        sel = _sorted_contains(np.sort(key), self.tkey)
+        li = np.searchsorted(rel, self.ti[sel]).astype(np.intp)
+        lj = np.searchsorted(rel, self.tj[sel]).astype(np.intp)
+        return li, lj, self.pi[sel], self.pj[sel]
+
+
+class _Grid:
+    """A uniform grid over the ellipses' bounding squares, for point-in-ellipse probes."""
+
+    def __init__(self, e: EllipseArray) -> None:
+        self.e = e
+        x0 = float((e.cx - e.radius).min())
+        y0 = float((e.cy - e.radius).min())
+        x1 = float((e.cx + e.radius).max())
+        y1 = float((e.cy + e.radius).max())
+        extent = max(x1 - x0, y1 - y0, 1e-9)
+        self.h = max(2.0 * float(np.median(e.radius)), extent / 512.0)
+        self.x0, self.y0 = x0, y0
+        self.nx = int((x1 - x0) // self.h) + 1
+        self.ny = int((y1 - y0) // self.h) + 1
+        i0 = ((e.cx - e.radius - x0) // self.h).astype(np.intp)
+        i1 = ((e.cx + e.radius - x0) // self.h).astype(np.intp)
+        j0 = ((e.cy - e.radius - y0) // self.h).astype(np.intp)
+        j1 = ((e.cy + e.radius - y0) // self.h).astype(np.intp)
+        wx, wy = i1 - i0 + 1, j1 - j0 + 1
+        count = wx * wy
+        owner = np.repeat(np.arange(len(e), dtype=np.intp), count)
+        local = np.arange(int(count.sum()), dtype=np.intp) - np.repeat(np.cumsum(count) - count,
+                                                                        count)
+        ci = i0[owner] + local // wy[owner]
+        cj = j0[owner] + local % wy[owner]
+        cell = ci * self.ny + cj
+        order = np.argsort(cell, kind="stable")
+        self.members = owner[order]
+        self.starts = np.searchsorted(cell[order], np.arange(self.nx * self.ny + 1))
+
+    def inside_any(self, pts: FloatArray) -> NDArray[np.bool_]:
+        """Whether each point lies strictly inside some ellipse, shape (n,)."""
+        ci = np.clip(((pts[:, 0] - self.x0) // self.h).astype(np.intp), 0, self.nx - 1)
+        cj = np.clip(((pts[:, 1] - self.y0) // self.h).astype(np.intp), 0, self.ny - 1)
+        cell = ci * self.ny + cj
+        lo, hi = self.starts[cell], self.starts[cell + 1]
+        count = hi - lo
+        owner = np.repeat(np.arange(len(pts), dtype=np.intp), count)
+        if owner.size == 0:
+            return np.zeros(len(pts), dtype=bool)
+        local = np.arange(owner.size, dtype=np.intp) - np.repeat(np.cumsum(count) - count, count)
+        k = self.members[lo[owner] + local]
+        e = self.e
+        dx, dy = pts[owner, 0] - e.cx[k], pts[owner, 1] - e.cy[k]
+        u = (dx * e.cos[k] + dy * e.sin[k]) * e.inv_a[k]
+        v = (dy * e.cos[k] - dx * e.sin[k]) * e.inv_b[k]
+        hit = np.zeros(len(pts), dtype=bool)
+        hit[owner[u * u + v * v < 1.0]] = True
+        return hit
+
+
+_MAX_PROBES = 64
+_SEGMENT_CHUNK = 100_000
+
+
+def _van_der_corput(k: int) -> float:
+    """The k-th point (k >= 1) of the base-2 van der Corput sequence."""
+    x, denom = 0.0, 1.0
+    while k:
+        denom *= 2.0
+        k, bit = divmod(k, 2)
+        x += bit / denom
+    return x
+
+
+def _segments_hit_any(e: EllipseArray, grid: _Grid, starts: FloatArray, ends: FloatArray
+                      ) -> NDArray[np.bool_]:
+    """:meth:`EllipseArray.segments_hit_any` for many segments, in two phases.
+
+    Probe points along each segment (about one per grid cell, at most 64, in rounds) that
+    fall inside an ellipse prove the segment blocked at the cost of a grid lookup; only the
+    segments no probe blocks get the exact test against every ellipse (so the answer is
+    exactly the exact test's).
+    """
+    n = len(starts)
+    out = np.zeros(n, dtype=bool)
+    if n == 0 or len(e) == 0:
+        return out
+    length = np.hypot(ends[:, 0] - starts[:, 0], ends[:, 1] - starts[:, 1])
+    probes = np.clip(np.ceil(length / grid.h).astype(np.intp), 1, _MAX_PROBES)
+    # Round k probes every segment still open at the k-th point of the van der Corput
+    # sequence (1/2, 1/4, 3/4, 1/8, ...): blocked segments mostly drop out in the first
+    # rounds, and after p rounds a segment's probes are at most 2/p of it apart.
+    # (in chunks of segments: a grid lookup expands each probe to the cell's members)
+    for c0 in range(0, n, _SEGMENT_CHUNK):
+        active = np.arange(c0, min(n, c0 + _SEGMENT_CHUNK), dtype=np.intp)
+        for k in range(1, _MAX_PROBES + 1):
+            active = active[(probes[active] >= k) & ~out[active]]
+            if active.size == 0:
+                break
+            t = _van_der_corput(k)
+            pts = starts[active] + t * (ends[active] - starts[active])
+            out[active[grid.inside_any(pts)]] = True
+    rest = np.flatnonzero(~out)
+    chunk = max(1, 2_000_000 // len(e))
+    for c0 in range(0, len(rest), chunk):
+        idx = rest[c0:c0 + chunk]
+        out[idx] = e.segments_hit_any(starts[idx], ends[idx])
+    return out
+
+
+def _csr(lists: list[NDArray[np.intp]]) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+    """Lists of indices as (flat, starts): list k is ``flat[starts[k]:starts[k + 1]]``."""
+    counts = np.array([len(x) for x in lists], dtype=np.intp)
+    starts = np.concatenate(([0], np.cumsum(counts))).astype(np.intp)
+    flat = np.concatenate(lists).astype(np.intp) if len(lists) else np.zeros(0, np.intp)
+    return flat, starts
+
+
+def _inside_neighbour(e: EllipseArray, nb_flat: NDArray[np.intp], nb_start: NDArray[np.intp],
+                      owner: NDArray[np.intp], pts: FloatArray) -> NDArray[np.bool_]:
+    """Whether each point (on ellipse ``owner[i]``) lies strictly inside one of that
+    ellipse's neighbours (eq. 2 < 1), shape (n,); in chunks of point-neighbour pairs."""
+    out = np.zeros(len(pts), dtype=bool)
+    if len(pts) == 0:
+        return out
+    cnt = nb_start[owner + 1] - nb_start[owner]
+    cum = np.cumsum(cnt)
+    first, total = 0, len(pts)
+    while first < total:
+        base = int(cum[first - 1]) if first else 0
+        last = max(first + 1, int(np.searchsorted(cum, base + 1_000_000, side="right")))
+        c = cnt[first:last]
+        row = np.repeat(np.arange(first, last, dtype=np.intp), c)
+        if row.size:
+            local = np.arange(row.size, dtype=np.intp) - np.repeat(np.cumsum(c) - c, c)
+            k = nb_flat[nb_start[owner[row]] + local]
+            dx, dy = pts[row, 0] - e.cx[k], pts[row, 1] - e.cy[k]
+            u = (dx * e.cos[k] + dy * e.sin[k]) * e.inv_a[k]
+            v = (dy * e.cos[k] - dx * e.sin[k]) * e.inv_b[k]
+            out[row[u * u + v * v < 1.0]] = True
+        first = last
+    return out
 
 
 def _solve_bounded(start: Point, goal: Point, exact: EllipseArray, padded: EllipseArray,
-                   bounds_m: Bounds | None, limit_m: float, arc_step_rad: float
-                   ) -> OptimalPath | None:
+                   bounds_m: Bounds | None, limit_m: float, arc: ArcSpacing,
+                   cache: _TangentCache | None = None) -> OptimalPath | None:
     """Shortest path no longer than ``limit_m`` (None when there is none)."""
     sx, sy = start
     gx, gy = goal
-    # Obstacles that can matter: their bounding circles meet the focal ellipse.
-    dist_c = (np.hypot(exact.cx - sx, exact.cy - sy) + np.hypot(exact.cx - gx, exact.cy - gy)
-              - 2 * padded.radius)
-    rel = np.flatnonzero(dist_c <= limit_m)
+    # Obstacles that can matter: a path that touches obstacle k is no shorter than
+    # dist(S, k) + dist(k, G) (exact point-to-ellipse distances to the padded ellipses, no
+    # larger than to the exact ones).
+    if cache is None:
+        cache = _TangentCache(padded)
+    d_s, d_g = cache.endpoint_distances(start, goal)
+    rel = np.flatnonzero(d_s + d_g <= limit_m)
     ex = exact.subset(rel)
     pd = padded.subset(rel)
     m = len(rel)
@@ -300,8 +549,7 @@ def _solve_bounded(start: Point, goal: Point, exact: EllipseArray, padded: Ellip
         # A common tangent of (i, j) is on a path no shorter than S -> circle i ->
         # circle j -> G (bounding circles, either order): drop pairs beyond the limit.
         r = pd.radius
-        cs = np.hypot(pd.cx - sx, pd.cy - sy) - r
-        cg = np.hypot(pd.cx - gx, pd.cy - gy) - r
+        cs, cg = d_s[rel], d_g[rel]
         cij = np.maximum(np.hypot(pd.cx[pi] - pd.cx[pj], pd.cy[pi] - pd.cy[pj])
                          - r[pi] - r[pj], 0.0)
         pair_lb = np.minimum(cs[pi] + cg[pj], cs[pj] + cg[pi]) + cij
@@ -309,7 +557,8 @@ def _solve_bounded(start: Point, goal: Point, exact: EllipseArray, padded: Ellip
         pi, pj = pi[close], pj[close]
         # Pairs whose bounding circles both meet the focal region: prune on the pair's
         # best possible detour through both.
-        ei, ej, p_i, p_j = _bitangents(pd, pi.astype(np.intp), pj.astype(np.intp))
+        ei, ej, p_i, p_j = cache.tangents(rel.astype(np.intp), pi.astype(np.intp),
+                                          pj.astype(np.intp))
         if len(ei):
             lb = (np.hypot(p_i[:, 0] - sx, p_i[:, 1] - sy)
                   + np.hypot(p_i[:, 0] - p_j[:, 0], p_i[:, 1] - p_j[:, 1])
@@ -339,16 +588,9 @@ def _solve_bounded(start: Point, goal: Point, exact: EllipseArray, padded: Ellip
                   & (xy[:, 1] >= bounds_m[1]) & (xy[:, 1] <= bounds_m[3]))
     neigh = _neighbours(ex) if m else []
     on_ell = np.flatnonzero((ell >= 0) & valid)
+    nb_flat, nb_start = _csr(neigh)
     if m:
-        order = on_ell[np.argsort(ell[on_ell], kind="stable")]
-        groups = np.split(order, np.flatnonzero(np.diff(ell[order])) + 1) if len(order) else []
-        for grp in groups:
-            k = int(ell[grp[0]])
-            nb = neigh[k]
-            if len(nb):
-                sub = ex.subset(nb)
-                inside = (sub.values(xy[grp]) < 1.0).any(axis=1)
-                valid[grp[inside]] = False
+        valid[on_ell[_inside_neighbour(ex, nb_flat, nb_start, ell[on_ell], xy[on_ell])]] = False
 
     # ---- segment edges ----------------------------------------------------------------
     good = valid[su] & valid[sv]
@@ -360,11 +602,7 @@ def _solve_bounded(start: Point, goal: Point, exact: EllipseArray, padded: Ellip
     good = lb <= limit_m * (1 + 1e-12) + 1e-9
     su, sv, seg_len = su[good], sv[good], seg_len[good]
     if m and len(su):
-        free = np.ones(len(su), dtype=bool)
-        chunk = max(1, 2_000_000 // max(m, 1))
-        for c0 in range(0, len(su), chunk):
-            sl = slice(c0, c0 + chunk)
-            free[sl] = ~ex.segments_hit_any(xy[su[sl]], xy[sv[sl]])
+        free = ~_segments_hit_any(ex, _Grid(ex), xy[su], xy[sv])
         su, sv, seg_len = su[free], sv[free], seg_len[free]
 
     # ---- arc edges ----------------------------------------------------------------------
@@ -402,20 +640,18 @@ def _solve_bounded(start: Point, goal: Point, exact: EllipseArray, padded: Ellip
                    & (arc_pts[..., 1] >= bounds_m[1])
                    & (arc_pts[..., 1] <= bounds_m[3])).all(axis=1)
             ok &= inb
-        for k in np.unique(ae):
-            nb = neigh[int(k)]
-            if not len(nb):
-                continue
-            rows = np.flatnonzero(ae == k)
-            sub = ex.subset(nb)
-            vals = sub.values(arc_pts[rows].reshape(-1, 2)).reshape(len(rows), samples, -1)
-            ok[rows] &= ~(vals < 1.0).any(axis=(1, 2))
+        covered = _inside_neighbour(ex, nb_flat, nb_start, np.repeat(ae, samples),
+                                    arc_pts.reshape(-1, 2))
+        ok &= ~covered.reshape(len(ae), samples).any(axis=1)
         au, av, ae, a0, ad = au[ok], av[ok], ae[ok], a0[ok], ad[ok]
         alen = _arc_lengths(pd, ae, a0, ad)
     else:
         alen = np.zeros(0)
 
     # ---- search -------------------------------------------------------------------------
+    from scipy.sparse import coo_matrix  # lazy: 0.2 s of import, needed only here
+    from scipy.sparse.csgraph import dijkstra
+
     # Arc edges were checked on samples; an arc whose flyable polygon cannot be made free
     # (the arc itself grazes a neighbour between samples) is removed and the search redone.
     n = len(xy)
@@ -444,7 +680,7 @@ def _solve_bounded(start: Point, goal: Point, exact: EllipseArray, padded: Ellip
                     continue
                 del arcs[(v, u)]
             arcs[(u, v)] = int(i)
-        built = _to_polyline(pd, ex, xy, path, arcs, (ae, a0, ad), arc_step_rad, bounds_m)
+        built = _to_polyline(pd, ex, xy, path, arcs, (ae, a0, ad), arc, bounds_m)
         if isinstance(built, int):
             arc_ok[built] = False
             continue
@@ -452,14 +688,64 @@ def _solve_bounded(start: Point, goal: Point, exact: EllipseArray, padded: Ellip
     return None
 
 
+def _arc_polygon(pd: EllipseArray, k: int, phi0: float, dphi: float, steps: int,
+                 reverse: bool) -> FloatArray:
+    """The ``steps`` vertices of the tangent polygon of an arc, in flight order.
+
+    Vertex ``i`` is where the tangents at ``phi0 + i delta`` and ``phi0 + (i + 1) delta``
+    meet (``delta = dphi / steps``): the polygon circumscribes the arc, so it stays outside
+    the (padded) ellipse.
+    """
+    delta = dphi / steps
+    phis = phi0 + (np.arange(steps) + 0.5) * delta
+    if reverse:
+        phis = phis[::-1]
+    pts = _arc_points(pd, np.array([k], dtype=np.intp), np.asarray(phis[None, :], dtype=float),
+                      1.0 / math.cos(delta / 2))
+    return np.asarray(pts[0], dtype=float)
+
+
+def _min_edge_m(verts: FloatArray) -> float:
+    if len(verts) < 2:
+        return math.inf
+    return float(np.hypot(*np.diff(verts, axis=0).T).min())
+
+
+def _arc_step_counts(pd: EllipseArray, k: int, phi0: float, dphi: float,
+                     arc: ArcSpacing) -> list[int]:
+    """The polygon step counts to try for one arc, coarsest first.
+
+    Without a leg (``arc.leg_m == 0``) the first is the finest allowed step
+    ``arc.step_rad``. With one, it is the most steps (at least one per
+    :data:`MAX_ARC_STEP_RAD`) whose polygon edges are all at least ``arc.leg_m`` long; the
+    count then doubles up to the fine count. Refinements (4, 16 and 64 times the fine
+    count) follow for bulges that touch a neighbour.
+    """
+    fine = max(1, math.ceil(dphi / arc.step_rad))
+    counts: list[int] = []
+    if arc.leg_m > 0.0 and fine > 1:
+        coarse = max(1, math.ceil(dphi / MAX_ARC_STEP_RAD - 1e-12))
+        length = float(_arc_lengths(pd, np.array([k], dtype=np.intp), np.array([phi0]),
+                                    np.array([dphi]))[0])
+        n = min(max(int(length // arc.leg_m), coarse), fine)
+        while n > coarse and _min_edge_m(_arc_polygon(pd, k, phi0, dphi, n, False)) < arc.leg_m:
+            n -= 1
+        while n < fine:
+            counts.append(n)
+            n *= 2
+    counts.extend(max(1, math.ceil(dphi / (arc.step_rad / 4**i))) for i in range(4))
+    return counts
+
+
 def _to_polyline(pd: EllipseArray, ex: EllipseArray, xy: FloatArray, path: list[int],
                  arcs: dict[tuple[int, int], int],
                  arc_data: tuple[NDArray[np.intp], FloatArray, FloatArray],
-                 arc_step_rad: float, bounds_m: Bounds | None) -> FloatArray | int:
+                 arc: ArcSpacing, bounds_m: Bounds | None) -> FloatArray | int:
     """The flyable polyline of a graph path, or the index of an arc that cannot be flown.
 
-    Each arc becomes the polygon of tangent lines at steps of at most ``arc_step_rad``
-    (refined up to 64 times where its bulge touches a neighbour).
+    Each arc becomes a circumscribed polygon of tangent lines (:func:`_arc_step_counts`:
+    edges no shorter than ``arc.leg_m`` where that polygon is clear, steps of at most
+    ``arc.step_rad`` otherwise, refined up to 64 times where its bulge touches a neighbour).
     """
     ae, a0, ad = arc_data
     pts: list[tuple[float, float]] = [(float(xy[path[0], 0]), float(xy[path[0], 1]))]
@@ -471,20 +757,11 @@ def _to_polyline(pd: EllipseArray, ex: EllipseArray, xy: FloatArray, path: list[
             reverse = idx is not None
         if idx is not None:
             k, phi0, dphi = int(ae[idx]), float(a0[idx]), float(ad[idx])
-            step = arc_step_rad
-            for _ in range(4):
-                steps = max(1, math.ceil(dphi / step))
-                delta = dphi / steps
-                phis = phi0 + (np.arange(steps) + 0.5) * delta
-                if reverse:
-                    phis = phis[::-1]
-                verts = _arc_points(pd, np.array([k], dtype=np.intp),
-                                    np.asarray(phis[None, :], dtype=float),
-                                    1.0 / math.cos(delta / 2))[0]
+            for steps in _arc_step_counts(pd, k, phi0, dphi, arc):
+                verts = _arc_polygon(pd, k, phi0, dphi, steps, reverse)
                 chain = np.vstack((pts[-1:], verts, xy[v:v + 1]))
                 if verify_route(ex, chain, bounds_m):
                     break
-                step /= 4
             else:
                 return int(idx)
             pts.extend((float(x), float(y)) for x, y in verts)
@@ -519,8 +796,12 @@ def shortest_path(
     *,
     bounds_m: Bounds | None = None,
     arc_step_rad: float = DEFAULT_ARC_STEP_RAD,
+    arc_leg_m: float = 0.0,
 ) -> OptimalPath | None:
     """The optimal path, or None when start and goal are not connected.
+
+    Arcs become circumscribed polygons with edges of at least ``arc_leg_m`` where that
+    polygon is clear (:class:`ArcSpacing`), else with steps of ``arc_step_rad``.
 
     Raises nothing for reachable inputs; start and goal must be outside the obstacles.
     """
@@ -542,8 +823,10 @@ def shortest_path(
                    bounds_m[j]), goal) for i in (0, 2) for j in (1, 3))
     full = 3.0 * max(far)
     limit = max(direct * _FIRST_LIMIT, direct + 1e-6)
+    cache = _TangentCache(padded)
     while True:
-        result = _solve_bounded(start, goal, exact, padded, bounds_m, limit, arc_step_rad)
+        result = _solve_bounded(start, goal, exact, padded, bounds_m, limit,
+                                ArcSpacing(arc_step_rad, arc_leg_m), cache)
         if result is not None:
             break
         if limit >= full:
@@ -556,7 +839,8 @@ def shortest_path(
             return result
         step /= 2
         refined = _solve_bounded(start, goal, exact, padded, bounds_m,
-                                 result.arc_length_m * (1 + 1e-9) + 1e-9, step)
+                                 result.arc_length_m * (1 + 1e-9) + 1e-9,
+                                 ArcSpacing(step, arc_leg_m), cache)
         if refined is None:
             break
         result = refined
@@ -574,8 +858,11 @@ def plan(
     *,
     bounds_m: Bounds | None = None,
     arc_step_rad: float = DEFAULT_ARC_STEP_RAD,
+    arc_leg_m: float = 0.0,
 ) -> PlanResult:
     """The shortest verified polyline as a :class:`PlanResult` (``planner="optimal"``).
+
+    ``arc_leg_m`` asks for arc waypoints at least that far apart (see :func:`shortest_path`).
 
     >>> from mission.geometry import Ellipse
     >>> r = plan((0.0, 0.0), (10.0, 0.0), [Ellipse(5.0, 0.0, 1.0, 1.0)])
@@ -588,17 +875,18 @@ def plan(
     if problem:
         return _no_path(problem)
     found = shortest_path(start_m, goal_m, obstacles, bounds_m=bounds_m,
-                          arc_step_rad=arc_step_rad)
+                          arc_step_rad=arc_step_rad, arc_leg_m=arc_leg_m)
     if found is None:
         return _no_path("no collision-free path exists between start and goal")
     route = found.polyline_m
     return PlanResult(PlanStatus.OK, "optimal", route, path_length_m(route),
                       message=f"arc-exact optimum {found.arc_length_m:.6g} m",
-                      raw_waypoints_m=route.copy())
+                      raw_waypoints_m=route.copy(), lower_bound_m=found.arc_length_m)
 
 
 def as_fallback(result: PlanResult, *, reason: str, iterations: int) -> PlanResult:
     """Label a complete-planner result as the fallback after SETG-TG stopped."""
     return PlanResult(result.status, f"optimal (fallback: {reason})", result.waypoints_m.copy(),
                       result.raw_length_m, message=result.message or reason,
-                      iterations=iterations, raw_waypoints_m=result.raw_waypoints_m.copy())
+                      iterations=iterations, raw_waypoints_m=result.raw_waypoints_m.copy(),
+                      lower_bound_m=result.lower_bound_m)
