@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 from companion.flight_controller import ControllerOptions, ControllerSetup, FlightController
-
 from tests.sim.flight import FlightInputs
 
 __all__ = ["companion_controller"]
