@@ -41,7 +41,13 @@ from companion.mission_items import (
 from mission.constraints import Check, check_min_leg
 from mission.errors import ConstraintViolation, NoPathError
 from mission.geometry import Ellipse, FloatArray, Point, path_length_m
-from mission.pipeline import COLLISION_CHECKS, check_route
+from mission.pipeline import (
+    COLLISION_CHECKS,
+    RouteReport,
+    arc_leg_m,
+    check_or_fallback,
+    check_route,
+)
 from mission.planner import plan_route
 from mission.vehicle import VehicleProfile
 from mission.world import World
@@ -116,13 +122,19 @@ def plan_checked_route(world: World, vehicle: VehicleProfile, start_m: Point,
     obstacles = options.obstacles if options.obstacles is not None else world.inflated()
     checked_world = _world_avoiding(world, start_m, obstacles)
     t0 = time.perf_counter()
-    result = plan_route(start_m, world.goal_m, obstacles, bounds_m=world.bounds_m)
+    result = plan_route(start_m, world.goal_m, obstacles, bounds_m=world.bounds_m,
+                        arc_leg_m=arc_leg_m(vehicle))
     plan_s = time.perf_counter() - t0
     if not result.ok:
         raise NoPathError(f"no route from ({start_m[0]:.0f}, {start_m[1]:.0f}) m to the goal: "
                           f"{result.message or result.status.value}")
     t1 = time.perf_counter()
     report = check_route(checked_world, vehicle, result, spacing_m=CURVE_SPACING_M)
+    if _fails(report, options.mode):
+        # the complete planner's route where SETG-TG's fails and that one passes, as
+        # `companion plan` does (mission.pipeline.check_or_fallback)
+        report = check_or_fallback(checked_world, vehicle, result, spacing_m=CURVE_SPACING_M)
+        result = report.plan
     checks = report.checks
     raw = np.asarray(result.waypoints_m, dtype=float)
     extra: tuple[Check, ...] = ()
@@ -155,6 +167,13 @@ def plan_checked_route(world: World, vehicle: VehicleProfile, start_m: Point,
     waypoints.setflags(write=False)
     return CheckedRoute(waypoints, result.planner, plan_s, checks_s, tuple(checks) + extra,
                         value)
+
+
+def _fails(report: RouteReport, mode: WaypointMode) -> bool:
+    """Whether ``report`` stops an upload of ``mode`` waypoints (raw: a gating check)."""
+    if mode is WaypointMode.RAW:
+        return any(not c.ok and c.name not in _NOT_GATING_RAW for c in report.checks)
+    return report.smoothed is None or any(not c.ok for c in report.checks)
 
 
 def _raise(failed: list[Check], mode: WaypointMode, message: str = "") -> None:
