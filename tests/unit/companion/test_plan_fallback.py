@@ -8,12 +8,27 @@ import pytest
 
 from companion.cli import main
 
-BENCH = Path(__file__).resolve().parents[3] / "configs" / "bench"
+ROOT = Path(__file__).resolve().parents[3]
+BENCH = ROOT / "configs" / "bench"
+#: C14: SETG-TG's own route about 269.5 km, the optimum about 251.2 km (see
+#: tests/unit/mission/test_pipeline.py).
+C14 = BENCH / "C14-E4-s0.yaml"
+
+
+def _fixed_wing_with_range(tmp_path: Path, range_m: float) -> Path:
+    """The shipped fixed-wing profile with another max_range_m (profiles are strict)."""
+    text = (ROOT / "configs" / "vehicles" / "fixed_wing.yaml").read_text(encoding="utf-8")
+    lines = [f"max_range_m: {range_m:.0f}" if ln.startswith("max_range_m:") else ln
+             for ln in text.splitlines()]
+    path = tmp_path / "v.yaml"
+    path.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    return path
 
 
 def test_setg_route_over_range_exits_0_with_the_optimal_route(
-        capsys: pytest.CaptureFixture[str]) -> None:
-    assert main(["plan", str(BENCH / "C20-E5-s0.yaml")]) == 0
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    vehicle = _fixed_wing_with_range(tmp_path, 260_000.0)
+    assert main(["plan", str(C14), "--vehicle", str(vehicle)]) == 0
     out = capsys.readouterr().out
     assert "planner: optimal (fallback: SETG-TG route failed route_length_m" in out
     assert "status: ok" in out
@@ -21,11 +36,10 @@ def test_setg_route_over_range_exits_0_with_the_optimal_route(
 
 def test_range_below_the_optimum_exits_4_naming_it(tmp_path: Path,
                                                    capsys: pytest.CaptureFixture[str]) -> None:
-    vehicle = tmp_path / "v.yaml"
-    vehicle.write_text("max_range_m: 200000\n", encoding="utf-8")
-    assert main(["plan", str(BENCH / "C20-E5-s0.yaml"), "--vehicle", str(vehicle)]) == 4
+    vehicle = _fixed_wing_with_range(tmp_path, 200_000.0)
+    assert main(["plan", str(C14), "--vehicle", str(vehicle)]) == 4
     err = capsys.readouterr().err
     assert err.startswith("companion plan: check failed: SETG-TG's route failed (route_length_m")
-    assert "no route can pass: the shortest collision-free route is 207.3" in err
+    assert "no route can pass: the shortest collision-free route is 251." in err
     assert "km, over the 200 km range" in err
     assert len(err.strip().splitlines()) == 1

@@ -10,7 +10,7 @@ import yaml
 from mission.pipeline import RouteStatus, check_or_fallback, check_route, plan_and_check
 from mission.planner import plan_world
 from mission.result import PlannerKind
-from mission.vehicle import DEFAULT_VEHICLE, VehicleProfile
+from mission.vehicle import VehicleProfile
 from mission.world import World, world_from_mapping
 
 BENCH = Path(__file__).resolve().parents[3] / "configs" / "bench"
@@ -24,32 +24,38 @@ def _bench_world(name: str) -> World:
     return world_from_mapping(yaml.safe_load((BENCH / name).read_text(encoding="utf-8")))
 
 
+#: C14: SETG-TG's own route is about 269.5 km, the optimum about 251.2 km; a range between
+#: the two fails the first and passes the second. (C20 served here until SETG-TG's issue-13
+#: decisions: it now cycles there and the planner's own fallback takes over.)
+C14_BETWEEN = VehicleProfile(max_range_m=260_000.0)
+
+
 @pytest.fixture(scope="module")
-def c20() -> World:
-    """C20: SETG-TG's route (about 424 km) is over the 300 km range, the optimum 207 km."""
-    return _bench_world("C20-E5-s0.yaml")
+def c14() -> World:
+    """C14 (E4, 120 obstacles, 200 km map)."""
+    return _bench_world("C14-E4-s0.yaml")
 
 
-def test_setg_route_over_range_falls_back_to_the_optimal_route(c20: World) -> None:
-    setg = plan_world(c20)
+def test_setg_route_over_range_falls_back_to_the_optimal_route(c14: World) -> None:
+    setg = plan_world(c14)
     assert setg.planner == "setg-tg"
-    alone = check_route(c20, DEFAULT_VEHICLE, setg)
+    alone = check_route(c14, C14_BETWEEN, setg)
     assert alone.status is RouteStatus.FAILED
     assert {c.name for c in alone.failed} >= {"route_length_m"}
 
-    report = check_or_fallback(c20, DEFAULT_VEHICLE, setg)
+    report = check_or_fallback(c14, C14_BETWEEN, setg)
     assert report.status is RouteStatus.OK, report.message
     assert report.plan.planner.startswith("optimal (fallback: SETG-TG route failed route_length_m")
-    assert report.plan.length_m < DEFAULT_VEHICLE.max_range_m < setg.length_m
+    assert report.plan.length_m < C14_BETWEEN.max_range_m < setg.length_m
     assert report.smoothed is not None and all(c.ok for c in report.checks)
     # plan_and_check is the same pipeline.
-    again = plan_and_check(c20)
+    again = plan_and_check(c14, C14_BETWEEN)
     assert again.ok and again.plan.planner == report.plan.planner
 
 
-def test_no_route_within_range_names_the_shortest_route(c20: World) -> None:
+def test_no_route_within_range_names_the_shortest_route(c14: World) -> None:
     vehicle = VehicleProfile(max_range_m=200_000.0)
-    report = plan_and_check(c20, vehicle)
+    report = plan_and_check(c14, vehicle)
     assert report.status is RouteStatus.FAILED
     bound = report.plan.lower_bound_m
     # The bound is the arc-exact optimum: over the range, and no longer than the polyline
