@@ -4,6 +4,8 @@ pop-ups and partial knowledge every route it emits is verified against what it k
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
+from contextlib import contextmanager
 
 import numpy as np
 from hypothesis import HealthCheck, assume, given, settings
@@ -12,16 +14,15 @@ from hypothesis import strategies as st
 from mission import setg_tg
 from mission.detg_tg import ReplanStatus, UnknownWorldPlanner, first_conflict, replan
 from mission.geometry import Ellipse, EllipseArray
-from mission.result import PlanResult
 from mission.sensing import sensed_mask
 from mission.setg_tg import plan as setg_plan
 from tests.worlds import dense_check
 
 SIZE_M = 10_000.0
 #: Algorithm 1 as the paper states it: the issue-13 decisions of :mod:`mission.setg_tg` (its
-#: module notes) switched off. DETG-TG's Algorithm 2 (:mod:`mission.detg_tg`) is built on that
-#: form and did not take those decisions (issue 14); with everything known and no leg limit it
-#: must reproduce it exactly.
+#: module notes) switched off. With them off in both planners, a fully known Algorithm 2
+#: without a leg limit must reproduce Algorithm 1 exactly; with them on it need not: DETG-TG
+#: takes only those of them that live in the shared side choice (issue 14).
 _PAPER_RULES: dict[str, object] = {
     "GROW_TOUCHING": False, "APEX_CLIP": 0.0, "REFRESH_CANDIDATES": False,
     "RULE1_SKIPS_OWNER": False, "RULE2_SKIPS_OWNER": False, "RULE3_SKIPS_OWNER": False,
@@ -29,15 +30,15 @@ _PAPER_RULES: dict[str, object] = {
 }
 
 
-def paper_setg_plan(start: tuple[float, float], goal: tuple[float, float],
-                    obs: list[Ellipse], *, bounds_m: tuple[float, float, float, float]
-                    ) -> PlanResult:
-    """SETG-TG with the paper's rules only (:data:`_PAPER_RULES`), the module restored after."""
+@contextmanager
+def paper_rules() -> Iterator[None]:
+    """Both planners with the paper's rules only (:data:`_PAPER_RULES`; DETG-TG reads some
+    of the same module switches), the module restored after."""
     saved = {name: getattr(setg_tg, name) for name in _PAPER_RULES}
     try:
         for name, value in _PAPER_RULES.items():
             setattr(setg_tg, name, value)
-        return setg_plan(start, goal, obs, bounds_m=bounds_m)
+        yield
     finally:
         for name, value in saved.items():
             setattr(setg_tg, name, value)
@@ -108,15 +109,16 @@ def _drop_collinear(route: np.ndarray) -> list[tuple[float, float]]:
 def test_fully_known_unlimited_detg_tg_equals_setg_tg(obs: list[Ellipse]) -> None:
     obs = _unique(obs)
     assume(_free(obs))
-    ref = paper_setg_plan(START, GOAL, obs, bounds_m=BOUNDS)
-    assume(ref.ok)
-    p = UnknownWorldPlanner(START, GOAL, leg_limit_m=1e12, bounds_m=BOUNDS)
-    pos = START
-    while not p.done:
-        s = p.next_waypoints(pos, obs)
-        assert s.ok and s.planner == "detg-tg"
-        pos = (float(s.waypoints_m[-1][0]), float(s.waypoints_m[-1][1]))
-    assert np.array_equal(p.route_m, ref.waypoints_m)
+    with paper_rules():
+        ref = setg_plan(START, GOAL, obs, bounds_m=BOUNDS)
+        assume(ref.ok)
+        p = UnknownWorldPlanner(START, GOAL, leg_limit_m=1e12, bounds_m=BOUNDS)
+        pos = START
+        while not p.done:
+            s = p.next_waypoints(pos, obs)
+            assert s.ok and s.planner == "detg-tg"
+            pos = (float(s.waypoints_m[-1][0]), float(s.waypoints_m[-1][1]))
+        assert np.array_equal(p.route_m, ref.waypoints_m)
 
 
 @settings(deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -125,20 +127,21 @@ def test_fully_known_leg_limited_detg_tg_is_setg_tg_subdivided(obs: list[Ellipse
                                                                 leg_m: float) -> None:
     obs = _unique(obs)
     assume(_free(obs))
-    ref = paper_setg_plan(START, GOAL, obs, bounds_m=BOUNDS)
-    assume(ref.ok)
-    p = UnknownWorldPlanner(START, GOAL, leg_limit_m=leg_m, bounds_m=BOUNDS)
-    pos = START
-    while not p.done:
-        s = p.next_waypoints(pos, obs)
-        assert s.ok
-        pos = (float(s.waypoints_m[-1][0]), float(s.waypoints_m[-1][1]))
-    route = p.route_m
-    assert np.hypot(*np.diff(route, axis=0).T).max() <= leg_m * (1 + 1e-9)
-    ours = _drop_collinear(route)
-    theirs = _drop_collinear(ref.waypoints_m)
-    assert len(ours) == len(theirs)
-    assert np.allclose(ours, theirs, rtol=0, atol=1e-6)
+    with paper_rules():
+        ref = setg_plan(START, GOAL, obs, bounds_m=BOUNDS)
+        assume(ref.ok)
+        p = UnknownWorldPlanner(START, GOAL, leg_limit_m=leg_m, bounds_m=BOUNDS)
+        pos = START
+        while not p.done:
+            s = p.next_waypoints(pos, obs)
+            assert s.ok
+            pos = (float(s.waypoints_m[-1][0]), float(s.waypoints_m[-1][1]))
+        route = p.route_m
+        assert np.hypot(*np.diff(route, axis=0).T).max() <= leg_m * (1 + 1e-9)
+        ours = _drop_collinear(route)
+        theirs = _drop_collinear(ref.waypoints_m)
+        assert len(ours) == len(theirs)
+        assert np.allclose(ours, theirs, rtol=0, atol=1e-6)
 
 
 @settings(deadline=None, suppress_health_check=[HealthCheck.too_slow])
