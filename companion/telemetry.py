@@ -54,9 +54,9 @@ MSG_HOME_POSITION = 242
 MSG_EXTENDED_SYS_STATE = 245
 
 #: Message id → rate the companion wants (Hz; 0 switches the stream off on our link).
-#: ATTITUDE and VFR_HUD are not used: PX4 streams them by default (10 + 4 Hz, half of its
-#: telemetry), which at a SITL speed-up is hundreds of datagrams a second to decode for
-#: nothing.
+#: ATTITUDE and VFR_HUD, which PX4 streams by default and the companion never reads, are
+#: switched off on PX4 only, with the rest of :data:`PX4_UNUSED_STREAMS` (ArduPilot sends
+#: nothing unasked, so there is nothing to switch off).
 DEFAULT_RATES_HZ: Mapping[int, float] = {
     MSG_GLOBAL_POSITION_INT: 10.0,
     MSG_MISSION_CURRENT: 2.0,
@@ -65,8 +65,6 @@ DEFAULT_RATES_HZ: Mapping[int, float] = {
     MSG_HOME_POSITION: 0.5,
     MSG_EXTENDED_SYS_STATE: 1.0,
     MSG_EKF_STATUS_REPORT: 2.0,
-    MSG_ATTITUDE: 0.0,
-    MSG_VFR_HUD: 0.0,
 }
 _ARDUPILOT_ONLY = frozenset({MSG_EKF_STATUS_REPORT})
 

@@ -95,10 +95,10 @@ async def test_streams_and_readiness(fake) -> None:  # type: ignore[no-untyped-d
     async with await Link.open(LinkConfig(url=f"udpout:127.0.0.1:{fv.port}")) as link:
         await link.wait_vehicle(3.0)
         results = await telemetry.request_streams(link)
-        assert set(results) == {1, 24, 30, 33, 42, 74, 193, 242, 245}
+        assert set(results) == {1, 24, 33, 42, 193, 242, 245}
         assert set(results.values()) == {0}
         assert fv.requested_intervals[33] == pytest.approx(1e5)
-        assert fv.requested_intervals[30] == fv.requested_intervals[74] == -1  # off
+        assert 30 not in fv.requested_intervals and 74 not in fv.requested_intervals
         with pytest.raises(LinkTimeoutError) as info:
             await telemetry.wait_ready(link, timeout_s=0.5)
         text = str(info.value)
