@@ -744,7 +744,10 @@ def test_px4_loiter_unlim_then_rtl_item(stub_factory: StubFactory) -> None:
     turns = sum((b - a + math.pi) % (2 * math.pi) - math.pi for a, b in itertools.pairwise(ang))
     assert turns > 2.0  # counter-clockwise (param3 < 0)
     assert not any(m.get_type() == "MISSION_ITEM_REACHED" for m in gcs.inbox)  # never "reached"
-    assert gcs.command(224, 3) == MAV_RESULT_ACCEPTED
+    # real PX4 answers DO_SET_MISSION_CURRENT UNSUPPORTED (see test_set_current); the
+    # companion then sends MISSION_SET_CURRENT, and so does this test
+    assert gcs.command(224, 3) == MAV_RESULT_UNSUPPORTED
+    gcs.send(mavlink.MAVLink_mission_set_current_message(1, 1, 3))
     gcs.expect("MISSION_ITEM_REACHED", 2.0, cond=lambda m: m.seq == 3)
     gcs.expect("HEARTBEAT", 2.0, cond=lambda m: m.custom_mode == (4 << 16) | (5 << 24))  # RTL
     gcs.collect_vehicle_s(200.0, 20.0)  # 2.1 km home at 20 m/s; the inbox is empty after
