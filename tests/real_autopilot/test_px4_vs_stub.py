@@ -133,6 +133,13 @@ def _exchange(client: Client, speed: float) -> Answers:
     items = [(22, rel, 0, 10.0), (16, rel, 3 * step, 10.0), (16, rel, 6 * step, 10.0),
              (21, rel, 6 * step, 0.0)]
     a.results["mission upload"] = client.upload(items)
+    # PX4 flags the current item in a read-back from its navigator's mission state, which
+    # follows the upload's ACK asynchronously: on a busy machine an immediate read-back
+    # showed no item current ([0, 0, 0, 0]). Read back once MISSION_CURRENT shows the new
+    # mission taken on (its total), as a ground station would see it.
+    taken = client.pump(3.0, lambda x: x.get_type() == "MISSION_CURRENT"
+                        and x.total == len(items))
+    assert taken is not None, "no MISSION_CURRENT with the new mission's total"
     a.readback_current = client.download_current()
     a.results["DO_SET_MISSION_CURRENT(2) on the ground"] = client.command(224, 2)
     a.current_after["after DO_SET_MISSION_CURRENT(2)"] = client.mission_current()
