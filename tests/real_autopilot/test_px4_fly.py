@@ -37,6 +37,7 @@ from typing import Any
 import pytest
 
 from companion.config import load_world
+from companion.exit_codes import ExitCode
 from tests.real_autopilot.conftest import StartPx4
 from tests.real_autopilot.judge import TrackJudgement, judge_track
 from tests.real_autopilot.px4 import (
@@ -241,7 +242,7 @@ def test_airplane_mission_refused_without_a_landing_is_a_clear_error(
             cwd=REPO, capture_output=True, text=True, timeout=90.0,
             env={**os.environ, "PYTHONPATH": str(REPO)})
         text = proc.stdout + proc.stderr
-        assert proc.returncode == 2, text
+        assert proc.returncode == ExitCode.REFUSED, text  # the vehicle refused (exit 6)
         assert "vehicle refused MISSION_START: MAV_RESULT_DENIED (2)" in text, text
         # (PX4 sends no STATUSTEXT on its onboard link, only on the ground-station link)
         assert "Mission start denied! No valid mission" in [t.strip() for t in obs.text_log()]
