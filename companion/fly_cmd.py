@@ -187,6 +187,8 @@ def verdict_lines(report: FlightReport) -> list[str]:
     if verdict is None or verdict.closest is None:
         return ["verdict: no obstacle known to judge the track against"]
     if not report.track:
+        if report.finish_reason is FinishReason.LAUNCH_FAILED:
+            return ["verdict: the vehicle never launched: nothing to judge"]
         return ["verdict: no position reported after the launch: nothing to judge"]
     c, ci = verdict.closest, verdict.closest_inflated
     assert ci is not None
