@@ -111,7 +111,11 @@ _SET_CURRENT_ATTEMPTS = 12
 _FLAGGED_CURRENT_WAIT_S = 1.0
 #: most filler items put in front of an extension to keep its numbering
 _MAX_FILLERS = 16
-#: how long a mode change waits for the autopilot's word that its mission ended
+#: how long (vehicle time) a mode change waits for the autopilot's word that its mission
+#: ended. ArduPlane sends "Mission complete" (and the last MISSION_ITEM_REACHED) before it
+#: switches to RTL, so the word is normally in before the first HEARTBEAT showing RTL; this
+#: only covers the two streams' ordering. Vehicle time, not wall: at a speed-up of 20 a
+#: 1.5 s wall grace was 30 s of the pilot's RTL turn counted as the companion's flight.
 _MODE_GRACE_S = 1.5
 #: from this attempt at one conflict on, the upload is only the next legs and a hold
 _SHORT_UPLOAD_ATTEMPT = 3
@@ -314,6 +318,7 @@ class FlightController:
         self._retry_after = -math.inf
         self._finish_item_since_s: float | None = None
         self._seen_mission_mode = False
+        #: vehicle time (boot_s) of the first state out of the mission mode, not ours
         self._left_mode_since: float | None = None
         self._mission_ended_seen = False
         self._mission_since_s = -math.inf
@@ -696,9 +701,10 @@ class FlightController:
             rtl_item = bool(self.mission.items) and \
                 self.mission.items[-1].command == MavCmd.NAV_RETURN_TO_LAUNCH
             if not ours and not (mode.rtl and rtl_item):
-                if self._left_mode_since is None:
-                    self._left_mode_since = now
-                if self._mission_ended_seen or now - self._left_mode_since >= _MODE_GRACE_S:
+                if self._left_mode_since is None or st.boot_s < self._left_mode_since:
+                    self._left_mode_since = st.boot_s
+                if self._mission_ended_seen \
+                        or st.boot_s - self._left_mode_since >= _MODE_GRACE_S:
                     return out + self._left_mission_mode(st, now)
                 return out
         self._left_mode_since = None
