@@ -21,6 +21,7 @@ sensed yet, by ~140 m, during the cut). Both tests require a collision-free trac
 from __future__ import annotations
 
 import asyncio
+import csv
 import time
 from pathlib import Path
 from typing import Any
@@ -37,6 +38,9 @@ WORLDS = REPO / "configs" / "worlds"
 FLY_VEHICLE = REPO / "configs" / "vehicles" / "fixed_wing_short_sensor.yaml"
 FLAVOURS = ("px4", "ardupilot")
 CUT_WALL_S = 10.0
+#: vehicle seconds from a pilot's RTL to the companion's last position: its 1.5 s wait for
+#: ArduPlane's word, a HEARTBEAT period, a position period and slack
+_STAND_DOWN_VEHICLE_S = 8.0
 
 
 @pytest.fixture
@@ -163,12 +167,15 @@ async def _fly_until_flown(rig: StubRig, tmp: Path, metres: float):  # type: ign
 
 async def _set_mode_rtl(rig: StubRig, *, text: str = "") -> None:
     """What a pilot's mode switch (or ArduPlane at a mission's end) does: mode RTL (11),
-    with ``text`` sent as the autopilot's STATUSTEXT at once."""
+    with ``text`` sent as the autopilot's STATUSTEXT just before it, in ArduPlane's order
+    (it says "Mission complete, changing mode to RTL", then switches). Sent after the
+    switch, the text's arrival would hang on this test's wall-clock latency, while the
+    companion's wait for it is in vehicle time (1.5 s: 75 ms of wall at a speed-up of 20)."""
+    if text:
+        rig.relay.inject("a2b", _statustext_from_vehicle(text))
     async with clean_client(rig) as client:
         ack = await command_long(client.link, 176, 1.0, 11.0, what="DO_SET_MODE RTL")
         assert ack.result == 0, ack
-    if text:
-        rig.relay.inject("a2b", _statustext_from_vehicle(text))
 
 
 async def test_fly_takes_arduplane_out_of_its_mission_end_rtl(rigs, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
@@ -198,15 +205,25 @@ async def test_fly_takes_arduplane_out_of_its_mission_end_rtl(rigs, tmp_path: Pa
 
 async def test_fly_stands_down_when_the_pilot_switches_to_rtl(rigs, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
     """A mode change the mission did not cause (the pilot's switch, a failsafe) is not the
-    companion's to undo: it says so, ends with an error, and the vehicle stays in RTL."""
+    companion's to undo: it says so, ends with an error, and the vehicle stays in RTL.
+    It stands down within a few seconds of *vehicle* time: its wait for ArduPlane's
+    "Mission complete" once was 1.5 s of wall clock, 30 s of the pilot's RTL turn at this
+    speed-up, judged as the companion's flight (that turn entered an obstacle: exit 8)."""
+    stub_track = tmp_path / "stub-track.csv"
     rig = start_rig(tmp_path, "ardupilot", speedup=20, world=WORLDS / "sitl_unknown_dense.yaml",
-                    vehicle=FLY_VEHICLE)
+                    vehicle=FLY_VEHICLE, stub_args=("--track", str(stub_track)))
     rigs.append(rig)
     fly = await _fly_until_flown(rig, tmp_path, 2000.0)
     await _set_mode_rtl(rig)
     rc, out, track = await fly
     await asyncio.sleep(0.5)
     report = rig.final_report()
+    with stub_track.open(newline="") as fh:
+        switched_s = min(float(r["t_s"]) for r in csv.DictReader(fh) if r["mode"] == "RTL")
+    last_s = track["track"][-1][track["track_columns"].index("vehicle_time_s")]
+    print(f"\n[pilot RTL] switched at vehicle {switched_s:.1f} s; companion's last position "
+          f"{last_s:.1f} s; rc {rc}")
+    assert last_s - switched_s <= _STAND_DOWN_VEHICLE_S, out
     assert rc == 7, out  # ExitCode.NOT_REACHED: the pilot (or a failsafe) took it
     assert "left its mission for RTL without finishing it" in out, out
     assert "taking it back into AUTO" not in out, out
