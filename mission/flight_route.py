@@ -118,6 +118,29 @@ def _pts(arr: FloatArray | Sequence[Point]) -> list[Point]:
     return [(float(x), float(y)) for x, y in np.asarray(arr, dtype=float).reshape(-1, 2)]
 
 
+def _split_long_legs(route: list[Point], flags: list[bool], limit_m: float
+                     ) -> tuple[list[Point], list[bool]]:
+    """``route`` with every leg after the first longer than ``limit_m`` cut into equal
+    pieces of at most ``limit_m`` (Algorithm 2's leg limit ``l``); the added points lie on
+    the leg (same line, same clearance) and are not the planner's (flag False).
+
+    >>> _split_long_legs([(0.0, 0.0), (1.0, 0.0), (4.0, 0.0)], [True, True, True], 1.5)
+    ([(0.0, 0.0), (1.0, 0.0), (2.5, 0.0), (4.0, 0.0)], [True, True, False, True])
+    """
+    if limit_m <= 0.0 or len(route) < 3:
+        return route, flags
+    out, out_flags = route[:2], flags[:2]
+    for a, b, flag in zip(route[1:], route[2:], flags[2:], strict=False):
+        n = math.ceil(math.dist(a, b) / limit_m - 1e-9)
+        for k in range(1, n):
+            t = k / n
+            out.append((a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])))
+            out_flags.append(False)
+        out.append(b)
+        out_flags.append(flag)
+    return out, out_flags
+
+
 class RouteKeeper:
     """The companion's picture of the route and the DETG-TG decisions (pure, no I/O).
 
@@ -572,6 +595,9 @@ class RouteKeeper:
                 # the entry is the planner's, flown already in effect: the arc replaces it
                 route, flags = [pos, *exit_arc, *legs], [True, *([False] * len(exit_arc)),
                                                          *([True] * len(legs))]
+                # the arc leaves the orbit up to two radii from the entry the legs were
+                # planned from: the leg onto them may exceed l, so it is split (same line)
+                route, flags = _split_long_legs(route, flags, self.vehicle.leg_limit_m)
                 how = "round the holding orbit"
             else:
                 route, flags = [pos, hold.entry_m, *legs], [True] * (2 + len(legs))
