@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import logging
 import math
+import statistics
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
 
@@ -231,18 +232,17 @@ class _Latency:
 
     def __init__(self, initial_s: float) -> None:
         self._samples: list[float] = []
-        self._initial = initial_s
+        self._estimate_s = initial_s
 
     def add(self, seconds: float) -> None:
         if math.isfinite(seconds) and seconds >= 0.0:
             self._samples.append(seconds)
             del self._samples[:-_LATENCY_SAMPLES]
+            self._estimate_s = max(statistics.median(self._samples), seconds)
 
     @property
     def estimate_s(self) -> float:
-        if not self._samples:
-            return self._initial
-        return max(float(np.median(self._samples)), self._samples[-1])
+        return self._estimate_s
 
 
 @dataclass(frozen=True, slots=True)
@@ -488,7 +488,12 @@ class FlightController:
             return math.inf
         r = self._target_index(st)
         path = self.keeper.held_path(st.position_m, r, self._flying_to_m)
-        d, _k = conflict_distance_m(path, self.keeper.known)
+        d, _k = conflict_distance_m(path, self.keeper.known_array)
+        heading = self._course(st)
+        if heading is not None and len(path) > 1:
+            # and the fixed wing's own turn onto it (a route that starts behind the
+            # vehicle, a turn arc that could not be made clear: the autopilot turns anyway)
+            d = min(d, self.keeper.turn_conflict_m(st.position_m, heading, path[1]))
         late = self.keeper.learnt_since_route
         if late and EllipseArray(list(late)).containing(*path[0]).any():
             d = 0.0  # already in an obstacle the route never knew: not a margin to leave

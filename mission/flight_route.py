@@ -12,7 +12,6 @@ and ``docs/flight_controller.md``.
 
 from __future__ import annotations
 
-import itertools
 import math
 import time
 from collections.abc import Sequence
@@ -26,6 +25,7 @@ from mission.detg_tg import (
     departure_turn,
     first_conflict,
     replan,
+    turn_arc_points,
 )
 from mission.geometry import Ellipse, EllipseArray, FloatArray, Point
 from mission.loiter import Loiter, tangent_loiter
@@ -43,6 +43,7 @@ __all__ = [
     "Strategy",
     "conflict_distance_m",
     "first_not_passed",
+    "flown_turn_m",
     "hold_radius_m",
 ]
 
@@ -168,6 +169,10 @@ class RouteKeeper:
         self.hold: Loiter | None = None
         self._fresh: list[int] = []  # indices into known learnt since the route was accepted
         self._planned_with = 0  # how many obstacles were known when the route was planned
+        self._half = EllipseArray([])  # known obstacles shrunk by r_safe / 2 (turn checks)
+        self._half_for = -1  # ... made for this many known obstacles
+        self._known_arr = EllipseArray([])
+        self._known_arr_for = -1
         self._route_known = 0  # ... the route the vehicle flies (accept)
         self._planner: UnknownWorldPlanner | None = None
         if self.strategy is Strategy.UNKNOWN:
@@ -181,6 +186,14 @@ class RouteKeeper:
     def known(self) -> tuple[Ellipse, ...]:
         """Every inflated obstacle known now (world's known ones, then sensed ones)."""
         return tuple(self._known)
+
+    @property
+    def known_array(self) -> EllipseArray:
+        """:attr:`known` as one :class:`EllipseArray` (kept until an obstacle is added)."""
+        if self._known_arr_for != len(self._known):
+            self._known_arr = EllipseArray(self._known)
+            self._known_arr_for = len(self._known)
+        return self._known_arr
 
     @property
     def learnt_since_route(self) -> tuple[Ellipse, ...]:
@@ -338,6 +351,24 @@ class RouteKeeper:
         the vehicle is within ``acceptance_m`` of it or beyond the line through it square
         to its leg (the fixed-wing rule of both autopilots)."""
         return first_not_passed(self.route, position_m, max(1, target_index), acceptance_m)
+
+    def turn_conflict_m(self, position_m: Point, heading_rad: float, target_m: Point
+                        ) -> float:
+        """Distance along the turn a fixed wing flies from its pose onto ``target_m``
+        (:func:`flown_turn_m`, at the minimum turn radius) to where it enters a known
+        obstacle shrunk by half of ``r_safe``; inf when the turn is clear. The route's legs
+        are checked from the vehicle's projection on them; this is the other part of what
+        it flies — its own way back onto them (a new route from where it was, an item made
+        current behind it, an arc it cannot make)."""
+        if self.vehicle.type is not VehicleType.FIXED_WING or not self._known:
+            return math.inf
+        if self._half_for != len(self._known):
+            self._half = EllipseArray([e.inflated(-0.5 * self.world.r_safe_m)
+                                       for e in self._known])
+            self._half_for = len(self._known)
+        path = flown_turn_m(position_m, heading_rad, target_m, self.vehicle.min_turn_radius_m)
+        d, _k = conflict_distance_m(path, self._half)
+        return d
 
     def transition_ok(self, position_m: Point, heading_rad: float | None,
                       target_index: int) -> bool:
@@ -651,7 +682,34 @@ def first_not_passed(route: Sequence[Point], position_m: Point, start: int,
     return i
 
 
-def conflict_distance_m(path_m: Sequence[Point], obstacles: Sequence[Ellipse]
+def flown_turn_m(position_m: Point, heading_rad: float, target_m: Point,
+                 radius_m: float) -> list[Point]:
+    """The turn a fixed wing at ``position_m`` on course ``heading_rad`` flies onto
+    ``target_m``: an arc of ``radius_m`` on the side the target lies (the shorter turn the
+    autopilot's track controller takes), then straight to it. When the target lies inside
+    that turning circle, the whole circle (the vehicle orbits past it before it can face
+    it). Starts at ``position_m``, ends at ``target_m``.
+
+    >>> [tuple(round(c, 6) + 0.0 for c in p) for p in flown_turn_m(
+    ...     (0.0, 0.0), 0.0, (0.0, 5.0), 1.0)][-2:]
+    [(0.968246, 1.25), (0.0, 5.0)]
+    """
+    hx, hy = math.cos(heading_rad), math.sin(heading_rad)
+    cross = hx * (target_m[1] - position_m[1]) - hy * (target_m[0] - position_m[0])
+    left = cross >= 0.0
+    arc = turn_arc_points(position_m, heading_rad, target_m, radius_m, left)
+    if arc is None:
+        sgn = 1.0 if left else -1.0
+        cx, cy = position_m[0] - sgn * hy * radius_m, position_m[1] + sgn * hx * radius_m
+        phi0 = math.atan2(position_m[1] - cy, position_m[0] - cx)
+        arc = [(cx + radius_m * math.cos(phi0 + sgn * 2.0 * math.pi * i / 24),
+                cy + radius_m * math.sin(phi0 + sgn * 2.0 * math.pi * i / 24))
+               for i in range(1, 25)]
+    return [(float(position_m[0]), float(position_m[1])), *arc,
+            (float(target_m[0]), float(target_m[1]))]
+
+
+def conflict_distance_m(path_m: Sequence[Point], obstacles: Sequence[Ellipse] | EllipseArray
                         ) -> tuple[float, int]:
     """Distance along ``path_m`` to where it first enters one of ``obstacles``, and that
     obstacle's index; ``(inf, -1)`` when it enters none. An obstacle containing the path's
@@ -662,21 +720,21 @@ def conflict_distance_m(path_m: Sequence[Point], obstacles: Sequence[Ellipse]
     ...                     [Ellipse(10.0, 6.0, 1.0, 1.0)])
     (15.0, 0)
     """
-    if len(path_m) < 2 or not obstacles:
+    arr = obstacles if isinstance(obstacles, EllipseArray) else EllipseArray(obstacles)
+    if len(path_m) < 2 or len(arr) == 0:
         return math.inf, -1
-    arr = EllipseArray(obstacles)
-    skip = arr.containing(*path_m[0])
-    done = 0.0
-    for p, q in itertools.pairwise(path_m):
-        t_in, _t_out, hit = arr.segment_params(p, q)
-        hit = hit & ~skip
-        seg = math.dist(p, q)
-        if hit.any():
-            key = np.where(hit, np.maximum(t_in, 0.0), np.inf)
-            k = int(np.argmin(key))
-            return done + float(key[k]) * seg, k
-        done += seg
-    return math.inf, -1
+    pts = np.asarray(path_m, dtype=float).reshape(-1, 2)
+    skip = arr.containing(*pts[0])
+    t_in, hit = arr.segments_params(pts[:-1], pts[1:])
+    hit &= ~skip
+    rows = np.flatnonzero(hit.any(axis=1))
+    if len(rows) == 0:
+        return math.inf, -1
+    i = int(rows[0])
+    key = np.where(hit[i], np.maximum(t_in[i], 0.0), np.inf)
+    k = int(np.argmin(key))
+    seg = np.hypot(*(pts[1:] - pts[:-1]).T)
+    return float(seg[:i].sum() + key[k] * seg[i]), k
 
 
 def hold_radius_m(vehicle: VehicleProfile) -> float:

@@ -222,6 +222,22 @@ class EllipseArray:
         dv = (ddy * self.cos - ddx * self.sin) * self.inv_b
         return _chord_hits(u0, v0, du, dv)
 
+    def segments_params(self, starts: FloatArray, ends: FloatArray
+                        ) -> tuple[FloatArray, NDArray[np.bool_]]:
+        """:meth:`segment_params`'s entry parameters and hits for m segments against K
+        ellipses at once, each shape (m, K)."""
+        s = np.asarray(starts, dtype=float).reshape(-1, 2)
+        e = np.asarray(ends, dtype=float).reshape(-1, 2)
+        if len(self) == 0:
+            return np.zeros((len(s), 0)), np.zeros((len(s), 0), dtype=bool)
+        u0, v0 = self._local(s[:, :1], s[:, 1:2])
+        ddx = (e[:, :1] - s[:, :1])
+        ddy = (e[:, 1:2] - s[:, 1:2])
+        du = (ddx * self.cos + ddy * self.sin) * self.inv_a
+        dv = (ddy * self.cos - ddx * self.sin) * self.inv_b
+        t_in, _t_out, hit = _chord(u0, v0, du, dv)
+        return t_in, hit
+
     def segments_hit_any(self, starts: FloatArray, ends: FloatArray) -> NDArray[np.bool_]:
         """For m segments, whether each enters any ellipse, shape (m,).
 

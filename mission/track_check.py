@@ -19,6 +19,7 @@ from mission.geometry import Ellipse, EllipseArray, FloatArray, Point
 from mission.sensing import _distance, polyline_distance_m
 
 _GOLDEN = 60
+_BATCH = 256  # positions measured at once (one vectorised pass instead of 256)
 
 __all__ = ["ClearanceTracker", "ObstacleClearance", "TrackVerdict", "judge_track",
            "segment_distances_m"]
@@ -155,37 +156,41 @@ class _Side:
         self.radius = np.array([max(e.a_m, e.b_m) for e in self.ellipses])
         self.min_m = np.append(self.min_m, _track_distance_m(ellipse, track))
 
-    def extend(self, p: Point, q: Point) -> None:
-        """The segment p -> q: exact entry (chord parameters), the distance at q, and at 8
-        points along it for an obstacle closer than twice its length.
-        Obstacles whose lower bound (centre distance less the bounding radius) cannot beat
-        their recorded minimum are skipped (the cost stays with the near ones)."""
+    def extend(self, pts: FloatArray) -> None:
+        """The segments of the polyline ``pts`` (shape (m + 1, 2)): exact entry (chord
+        parameters), the distance at each segment's end, and at 8 points along a segment
+        for an obstacle closer than twice its length (positions come at >= 5 Hz, metres
+        apart; a long segment may pass closer than its ends). Obstacles whose lower bound
+        (centre distance less the bounding radius) cannot beat their recorded minimum are
+        skipped (the cost stays with the near ones)."""
         arr = self.arr
-        if len(arr) == 0:
+        if len(arr) == 0 or len(pts) < 2:
             return
-        _t_in, _t_out, hit = arr.segment_params(p, q)
+        p, q = pts[:-1], pts[1:]
+        hit = arr.segments_hit_matrix(p, q).any(axis=0)
         self.min_m = np.where(hit, 0.0, self.min_m)
-        seg = math.dist(p, q)
-        lower = np.hypot(arr.cx - q[0], arr.cy - q[1]) - self.radius - seg
+        seg = np.hypot(*(q - p).T)
+        lower = (np.hypot(arr.cx - q[:, :1], arr.cy - q[:, 1:2]) - self.radius
+                 - seg[:, None]).min(axis=0)
         need = np.flatnonzero(~hit & (lower < self.min_m))
         if len(need) == 0:
             return
         sub = arr.subset(need)
-        # the distance at the new position (positions come at >= 5 Hz: metres apart), to
-        # 2^-30 of the bisection's bracket (well under a millimetre)
+        # the distance at each new position, to 2^-30 of the bisection's bracket (well
+        # under a millimetre): shape (m, len(need))
         d = np.asarray(_distance(sub.cx, sub.cy, sub.cos, sub.sin, sub.a, sub.b,
-                                 np.asarray(q[0]), np.asarray(q[1]), iterations=30))
-        self.min_m[need] = np.minimum(self.min_m[need], d)
-        near = need[d < 2.0 * seg]
-        if len(near):
-            # a segment long against the distance may pass closer than its ends: 8 points
-            sub = arr.subset(near)
+                                 q[:, :1], q[:, 1:2], iterations=30))
+        self.min_m[need] = np.minimum(self.min_m[need], d.min(axis=0))
+        si, kj = np.nonzero(d < 2.0 * seg[:, None])
+        if len(si):
             t = np.linspace(0.125, 1.0, 8)[:, None]
-            xs = p[0] + t * (q[0] - p[0])
-            ys = p[1] + t * (q[1] - p[1])
-            dd = np.asarray(_distance(sub.cx, sub.cy, sub.cos, sub.sin, sub.a, sub.b, xs, ys,
-                                      iterations=30))
-            self.min_m[near] = np.minimum(self.min_m[near], dd.min(axis=0))
+            xs = p[si, 0] + t * (q[si, 0] - p[si, 0])
+            ys = p[si, 1] + t * (q[si, 1] - p[si, 1])
+            dd = np.asarray(_distance(sub.cx[kj], sub.cy[kj], sub.cos[kj], sub.sin[kj],
+                                      sub.a[kj], sub.b[kj], xs, ys, iterations=30)).min(axis=0)
+            best = np.full(len(need), np.inf)
+            np.minimum.at(best, kj, dd)
+            self.min_m[need] = np.minimum(self.min_m[need], best)
 
 
 class ClearanceTracker:
@@ -210,6 +215,7 @@ class ClearanceTracker:
         self._real = _Side()
         self._inflated = _Side()
         self._track: list[Point] = []
+        self._done = 0  # how many positions of the track are measured
 
     @property
     def labels(self) -> tuple[str, ...]:
@@ -220,21 +226,35 @@ class ClearanceTracker:
         """Judge the track (so far and from now on) against one more obstacle."""
         if label in self._labels:
             return
+        self._flush()
         self._labels.append(label)
         pts = np.array(self._track, dtype=float).reshape(-1, 2)
         self._real.add(real, pts)
         self._inflated.add(inflated, pts)
 
     def add_point(self, point_m: Point) -> None:
-        """Extend the track by one reported position."""
+        """Extend the track by one reported position (measured in batches of
+        ``_BATCH`` positions, and whenever a verdict or an obstacle is asked for)."""
         p = (float(point_m[0]), float(point_m[1]))
-        prev = self._track[-1] if self._track else p
         self._track.append(p)
-        self._real.extend(prev, p)
-        self._inflated.extend(prev, p)
+        if len(self._track) - self._done >= _BATCH:
+            self._flush()
+
+    def _flush(self) -> None:
+        """Measure the positions not measured yet (from the last measured one)."""
+        if len(self._track) <= self._done:
+            return
+        first = max(0, self._done - 1)
+        pts = np.array(self._track[first:], dtype=float)
+        if self._done == 0:
+            pts = np.vstack([pts[:1], pts])  # the first position: a segment of length 0
+        self._real.extend(pts)
+        self._inflated.extend(pts)
+        self._done = len(self._track)
 
     def verdict(self) -> TrackVerdict:
         """Every obstacle's clearance so far, closest first."""
+        self._flush()
         rows = [ObstacleClearance(lab, float(r), float(i)) for lab, r, i in
                 zip(self._labels, self._real.min_m, self._inflated.min_m, strict=True)]
         return TrackVerdict(tuple(sorted(rows, key=lambda o: o.real_m)))

@@ -73,6 +73,7 @@ __all__ = ["Airframe", "ControllerLike", "FlightInputs", "FlightOutcome", "Scena
 _CMD_NAV_WAYPOINT = 16
 _CMD_DO_REPOSITION = 192
 _CMD_DO_SET_MISSION_CURRENT = 224
+_MAV_RESULT_UNSUPPORTED = 3
 _CMD_MISSION_START = 300
 _FRAME_GLOBAL_RELATIVE_ALT_INT = 6
 _REPOSITION_CHANGE_MODE = 1.0
@@ -326,6 +327,13 @@ class _Shell:
         self.watch = (c.op_id, c.seq, deadline)
         if tl.acked_at_s is not None and tl.acked_at_s < deadline:
             def on_ack() -> None:
+                if result and result[0] == _MAV_RESULT_UNSUPPORTED:
+                    # real PX4: the companion's client sends MISSION_SET_CURRENT instead
+                    # (companion.upload.MissionClient.set_current) and waits for it to show
+                    leg = telemetry_delay_s(self.cmd_rng, self.faults)
+                    if leg is not None:
+                        self.q.after(leg, lambda: self.v.set_current(c.seq))
+                    return
                 if result and result[0] != 0 and self.watch is not None \
                         and self.watch[0] == c.op_id:
                     self.watch = None

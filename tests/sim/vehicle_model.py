@@ -146,6 +146,10 @@ class SimVehicle:
         return self.ap.command(command, _request(command, *params, lat_deg=lat_deg,
                                                  lon_deg=lon_deg, alt_m=alt_m, frame=frame))
 
+    def set_current(self, seq: int) -> bool:
+        """A MISSION_SET_CURRENT message arrived."""
+        return self.ap.set_current(seq)
+
     def set_mode(self, mode: FlightMode) -> int:
         """A mode change (SET_MODE / DO_SET_MODE); returns its MAV_RESULT."""
         return self.ap.request_mode(mode)
