@@ -260,6 +260,9 @@ class _Pending:
     first_seq: int
     attempt: int
     checkpoint: object
+    #: the fillers put the route's first item at the vehicle's current seq (an aligned
+    #: extension: nothing to make current); else they only make the landing safe
+    aligned: bool = False
 
 
 @dataclass(frozen=True, slots=True)
@@ -426,6 +429,28 @@ class FlightController:
             return 0
         return pad
 
+    def _landing_fillers(self, decision: Decision, items: Sequence[MissionItem],
+                         seq: int | None) -> int:
+        """Filler items that make the moment an ArduPilot upload lands safe.
+
+        ArduPilot takes a new mission when its last item arrives — seconds before the
+        MISSION_ACK reaches us on a slow link — and flies its cached item, then the *new*
+        mission's next seq (INTEROP §7). When that next item is not where the new route
+        goes on clear of the known obstacles from the cached item, copies of the route's
+        first item in front of it put that first item at the next seq: the vehicle goes on
+        from the cached item to the new route's start whether or not the set-current
+        comes. 0 on PX4 (it takes the upload's current flag) and when the way is clear."""
+        st = self._last
+        if (not self.flavour.has_home_at_seq0 or self.mission is None or seq is None
+                or st is None or not self.home_shift <= seq < len(self.mission.items)):
+            return 0
+        trial = _Pending(decision, st.position_m, st.boot_s, st.time_s, tuple(items), None, 0,
+                         self.home_shift, 0, None)
+        if not math.isfinite(self._landing_conflict_m(st, trial)):
+            return 0
+        pad = seq + 1 - self.home_shift
+        return pad if 0 < pad <= _MAX_FILLERS else 0
+
     def _tail_fillers(self, items: Sequence[MissionItem], seq: int | None) -> int:
         """Copies of the final orbit that keep an ArduPilot mission going past the
         vehicle's cached seq; 0 on PX4."""
@@ -491,15 +516,41 @@ class FlightController:
         d, _k = conflict_distance_m(path, self.keeper.known_array)
         heading = self._course(st)
         if heading is not None and len(path) > 1:
-            # and the fixed wing's own turn onto it (a route that starts behind the
-            # vehicle, a turn arc that could not be made clear: the autopilot turns anyway)
-            d = min(d, self.keeper.turn_conflict_m(st.position_m, heading, path[1]))
+            # and the fixed wing's own turns: onto it from its course, and at each waypoint
+            # (a turn blocked on both sides is flown all the same)
+            d = min(d, self.keeper.turn_conflict_m(st.position_m, heading, path))
+        if self._pending is not None and isinstance(self._op, UploadMission):
+            d = min(d, self._landing_conflict_m(st, self._pending))
         late = self.keeper.learnt_since_route
         if late and EllipseArray(list(late)).containing(*path[0]).any():
             d = 0.0  # already in an obstacle the route never knew: not a margin to leave
         if self._mission_unknown:
             # Beyond the item it flies to, what it holds is not known.
             d = min(d, math.dist(st.position_m, path[1]) if len(path) > 1 else 0.0)
+        return d
+
+    def _landing_path(self, st: VehicleState, pending: _Pending) -> list[Point]:
+        """What the vehicle flies if the mission being uploaded lands now, before we hear of
+        it (the vehicle takes it with its last item; the MISSION_ACK can be seconds late):
+        PX4 from where it is to the item flagged current; ArduPilot to its cached item,
+        then the new mission's next seq (INTEROP §7)."""
+        route = pending.decision.route_m
+        if not self.flavour.has_home_at_seq0 or self.mission is None or st.seq is None:
+            return [st.position_m, *route[1:]]
+        held = self.mission.route
+        cached = held[min(self.mission.target_index(st.seq), len(held) - 1)]
+        nxt = HeldMission(route, False, self.home_shift, pending.items,
+                          pending.fillers).target_index(st.seq + 1)
+        return [st.position_m, cached, *(route[nxt:] if nxt < len(route) else route[-1:])]
+
+    def _landing_conflict_m(self, st: VehicleState, pending: _Pending) -> float:
+        """Distance along :meth:`_landing_path` to its first known obstacle (its legs, and
+        a fixed wing's turns on them)."""
+        path = self._landing_path(st, pending)
+        d, _k = conflict_distance_m(path, self.keeper.known_array)
+        heading = self._course(st)
+        if heading is not None:
+            d = min(d, self.keeper.turn_conflict_m(st.position_m, heading, path))
         return d
 
     def _hold_place(self, st: VehicleState) -> tuple[Point, float, bool, str]:
@@ -520,10 +571,15 @@ class FlightController:
             r_safe = self.world.r_safe_m
             # clear of the inflated outlines; failing that, of half the margin; failing
             # that, of the real outlines (said as such)
-            grades = ((0.0, "clear orbit"), (0.5 * r_safe, "orbit clear of half the margin"),
+            # first with room to settle: the command lands where the vehicle is a latency
+            # later, maybe in a turn, and the orbit is captured with an overshoot (seen on
+            # the stub: 65 m outside a 200 m orbit, into an obstacle 51 m beyond it)
+            settle = max(r_safe, 0.25 * self.vehicle.min_turn_radius_m)
+            grades = ((-settle, "clear orbit with room to settle"), (0.0, "clear orbit"),
+                      (0.5 * r_safe, "orbit clear of half the margin"),
                       (r_safe, "orbit clear of the real outlines only"))
             for shrink, note in grades:
-                obstacles = [e.inflated(-shrink) for e in known] if shrink > 0.0 else known
+                obstacles = [e.inflated(-shrink) for e in known] if shrink != 0.0 else known
                 for p in (ahead, pos):
                     for radius in sorted({loiter_r, max(self.vehicle.min_turn_radius_m, 1.0)},
                                          reverse=True):
@@ -793,6 +849,11 @@ class FlightController:
                 items, self._verify_items = self._verify_items, None
                 out += self._issue(VerifyMission(op_id=self._op_id(), items=items), now)
             return out
+        if isinstance(decision, Decision) and len(decision.route_m) < 2:
+            # nothing to fly from here (seen once in 300 simulated unknown-world flights:
+            # the planner's next legs were empty): a failure to plan, never an upload
+            decision = ReplanFailure(reason=decision.reason, message="the new route has no "
+                                     "leg from the vehicle's position", trigger=decision.trigger)
         if isinstance(decision, ReplanFailure):
             self._log_failure(decision.reason, decision.trigger, st, 0.0, decision.message,
                               now)
@@ -932,7 +993,8 @@ class FlightController:
         checkpoint = self.keeper.checkpoint()
         items, loiter, notes = self._items(decision.route_m, takeoff=takeoff)
         seq = self._last.seq if self._last is not None else None
-        pad = 0 if takeoff else self._aligned_fillers(decision, items, seq)
+        aligned = 0 if takeoff else self._aligned_fillers(decision, items, seq)
+        pad = aligned or (0 if takeoff else self._landing_fillers(decision, items, seq))
         if pad:
             items = with_fillers(items, self.home_shift, pad)
         tail = 0 if takeoff else self._tail_fillers(items, seq)
@@ -942,7 +1004,7 @@ class FlightController:
         if not takeoff and not self.flavour.has_home_at_seq0:
             items = with_current(items, first)
         self._pending = _Pending(decision, pos, boot_s, now, items, loiter, pad, first,
-                                 max(self._attempt, 1), checkpoint)
+                                 max(self._attempt, 1), checkpoint, aligned=bool(aligned))
         op = UploadMission(op_id=self._op_id(), reason=decision.reason, items=items,
                            previous=self.mission.items if self.mission is not None else (),
                            route_m=decision.route_m, first_seq=first,
@@ -1035,7 +1097,7 @@ class FlightController:
                                 f"vehicle at ({st.position_m[0]:.0f}, {st.position_m[1]:.0f}) "
                                 f"m cannot turn onto it clear of the obstacles; replanning "
                                 f"from there")]
-        if (not self.flavour.has_home_at_seq0 or p.fillers) and target == p.first_seq:
+        if (not self.flavour.has_home_at_seq0 or p.aligned) and target == p.first_seq:
             # PX4 takes the upload's current flag; ArduPilot's aligned extension goes on
             # from the item it flies to: wait a moment for MISSION_CURRENT to show it.
             self._confirming = replace(self._confirming,

@@ -173,6 +173,7 @@ class RouteKeeper:
         self._half_for = -1  # ... made for this many known obstacles
         self._known_arr = EllipseArray([])
         self._known_arr_for = -1
+        self._turn_cache: dict[tuple[Point, Point, Point], list[Point]] = {}
         self._route_known = 0  # ... the route the vehicle flies (accept)
         self._planner: UnknownWorldPlanner | None = None
         if self.strategy is Strategy.UNKNOWN:
@@ -352,23 +353,51 @@ class RouteKeeper:
         to its leg (the fixed-wing rule of both autopilots)."""
         return first_not_passed(self.route, position_m, max(1, target_index), acceptance_m)
 
-    def turn_conflict_m(self, position_m: Point, heading_rad: float, target_m: Point
+    def turn_conflict_m(self, position_m: Point, heading_rad: float, path_m: Sequence[Point]
                         ) -> float:
-        """Distance along the turn a fixed wing flies from its pose onto ``target_m``
-        (:func:`flown_turn_m`, at the minimum turn radius) to where it enters a known
-        obstacle shrunk by half of ``r_safe``; inf when the turn is clear. The route's legs
-        are checked from the vehicle's projection on them; this is the other part of what
-        it flies — its own way back onto them (a new route from where it was, an item made
-        current behind it, an arc it cannot make)."""
-        if self.vehicle.type is not VehicleType.FIXED_WING or not self._known:
+        """Distance along the path a fixed wing flies on ``path_m`` (the held path from
+        :meth:`held_path`, which starts at or near the vehicle) to where it enters a known
+        obstacle shrunk by half of ``r_safe``; inf when that is clear.
+
+        The legs themselves are checked straight, from the vehicle's projection on them;
+        this is the rest of what the vehicle flies (:func:`flown_turn_m` at the minimum turn
+        radius): its own turn from its course onto the item it flies to (a new route from
+        where it was, an item made current behind it) and its turn at every waypoint after
+        that (a sharp turn that could be neither anticipated nor flown as an arc clear of
+        the obstacles: the autopilot turns all the same, and overshoots)."""
+        if self.vehicle.type is not VehicleType.FIXED_WING or not self._known or len(path_m) < 2:
             return math.inf
         if self._half_for != len(self._known):
             self._half = EllipseArray([e.inflated(-0.5 * self.world.r_safe_m)
                                        for e in self._known])
             self._half_for = len(self._known)
-        path = flown_turn_m(position_m, heading_rad, target_m, self.vehicle.min_turn_radius_m)
-        d, _k = conflict_distance_m(path, self._half)
+        radius = self.vehicle.min_turn_radius_m
+        flown = flown_turn_m(position_m, heading_rad, path_m[1], radius)
+        for k in range(1, len(path_m) - 1):
+            a, b, c = path_m[k - 1] if k > 1 else flown[-2], path_m[k], path_m[k + 1]
+            turn = self._waypoint_turn(a, b, c, radius)
+            flown.extend(turn)
+            flown.append((float(c[0]), float(c[1])))
+        d, _k = conflict_distance_m(flown, self._half)
         return d
+
+    def _waypoint_turn(self, a: Point, b: Point, c: Point, radius_m: float) -> list[Point]:
+        """The arc points of the turn a fixed wing flies at waypoint ``b`` from the leg
+        ``a -> b`` onto ``c`` (none for a turn under 10 degrees); cached per waypoint."""
+        key = (a, b, c)
+        hit = self._turn_cache.get(key)
+        if hit is not None:
+            return hit
+        h_in = math.atan2(b[1] - a[1], b[0] - a[0])
+        h_out = math.atan2(c[1] - b[1], c[0] - b[0])
+        if abs((h_out - h_in + math.pi) % (2.0 * math.pi) - math.pi) < math.radians(10.0):
+            pts: list[Point] = []
+        else:
+            pts = flown_turn_m(b, h_in, c, radius_m)[1:-1]
+        if len(self._turn_cache) > 4096:
+            self._turn_cache.clear()
+        self._turn_cache[key] = pts
+        return pts
 
     def transition_ok(self, position_m: Point, heading_rad: float | None,
                       target_index: int) -> bool:

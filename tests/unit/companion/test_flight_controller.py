@@ -210,6 +210,45 @@ def test_set_current_is_retried_while_in_conflict() -> None:
     assert sim.ctrl.report.replans[-1].ok
 
 
+def test_an_ardupilot_upload_is_safe_from_the_moment_it_lands() -> None:
+    """ArduPilot takes a mission with its last item — before the MISSION_ACK reaches us —
+    and flies its cached item, then the new mission's next seq. Cached here is item 2 (the
+    goal, beyond the pop-up obstacle): copies of the new route's first item fill the seqs
+    up to 3, so the vehicle goes on to the new route either way; the item is still made
+    current at once."""
+    sim = Sim(_world(), flavour=Flavour.ARDUPILOT)
+    sim.launch()
+    sim.warm_clock((3000.0, 3000.0), n=8)
+    up = only(sim.state((3200.0, 3000.0), seq=2), UploadMission)
+    assert up.first_seq == 3
+    first = up.items[3]
+    assert [(it.x, it.y) for it in up.items[1:4]] == [(first.x, first.y)] * 3
+    out = sim.ctrl.handle(UploadDone(time_s=sim.t + 0.2, op_id=up.op_id,
+                                     outcome=UploadOutcome.ACCEPTED, elapsed_s=0.2))
+    assert only(out, SetCurrent).seq == 3
+
+
+def test_the_mission_being_uploaded_counts_in_the_time_to_conflict() -> None:
+    """PX4 flies the item flagged current from the moment the upload lands. A route whose
+    first item lies across a known obstacle from where the vehicle has got to is a
+    conflict while it is being uploaded, though the mission the vehicle holds is clear."""
+    w = world_from_mapping({"bounds": [0, 0, 10000, 6000], "r_safe": 50,
+                            "start": [500, 3000], "goal": [9500, 3000],
+                            "obstacles": [{"center": [2500, 5000], "a": 300, "b": 300}],
+                            "unknown_obstacles": [POPUP]})
+    sim = Sim(w)
+    sim.launch()
+    sim.warm_clock((3000.0, 3000.0), n=8)
+    up = only(sim.state((3200.0, 3000.0), seq=1), UploadMission)
+    assert math.isfinite(sim.ctrl.conflict_m)  # the held route crosses the pop-up
+    start = up.route_m[1]
+    # the vehicle flew on (the upload is slow) to a place from which the way to the new
+    # route's first item crosses the pop-up obstacle
+    behind = (2 * 5000.0 - start[0], 2 * 3000.0 - start[1])
+    sim.state(behind, seq=1, sense=False)
+    assert sim.ctrl.conflict_m < math.dist(behind, start)
+
+
 def _hold_scene(scale: float = 20.0) -> tuple[Sim, HoldAt, list[Command]]:
     """At 20x the conflict is sensed with less room than an attempt and a hold cost."""
     sim = Sim(_world(), scale=scale)

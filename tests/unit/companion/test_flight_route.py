@@ -306,3 +306,41 @@ def test_fillers_shift_the_mapping() -> None:
     mission = HeldMission(tuple(route), False, 1, (), 3)  # home, 3 fillers, route[1] at seq 4
     assert mission.vehicle_seq(1) == 4 and mission.vehicle_seq(2) == 5
     assert [mission.target_index(s) for s in (1, 2, 3, 4, 5, 6)] == [1, 1, 1, 1, 2, 3]
+
+
+# -- the turns a fixed wing flies ---------------------------------------------------------------
+def _turn_world() -> World:
+    # r_safe 50: the keeper's obstacle is the 100 m disc at (5000, 3400); the turn check uses
+    # it shrunk by half the margin (75 m)
+    return _world([{"center": [5000, 3400], "a": 50, "b": 50}], [])
+
+
+def test_the_turn_onto_an_item_behind_the_vehicle_is_checked_as_flown() -> None:
+    """The legs from the vehicle's projection are clear, but a fixed wing heading east at
+    (5000, 3000) turns left (R_min 200 m) round a circle up to y = 3400 to face an item
+    west of it: into the obstacle."""
+    k = RouteKeeper(_turn_world(), SHORT, strategy=Strategy.POPUP, start_m=(500.0, 3000.0))
+    path = [(5000.0, 3000.0), (3000.0, 3000.0)]
+    assert not k.known_array.segments_hit_any(np.array(path[:1]), np.array(path[1:])).any()
+    d = k.turn_conflict_m((5000.0, 3000.0), 0.0, path)
+    assert 0.0 < d < 700.0  # a half turn is ~630 m of arc
+    # heading west (already facing the item) the way is clear
+    assert k.turn_conflict_m((5000.0, 3000.0), np.pi, path) == np.inf
+
+
+def test_a_sharp_turn_at_a_waypoint_is_checked_as_flown() -> None:
+    """A reversal at (5000, 3000) from the leg flown east: the autopilot's turn overshoots
+    to the left round the obstacle's side; the straight legs never come near it."""
+    k = RouteKeeper(_turn_world(), SHORT, strategy=Strategy.POPUP, start_m=(500.0, 3000.0))
+    path = [(4000.0, 3000.0), (5000.0, 3000.0), (3000.0, 3010.0)]  # a touch north: left
+    assert np.isfinite(k.turn_conflict_m((4000.0, 3000.0), 0.0, path))
+    # the same reversal with the obstacle on the other side (the turn goes right)
+    right = [(4000.0, 3000.0), (5000.0, 3000.0), (3000.0, 2990.0)]
+    assert k.turn_conflict_m((4000.0, 3000.0), 0.0, right) == np.inf
+
+
+def test_a_multirotor_has_no_turns_to_check() -> None:
+    mr = VehicleProfile(type=VehicleType.MULTIROTOR, sensor_range_m=300.0)
+    k = RouteKeeper(_turn_world(), mr, strategy=Strategy.POPUP, start_m=(500.0, 3000.0))
+    assert k.turn_conflict_m((5000.0, 3000.0), 0.0, [(5000.0, 3000.0), (3000.0, 3000.0)]) \
+        == np.inf
