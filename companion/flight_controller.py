@@ -469,8 +469,9 @@ class FlightController:
         position (it flew on while we planned and uploaded)."""
         if self._last is None:
             return 0
-        return first_not_passed(route, self._last.position_m, 1,
-                                self.vehicle.acceptance_radius_m) - 1
+        acc = self.vehicle.acceptance_radius_m
+        return first_not_passed(route, self._last.position_m, 1, acc,
+                                self.keeper.pass_reach_m(acc)) - 1
 
     # -- geometry of the vehicle ------------------------------------------------------------
     @staticmethod
@@ -559,7 +560,11 @@ class FlightController:
         pos = st.position_m
         ve, vn = st.velocity_mps
         speed = math.hypot(ve, vn)
-        lead_s = self.clock.peak * self._hold_lat.estimate_s
+        # twice the measured latency: an orbit tangent to the course at a point the
+        # vehicle has not reached when the command lands is joined from inside its tangent;
+        # one whose point it has passed is joined from outside, and at the minimum turn
+        # radius a plane cannot turn in onto it (70 m outside a 200 m orbit was seen)
+        lead_s = 2.0 * self.clock.peak * self._hold_lat.estimate_s
         heading = self._course(st)
         hx, hy = (math.cos(heading), math.sin(heading)) if heading is not None else (1.0, 0.0)
         ahead = (pos[0] + ve * lead_s, pos[1] + vn * lead_s)
@@ -578,9 +583,18 @@ class FlightController:
             grades = ((-settle, "clear orbit with room to settle"), (0.0, "clear orbit"),
                       (0.5 * r_safe, "orbit clear of half the margin"),
                       (r_safe, "orbit clear of the real outlines only"))
+            # where to orbit from: where the command lands, where the vehicle is, and a
+            # little further along its course if the way there is clear (the orbits round
+            # the first two may all be blocked in a dense pocket)
+            places = [ahead, pos]
+            for k in (1, 2, 3):
+                q = (ahead[0] + hx * 0.5 * k * loiter_r, ahead[1] + hy * 0.5 * k * loiter_r)
+                if len(exact) and (exact.first_hit(pos, q) >= 0 or exact.containing(*q).any()):
+                    break
+                places.append(q)
             for shrink, note in grades:
                 obstacles = [e.inflated(-shrink) for e in known] if shrink != 0.0 else known
-                for p in (ahead, pos):
+                for p in places:
                     for radius in sorted({loiter_r, max(self.vehicle.min_turn_radius_m, 1.0)},
                                          reverse=True):
                         back = (p[0] - hx * radius, p[1] - hy * radius)

@@ -351,7 +351,16 @@ class RouteKeeper:
         from a passed item would send the vehicle back to it. An item counts as passed when
         the vehicle is within ``acceptance_m`` of it or beyond the line through it square
         to its leg (the fixed-wing rule of both autopilots)."""
-        return first_not_passed(self.route, position_m, max(1, target_index), acceptance_m)
+        return first_not_passed(self.route, position_m, max(1, target_index), acceptance_m,
+                                self.pass_reach_m(acceptance_m))
+
+    def pass_reach_m(self, acceptance_m: float) -> float:
+        """How far from an item the vehicle may be and still have passed it
+        (:func:`first_not_passed`): within the turns a fixed wing flies past an item it
+        overshoots (two minimum turn radii), two acceptance radii for a multirotor."""
+        turn = (self.vehicle.min_turn_radius_m if self.vehicle.type is VehicleType.FIXED_WING
+                else acceptance_m)
+        return acceptance_m + 2.0 * turn
 
     def turn_conflict_m(self, position_m: Point, heading_rad: float, path_m: Sequence[Point]
                         ) -> float:
@@ -692,20 +701,27 @@ class RouteKeeper:
 
 
 def first_not_passed(route: Sequence[Point], position_m: Point, start: int,
-                     acceptance_m: float) -> int:
+                     acceptance_m: float, reach_m: float = math.inf) -> int:
     """The first index ``i >= start`` of ``route`` whose point the vehicle at ``position_m``
     has not reached (within ``acceptance_m``) nor passed (beyond the line through it square
-    to the leg ``route[i-1] -> route[i]``, the fixed-wing rule of both autopilots);
-    ``len(route)`` when it passed them all.
+    to the leg ``route[i-1] -> route[i]``, the fixed-wing rule of both autopilots, and
+    within ``reach_m`` of it); ``len(route)`` when it passed them all.
+
+    ``reach_m`` keeps a route that loops back (round a holding orbit, a turn flown as an
+    arc) from counting items as passed that the vehicle is beyond only in the direction of
+    their leg, hundreds of metres to the side.
 
     >>> first_not_passed([(0.0, 0.0), (10.0, 0.0), (20.0, 0.0)], (12.0, 1.0), 1, 1.0)
     2
+    >>> first_not_passed([(0.0, 0.0), (10.0, 0.0), (20.0, 0.0)], (12.0, 9.0), 1, 1.0, 5.0)
+    1
     """
     i = start
     while i < len(route):
         a, b = route[i - 1], route[i]
         along = (position_m[0] - b[0]) * (b[0] - a[0]) + (position_m[1] - b[1]) * (b[1] - a[1])
-        if math.dist(position_m, b) > acceptance_m and along <= 0.0:
+        dist = math.dist(position_m, b)
+        if dist > acceptance_m and (along <= 0.0 or dist > reach_m):
             break
         i += 1
     return i

@@ -15,8 +15,8 @@ vehicle (:mod:`tests.sim.flight`). Asserted, from the ground truth:
 * the controller never claims the goal when the vehicle did not get there.
 
 Example counts: 6 per run (CI and default profiles; the ``ci`` profile derandomizes),
-300 with ``HYPOTHESIS_PROFILE=thorough``. A flight costs 1-10 s of CPU (most of it in the
-controller), hence the modest count and the long timeout.
+300 with ``HYPOTHESIS_PROFILE=thorough`` (300 passed in 292 s on 18 Dec 2026). A flight costs
+0.2-3 s of CPU (most of it in the controller), hence the modest count and the long timeout.
 """
 
 from __future__ import annotations
@@ -61,11 +61,6 @@ def scenarios(draw: st.DrawFn) -> Scenario:
     )
 
 
-# Issue 12 is open: the simulated flights still find intrusions where the sensor range left
-# room (docs/reliability.md, "Simulated-time flights"). This property is the detector of
-# those bugs: it runs on every `make test` and shows XFAIL until they are fixed, XPASS after.
-@pytest.mark.xfail(reason="issue 12 open: intrusions with room remain in simulated flights "
-                   "(docs/reliability.md)", strict=False)
 @pytest.mark.timeout(1800)
 @settings(max_examples=EXAMPLES, deadline=None,
           suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
