@@ -516,9 +516,12 @@ class FlightController:
         path = self.keeper.held_path(st.position_m, r, self._flying_to_m)
         d, _k = conflict_distance_m(path, self.keeper.known_array)
         heading = self._course(st)
-        if heading is not None and len(path) > 1:
-            # and the fixed wing's own turns: onto it from its course, and at each waypoint
-            # (a turn blocked on both sides is flown all the same)
+        taking_off = st.seq is not None and st.seq == self.mission.in_takeoff_seq
+        if heading is not None and len(path) > 1 and not taking_off:
+            # the fixed wing's own turns: onto it from its course, and at each waypoint (a
+            # turn blocked on both sides is flown all the same). Not while it climbs on its
+            # take-off item: it turns onto the route at the top, from a course the climb
+            # does not tell (checked from the climb-out course, `make demo` held at once)
             d = min(d, self.keeper.turn_conflict_m(st.position_m, heading, path))
         if self._pending is not None and isinstance(self._op, UploadMission):
             d = min(d, self._landing_conflict_m(st, self._pending))

@@ -381,7 +381,18 @@ class RouteKeeper:
                                        for e in self._known])
             self._half_for = len(self._known)
         radius = self.vehicle.min_turn_radius_m
-        flown = flown_turn_m(position_m, heading_rad, path_m[1], radius)
+        start, first = path_m[0], path_m[1]
+        aim = first
+        leg = math.dist(start, first)
+        if math.dist(start, position_m) > 1.0 and leg > radius:
+            # the path starts at the vehicle's projection on its leg: the autopilot's track
+            # controller steers back onto that line ahead of it (about a turn radius: the
+            # L1 distance), not straight for the waypoint
+            t = radius / leg
+            aim = (start[0] + t * (first[0] - start[0]), start[1] + t * (first[1] - start[1]))
+        flown = flown_turn_m(position_m, heading_rad, aim, radius)
+        if aim != first:
+            flown.append((float(first[0]), float(first[1])))
         for k in range(1, len(path_m) - 1):
             a, b, c = path_m[k - 1] if k > 1 else flown[-2], path_m[k], path_m[k + 1]
             turn = self._waypoint_turn(a, b, c, radius)
