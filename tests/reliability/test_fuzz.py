@@ -16,6 +16,7 @@ from pathlib import Path
 import pytest
 
 from companion import messages as m
+from companion.errors import LinkTimeoutError, MissionUploadError
 from companion.link import Link, LinkConfig
 from companion.mission_items import item_mismatches
 from companion.upload import MissionClient, replace_mission
@@ -99,10 +100,17 @@ async def fuzz_companion(rigs, tmp: Path, flavour: str) -> None:  # type: ignore
         # the fuzz frames claim to come from the vehicle (1/1) and target the companion
         fuzzer = FrameFuzzer(target=(1, 191), sender=(1, 1), seed=SEEDS[flavour])
         fuzz = asyncio.create_task(inject(rig, fuzzer, "a2b", FRAMES_PER_TARGET))
-        uploads = 0
+        uploads = timeouts = 0
         try:
             while not fuzz.done():  # uploads and read-backs while the fuzz goes on
-                await replace_mission(client, mission if uploads % 2 else mission[:-1])
+                try:
+                    await replace_mission(client, mission if uploads % 2 else mission[:-1])
+                except (MissionUploadError, LinkTimeoutError):
+                    # a transfer that times out under the flood on a starved machine (seen
+                    # beside two CPU hogs: no MISSION_ITEM_INT seq 0 in 5 x 1.5 s) is not
+                    # a change; what the fuzz must not do is corrupt: checked below
+                    timeouts += 1
+                    continue
                 uploads += 1
         finally:
             await fuzz
@@ -119,7 +127,7 @@ async def fuzz_companion(rigs, tmp: Path, flavour: str) -> None:  # type: ignore
     assert item_mismatches(mission[skip:], got[skip:], storage=storage) == [] \
         and len(got) == len(mission)
     print(f"\n[{flavour} companion] {sum(fuzzer.counts.values())} frames during {uploads} "
-          f"verified uploads; link counted {stats.bad_frames} bad frames, "
+          f"verified uploads ({timeouts} timed out); link counted {stats.bad_frames} bad frames, "
           f"{stats.unknown_messages} unknown messages, {stats.packets_received} decoded")
     assert uploads >= 1
     assert stats.bad_frames > 0
