@@ -605,6 +605,9 @@ class RouteKeeper:
         if isinstance(built, str):
             return ReplanFailure(reason=reason, message=built, trigger=trigger)
         route, flags, cut = self._holdable(built.route, built.flags)
+        # a turn arc or a lead point can leave a leg onto the planner's legs longer than l
+        # (real PX4 SITL: 671 m against l = 500 m); same line, same clearance
+        route, flags = _split_long_legs(route, flags, self.vehicle.leg_limit_m)
         note = "; ".join(x for x in (built.note, cut) if x)
         ms = (time.perf_counter() - t0) * 1e3
         return Decision(reason=reason, route_m=tuple(route), trigger=trigger, plan_ms=ms,
@@ -704,6 +707,7 @@ class RouteKeeper:
             [pos, *self.route[r:], *legs], [True, *self.is_pa[r:], *([True] * len(legs))],
             heading_rad)
         route, flags, note = self._holdable(route, flags)
+        route, flags = _split_long_legs(route, flags, self.vehicle.leg_limit_m)
         note = "; ".join(x for x in (tnote, note) if x)
         ms = (time.perf_counter() - t0) * 1e3
         return Decision(reason=RouteReason.EXTEND, route_m=tuple(route), trigger=(),
