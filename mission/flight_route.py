@@ -189,6 +189,16 @@ class RouteKeeper:
         return tuple(self._known)
 
     @property
+    def half_margin_array(self) -> EllipseArray:
+        """The known obstacles shrunk by half of ``r_safe`` (the transition and turn checks:
+        a choice between flying on and another upload or a hold), kept until one is added."""
+        if self._half_for != len(self._known):
+            self._half = EllipseArray([e.inflated(-0.5 * self.world.r_safe_m)
+                                       for e in self._known])
+            self._half_for = len(self._known)
+        return self._half
+
+    @property
     def known_array(self) -> EllipseArray:
         """:attr:`known` as one :class:`EllipseArray` (kept until an obstacle is added)."""
         if self._known_arr_for != len(self._known):
@@ -376,10 +386,6 @@ class RouteKeeper:
         the obstacles: the autopilot turns all the same, and overshoots)."""
         if self.vehicle.type is not VehicleType.FIXED_WING or not self._known or len(path_m) < 2:
             return math.inf
-        if self._half_for != len(self._known):
-            self._half = EllipseArray([e.inflated(-0.5 * self.world.r_safe_m)
-                                       for e in self._known])
-            self._half_for = len(self._known)
         radius = self.vehicle.min_turn_radius_m
         start, first = path_m[0], path_m[1]
         aim = first
@@ -398,7 +404,7 @@ class RouteKeeper:
             turn = self._waypoint_turn(a, b, c, radius)
             flown.extend(turn)
             flown.append((float(c[0]), float(c[1])))
-        d, _k = conflict_distance_m(flown, self._half)
+        d, _k = conflict_distance_m(flown, self.half_margin_array)
         return d
 
     def _waypoint_turn(self, a: Point, b: Point, c: Point, radius_m: float) -> list[Point]:
@@ -433,8 +439,8 @@ class RouteKeeper:
         if not self.route or r >= len(self.route) or r < 1:
             return True
         pos = (float(position_m[0]), float(position_m[1]))
-        half = [e.inflated(-0.5 * self.world.r_safe_m) for e in self._known]
-        exact = EllipseArray(half)
+        exact = self.half_margin_array
+        half = exact.ellipses
         if len(exact) and not exact.containing(*pos).any() and exact.first_hit(
                 pos, self.route[r]) >= 0:
             return False
