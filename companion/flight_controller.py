@@ -444,9 +444,7 @@ class FlightController:
         if (not self.flavour.has_home_at_seq0 or self.mission is None or seq is None
                 or st is None or not self.home_shift <= seq < len(self.mission.items)):
             return 0
-        trial = _Pending(decision, st.position_m, st.boot_s, st.time_s, tuple(items), None, 0,
-                         self.home_shift, 0, None)
-        if not math.isfinite(self._landing_conflict_m(st, trial)):
+        if not math.isfinite(self._landing_conflict_m(st, decision.route_m, items, 0)):
             return 0
         pad = seq + 1 - self.home_shift
         return pad if 0 < pad <= _MAX_FILLERS else 0
@@ -524,7 +522,8 @@ class FlightController:
             # does not tell (checked from the climb-out course, `make demo` held at once)
             d = min(d, self.keeper.turn_conflict_m(st.position_m, heading, path))
         if self._pending is not None and isinstance(self._op, UploadMission):
-            d = min(d, self._landing_conflict_m(st, self._pending))
+            p = self._pending
+            d = min(d, self._landing_conflict_m(st, p.decision.route_m, p.items, p.fillers))
         late = self.keeper.learnt_since_route
         if late and EllipseArray(list(late)).containing(*path[0]).any():
             d = 0.0  # already in an obstacle the route never knew: not a margin to leave
@@ -533,24 +532,25 @@ class FlightController:
             d = min(d, math.dist(st.position_m, path[1]) if len(path) > 1 else 0.0)
         return d
 
-    def _landing_path(self, st: VehicleState, pending: _Pending) -> list[Point]:
+    def _landing_path(self, st: VehicleState, route: Sequence[Point],
+                      items: Sequence[MissionItem], fillers: int) -> list[Point]:
         """What the vehicle flies if the mission being uploaded lands now, before we hear of
         it (the vehicle takes it with its last item; the MISSION_ACK can be seconds late):
         PX4 from where it is to the item flagged current; ArduPilot to its cached item,
         then the new mission's next seq (INTEROP §7)."""
-        route = pending.decision.route_m
         if not self.flavour.has_home_at_seq0 or self.mission is None or st.seq is None:
             return [st.position_m, *route[1:]]
         held = self.mission.route
         cached = held[min(self.mission.target_index(st.seq), len(held) - 1)]
-        nxt = HeldMission(route, False, self.home_shift, pending.items,
-                          pending.fillers).target_index(st.seq + 1)
+        nxt = HeldMission(tuple(route), False, self.home_shift, tuple(items),
+                          fillers).target_index(st.seq + 1)
         return [st.position_m, cached, *(route[nxt:] if nxt < len(route) else route[-1:])]
 
-    def _landing_conflict_m(self, st: VehicleState, pending: _Pending) -> float:
+    def _landing_conflict_m(self, st: VehicleState, route: Sequence[Point],
+                            items: Sequence[MissionItem], fillers: int) -> float:
         """Distance along :meth:`_landing_path` to its first known obstacle (its legs, and
         a fixed wing's turns on them)."""
-        path = self._landing_path(st, pending)
+        path = self._landing_path(st, route, items, fillers)
         d, _k = conflict_distance_m(path, self.keeper.known_array)
         heading = self._course(st)
         if heading is not None:
