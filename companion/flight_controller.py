@@ -118,6 +118,10 @@ _MAX_FILLERS = 16
 #: only covers the two streams' ordering. Vehicle time, not wall: at a speed-up of 20 a
 #: 1.5 s wall grace was 30 s of the pilot's RTL turn counted as the companion's flight.
 _MODE_GRACE_S = 1.5
+#: a position older (vehicle time) than the last one arrived out of order and is dropped:
+#: its mode and seq are stale too (a late pre-hold state read as a pilot's mode change).
+#: Only older positions for this long (our clock) means the vehicle's clock restarted.
+_CLOCK_RESTART_AFTER_S = 2.0
 #: from this attempt at one conflict on, the upload is only the next legs and a hold
 _SHORT_UPLOAD_ATTEMPT = 3
 #: how many legs a shortened upload keeps
@@ -314,6 +318,7 @@ class FlightController:
         self._verify_items: tuple[MissionItem, ...] | None = None
         self._last: VehicleState | None = None
         self._last_time_s: float | None = None
+        self._older_since_s: float | None = None
         self._t_start: float | None = None
         self._lost_since: float | None = None
         self._state_before_loss = FlightState.FLYING
@@ -643,7 +648,7 @@ class FlightController:
         if self.state is FlightState.DONE:
             return []
         if isinstance(event, VehicleState):
-            return self._on_state(event)
+            return [] if self._out_of_order(event) else self._on_state(event)
         if isinstance(event, ObstaclesSensed):
             return self._on_sensed(event)
         if isinstance(event, MissionEndReported):
@@ -732,6 +737,19 @@ class FlightController:
             self._confirming = replace(c, flagged_until_s=None)
             out += self._set_current(now)
         return out
+
+    def _out_of_order(self, st: VehicleState) -> bool:
+        """Whether ``st`` is older (vehicle time) than the last state taken: dropped, unless
+        nothing but older states has come for _CLOCK_RESTART_AFTER_S (a restarted clock)."""
+        if self._last is None or st.boot_s >= self._last.boot_s:
+            self._older_since_s = None
+            return False
+        if self._older_since_s is None:
+            self._older_since_s = st.time_s
+        if st.time_s - self._older_since_s < _CLOCK_RESTART_AFTER_S:
+            return True
+        self._older_since_s = None
+        return False
 
     def _on_state(self, st: VehicleState, *, fresh: bool = True) -> list[Command]:
         out: list[Command] = []

@@ -331,6 +331,39 @@ def test_a_mode_change_that_is_not_ours_ends_the_flight() -> None:
     assert sim.ctrl.handle(Tick(time_s=sim.t + 1.0)) == []
 
 
+def _older_state(sim: Sim, boot_s: float, mode: FlightMode) -> list[Command]:
+    """A state 500 m from the goal at vehicle time ``boot_s``, 0.1 s after the last."""
+    sim.t += 0.1
+    return sim.ctrl.handle(VehicleState(
+        time_s=sim.t, boot_s=boot_s, position_m=(9000.0, 3000.0), rel_alt_m=100.0,
+        velocity_mps=(20.0, 0.0), heading_deg=None, seq=1, mode=mode))
+
+
+def test_a_late_older_state_is_dropped_not_read_as_a_mode_change() -> None:
+    sim = Sim(_world(), scale=20.0)
+    sim.launch()
+    sim.warm_clock((1000.0, 3000.0))
+    newest = sim.ctrl.report.track[-1].boot_s
+    for k in range(15):  # 1.5 s of states from 60 s of vehicle time ago, in GUIDED
+        assert _older_state(sim, newest - 60.0 + k, GUIDED) == []
+    assert sim.ctrl.report.closest_goal_m == pytest.approx(8500.0)  # none taken
+    assert sim.ctrl.state is FlightState.FLYING
+    assert kinds(sim.state((1010.0, 3000.0))) == []  # in order again
+    assert sim.ctrl.report.closest_goal_m == pytest.approx(8490.0)
+
+
+def test_a_restarted_vehicle_clock_is_taken_after_two_seconds() -> None:
+    sim = Sim(_world(), scale=20.0)
+    sim.launch()
+    sim.warm_clock((1000.0, 3000.0))
+    for k in range(19):  # 1.9 s of nothing but older vehicle times: still dropped
+        _older_state(sim, 0.1 * k, MISSION)
+    assert sim.ctrl.report.closest_goal_m == pytest.approx(8500.0)
+    _older_state(sim, 2.0, MISSION)
+    _older_state(sim, 2.1, MISSION)  # 2 s on: the vehicle's clock restarted
+    assert sim.ctrl.report.closest_goal_m == pytest.approx(500.0)
+
+
 def test_arduplane_mission_end_rtl_is_resumed() -> None:
     sim = Sim(_world([]), flavour=Flavour.ARDUPILOT)
     sim.launch()
