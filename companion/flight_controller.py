@@ -92,7 +92,8 @@ from mission.flight_route import (
     hold_radius_m,
 )
 from mission.geometry import EllipseArray, Point, path_length_m
-from mission.loiter import Loiter, tangent_loiter
+from mission.hold_place import HoldPlace, hold_place
+from mission.loiter import Loiter
 from mission.sensing import SensedObstacle
 from mission.track_check import ClearanceTracker, TrackVerdict
 from mission.vehicle import VehicleProfile, VehicleType
@@ -319,6 +320,7 @@ class FlightController:
         self._last: VehicleState | None = None
         self._last_time_s: float | None = None
         self._older_since_s: float | None = None
+        self._hold_declined_at: Point | None = None  # where a hold worse than flying on was
         self._t_start: float | None = None
         self._lost_since: float | None = None
         self._state_before_loss = FlightState.FLYING
@@ -512,12 +514,25 @@ class FlightController:
         return attempt, v * self._hold_lat.estimate_s + turn
 
     def _measure_conflict(self, st: VehicleState) -> float:
-        """Distance along the path the vehicle flies to the first known obstacle."""
+        """Distance along the path the vehicle flies to the first known obstacle (into its
+        margin by more than a graze: :data:`mission.flight_route.GRAZE_FRACTION`)."""
+        d = self._path_conflict_m(st, self.keeper.conflict_array, None)
+        if self._mission_unknown and self.mission is not None and self.keeper.route:
+            # Beyond the item it flies to, what it holds is not known.
+            path = self.keeper.held_path(st.position_m, self._target_index(st),
+                                         self._flying_to_m)
+            d = min(d, math.dist(st.position_m, path[1]) if len(path) > 1 else 0.0)
+        return d
+
+    def _path_conflict_m(self, st: VehicleState, legs: EllipseArray,
+                         turns: EllipseArray | None) -> float:
+        """:meth:`_measure_conflict` against ``legs`` for the straight legs and ``turns``
+        for a fixed wing's turns (None: the keeper's half-margin obstacles)."""
         if self.mission is None or not self.keeper.route:
             return math.inf
         r = self._target_index(st)
         path = self.keeper.held_path(st.position_m, r, self._flying_to_m)
-        d, _k = conflict_distance_m(path, self.keeper.known_array)
+        d, _k = conflict_distance_m(path, legs)
         heading = self._course(st)
         taking_off = st.seq is not None and st.seq == self.mission.in_takeoff_seq
         if heading is not None and len(path) > 1 and not taking_off:
@@ -525,16 +540,14 @@ class FlightController:
             # turn blocked on both sides is flown all the same). Not while it climbs on its
             # take-off item: it turns onto the route at the top, from a course the climb
             # does not tell (checked from the climb-out course, `make demo` held at once)
-            d = min(d, self.keeper.turn_conflict_m(st.position_m, heading, path))
+            d = min(d, self.keeper.turn_conflict_m(st.position_m, heading, path, turns))
         if self._pending is not None and isinstance(self._op, UploadMission):
             p = self._pending
-            d = min(d, self._landing_conflict_m(st, p.decision.route_m, p.items, p.fillers))
+            d = min(d, self._landing_conflict_m(st, p.decision.route_m, p.items, p.fillers,
+                                                legs, turns))
         late = self.keeper.learnt_since_route
         if late and EllipseArray(list(late)).containing(*path[0]).any():
             d = 0.0  # already in an obstacle the route never knew: not a margin to leave
-        if self._mission_unknown:
-            # Beyond the item it flies to, what it holds is not known.
-            d = min(d, math.dist(st.position_m, path[1]) if len(path) > 1 else 0.0)
         return d
 
     def _landing_path(self, st: VehicleState, route: Sequence[Point],
@@ -552,83 +565,32 @@ class FlightController:
         return [st.position_m, cached, *(route[nxt:] if nxt < len(route) else route[-1:])]
 
     def _landing_conflict_m(self, st: VehicleState, route: Sequence[Point],
-                            items: Sequence[MissionItem], fillers: int) -> float:
+                            items: Sequence[MissionItem], fillers: int,
+                            legs: EllipseArray | None = None,
+                            turns: EllipseArray | None = None) -> float:
         """Distance along :meth:`_landing_path` to its first known obstacle (its legs, and
-        a fixed wing's turns on them)."""
+        a fixed wing's turns on them; the conflict and half-margin outlines unless
+        ``legs`` / ``turns`` say otherwise)."""
         path = self._landing_path(st, route, items, fillers)
-        d, _k = conflict_distance_m(path, self.keeper.known_array)
+        d, _k = conflict_distance_m(path, self.keeper.conflict_array if legs is None
+                                    else legs)
         heading = self._course(st)
         if heading is not None:
-            d = min(d, self.keeper.turn_conflict_m(st.position_m, heading, path))
+            d = min(d, self.keeper.turn_conflict_m(st.position_m, heading, path, turns))
         return d
 
-    def _hold_place(self, st: VehicleState) -> tuple[Point, float, bool, str]:
-        """A hold that is itself clear: (centre, radius, clockwise, note)."""
-        known = self.keeper.known
-        pos = st.position_m
-        ve, vn = st.velocity_mps
-        speed = math.hypot(ve, vn)
-        # twice the measured latency: an orbit tangent to the course at a point the
-        # vehicle has not reached when the command lands is joined from inside its tangent;
-        # one whose point it has passed is joined from outside, and at the minimum turn
-        # radius a plane cannot turn in onto it (70 m outside a 200 m orbit was seen)
-        lead_s = 2.0 * self.clock.peak * self._hold_lat.estimate_s
-        heading = self._course(st)
-        hx, hy = (math.cos(heading), math.sin(heading)) if heading is not None else (1.0, 0.0)
-        ahead = (pos[0] + ve * lead_s, pos[1] + vn * lead_s)
-        exact = EllipseArray(known)
-        if len(exact) and exact.first_hit(pos, ahead) >= 0:
-            ahead = pos
-        if self.vehicle.type is VehicleType.FIXED_WING:
-            loiter_r = max(self.vehicle.loiter_radius_m, self.vehicle.min_turn_radius_m, 1.0)
-            r_safe = self.world.r_safe_m
-            # clear of the inflated outlines; failing that, of half the margin; failing
-            # that, of the real outlines (said as such)
-            # first with room to settle: the command lands where the vehicle is a latency
-            # later, maybe in a turn, and the orbit is captured with an overshoot (seen on
-            # the stub: 65 m outside a 200 m orbit, into an obstacle 51 m beyond it)
-            settle = max(r_safe, 0.25 * self.vehicle.min_turn_radius_m)
-            grades = ((-settle, "clear orbit with room to settle"), (0.0, "clear orbit"),
-                      (0.5 * r_safe, "orbit clear of half the margin"),
-                      (r_safe, "orbit clear of the real outlines only"))
-            # where to orbit from: where the command lands, where the vehicle is, and a
-            # little further along its course if the way there is clear (the orbits round
-            # the first two may all be blocked in a dense pocket)
-            places = [ahead, pos]
-            for k in (1, 2, 3):
-                q = (ahead[0] + hx * 0.5 * k * loiter_r, ahead[1] + hy * 0.5 * k * loiter_r)
-                if len(exact) and (exact.first_hit(pos, q) >= 0 or exact.containing(*q).any()):
-                    break
-                places.append(q)
-            for shrink, note in grades:
-                obstacles = [e.inflated(-shrink) for e in known] if shrink != 0.0 else known
-                for p in places:
-                    for radius in sorted({loiter_r, max(self.vehicle.min_turn_radius_m, 1.0)},
-                                         reverse=True):
-                        back = (p[0] - hx * radius, p[1] - hy * radius)
-                        loiter = tangent_loiter([back, p], obstacles, radius_m=radius,
-                                                bounds_m=self.world.bounds_m,
-                                                max_extension_m=0.0)
-                        if loiter is not None:
-                            return loiter.center_m, radius, loiter.clockwise, note
-            # nothing clear: the side away from the nearest obstacle, said as such
-            left = (pos[0] - hy * loiter_r, pos[1] + hx * loiter_r)
-            right = (pos[0] + hy * loiter_r, pos[1] - hx * loiter_r)
-            if not len(exact):
-                return left, loiter_r, False, "orbit on the left"
-            vals = [float(exact.values(np.array([c])).min()) for c in (left, right)]
-            if vals[0] >= vals[1]:
-                return left, loiter_r, False, "NO clear orbit found: orbiting on the left"
-            return right, loiter_r, True, "NO clear orbit found: orbiting on the right"
-        stop = speed * speed / (2.0 * _BRAKE_MPS2)
-        brake = (pos[0] + hx * stop, pos[1] + hy * stop)
-        disc = 2.0 * self.vehicle.acceptance_radius_m
-        grown = EllipseArray([e.inflated(disc) for e in known])
-        for p in (brake, pos):
-            if not len(grown) or (not grown.containing(*p).any()
-                                  and grown.first_hit(pos, p) < 0):
-                return p, self.vehicle.acceptance_radius_m, True, "clear stop"
-        return pos, self.vehicle.acceptance_radius_m, True, "stop where it is (not clear)"
+    def _hold_place(self, st: VehicleState) -> HoldPlace:
+        """A hold that is itself clear (:func:`mission.hold_place.hold_place`), tangent
+        where the vehicle is twice the measured hold latency from now: an orbit tangent to
+        the course at a point the vehicle has not reached when the command lands is joined
+        from inside its tangent; one whose point it has passed is joined from outside, and
+        at the minimum turn radius a plane cannot turn in onto it (70 m outside a 200 m
+        orbit was seen)."""
+        return hold_place(self.keeper.known, self.vehicle, position_m=st.position_m,
+                          velocity_mps=st.velocity_mps, heading_rad=self._course(st),
+                          lead_s=2.0 * self.clock.peak * self._hold_lat.estimate_s,
+                          r_safe_m=self.world.r_safe_m, bounds_m=self.world.bounds_m,
+                          brake_mps2=_BRAKE_MPS2)
 
     # -- entry points -----------------------------------------------------------------------
     def start(self, *, time_s: float) -> list[Command]:
@@ -827,7 +789,8 @@ class FlightController:
             attempt_m, hold_m = self._budget_m(st)
             if d <= attempt_m + hold_m:
                 out += self._hold(st, reason="time to conflict below the cost of another "
-                                  "attempt", budget=(attempt_m, hold_m))
+                                  "attempt", budget=(attempt_m, hold_m),
+                                  instead_of_flying_on=True)
         c = self._confirming
         if (c is not None and isinstance(self._op, SetCurrent) and st.seq is not None
                 and st.seq == self._sent_current_seq and self.state is not FlightState.HOLDING):
@@ -1307,21 +1270,48 @@ class FlightController:
                             f"{self.vehicle.leg_limit_m / 1000:g} km)")]
 
     # -- the hold ---------------------------------------------------------------------------
-    def _hold(self, st: VehicleState, *, reason: str,
-              budget: tuple[float, float]) -> list[Command]:
-        center, radius, clockwise, note = self._hold_place(st)
-        op = HoldAt(op_id=self._op_id(), method=HoldMethod.REPOSITION, center_m=center,
-                    radius_m=radius, clockwise=clockwise, rel_alt_m=st.rel_alt_m,
+    def _hold(self, st: VehicleState, *, reason: str, budget: tuple[float, float],
+              instead_of_flying_on: bool = False) -> list[Command]:
+        """Command a hold. ``instead_of_flying_on``: a hold for a conflict, declined when no
+        orbit is clear of the real outlines but the held mission is (an interrupt's hold
+        is always commanded)."""
+        declined = self._hold_declined_at
+        if instead_of_flying_on and declined is not None and math.dist(declined, st.position_m) < \
+                0.5 * max(self.vehicle.min_turn_radius_m, self.vehicle.acceptance_radius_m) \
+                and self._held_clear_of_real(st):
+            return []  # declined here a moment ago, and flying on is still clear
+        place = self._hold_place(st)
+        d = self._conflict_m
+        if instead_of_flying_on and not place.clear and self._held_clear_of_real(st):
+            # an orbit into an obstacle is worse than a held mission that only enters a
+            # margin (seen on the stub: the orbit took the plane 100 m into the obstacle
+            # whose margin the mission grazed): fly on and keep resolving
+            self._hold_declined_at = st.position_m
+            return [Notify(text=f"not holding: {reason} ({d:.0f} m to the conflict), but no "
+                                f"orbit here is clear of the real outlines and the held "
+                                f"mission is; flying on while the conflict is resolved",
+                           warning=True)]
+        self._hold_declined_at = None
+        op = HoldAt(op_id=self._op_id(), method=HoldMethod.REPOSITION, center_m=place.center_m,
+                    radius_m=place.radius_m, clockwise=place.clockwise, rel_alt_m=st.rel_alt_m,
                     reason=reason)
         self._hold_op = op
         self._last_hold = op
         self._hold_op_started_s = st.time_s
         self._hold_budget = budget
-        d = self._conflict_m
+        center = place.center_m
         return [Notify(text=f"holding: {reason} ({d:.0f} m to the conflict, budget "
-                            f"{budget[0]:.0f} + {budget[1]:.0f} m); {note} at "
-                            f"({center[0]:.0f}, {center[1]:.0f}) m, radius {radius:.0f} m",
-                       warning=True), op]
+                            f"{budget[0]:.0f} + {budget[1]:.0f} m); {place.note} at "
+                            f"({center[0]:.0f}, {center[1]:.0f}) m, radius "
+                            f"{place.radius_m:.0f} m", warning=True), op]
+
+    def _held_clear_of_real(self, st: VehicleState) -> bool:
+        """Whether the path the vehicle flies on the mission it holds (legs and turns, and
+        the mission being uploaded should it land now) stays out of every real outline."""
+        if self._mission_unknown:
+            return False
+        real = self.keeper.real_array
+        return not math.isfinite(self._path_conflict_m(st, real, real))
 
     def _on_hold(self, ev: HoldDone) -> list[Command]:
         op = self._hold_op

@@ -36,6 +36,7 @@ from mission.vehicle import VehicleProfile, VehicleType
 from mission.world import World
 
 __all__ = [
+    "GRAZE_FRACTION",
     "Decision",
     "ReplanFailure",
     "RouteKeeper",
@@ -46,6 +47,12 @@ __all__ = [
     "flown_turn_m",
     "hold_radius_m",
 ]
+
+#: a path that dips into an obstacle's r_safe margin by less than this share of r_safe is
+#: not a conflict: the vehicle's chord from off its leg to a waypoint tangent to an
+#: inflated outline dips about a metre (0.3 m seen on the stub), and treating that as a
+#: conflict commanded a hold whose orbit was no better
+GRAZE_FRACTION = 0.1
 
 
 class Strategy(Enum):
@@ -173,6 +180,10 @@ class RouteKeeper:
         self._half_for = -1  # ... made for this many known obstacles
         self._known_arr = EllipseArray([])
         self._known_arr_for = -1
+        self._conflict_arr = EllipseArray([])
+        self._conflict_arr_for = -1
+        self._real_arr = EllipseArray([])
+        self._real_arr_for = -1
         self._turn_cache: dict[tuple[Point, Point, Point], list[Point]] = {}
         self._route_known = 0  # ... the route the vehicle flies (accept)
         self._planner: UnknownWorldPlanner | None = None
@@ -205,6 +216,26 @@ class RouteKeeper:
             self._known_arr = EllipseArray(self._known)
             self._known_arr_for = len(self._known)
         return self._known_arr
+
+    @property
+    def conflict_array(self) -> EllipseArray:
+        """The known obstacles shrunk by ``GRAZE_FRACTION`` of ``r_safe``: what the held
+        mission must not enter (a conflict), kept until an obstacle is added."""
+        if self._conflict_arr_for != len(self._known):
+            self._conflict_arr = EllipseArray([e.inflated(-GRAZE_FRACTION * self.world.r_safe_m)
+                                               for e in self._known])
+            self._conflict_arr_for = len(self._known)
+        return self._conflict_arr
+
+    @property
+    def real_array(self) -> EllipseArray:
+        """The known obstacles' real outlines (shrunk by ``r_safe``), kept until one is
+        added."""
+        if self._real_arr_for != len(self._known):
+            self._real_arr = EllipseArray([e.inflated(-self.world.r_safe_m)
+                                           for e in self._known])
+            self._real_arr_for = len(self._known)
+        return self._real_arr
 
     @property
     def learnt_since_route(self) -> tuple[Ellipse, ...]:
@@ -372,8 +403,8 @@ class RouteKeeper:
                 else acceptance_m)
         return acceptance_m + 2.0 * turn
 
-    def turn_conflict_m(self, position_m: Point, heading_rad: float, path_m: Sequence[Point]
-                        ) -> float:
+    def turn_conflict_m(self, position_m: Point, heading_rad: float, path_m: Sequence[Point],
+                        obstacles: EllipseArray | None = None) -> float:
         """Distance along the path a fixed wing flies on ``path_m`` (the held path from
         :meth:`held_path`, which starts at or near the vehicle) to where it enters a known
         obstacle shrunk by half of ``r_safe``; inf when that is clear.
@@ -383,7 +414,8 @@ class RouteKeeper:
         radius): its own turn from its course onto the item it flies to (a new route from
         where it was, an item made current behind it) and its turn at every waypoint after
         that (a sharp turn that could be neither anticipated nor flown as an arc clear of
-        the obstacles: the autopilot turns all the same, and overshoots)."""
+        the obstacles: the autopilot turns all the same, and overshoots). ``obstacles``:
+        others than the half-margin ones (e.g. :attr:`real_array`)."""
         if self.vehicle.type is not VehicleType.FIXED_WING or not self._known or len(path_m) < 2:
             return math.inf
         radius = self.vehicle.min_turn_radius_m
@@ -404,7 +436,8 @@ class RouteKeeper:
             turn = self._waypoint_turn(a, b, c, radius)
             flown.extend(turn)
             flown.append((float(c[0]), float(c[1])))
-        d, _k = conflict_distance_m(flown, self.half_margin_array)
+        d, _k = conflict_distance_m(flown, self.half_margin_array if obstacles is None
+                                    else obstacles)
         return d
 
     def _waypoint_turn(self, a: Point, b: Point, c: Point, radius_m: float) -> list[Point]:

@@ -272,6 +272,50 @@ def test_too_little_time_to_conflict_commands_a_clear_hold() -> None:
     assert kinds(out) == ["HoldAt"]
 
 
+def _corridor_scene(popup_y_m: float) -> tuple[Sim, list[Command]]:
+    """A 500 m corridor (real outlines 250 m either side of the route: no 200 m orbit is
+    clear of them, the best enters them 150 m) and a 50 m pop-up at (5000, ``popup_y_m``),
+    sensed at 20x with less room than an attempt and a hold cost."""
+    walls = [{"center": [5000, s * 550], "a": 3000, "b": 300} for s in (1, -1)]
+    w = world_from_mapping({"bounds": [0, -3000, 10000, 3000], "r_safe": 50,
+                            "start": [500, 0], "goal": [9500, 0], "obstacles": walls,
+                            "unknown_obstacles": [{"center": [5000, popup_y_m], "a": 50,
+                                                   "b": 50}]})
+    sim = Sim(w, scale=20.0)
+    sim.launch()
+    sim.warm_clock((4350.0, 0.0), n=10)
+    return sim, sim.state((4400.0, 0.0))
+
+
+def test_no_orbit_into_an_obstacle_when_the_held_mission_only_enters_a_margin() -> None:
+    """The pop-up's margin crosses the route 20 m deep, its real outline is 30 m off."""
+    sim, out = _corridor_scene(80.0)
+    assert sim.ctrl.state is FlightState.RESOLVING and math.isfinite(sim.ctrl.conflict_m)
+    assert "HoldAt" not in kinds(out)
+    assert any(isinstance(c, Notify) and c.text.startswith("not holding") for c in out)
+    assert not sim.ctrl.holding
+
+
+def test_the_least_bad_orbit_when_the_held_mission_enters_the_obstacle() -> None:
+    sim, out = _corridor_scene(0.0)  # the route crosses the pop-up itself
+    assert sim.ctrl.holding
+    hold = only(out, HoldAt)
+    assert hold.radius_m == SHORT.min_turn_radius_m
+    assert any(isinstance(c, Notify) and "NO clear orbit" in c.text for c in out)
+
+
+@pytest.mark.parametrize(("dip_m", "conflict"), [(3.0, False), (8.0, True)])
+def test_a_graze_of_a_margin_is_not_a_conflict(dip_m: float, conflict: bool) -> None:
+    """The pop-up's margin (50 m) crosses the route ``dip_m`` deep: under a tenth of r_safe
+    it is a graze (a chord onto a tangent waypoint dips that much), not a conflict."""
+    sim = Sim(_world([{"center": [5000, 3000 + 300 + 50 - dip_m], "a": 400, "b": 300}]))
+    sim.launch()
+    sim.warm_clock((3850.0, 3000.0), n=10)
+    sim.state((3900.0, 3000.0))
+    assert math.isfinite(sim.ctrl.conflict_m) is conflict
+    assert (sim.ctrl.state is FlightState.RESOLVING) is conflict
+
+
 def test_at_low_speed_up_the_same_conflict_needs_no_hold() -> None:
     sim, = [Sim(_world(), scale=1.0)]
     sim.launch()

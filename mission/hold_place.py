@@ -1,0 +1,123 @@
+"""Where a vehicle holds when its mission is about to cross an obstacle (issue 12.2).
+
+Pure geometry: the known obstacles (inflated by ``r_safe``), the vehicle's pose and how far
+it flies before the hold command lands. The in-flight controller
+(:mod:`companion.flight_controller`) commands the place found here.
+
+* **Fixed wing:** an orbit tangent to the course at the point the vehicle reaches when the
+  command lands (``lead_m`` ahead), at the loiter radius or the minimum turn radius, on the
+  side that is clear. Grades, best first: clear of the obstacles grown by room to settle
+  (``max(r_safe, R_min / 4)``: the orbit is captured with an overshoot); clear of the
+  inflated outlines; of half the margin; of the real outlines. Failing all of them, the
+  orbit that enters the real outlines least (in steps of 25, 50, 100, 200 m), with
+  ``clear`` False: the caller decides whether that is better than flying on.
+* **Multirotor:** a stop point: where it stops braking at ``brake_mps2``, or where it is,
+  clear of the obstacles grown by twice the acceptance radius.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from mission.geometry import Ellipse, EllipseArray, Point
+from mission.loiter import tangent_loiter
+from mission.setg_tg import Bounds
+from mission.vehicle import VehicleProfile, VehicleType
+
+__all__ = ["HoldPlace", "hold_place"]
+
+#: how deep (m) into the real outlines the least-bad orbit may go, tried in this order
+_INTRUSION_STEPS_M = (25.0, 50.0, 100.0, 200.0)
+
+
+@dataclass(frozen=True, slots=True)
+class HoldPlace:
+    """A hold: the orbit's (or stop point's) centre and radius, the orbit's direction, what
+    it is clear of (``note``) and whether it is clear of the real outlines at least."""
+
+    center_m: Point
+    radius_m: float
+    clockwise: bool
+    note: str
+    clear: bool
+
+
+def _shrunk(known: tuple[Ellipse, ...], shrink_m: float) -> list[Ellipse]:
+    """``known`` with ``shrink_m`` off both semi-axes (at least 1 m left of each)."""
+    return [Ellipse(e.cx_m, e.cy_m, max(e.a_m - shrink_m, 1.0), max(e.b_m - shrink_m, 1.0),
+                    e.theta_rad) for e in known]
+
+
+def hold_place(known: tuple[Ellipse, ...], vehicle: VehicleProfile, *, position_m: Point,
+               velocity_mps: Point, heading_rad: float | None, lead_s: float,
+               r_safe_m: float, bounds_m: Bounds | None,
+               brake_mps2: float) -> HoldPlace:
+    """The hold for a vehicle at ``position_m`` (module notes). ``lead_s``: the time until
+    the command takes effect (vehicle seconds)."""
+    pos = (float(position_m[0]), float(position_m[1]))
+    ve, vn = velocity_mps
+    hx, hy = ((math.cos(heading_rad), math.sin(heading_rad)) if heading_rad is not None
+              else (1.0, 0.0))
+    ahead = (pos[0] + ve * lead_s, pos[1] + vn * lead_s)
+    exact = EllipseArray(known)
+    if len(exact) and exact.first_hit(pos, ahead) >= 0:
+        ahead = pos
+    if vehicle.type is not VehicleType.FIXED_WING:
+        speed = math.hypot(ve, vn)
+        stop = speed * speed / (2.0 * brake_mps2)
+        brake = (pos[0] + hx * stop, pos[1] + hy * stop)
+        disc = 2.0 * vehicle.acceptance_radius_m
+        grown = EllipseArray([e.inflated(disc) for e in known])
+        for p in (brake, pos):
+            if not len(grown) or (not grown.containing(*p).any()
+                                  and grown.first_hit(pos, p) < 0):
+                return HoldPlace(p, vehicle.acceptance_radius_m, True, "clear stop", True)
+        return HoldPlace(pos, vehicle.acceptance_radius_m, True,
+                         "stop where it is (not clear)", False)
+    loiter_r = max(vehicle.loiter_radius_m, vehicle.min_turn_radius_m, 1.0)
+    # first with room to settle: the command lands where the vehicle is a latency later,
+    # maybe in a turn, and the orbit is captured with an overshoot (seen on the stub: 65 m
+    # outside a 200 m orbit, into an obstacle 51 m beyond it)
+    settle = max(r_safe_m, 0.25 * vehicle.min_turn_radius_m)
+    grades: list[tuple[float, str, bool]] = [
+        (-settle, "clear orbit with room to settle", True), (0.0, "clear orbit", True),
+        (0.5 * r_safe_m, "orbit clear of half the margin", True),
+        (r_safe_m, "orbit clear of the real outlines only", True)]
+    grades += [(r_safe_m + d, f"NO clear orbit found: the least bad enters the real "
+                              f"outlines by up to {d:.0f} m", False)
+               for d in _INTRUSION_STEPS_M]
+    # where to orbit from: where the command lands, where the vehicle is, and a little
+    # further along its course if the way there is clear (the orbits round the first two
+    # may all be blocked in a dense pocket)
+    places = [ahead, pos]
+    for k in (1, 2, 3):
+        q = (ahead[0] + hx * 0.5 * k * loiter_r, ahead[1] + hy * 0.5 * k * loiter_r)
+        if len(exact) and (exact.first_hit(pos, q) >= 0 or exact.containing(*q).any()):
+            break
+        places.append(q)
+    radii = sorted({loiter_r, max(vehicle.min_turn_radius_m, 1.0)}, reverse=True)
+    for shrink, note, clear in grades:
+        obstacles = (list(known) if shrink == 0.0 else
+                     [e.inflated(-shrink) for e in known] if shrink < 0.0 else
+                     _shrunk(known, shrink))
+        for p in places:
+            for radius in radii:
+                back = (p[0] - hx * radius, p[1] - hy * radius)
+                loiter = tangent_loiter([back, p], obstacles, radius_m=radius,
+                                        bounds_m=bounds_m, max_extension_m=0.0)
+                if loiter is not None:
+                    return HoldPlace(loiter.center_m, radius, loiter.clockwise, note, clear)
+    # nothing at all: the side away from the nearest obstacle, said as such
+    left = (pos[0] - hy * loiter_r, pos[1] + hx * loiter_r)
+    right = (pos[0] + hy * loiter_r, pos[1] - hx * loiter_r)
+    if not len(exact):
+        return HoldPlace(left, loiter_r, False, "orbit on the left", True)
+    vals = [float(exact.values(np.array([c])).min()) for c in (left, right)]
+    if vals[0] >= vals[1]:
+        return HoldPlace(left, loiter_r, False, "NO clear orbit found: orbiting on the left",
+                         False)
+    return HoldPlace(right, loiter_r, True, "NO clear orbit found: orbiting on the right",
+                     False)

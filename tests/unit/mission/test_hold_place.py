@@ -1,0 +1,61 @@
+"""Where the vehicle holds (mission.hold_place): clear when it can be, else the orbit that
+enters the real outlines least, said as such."""
+
+from __future__ import annotations
+
+import math
+
+from mission.geometry import Ellipse, EllipseArray
+from mission.hold_place import HoldPlace, hold_place
+from mission.loiter import circle_enters
+from mission.vehicle import VehicleProfile, VehicleType
+
+R_SAFE = 50.0
+PLANE = VehicleProfile(min_turn_radius_m=200.0)
+COPTER = VehicleProfile(type=VehicleType.MULTIROTOR, cruise_speed_mps=10.0,
+                        min_turn_radius_m=0.0)
+
+
+def _corridor(half_width_m: float) -> tuple[Ellipse, ...]:
+    """Two long walls (inflated by R_SAFE) with ``half_width_m`` between y = 0 and each
+    real outline."""
+    return tuple(Ellipse(0.0, s * (half_width_m + 300.0), 3000.0, 300.0).inflated(R_SAFE)
+                 for s in (1.0, -1.0))
+
+
+def _place(known: tuple[Ellipse, ...], vehicle: VehicleProfile = PLANE) -> HoldPlace:
+    return hold_place(known, vehicle, position_m=(0.0, 0.0), velocity_mps=(20.0, 0.0),
+                      heading_rad=0.0, lead_s=2.0, r_safe_m=R_SAFE, bounds_m=None,
+                      brake_mps2=3.0)
+
+
+def test_in_the_open_the_orbit_has_room_to_settle() -> None:
+    place = _place(_corridor(2000.0))
+    assert place.clear and place.note == "clear orbit with room to settle"
+    assert place.radius_m >= PLANE.min_turn_radius_m
+    grown = EllipseArray([e.inflated(R_SAFE) for e in _corridor(2000.0)])
+    assert not circle_enters(grown, place.center_m, place.radius_m)
+    # tangent to the course, 40 m ahead (2 s at 20 m/s)
+    assert math.isclose(abs(place.center_m[1]), place.radius_m, abs_tol=1e-6)
+
+
+def test_a_corridor_narrower_than_the_orbit_gives_the_least_bad_one_said_so() -> None:
+    # 250 m from the course to each real outline; an orbit tangent to the course is 400 m
+    # (200 m turns) or 500 m (the 250 m loiter radius) across: 150 m in at best
+    known = _corridor(250.0)
+    place = _place(known)
+    assert not place.clear and "NO clear orbit" in place.note
+    assert place.radius_m == PLANE.min_turn_radius_m  # the smaller orbit enters less
+    real = [e.inflated(-R_SAFE) for e in known]
+    assert circle_enters(EllipseArray(real), place.center_m, place.radius_m)
+    depth = float(place.note.split("up to ")[1].split(" m")[0])
+    shrunk = [Ellipse(e.cx_m, e.cy_m, e.a_m - depth, e.b_m - depth) for e in real]
+    assert not circle_enters(EllipseArray(shrunk), place.center_m, place.radius_m)
+    assert depth == 200.0  # the first step over 150 m
+
+
+def test_a_multirotor_stops_clear_or_says_it_is_not() -> None:
+    assert _place(_corridor(200.0), COPTER).clear
+    boxed = (Ellipse(0.0, 0.0, 500.0, 500.0).inflated(R_SAFE),)
+    place = _place(boxed, COPTER)
+    assert not place.clear and place.center_m == (0.0, 0.0)
