@@ -320,6 +320,7 @@ class FlightController:
         self._last: VehicleState | None = None
         self._last_time_s: float | None = None
         self._older_since_s: float | None = None
+        self._resumed: tuple[int, float] | None = None  # an unconfirmed resume's (seq, since)
         self._hold_declined_at: Point | None = None  # where a hold worse than flying on was
         self._t_start: float | None = None
         self._lost_since: float | None = None
@@ -819,6 +820,10 @@ class FlightController:
             return out
         if now < self._retry_after:
             return out
+        if self._resumed is not None:
+            out += self._check_resumed(st, now)
+            if self._op is not None:
+                return out
         # -- what to upload next -----------------------------------------------------------
         if self.mission.in_takeoff_seq == st.seq and self.state is FlightState.FLYING:
             return out
@@ -895,7 +900,9 @@ class FlightController:
                 ang = k / 4 * lead / hold.radius_m * (-1.0 if hold.clockwise else 1.0)
                 ca, sa = math.cos(ang), math.sin(ang)
                 poses.append(((cx + ca * dx - sa * dy, cy + sa * dx + ca * dy), heading + ang))
-        if all(self.keeper.transition_ok(p, h, idx) for p, h in poses):
+        budget_m = sum(self._budget_m(st))
+        if all(self.keeper.transition_ok(p, h, idx)
+               and self._resumed_conflict_m(p, h, idx) > budget_m for p, h in poses):
             self._resume_kind = "hold"
             return self._issue(Resume(op_id=self._op_id(), seq=target,
                                       set_current=not c.current_ok
@@ -909,6 +916,43 @@ class FlightController:
                                      f"way onto item {target} was never clear; planning "
                                      f"again from the hold")]
         return []
+
+    def _check_resumed(self, st: VehicleState, now: float) -> list[Command]:
+        """After a Resume whose item MISSION_CURRENT did not show: once the vehicle shows
+        it (or a later one) all is well; while it shows an earlier one after a command's
+        latency, the item is made current again. (A resume's set-current lost on PX4 left
+        the plane turning back for the item behind it, into an obstacle, while the
+        controller judged the item it meant.)"""
+        assert self._resumed is not None
+        seq, since_s = self._resumed
+        if st.seq is None:
+            return []
+        if st.seq >= seq:
+            self._resumed = None
+            return []
+        if now - since_s < max(1.0, 1.5 * self._current_lat.estimate_s):
+            return []
+        self._resumed = (seq, now)
+        self.report.set_current_retries += 1
+        self._sent_current_seq = seq
+        return [Notify(text=f"the vehicle flies item {st.seq}, not item {seq} it resumed "
+                            f"at; making item {seq} current again", warning=True),
+                *self._issue(SetCurrent(op_id=self._op_id(), seq=seq,
+                                        timeout_s=max(_SET_CURRENT_TIMEOUT_S,
+                                                      1.5 * self._hold_lat.estimate_s)), now)]
+
+    def _resumed_conflict_m(self, position_m: Point, heading_rad: float | None,
+                            index: int) -> float:
+        """The time to conflict (metres) the vehicle would have once resumed from
+        ``position_m`` onto ``route[index]``, measured as in flight (:meth:`_measure_conflict`):
+        a resume into a conflict nearer than the budget is only a hold again, and each hold
+        is an orbit captured with an overshoot."""
+        assert self.mission is not None
+        path = [position_m, *self.mission.route[index:]]
+        d, _k = conflict_distance_m(path, self.keeper.conflict_array)
+        if heading_rad is not None:
+            d = min(d, self.keeper.turn_conflict_m(position_m, heading_rad, path))
+        return d
 
     def _shortened(self, decision: Decision) -> Decision:
         """Only the next legs of ``decision`` (the vehicle then holds at their end, on the
@@ -1378,6 +1422,7 @@ class FlightController:
         self._last_hold = None
         self._flying_to_m = None
         self.state = FlightState.FLYING
+        self._resumed = None if ev.confirmed else (ev.seq, ev.time_s)
         out.append(Notify(text=f"back in AUTO (the mission mode), flying item {ev.seq}"
                                + ("" if ev.confirmed else " (not confirmed)")))
         if self._last is not None:

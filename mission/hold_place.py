@@ -12,7 +12,8 @@ it flies before the hold command lands. The in-flight controller
   orbit that enters the real outlines least (in steps of 25, 50, 100, 200 m), with
   ``clear`` False: the caller decides whether that is better than flying on.
 * **Multirotor:** a stop point: where it stops braking at ``brake_mps2``, or where it is,
-  clear of the obstacles grown by twice the acceptance radius.
+  clear of the obstacles grown by twice the acceptance radius; failing that, where it is
+  (``clear`` while its braking path stays out of the real outlines).
 """
 
 from __future__ import annotations
@@ -75,8 +76,12 @@ def hold_place(known: tuple[Ellipse, ...], vehicle: VehicleProfile, *, position_
             if not len(grown) or (not grown.containing(*p).any()
                                   and grown.first_hit(pos, p) < 0):
                 return HoldPlace(p, vehicle.acceptance_radius_m, True, "clear stop", True)
+        # it brakes along its course all the same: clear of the real outlines unless that
+        # braking path enters one (stopping beats flying on into a conflict)
+        real = EllipseArray(_shrunk(known, r_safe_m))
         return HoldPlace(pos, vehicle.acceptance_radius_m, True,
-                         "stop where it is (not clear)", False)
+                         "stop where it is (not clear)",
+                         not len(real) or real.first_hit(pos, brake) < 0)
     loiter_r = max(vehicle.loiter_radius_m, vehicle.min_turn_radius_m, 1.0)
     # first with room to settle: the command lands where the vehicle is a latency later,
     # maybe in a turn, and the orbit is captured with an overshoot (seen on the stub: 65 m

@@ -324,7 +324,8 @@ def test_at_low_speed_up_the_same_conflict_needs_no_hold() -> None:
     assert "HoldAt" not in kinds(out) and "UploadMission" in kinds(out)
 
 
-def test_from_the_hold_a_clear_route_is_uploaded_and_the_mission_resumed() -> None:
+def _to_resume() -> tuple[Sim, Resume]:
+    """The hold scene through a failed and an accepted upload from the hold to the Resume."""
     sim, hold, out = _hold_scene()
     out = sim.ctrl.handle(HoldDone(time_s=sim.t + 0.1, op_id=hold.op_id, accepted=True,
                                    elapsed_s=0.1))
@@ -352,11 +353,38 @@ def test_from_the_hold_a_clear_route_is_uploaded_and_the_mission_resumed() -> No
     # ... then MISSION_START alone, where the way onto the route is clear
     resume = only(out, Resume)
     assert resume.seq == sc.seq and not resume.set_current
+    return sim, resume
+
+
+def test_from_the_hold_a_clear_route_is_uploaded_and_the_mission_resumed() -> None:
+    sim, resume = _to_resume()
     out = sim.ctrl.handle(ResumeDone(time_s=sim.t + 0.3, op_id=resume.op_id, seq=resume.seq,
                                      accepted=True, confirmed=True, elapsed_s=0.3))
     assert sim.ctrl.state is FlightState.FLYING and not sim.ctrl.holding
     assert any(isinstance(c, Notify) and "back in AUTO" in c.text for c in out)
     assert sim.ctrl.report.holds[0].accepted
+
+
+def test_an_unconfirmed_resume_is_made_current_again_until_the_vehicle_shows_it() -> None:
+    sim, resume = _to_resume()
+    sim.t += 0.3
+    sim.ctrl.handle(ResumeDone(time_s=sim.t, op_id=resume.op_id, seq=resume.seq,
+                               accepted=True, confirmed=False, elapsed_s=0.3))
+    assert sim.ctrl.state is FlightState.FLYING
+    earlier = resume.seq - 1  # the vehicle still flies the item before (its set-current lost)
+    sent: list[SetCurrent] = []
+    for k in range(15):
+        out = sim.state((4000.0 + 20.0 * k, 2700.0), seq=earlier, sense=False)
+        sent += [c for c in out if isinstance(c, SetCurrent)]
+        if sent:
+            break
+    assert len(sent) == 1 and sent[0].seq == resume.seq
+    assert 1.0 <= k * 0.1 <= 1.5  # after a command's latency (at least 1 s), not at once
+    out = sim.ctrl.handle(SetCurrentDone(time_s=sim.t + 0.1, op_id=sent[0].op_id,
+                                         seq=resume.seq, confirmed=True, elapsed_s=0.1))
+    for _ in range(20):  # shown now: nothing more
+        out = sim.state((4400.0, 2700.0), seq=resume.seq, sense=False)
+        assert not any(isinstance(c, SetCurrent) for c in out)
 
 
 def test_a_mode_change_that_is_not_ours_ends_the_flight() -> None:

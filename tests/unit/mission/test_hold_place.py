@@ -24,7 +24,8 @@ def _corridor(half_width_m: float) -> tuple[Ellipse, ...]:
 
 
 def _place(known: tuple[Ellipse, ...], vehicle: VehicleProfile = PLANE) -> HoldPlace:
-    return hold_place(known, vehicle, position_m=(0.0, 0.0), velocity_mps=(20.0, 0.0),
+    speed = vehicle.cruise_speed_mps
+    return hold_place(known, vehicle, position_m=(0.0, 0.0), velocity_mps=(speed, 0.0),
                       heading_rad=0.0, lead_s=2.0, r_safe_m=R_SAFE, bounds_m=None,
                       brake_mps2=3.0)
 
@@ -56,6 +57,10 @@ def test_a_corridor_narrower_than_the_orbit_gives_the_least_bad_one_said_so() ->
 
 def test_a_multirotor_stops_clear_or_says_it_is_not() -> None:
     assert _place(_corridor(200.0), COPTER).clear
-    boxed = (Ellipse(0.0, 0.0, 500.0, 500.0).inflated(R_SAFE),)
-    place = _place(boxed, COPTER)
+    # in a margin, the real outline 30 m ahead: stopping is clear of it (10 m/s: braking 17 m) ...
+    margin = (Ellipse(530.0, 0.0, 500.0, 500.0).inflated(R_SAFE),)
+    place = _place(margin, COPTER)
+    assert place.clear and place.center_m == (0.0, 0.0) and "not clear" in place.note
+    # ... 10 m ahead, it is not
+    place = _place((Ellipse(510.0, 0.0, 500.0, 500.0).inflated(R_SAFE),), COPTER)
     assert not place.clear and place.center_m == (0.0, 0.0)
