@@ -152,7 +152,8 @@ def report_json(world: World, report: FlightReport) -> dict[str, Any]:
         "entered": list(report.entered),
         "clearance": [] if verdict is None else [
             {"label": o.label, "real_m": num(o.real_m), "inflated_m": num(o.inflated_m),
-             "entered": o.entered, "entered_margin": o.entered_margin}
+             "entered": o.entered, "entered_margin": o.entered_margin,
+             "depth_m": num(o.depth_m)}
             for o in verdict.obstacles],
         "initial_route_m": [[round(x, 3), round(y, 3)] for x, y in report.initial_route_m],
         "routes_m": [[[round(x, 3), round(y, 3)] for x, y in r] for r in report.routes_m],
@@ -196,7 +197,10 @@ def verdict_lines(report: FlightReport) -> list[str]:
              f"obstacles): minimum clearance {c.real_m:.1f} m to the real outline of "
              f"{c.label}, {ci.inflated_m:.1f} m to the inflated outline of {ci.label}"]
     if verdict.entered:
-        lines.append(f"verdict: OBSTACLE ENTERED: the track entered {', '.join(verdict.entered)}")
+        deep = {o.label: o.depth_m for o in verdict.obstacles}
+        lines.append("verdict: OBSTACLE ENTERED: the track entered " + ", ".join(
+            f"{label} ({deep[label]:.1f} m deep at the reported positions)"
+            for label in verdict.entered))
     elif verdict.entered_margin:
         lines.append(f"verdict: the track entered the safety margin (r_safe) of "
                      f"{', '.join(verdict.entered_margin)}, not the obstacle")

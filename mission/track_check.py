@@ -21,8 +21,8 @@ from mission.sensing import _distance, polyline_distance_m
 _GOLDEN = 60
 _BATCH = 256  # positions measured at once (one vectorised pass instead of 256)
 
-__all__ = ["ClearanceTracker", "ObstacleClearance", "TrackVerdict", "judge_track",
-           "segment_distances_m"]
+__all__ = ["ClearanceTracker", "ObstacleClearance", "TrackVerdict", "depth_inside_m",
+           "judge_track", "segment_distances_m"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -32,6 +32,9 @@ class ObstacleClearance:
     label: str
     real_m: float
     inflated_m: float
+    #: how deep the track went into the real outline (0 when it did not enter): the
+    #: largest shrink of both semi-axes that still holds a reported position
+    depth_m: float = 0.0
 
     @property
     def entered(self) -> bool:
@@ -90,9 +93,39 @@ def judge_track(track_m: Sequence[Point] | FloatArray,
         if len(pts) == 0:
             rows.append(ObstacleClearance(label, math.inf, math.inf))
             continue
-        rows.append(ObstacleClearance(label, polyline_distance_m([real], pts),
-                                      polyline_distance_m([inflated], pts)))
+        real_m = polyline_distance_m([real], pts)
+        rows.append(ObstacleClearance(label, real_m, polyline_distance_m([inflated], pts),
+                                      depth_inside_m(real, pts) if real_m <= 0.0 else 0.0))
     return TrackVerdict(tuple(sorted(rows, key=lambda o: o.real_m)))
+
+
+def depth_inside_m(ellipse: Ellipse, points_m: FloatArray | Sequence[Point]) -> float:
+    """How deep the points reach into ``ellipse``: the largest ``s`` for which one of them
+    is inside the ellipse with ``s`` off both semi-axes (eq. 1 backwards: for a circle the
+    distance to its outline); 0 when none is inside.
+
+    >>> round(depth_inside_m(Ellipse(0, 0, 10, 4), [(0.0, 1.0), (20.0, 0.0)]), 6)
+    3.0
+    """
+    pts = np.asarray(points_m, dtype=float).reshape(-1, 2)
+    if len(pts) == 0:
+        return 0.0
+    arr = EllipseArray([ellipse])
+    inside = pts[arr.values(pts)[:, 0] < 1.0]
+    if len(inside) == 0:
+        return 0.0
+    c, s_ = math.cos(ellipse.theta_rad), math.sin(ellipse.theta_rad)
+    dx, dy = inside[:, 0] - ellipse.cx_m, inside[:, 1] - ellipse.cy_m
+    u, v = dx * c + dy * s_, dy * c - dx * s_
+    lo, hi = 0.0, min(ellipse.a_m, ellipse.b_m)
+    for _ in range(40):  # bisection on s: is any point inside the shrunk ellipse?
+        mid = 0.5 * (lo + hi)
+        a, b = ellipse.a_m - mid, ellipse.b_m - mid
+        if bool(((u / a) ** 2 + (v / b) ** 2 < 1.0).any()):
+            lo = mid
+        else:
+            hi = mid
+    return lo
 
 
 def segment_distances_m(ellipses: EllipseArray, p: Point, q: Point) -> FloatArray:
@@ -255,6 +288,9 @@ class ClearanceTracker:
     def verdict(self) -> TrackVerdict:
         """Every obstacle's clearance so far, closest first."""
         self._flush()
-        rows = [ObstacleClearance(lab, float(r), float(i)) for lab, r, i in
-                zip(self._labels, self._real.min_m, self._inflated.min_m, strict=True)]
+        pts = np.array(self._track, dtype=float).reshape(-1, 2)
+        rows = [ObstacleClearance(lab, float(r), float(i),
+                                  depth_inside_m(e, pts) if r <= 0.0 else 0.0)
+                for lab, r, i, e in zip(self._labels, self._real.min_m, self._inflated.min_m,
+                                        self._real.ellipses, strict=True)]
         return TrackVerdict(tuple(sorted(rows, key=lambda o: o.real_m)))

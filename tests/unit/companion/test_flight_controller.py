@@ -509,7 +509,10 @@ def test_the_verdict_names_an_entered_obstacle() -> None:
     assert verdict.entered == ("unknown_obstacles[0]",)
     closest = verdict.closest
     assert closest is not None and closest.real_m == 0.0 and closest.label == sensed[0].label
+    # through its centre (a 400 m x 300 m pop-up): 300 m deep
+    assert closest.depth_m == pytest.approx(300.0, abs=0.01)
     known = next(o for o in verdict.obstacles if o.label == "obstacles[0]")
+    assert known.depth_m == 0.0
     assert known.real_m == pytest.approx(math.dist((3000.0, 3000.0), (2500.0, 5000.0)) - 300.0,
                                          rel=0.05)
 
