@@ -41,7 +41,7 @@ sitl: $(STAMP)
 	$(BIN)/python -m pytest -q -m sitl
 
 bench: $(STAMP)
-	$(BIN)/python -m mission.bench
+	$(BIN)/python -m bench.tables
 
 clean:
 	rm -rf $(VENV) build *.egg-info .pytest_cache .mypy_cache .ruff_cache

@@ -1,4 +1,3 @@
-# ruff: noqa: T201
 """MISSION_ACK latency on loopback (issue 12.4): in-flight uploads against the stub.
 
 ``python -m bench.ack_latency [--speedups 1,10,50] [--loads idle,hogs] [--runs 3]``

@@ -1,4 +1,3 @@
-# ruff: noqa: T201
 """``companion fly`` through the fault relay, many seeds (issue 7).
 
 ``python -m bench.reliability_fly --flavours ardupilot,px4 --seeds 1-8 --speedups 10,20``

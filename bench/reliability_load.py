@@ -1,4 +1,3 @@
-# ruff: noqa: T201
 """Load benchmarks of the companion (issue 7): many vehicles at once, and one long flight.
 
 ``python -m bench.reliability_load multi --vehicles 1,2,4,8 [--speedup 10]``

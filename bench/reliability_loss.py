@@ -1,4 +1,3 @@
-# ruff: noqa: T201
 """Upload success rate through the fault relay (issue 7).
 
 ``python -m bench.reliability_loss --loss 0.2,0.4,0.6 --seeds 10``

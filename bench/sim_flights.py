@@ -1,4 +1,3 @@
-# ruff: noqa: T201
 """Simulated-time flights, many seeds (issue 12 point 6): the companion's controller against
 the simulated vehicle and a seeded faulty channel, no sockets (:mod:`tests.sim.flight`).
 

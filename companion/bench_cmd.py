@@ -1,6 +1,6 @@
 """``companion bench``: the paper's Tables II-IV against the baselines (issue 6).
 
-Delegates to :mod:`mission.bench`, which prints the tables and writes the files; see its
+Delegates to :mod:`bench.tables`, which prints the tables and writes the files; see its
 docstring for what is measured and how.
 """
 
@@ -17,13 +17,13 @@ HELP = ("benchmark SETG-TG/DETG-TG against A*, PRM, RRT, VFH, RRTRW and the opti
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """``--suite static|maze|dynamic|all|planner``, ``--seeds``, ``--jobs``, ``--out``, ..."""
-    from mission.bench import add_arguments as bench_arguments
+    from bench.tables import add_arguments as bench_arguments
 
     bench_arguments(parser, default_suite="all")
 
 
 def run(args: argparse.Namespace) -> int:
     """Run the benchmark; 0 on completion."""
-    from mission.bench import run as bench_run
+    from bench.tables import run as bench_run
 
     return bench_run(args)

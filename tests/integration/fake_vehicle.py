@@ -114,7 +114,7 @@ class FakeVehicle(asyncio.DatagramProtocol):
         loop = asyncio.get_running_loop()
         transport, _ = await loop.create_datagram_endpoint(
             lambda: self, local_addr=("127.0.0.1", bind_port))
-        self.transport = transport  # type: ignore[assignment]
+        self.transport = transport
         self.port = transport.get_extra_info("sockname")[1]
         self.peer = send_to
         self._fixed_peer = send_to is not None
@@ -233,8 +233,12 @@ class FakeVehicle(asyncio.DatagramProtocol):
                 return
             if self.stall_at_item is not None and msg.seq == self.stall_at_item:
                 seq, mt = msg.seq, up["type"]
-                asyncio.get_running_loop().call_later(
-                    0.1, lambda: self._upload is up and self._request(src, seq, mt))
+
+                def again() -> None:
+                    if self._upload is up:
+                        self._request(src, seq, mt)
+
+                asyncio.get_running_loop().call_later(0.1, again)
                 return
             if msg.seq != up["next"]:
                 if self.flavour == "ardupilot":

@@ -332,7 +332,10 @@ class _Shell:
                     # (companion.upload.MissionClient.set_current) and waits for it to show
                     leg = telemetry_delay_s(self.cmd_rng, self.faults)
                     if leg is not None:
-                        self.q.after(leg, lambda: self.v.set_current(c.seq))
+                        def take() -> None:
+                            self.v.set_current(c.seq)
+
+                        self.q.after(leg, take)
                     return
                 if result and result[0] != 0 and self.watch is not None \
                         and self.watch[0] == c.op_id:

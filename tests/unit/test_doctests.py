@@ -1,4 +1,4 @@
-"""The examples in the docstrings of mission, companion and sitl_stub run and hold."""
+"""The examples in the docstrings of mission, companion, sitl_stub and bench run and hold."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import pkgutil
 
 import pytest
 
-PACKAGES = ("mission", "companion", "sitl_stub")
+PACKAGES = ("mission", "companion", "sitl_stub", "bench")
 
 
 def _modules() -> list[str]:

@@ -318,7 +318,7 @@ def test_bench_bars_mark_a_failed_run(tmp_path: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as real_plt
 
-    from mission import bench
+    from bench import tables as bench
 
     figures: list[Any] = []
 

@@ -8,9 +8,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from bench.detg_sim import simulate, simulate_popup, simulate_unknown, track_clearance_m
 from companion.config import load_world
 from mission import detg_tg, setg_tg
-from mission.detg_sim import simulate, simulate_popup, simulate_unknown, track_clearance_m
 from mission.detg_tg import (
     ReplanStatus,
     StepStatus,

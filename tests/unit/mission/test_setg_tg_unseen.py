@@ -9,8 +9,9 @@ import math
 import numpy as np
 import pytest
 
-from mission import bench, setg_tg
-from mission.bench_worlds import MAZE_INSTANCES, generate
+from bench import tables as bench
+from bench.worlds import MAZE_INSTANCES, generate
+from mission import setg_tg
 from mission.geometry import EllipseArray
 from mission.optimal import shortest_path
 from tests.worlds import dense_check
@@ -117,7 +118,7 @@ def test_rules_ignore_the_obstacle_o_or_d_was_generated_round() -> None:
 
 
 def test_ablation_switches_a_decision_off_and_restores_it() -> None:
-    from mission import bench_ablation
+    from bench import ablation as bench_ablation
 
     start, goal, obstacles, bounds, optimum = _world("P15", 2)
     worlds = [("P15 s2", start, goal, tuple(obstacles), bounds, optimum)]

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import pytest
 
-from mission.bench_worlds import InstanceSpec
+from bench.worldgen_heldout import HELDOUT_SEED_BASE, KINDS, generate, heldout_specs
+from bench.worlds import InstanceSpec
 from mission.optimal import shortest_path
-from mission.worldgen_heldout import HELDOUT_SEED_BASE, KINDS, generate, heldout_specs
 
 SPECS = {s.name: s for s in heldout_specs()}
 

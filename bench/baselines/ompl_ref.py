@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from mission.baselines._common import Bounds, finish, no_path
+from bench.baselines._common import Bounds, finish, no_path
 from mission.geometry import Ellipse, EllipseArray, Point
 from mission.result import PlanResult
 

@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from mission.baselines import astar, ompl_ref, prm, rrt, rrtrw, vfh
-from mission.baselines._common import drop_collinear, finish, verified
+from bench.baselines import astar, ompl_ref, prm, rrt, rrtrw, vfh
+from bench.baselines._common import drop_collinear, finish, verified
 from mission.geometry import Ellipse, EllipseArray
 from mission.result import PlanStatus
 

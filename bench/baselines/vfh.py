@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mission.baselines._common import Bounds, drop_collinear, finish, no_path
+from bench.baselines._common import Bounds, drop_collinear, finish, no_path
 from mission.geometry import Ellipse, EllipseArray, FloatArray, Point
 from mission.result import PlanResult
 

@@ -9,10 +9,9 @@ import json
 import pytest
 import yaml
 
-from companion import bench_cmd
-from mission import bench
-from mission.bench_dynamic import run_setg_replan, split_at
-from mission.bench_worlds import (
+from bench import tables as bench
+from bench.dynamic import run_setg_replan, split_at
+from bench.worlds import (
     DYNAMIC_INSTANCES,
     MAZE_INSTANCES,
     STATIC_INSTANCES,
@@ -20,6 +19,7 @@ from mission.bench_worlds import (
     instances,
     to_yaml,
 )
+from companion import bench_cmd
 from mission.geometry import EllipseArray
 from mission.optimal import shortest_path
 from mission.world import world_from_mapping
@@ -138,7 +138,7 @@ def test_shipped_world_files_match_the_generator(name):
     path = Path(__file__).resolve().parents[3] / "configs" / "bench" / f"{inst.name}.yaml"
     shipped = yaml.safe_load(path.read_text())
     assert shipped == yaml.safe_load(to_yaml(inst.mapping)), (
-        "regenerate: python -m mission.bench --suite all --seeds 1 --write-worlds configs/bench")
+        "regenerate: python -m bench.tables --suite all --seeds 1 --write-worlds configs/bench")
 
 
 def test_both_families_are_reported_separately(tmp_path, capsys):

@@ -5,7 +5,7 @@ within ``sensor_range_m`` (R) of its position (the rule of :mod:`mission.sensing
 DETG-TG uses too; ``r_safe_m`` deflates the inflated ellipses to their real outline) and
 keeps it in memory. The window's sub-goal is the goal when it lies within R, otherwise the point
 at ``0.9 R`` toward the goal, turned by the smallest multiple of 10 deg that puts it
-outside every known obstacle and inside the bounds. An RRT (:func:`mission.baselines.rrt.grow_tree`,
+outside every known obstacle and inside the bounds. An RRT (:func:`bench.baselines.rrt.grow_tree`,
 ``samples_per_window`` samples in the window disc, ``step_m``, ``goal_bias``) is grown to the
 sub-goal over the known obstacles; the branch to the sub-goal (or to the node closest to
 it) is flown for at most ``leg_m``, then the UAV senses again. Since ``leg_m`` +
@@ -26,8 +26,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from mission.baselines._common import Bounds, drop_collinear, finish, no_path
-from mission.baselines.rrt import branch, grow_tree
+from bench.baselines._common import Bounds, drop_collinear, finish, no_path
+from bench.baselines.rrt import branch, grow_tree
 from mission.geometry import Ellipse, EllipseArray, FloatArray, Point
 from mission.result import PlanResult
 from mission.sensing import distance_to_ellipses

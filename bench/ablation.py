@@ -1,7 +1,7 @@
 """What each issue-13 decision of :mod:`mission.setg_tg` contributes, on the tuning family.
 
-``python -m mission.bench_ablation [--seeds 5] [--out out/ablation]`` generates the tuning
-family's worlds (the planner benchmark's :func:`mission.bench.planner_specs` with seeds
+``python -m bench.ablation [--seeds 5] [--out out/ablation]`` generates the tuning
+family's worlds (the planner benchmark's :func:`bench.tables.planner_specs` with seeds
 ``0..seeds-1``, Table II's C1-C20 and Table III's mazes with seeds 0-2; never the held-out
 family; ``--obstacles N``: only the planner-benchmark worlds of N obstacles), computes the
 arc-exact optimum of each, and runs SETG-TG alone (no fallback) with every decision on,
@@ -27,9 +27,9 @@ from typing import Any
 
 import numpy as np
 
+from bench.tables import planner_specs
+from bench.worlds import MAZE_INSTANCES, STATIC_INSTANCES, generate
 from mission import setg_tg
-from mission.bench import planner_specs
-from mission.bench_worlds import MAZE_INSTANCES, STATIC_INSTANCES, generate
 from mission.geometry import Ellipse
 from mission.optimal import shortest_path
 
@@ -118,7 +118,7 @@ def _run_all(worlds: Sequence[World], configs: Sequence[tuple[str, dict[str, obj
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the ablation, print the table, write ``ablation.md`` and ``ablation.json``."""
-    parser = argparse.ArgumentParser(prog="python -m mission.bench_ablation",
+    parser = argparse.ArgumentParser(prog="python -m bench.ablation",
                                      description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, default=5, help="planner-benchmark seeds (5)")
     parser.add_argument("--out", type=Path, default=Path("out/ablation"))

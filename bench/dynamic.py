@@ -6,7 +6,7 @@ instead casts rays of length R against the inflated ellipses) and returns a
 :class:`~mission.result.PlanResult` holding the flown polyline, verified against every
 obstacle (known and unknown) like every benchmark route.
 
-* :func:`run_detg_tg`: ours, :func:`mission.detg_sim.simulate` (DETG-TG: pop-up sub-path
+* :func:`run_detg_tg`: ours, :func:`bench.detg_sim.simulate` (DETG-TG: pop-up sub-path
   replanning, Algorithm 2 in unknown worlds) with the default vehicle (R = 10 km,
   l = 3 km). Its ``iterations`` is the number of replans; the planning CPU time the
   simulation reports (``plan_ms_total``) is in the message, because the simulation also
@@ -31,8 +31,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mission.baselines import rrtrw, vfh
-from mission.baselines._common import drop_collinear, finish, no_path
+from bench.baselines import rrtrw, vfh
+from bench.baselines._common import drop_collinear, finish, no_path
 from mission.geometry import Ellipse, EllipseArray, FloatArray, Point, path_length_m
 from mission.result import PlanResult
 from mission.world import World
@@ -133,15 +133,15 @@ def run_setg_replan(world: World, params: DynamicParams | None = None) -> PlanRe
 
 
 def run_detg_tg(world: World) -> PlanResult:
-    """DETG-TG (:mod:`mission.detg_tg` through :func:`mission.detg_sim.simulate`).
+    """DETG-TG (:mod:`mission.detg_tg` through :func:`bench.detg_sim.simulate`).
 
     NO_PATH with a message saying so when the module is unavailable.
     """
     try:
-        from mission.detg_sim import simulate
+        from bench.detg_sim import simulate
         from mission.vehicle import DEFAULT_VEHICLE
     except ImportError as exc:  # the DETG-TG column is then reported as unavailable
-        return no_path("detg-tg", f"mission.detg_sim unavailable: {exc}")
+        return no_path("detg-tg", f"bench.detg_sim unavailable: {exc}")
     sim = simulate(world, DEFAULT_VEHICLE)
     every: Sequence[Ellipse] = world.inflated(include_unknown=True)
     if not sim.reached_goal:

@@ -18,7 +18,7 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 from scipy.spatial import cKDTree
 
-from mission.baselines._common import Bounds, finish, no_path
+from bench.baselines._common import Bounds, finish, no_path
 from mission.geometry import Ellipse, EllipseArray, FloatArray, Point
 from mission.result import PlanResult
 

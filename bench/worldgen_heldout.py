@@ -1,10 +1,10 @@
 """The held-out world family: worlds SETG-TG was never tuned on (issue 13).
 
 **Discipline.** The planner is tuned on the *tuning family* only: the generators of
-:mod:`mission.bench_worlds` (E1-E5, the mazes; ``python -m mission.bench --family tuning``,
+:mod:`bench.worlds` (E1-E5, the mazes; ``python -m bench.tables --family tuning``,
 seeds 0-99). This module is the *held-out family*: different statistics, its own code, and
 its seeds start at :data:`HELDOUT_SEED_BASE` (1000). Its worlds are generated only for
-reporting (``python -m mission.bench --family heldout``), after a planner change is
+reporting (``python -m bench.tables --family heldout``), after a planner change is
 final; they are never looked at while a change is being tuned, and no test pins a
 held-out world as a fixed example. :func:`generate` refuses seeds below 1000, so a tuning
 script cannot draw from this family by accident.
@@ -41,7 +41,7 @@ from typing import Any
 
 import numpy as np
 
-from mission.bench_worlds import BenchInstance, InstanceSpec
+from bench.worlds import BenchInstance, InstanceSpec
 from mission.enclosing import enclosing_ellipse
 from mission.errors import InvalidWorldError
 from mission.geometry import Ellipse
