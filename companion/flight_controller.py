@@ -752,8 +752,9 @@ class FlightController:
             ours = mode.hold and (self.holding or self._last_hold is not None)
             if ours and self._holding is None and self.state is not FlightState.HOLDING:
                 # a hold we commanded whose answer is lost or late: it took effect
-                assert self._last_hold is not None
-                self._holding = self._last_hold
+                held = self._last_hold if self._last_hold is not None else self._hold_op
+                assert held is not None  # ours: one of them is set
+                self._holding = held
                 self.state = FlightState.HOLDING
                 out.append(Notify(text="the vehicle is in the companion's hold (its answer "
                                        "was lost); planning a clear route from there"))
@@ -1419,7 +1420,8 @@ class FlightController:
                                     if ev.confirmed else math.nan, ev.seq, c.resends,
                                     ev.time_s))
         self._holding = None
-        self._last_hold = None
+        if self._hold_op is None:  # a hold commanded meanwhile is still ours
+            self._last_hold = None
         self._flying_to_m = None
         self.state = FlightState.FLYING
         self._resumed = None if ev.confirmed else (ev.seq, ev.time_s)

@@ -131,8 +131,10 @@ async def fly_with_cut(rigs, tmp: Path, flavour: str) -> None:  # type: ignore[n
     assert "link lost: no position for 2 s" in out, out
     assert "link back after" in out, out
     assert track["link_losses"] >= 1
-    # the vehicle kept flying its last accepted mission: nothing was uploaded meanwhile
-    assert during["mission"]["generation"] == before["mission"]["generation"]
+    # the vehicle kept flying its last accepted mission: nothing was uploaded meanwhile but
+    # an upload whose last item was already on its way when the cut began (replans come
+    # every ~0.6 s here; on a loaded machine one was in flight at the cut: 8 -> 9)
+    assert during["mission"]["generation"] - before["mission"]["generation"] <= 1
     assert during["final_state"]["armed"] and not during["final_state"]["on_ground"]
     assert flown_blind > 0.8 * 20.0 * (during["sim_time_s"] - before["sim_time_s"])
     # and the companion resumed: position read, replanned, uploaded

@@ -448,6 +448,27 @@ def test_arduplane_mission_end_rtl_is_resumed() -> None:
     assert sim.ctrl.report.mode_recoveries == 1
 
 
+def test_a_hold_commanded_while_a_resume_runs_outlives_the_resume_answer() -> None:
+    """Seen on real ArduPlane: a hold commanded during the mission-end RTL's resume, the
+    vehicle in GUIDED, then the resume's answer — the controller asserted and ``fly`` died."""
+    sim = Sim(_world([]), flavour=Flavour.ARDUPILOT)
+    sim.launch()
+    sim.state((1000.0, 3000.0), seq=2)
+    sim.ctrl.handle(MissionEndReported(time_s=sim.t, seq=None))
+    resume = only(sim.state((1010.0, 3000.0), seq=2, mode=RTL), Resume)
+    hold = only(sim.ctrl.handle(Interrupted(time_s=sim.t + 0.05)), HoldAt)
+    sim.state((1020.0, 3000.0), seq=2, mode=GUIDED)  # the hold took effect
+    sim.ctrl.handle(ResumeDone(time_s=sim.t + 0.05, op_id=resume.op_id, seq=resume.seq,
+                               accepted=True, confirmed=True, elapsed_s=0.5))
+    assert sim.ctrl.holding
+    out = sim.state((1030.0, 3000.0), seq=2, mode=GUIDED)
+    assert not any(isinstance(c, Finish) and c.reason is FinishReason.PILOT_TOOK_OVER
+                   for c in out)
+    out = sim.ctrl.handle(HoldDone(time_s=sim.t + 0.1, op_id=hold.op_id, accepted=True,
+                                   elapsed_s=0.2))
+    assert only(out, Finish).reason is FinishReason.INTERRUPTED
+
+
 def test_link_loss_then_give_up() -> None:
     sim = Sim(_world([]), link_loss_s=1.0, give_up_s=3.0)
     sim.launch()
