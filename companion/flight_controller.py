@@ -993,8 +993,12 @@ class FlightController:
         orbit since (a fixed wing moves on when it passes the waypoint's finish line)."""
         assert self.mission is not None
         seq = st.seq if st.seq is not None else 0
+        # not while a new mission is on its way or its first item not yet current: the
+        # seq the vehicle reports is still the old mission's (simulated flight 1085: an
+        # old seq past the end of a new, shorter mission claimed the goal 354 m short)
         if not self.keeper.at_goal_route or self.mission.target_index(seq) < len(
-                self.mission.route) or self._pending is not None:
+                self.mission.route) or self._pending is not None \
+                or self._confirming is not None:
             self._finish_item_since_s = None
             return False
         if self._finish_item_since_s is None:
@@ -1033,6 +1037,9 @@ class FlightController:
     # -- uploads ----------------------------------------------------------------------------
     def _upload(self, decision: Decision, pos: Point, boot_s: float, now: float, *,
                 takeoff: bool) -> list[Command]:
+        # a new mission renumbers the items: a resume's seq to follow up means nothing in
+        # it (made current again in the new mission, it sent the plane to the finish item)
+        self._resumed = None
         checkpoint = self.keeper.checkpoint()
         items, loiter, notes = self._items(decision.route_m, takeoff=takeoff)
         seq = self._last.seq if self._last is not None else None
@@ -1320,6 +1327,7 @@ class FlightController:
         """Command a hold. ``instead_of_flying_on``: a hold for a conflict, declined when no
         orbit is clear of the real outlines but the held mission is (an interrupt's hold
         is always commanded)."""
+        self._resumed = None  # the hold replaces what the resume set going
         declined = self._hold_declined_at
         if instead_of_flying_on and declined is not None and math.dist(declined, st.position_m) < \
                 0.5 * max(self.vehicle.min_turn_radius_m, self.vehicle.acceptance_radius_m) \

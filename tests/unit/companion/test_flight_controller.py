@@ -32,13 +32,15 @@ from companion.flight_events import (
     UploadMission,
     UploadOutcome,
     VehicleState,
+    VerifyDone,
+    VerifyMission,
 )
 from companion.frames import LocalFrame
 from companion.messages import Flavour
 from companion.mission_items import HomeLocation
 from companion.modes import FlightMode
 from companion.sensor import SimulatedSensor
-from mission.flight_route import RouteReason
+from mission.flight_route import ReplanFailure, RouteReason
 from mission.geometry import EllipseArray
 from mission.loiter import circle_enters
 from mission.vehicle import VehicleProfile
@@ -385,6 +387,54 @@ def test_an_unconfirmed_resume_is_made_current_again_until_the_vehicle_shows_it(
     for _ in range(20):  # shown now: nothing more
         out = sim.state((4400.0, 2700.0), seq=resume.seq, sense=False)
         assert not any(isinstance(c, SetCurrent) for c in out)
+
+
+def test_an_unconfirmed_resume_is_not_followed_up_in_a_newer_mission() -> None:
+    """Simulated flight 406: after the resume a new mission was uploaded, and its item 2
+    (its finish item) was made current 'again': the controller then claimed the goal 2 km
+    short of it."""
+    sim, resume = _to_resume()
+    sim.t += 0.3
+    resumed_at = resume.seq + 2  # as in flight 406: resumed at item 2
+    sim.ctrl.handle(ResumeDone(time_s=sim.t, op_id=resume.op_id, seq=resumed_at,
+                               accepted=True, confirmed=False, elapsed_s=0.3))
+    newer = sim.ctrl.keeper.rebase((4000.0, 2700.0), 0.0, 1)
+    assert not isinstance(newer, ReplanFailure)
+    up = only(sim.ctrl._upload(newer, (4000.0, 2700.0), sim.t, sim.t, takeoff=False),
+              UploadMission)
+    out = sim.ctrl.handle(UploadDone(time_s=sim.t + 0.1, op_id=up.op_id,
+                                     outcome=UploadOutcome.ACCEPTED, elapsed_s=0.1))
+    assert up.first_seq < resumed_at
+    sent: list[int] = []
+    for k in range(30):  # the vehicle flies the newer mission's first item
+        for c in out:  # every operation answered at once
+            if isinstance(c, SetCurrent):
+                sent.append(c.seq)
+                sim.ctrl.handle(SetCurrentDone(time_s=sim.t, op_id=c.op_id, seq=c.seq,
+                                               confirmed=True, elapsed_s=0.1))
+            elif isinstance(c, VerifyMission):
+                sim.ctrl.handle(VerifyDone(time_s=sim.t, op_id=c.op_id, mismatches=()))
+        out = sim.state((4000.0 + 20.0 * k, 2700.0), seq=up.first_seq, sense=False)
+    assert resumed_at not in sent and sim.ctrl.state is FlightState.FLYING
+
+
+def test_the_goal_is_not_claimed_on_an_old_seq_while_a_new_mission_is_made_current() -> None:
+    """Simulated flight 1085: a new, shorter mission accepted, its first item not current
+    yet, and the vehicle's seq (the old mission's) past its end read as the finish item
+    (one finish orbit's time later: 78 s at 20 m/s round 250 m; 6 s at 20x here)."""
+    sim = Sim(_world([]), scale=20.0)
+    sim.launch()
+    sim.warm_clock((5000.0, 3000.0))
+    newer = sim.ctrl.keeper.rebase((5000.0, 3000.0), 0.0, 1)
+    assert not isinstance(newer, ReplanFailure)
+    up = only(sim.ctrl._upload(newer, (5000.0, 3000.0), sim.t, sim.t, takeoff=False),
+              UploadMission)
+    sim.ctrl.handle(UploadDone(time_s=sim.t + 0.1, op_id=up.op_id,
+                               outcome=UploadOutcome.ACCEPTED, elapsed_s=0.1))
+    past_end = len(up.items) + 3
+    for k in range(60):  # 120 vehicle s at the old mission's seq, past the new one's end
+        out = sim.state((5000.0 + 20.0 * k, 3000.0), seq=past_end, sense=False)
+        assert not any(isinstance(c, Finish) for c in out), out
 
 
 def test_a_mode_change_that_is_not_ours_ends_the_flight() -> None:
