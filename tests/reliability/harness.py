@@ -115,9 +115,19 @@ def start_rig(tmp: Path, flavour: str, *, a2b: Faults = NO_FAULTS, b2a: Faults =
               world: Path = WORLD, vehicle: Path | None = None,
               stub_args: Sequence[str] = ()) -> StubRig:
     """Start a relay and a stub wired as in the module docstring."""
-    lossy, clean = free_udp_port(), free_udp_port()
-    relay = Relay(forward=("127.0.0.1", lossy), a2b=a2b, b2a=b2a, a2b_schedule=schedule,
-                  b2a_schedule=schedule, seed=seed).start()
+    for _attempt in range(5):
+        lossy, clean = free_udp_port(), free_udp_port()
+        relay = Relay(forward=("127.0.0.1", lossy), a2b=a2b, b2a=b2a, a2b_schedule=schedule,
+                      b2a_schedule=schedule, seed=seed).start()
+        # the ports were free when chosen, then released: the relay's own sockets (bound to
+        # port 0 just after) may have been given one of them (a loaded run: "Address
+        # already in use" when the companion bound the lossy port)
+        if lossy != clean and not {lossy, clean} & {relay.listen_address[1],
+                                                     relay.own_address[1]}:
+            break
+        relay.stop()
+    else:
+        raise RuntimeError("no free pair of UDP ports for the relay in 5 attempts")
     report = tmp / f"stub-{flavour}-{lossy}.json"
     argv = [sys.executable, "-m", "sitl_stub", "--world", str(world),
             "--connect", f"udpout:127.0.0.1:{relay.listen_address[1]}",
