@@ -572,12 +572,20 @@ class FlightController:
         """Distance along :meth:`_landing_path` to its first known obstacle (its legs, and
         a fixed wing's turns on them; the conflict and half-margin outlines unless
         ``legs`` / ``turns`` say otherwise)."""
-        path = self._landing_path(st, route, items, fillers)
+        return self._flown_conflict_m(st.position_m, self._course(st),
+                                      self._landing_path(st, route, items, fillers), legs,
+                                      turns)
+
+    def _flown_conflict_m(self, position_m: Point, heading_rad: float | None,
+                          path: Sequence[Point], legs: EllipseArray | None = None,
+                          turns: EllipseArray | None = None) -> float:
+        """Distance along ``path`` (from ``position_m``) to its first entry into ``legs``
+        (default: the conflict outlines), or into ``turns`` (default: half the margin) on
+        a fixed wing's turns flown from ``heading_rad``."""
         d, _k = conflict_distance_m(path, self.keeper.conflict_array if legs is None
                                     else legs)
-        heading = self._course(st)
-        if heading is not None:
-            d = min(d, self.keeper.turn_conflict_m(st.position_m, heading, path, turns))
+        if heading_rad is not None:
+            d = min(d, self.keeper.turn_conflict_m(position_m, heading_rad, path, turns))
         return d
 
     def _hold_place(self, st: VehicleState) -> HoldPlace:
@@ -949,11 +957,8 @@ class FlightController:
         a resume into a conflict nearer than the budget is only a hold again, and each hold
         is an orbit captured with an overshoot."""
         assert self.mission is not None
-        path = [position_m, *self.mission.route[index:]]
-        d, _k = conflict_distance_m(path, self.keeper.conflict_array)
-        if heading_rad is not None:
-            d = min(d, self.keeper.turn_conflict_m(position_m, heading_rad, path))
-        return d
+        return self._flown_conflict_m(position_m, heading_rad,
+                                      [position_m, *self.mission.route[index:]])
 
     def _shortened(self, decision: Decision) -> Decision:
         """Only the next legs of ``decision`` (the vehicle then holds at their end, on the

@@ -176,14 +176,8 @@ class RouteKeeper:
         self.hold: Loiter | None = None
         self._fresh: list[int] = []  # indices into known learnt since the route was accepted
         self._planned_with = 0  # how many obstacles were known when the route was planned
-        self._half = EllipseArray([])  # known obstacles shrunk by r_safe / 2 (turn checks)
-        self._half_for = -1  # ... made for this many known obstacles
-        self._known_arr = EllipseArray([])
-        self._known_arr_for = -1
-        self._conflict_arr = EllipseArray([])
-        self._conflict_arr_for = -1
-        self._real_arr = EllipseArray([])
-        self._real_arr_for = -1
+        self._arrays: dict[float, EllipseArray] = {}  # _shrunk_array, by shrink
+        self._arrays_for = -1  # ... made for this many known obstacles
         self._turn_cache: dict[tuple[Point, Point, Point], list[Point]] = {}
         self._route_known = 0  # ... the route the vehicle flies (accept)
         self._planner: UnknownWorldPlanner | None = None
@@ -199,43 +193,39 @@ class RouteKeeper:
         """Every inflated obstacle known now (world's known ones, then sensed ones)."""
         return tuple(self._known)
 
+    def _shrunk_array(self, shrink_m: float) -> EllipseArray:
+        """The known obstacles with ``shrink_m`` off both semi-axes, as one
+        :class:`EllipseArray`, kept until an obstacle is added."""
+        if self._arrays_for != len(self._known):
+            self._arrays.clear()
+            self._arrays_for = len(self._known)
+        arr = self._arrays.get(shrink_m)
+        if arr is None:
+            arr = EllipseArray([e.inflated(-shrink_m) if shrink_m else e for e in self._known])
+            self._arrays[shrink_m] = arr
+        return arr
+
     @property
     def half_margin_array(self) -> EllipseArray:
         """The known obstacles shrunk by half of ``r_safe`` (the transition and turn checks:
-        a choice between flying on and another upload or a hold), kept until one is added."""
-        if self._half_for != len(self._known):
-            self._half = EllipseArray([e.inflated(-0.5 * self.world.r_safe_m)
-                                       for e in self._known])
-            self._half_for = len(self._known)
-        return self._half
+        a choice between flying on and another upload or a hold)."""
+        return self._shrunk_array(0.5 * self.world.r_safe_m)
 
     @property
     def known_array(self) -> EllipseArray:
-        """:attr:`known` as one :class:`EllipseArray` (kept until an obstacle is added)."""
-        if self._known_arr_for != len(self._known):
-            self._known_arr = EllipseArray(self._known)
-            self._known_arr_for = len(self._known)
-        return self._known_arr
+        """:attr:`known` as one :class:`EllipseArray`."""
+        return self._shrunk_array(0.0)
 
     @property
     def conflict_array(self) -> EllipseArray:
         """The known obstacles shrunk by ``GRAZE_FRACTION`` of ``r_safe``: what the held
-        mission must not enter (a conflict), kept until an obstacle is added."""
-        if self._conflict_arr_for != len(self._known):
-            self._conflict_arr = EllipseArray([e.inflated(-GRAZE_FRACTION * self.world.r_safe_m)
-                                               for e in self._known])
-            self._conflict_arr_for = len(self._known)
-        return self._conflict_arr
+        mission must not enter (a conflict)."""
+        return self._shrunk_array(GRAZE_FRACTION * self.world.r_safe_m)
 
     @property
     def real_array(self) -> EllipseArray:
-        """The known obstacles' real outlines (shrunk by ``r_safe``), kept until one is
-        added."""
-        if self._real_arr_for != len(self._known):
-            self._real_arr = EllipseArray([e.inflated(-self.world.r_safe_m)
-                                           for e in self._known])
-            self._real_arr_for = len(self._known)
-        return self._real_arr
+        """The known obstacles' real outlines (shrunk by ``r_safe``)."""
+        return self._shrunk_array(self.world.r_safe_m)
 
     @property
     def learnt_since_route(self) -> tuple[Ellipse, ...]:

@@ -47,7 +47,8 @@ class HoldPlace:
 
 
 def _shrunk(known: tuple[Ellipse, ...], shrink_m: float) -> list[Ellipse]:
-    """``known`` with ``shrink_m`` off both semi-axes (at least 1 m left of each)."""
+    """``known`` with ``shrink_m`` off both semi-axes (negative: grown; at least 1 m left
+    of each)."""
     return [Ellipse(e.cx_m, e.cy_m, max(e.a_m - shrink_m, 1.0), max(e.b_m - shrink_m, 1.0),
                     e.theta_rad) for e in known]
 
@@ -105,9 +106,7 @@ def hold_place(known: tuple[Ellipse, ...], vehicle: VehicleProfile, *, position_
         places.append(q)
     radii = sorted({loiter_r, max(vehicle.min_turn_radius_m, 1.0)}, reverse=True)
     for shrink, note, clear in grades:
-        obstacles = (list(known) if shrink == 0.0 else
-                     [e.inflated(-shrink) for e in known] if shrink < 0.0 else
-                     _shrunk(known, shrink))
+        obstacles = list(known) if shrink == 0.0 else _shrunk(known, shrink)
         for p in places:
             for radius in radii:
                 back = (p[0] - hx * radius, p[1] - hy * radius)

@@ -288,7 +288,8 @@ class ClearanceTracker:
     def verdict(self) -> TrackVerdict:
         """Every obstacle's clearance so far, closest first."""
         self._flush()
-        pts = np.array(self._track, dtype=float).reshape(-1, 2)
+        pts = (np.array(self._track, dtype=float).reshape(-1, 2)
+               if (self._real.min_m <= 0.0).any() else np.zeros((0, 2)))
         rows = [ObstacleClearance(lab, float(r), float(i),
                                   depth_inside_m(e, pts) if r <= 0.0 else 0.0)
                 for lab, r, i, e in zip(self._labels, self._real.min_m, self._inflated.min_m,
