@@ -80,7 +80,7 @@ from companion.mission_items import (
     with_current,
     with_fillers,
 )
-from mission.detg_tg import hold_point
+from mission.detg_tg import hold_return
 from mission.flight_route import (
     Decision,
     ReplanFailure,
@@ -194,6 +194,16 @@ class HeldMission:
     def in_takeoff_seq(self) -> int | None:
         """The take-off item's seq (None: no take-off item)."""
         return self.home_shift if self.takeoff else None
+
+    def tail_items(self, vehicle_seq: int | None) -> tuple[MissionItem, ...]:
+        """The waypoints after the route's last one, from ``vehicle_seq`` on when the
+        vehicle already flies them: the way back along the route to the hold place at the
+        end of a partial route (:func:`mission.detg_tg.hold_return`), the entry of a
+        finish orbit."""
+        first = self.vehicle_seq(len(self.route) - 1) + 1
+        if vehicle_seq is not None:
+            first = max(first, vehicle_seq)
+        return tuple(it for it in self.items[first:] if it.command == MavCmd.NAV_WAYPOINT)
 
 
 class VehicleClock:
@@ -411,14 +421,14 @@ class FlightController:
                                   loiter_clockwise=loiter.clockwise)
             else:
                 radius = hold_radius_m(self.vehicle)
-                hold = hold_point(route, self.keeper.known, radius_m=radius,
-                                  bounds_m=self.world.bounds_m)
-                if hold is None:
+                back = hold_return(route, self.keeper.known, radius_m=radius,
+                                   bounds_m=self.world.bounds_m)
+                if back is None:
                     notes.append(f"no clear place to hold at the end of the route (no clear "
                                  f"tangent orbit, no {radius:.0f} m disc on the route); the "
                                  f"vehicle loiters at its end if the next upload is late")
-                elif math.dist(hold, route[-1]) > 1e-6:
-                    pts.append(hold)
+                else:  # back along the route's own legs, never the unverified chord
+                    pts += back
         items = build_mission(np.array(pts), self.setup.frame, self.vehicle, options)
         return for_vehicle(items, self.flavour, self.setup.home), loiter, notes
 
@@ -533,7 +543,11 @@ class FlightController:
             return math.inf
         r = self._target_index(st)
         path = self.keeper.held_path(st.position_m, r, self._flying_to_m)
-        d, _k = conflict_distance_m(path, legs)
+        # the straight legs on to the end of the mission, past the route's last point
+        frame = self.setup.frame
+        tail = [frame.to_local(it.x / 1e7, it.y / 1e7)
+                for it in self.mission.tail_items(st.seq)]
+        d, _k = conflict_distance_m([*path, *tail], legs)
         heading = self._course(st)
         taking_off = st.seq is not None and st.seq == self.mission.in_takeoff_seq
         if heading is not None and len(path) > 1 and not taking_off:
@@ -857,10 +871,7 @@ class FlightController:
         else:
             decision = self.keeper.decide(st.position_m, heading, r, lead_m=lead_m)
         if decision is None:
-            if self._verify_items is not None and self.state is FlightState.FLYING:
-                items, self._verify_items = self._verify_items, None
-                out += self._issue(VerifyMission(op_id=self._op_id(), items=items), now)
-            return out
+            return out + self._verify(now)
         if isinstance(decision, Decision) and len(decision.route_m) < 2:
             # nothing to fly from here (seen once in 300 simulated unknown-world flights:
             # the planner's next legs were empty): a failure to plan, never an upload
@@ -1234,8 +1245,6 @@ class FlightController:
         self._flying_to_m = None
         current_s = now - c.pending.started_s
         out: list[Command] = [self._record(c.pending, c.ack_s, current_s, seq, c.resends, now)]
-        if self.options.verify_replans:
-            self._verify_items = c.pending.items
         st = self._last
         if (st is not None and self.mission is not None
                 and c.pending.decision.reason is not RouteReason.TRANSITION
@@ -1250,15 +1259,17 @@ class FlightController:
                                    f"of the obstacles; replanning from there", warning=True))
         if st is not None:
             out += self._on_state(st, fresh=False)
-        if self._op is None and self._hold_op is None and self._verify_items is not None \
-                and self.state is FlightState.FLYING:
-            items, self._verify_items = self._verify_items, None
-            out += self._issue(VerifyMission(op_id=self._op_id(), items=items), now)
+        if self._op is None and self._hold_op is None:
+            out += self._verify(now)
         return out
 
     def _record(self, p: _Pending, ack_s: float, current_s: float, seq: int, resends: int,
                 now: float) -> Notify:
         d = p.decision
+        if self.options.verify_replans:
+            # what a read-back compares with: the mission the vehicle holds now, whichever
+            # way its record is closed (confirmed, resumed, given up on)
+            self._verify_items = p.items
         rec = ReplanRecord(
             index=len(self.report.replans) + 1, t_s=self._t(p.started_s), boot_s=p.boot_s,
             reason=d.reason, trigger=d.trigger, position_m=p.position_m, plan_ms=d.plan_ms,
@@ -1287,6 +1298,15 @@ class FlightController:
             trigger=trigger, position_m=pos, plan_ms=plan_ms, ack_ms=math.nan,
             current_ms=math.nan, verify_ms=0.0, planner="", note="", items=0, first_seq=-1,
             ok=False, message=message, attempt=attempt))
+
+    def _verify(self, now: float) -> list[Command]:
+        """The read-back of the mission last accepted, when due: flying it, with no
+        resume still to follow up (its set-current goes first; a download takes seconds)."""
+        items = self._verify_items
+        if items is None or self.state is not FlightState.FLYING or self._resumed is not None:
+            return []
+        self._verify_items = None
+        return self._issue(VerifyMission(op_id=self._op_id(), items=items), now)
 
     def _on_verify(self, ev: VerifyDone) -> list[Command]:
         if not isinstance(self._op, VerifyMission) or ev.op_id != self._op.op_id:

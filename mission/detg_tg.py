@@ -107,6 +107,7 @@ __all__ = [
     "departure_turn",
     "first_conflict",
     "hold_point",
+    "hold_return",
     "replan",
     "turn_arc_points",
 ]
@@ -157,14 +158,35 @@ def hold_point(route_m: FloatArray | Sequence[Point], obstacles: Sequence[Ellips
 
     The last point itself when the disc of ``1.1 radius_m`` round it is clear of every
     (inflated) obstacle and inside the bounds; otherwise the first such point found going
-    back along the route's legs (every ``step_m``, default ``radius_m / 4``), which the
-    vehicle reaches over the verified route. None when there is no such point on the
-    route. A tangent waypoint lies on an obstacle's inflated outline, so a loiter right
-    there would circle into it.
+    back along the route's legs (every ``step_m``, default ``radius_m / 4``). None when
+    there is no such point on the route. A tangent waypoint lies on an obstacle's inflated
+    outline, so a loiter right there would circle into it. The vehicle reaches a point
+    back on the route by the route itself (:func:`hold_return`), never by a straight
+    line from the route's end: that chord is not verified.
 
     >>> from mission.geometry import Ellipse
     >>> hold_point([(0.0, 0.0), (10.0, 0.0)], [Ellipse(10.0, 1.5, 1.0, 1.0)], radius_m=1.0)
     (8.5, 0.0)
+    """
+    back = hold_return(route_m, obstacles, radius_m=radius_m, bounds_m=bounds_m,
+                       step_m=step_m)
+    if back is None:
+        return None
+    return back[-1] if back else _as_points(route_m)[-1]
+
+
+def hold_return(route_m: FloatArray | Sequence[Point], obstacles: Sequence[Ellipse], *,
+                radius_m: float, bounds_m: Bounds | None = None,
+                step_m: float | None = None) -> list[Point] | None:
+    """The way from the end of ``route_m`` back along it to :func:`hold_point`: the route's
+    vertices passed going back, then the hold point (empty: the route's end is clear to
+    hold at; None: no point on the route is). Every leg of it is a leg of the route, so
+    it is as clear as the route.
+
+    >>> from mission.geometry import Ellipse
+    >>> hold_return([(0.0, 0.0), (10.0, 0.0), (10.0, 10.0)], [Ellipse(10.0, 5.0, 3.0, 6.5)],
+    ...             radius_m=1.0)
+    [(10.0, 0.0), (6.75, 0.0)]
     """
     pts = _as_points(route_m)
     if not pts:
@@ -182,7 +204,7 @@ def hold_point(route_m: FloatArray | Sequence[Point], obstacles: Sequence[Ellips
         return len(arr) == 0 or float(distance_to_ellipses(arr, p).min()) >= need
 
     if clear(pts[-1]):
-        return pts[-1]
+        return []
     for i in range(len(pts) - 1, 0, -1):
         a, b = pts[i], pts[i - 1]
         length = math.dist(a, b)
@@ -191,7 +213,8 @@ def hold_point(route_m: FloatArray | Sequence[Point], obstacles: Sequence[Ellips
             t = k / n
             p = (a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1]))
             if clear(p):
-                return p
+                passed = pts[i:len(pts) - 1][::-1]  # the vertices between the end and p
+                return [*passed, p]
     return None
 
 

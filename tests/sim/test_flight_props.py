@@ -24,7 +24,7 @@ from __future__ import annotations
 import os
 
 import pytest
-from hypothesis import HealthCheck, event, given, note, settings
+from hypothesis import HealthCheck, event, example, given, note, settings
 from hypothesis import strategies as st
 
 from companion.flight_events import FinishReason
@@ -65,6 +65,12 @@ def scenarios(draw: st.DrawFn) -> Scenario:
 @settings(max_examples=EXAMPLES, deadline=None,
           suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
 @given(sc=scenarios())
+# found by the thorough profile: the mission's way back to its hold place (a chord from the
+# end of the route, never checked) crossed unknown_obstacles[8]; 0.1 m into its real outline
+@example(sc=Scenario(seed=10000, kind=WorldKind.ENCLOSED, airframe=Airframe.MULTIROTOR,
+                     flavour=Flavour.ARDUPILOT, speedup=5.0,
+                     faults=LinkFaults(base_latency_s=1.078125, jitter_s=0.203125,
+                                       max_burst=0)))
 def test_no_obstacle_entered_when_the_sensor_leaves_room(sc: Scenario) -> None:
     vehicle = sc.vehicle()
     r = room(vehicle, sc.faults, r_safe_m=scale_for(vehicle).r_safe_m, speedup=sc.speedup,

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from dataclasses import replace
 from typing import TypeVar
 
 import pytest
@@ -36,7 +37,7 @@ from companion.flight_events import (
     VerifyMission,
 )
 from companion.frames import LocalFrame
-from companion.messages import Flavour
+from companion.messages import Flavour, MavCmd
 from companion.mission_items import HomeLocation
 from companion.modes import FlightMode
 from companion.sensor import SimulatedSensor
@@ -645,3 +646,39 @@ def test_the_link_lost_right_after_the_launch_is_noticed() -> None:
     assert sim.ctrl.state is FlightState.LINK_LOST and any(
         isinstance(c, Notify) and "link lost" in c.text for c in out)
     assert only(sim.ctrl.handle(Tick(time_s=sim.t + 3.5)), Finish).reason is FinishReason.LINK_GONE
+
+
+def test_the_way_past_the_routes_last_point_counts_in_the_time_to_conflict() -> None:
+    """A partial route's mission goes on past the route's last point: back along the route
+    to its hold place (mission.detg_tg.hold_return). A simulated flight flew such a leg
+    into an obstacle while the controller saw nothing ahead: it checked the route only.
+    Here a waypoint after the route's end takes the way back across the known obstacle."""
+    sim = Sim(_world([]))
+    sim.launch()
+    sim.warm_clock((3000.0, 3000.0))
+    assert sim.ctrl.conflict_m == math.inf
+    held = sim.ctrl.mission
+    assert held is not None and held.tail_items(1) == ()
+    lat, lon = sim.ctrl.setup.frame.to_latlon(2500.0, 5000.0)  # the known obstacle's centre
+    last = held.items[-1]
+    back = replace(last, seq=last.seq + 1, command=MavCmd.NAV_WAYPOINT,
+                   x=round(lat * 1e7), y=round(lon * 1e7))
+    sim.ctrl.mission = replace(held, items=(*held.items, back))
+    sim.state((3000.0, 3000.0), seq=1, sense=False)
+    route_left_m = math.dist((3000.0, 3000.0), sim.world.goal_m)
+    # the conflict lies on the way back from the goal, about 7 km after the route's end
+    assert route_left_m < sim.ctrl.conflict_m < route_left_m + math.dist(
+        sim.world.goal_m, (2500.0, 5000.0))
+
+
+def test_a_read_back_compares_with_the_mission_last_accepted() -> None:
+    """The read-back after a replan is of the mission the vehicle holds now, also when the
+    replan's record closes on its resume (seen in a simulated flight: a resumed route was
+    compared with the route before it, "9 items on the vehicle, 6 sent")."""
+    sim, resume = _to_resume()
+    sim.ctrl.handle(ResumeDone(time_s=sim.t + 0.3, op_id=resume.op_id, seq=resume.seq,
+                               accepted=True, confirmed=True, elapsed_s=0.3))
+    assert sim.ctrl.state is FlightState.FLYING and sim.ctrl.mission is not None
+    sim.t += 0.3
+    verify = only(sim.state((4000.0, 2700.0), seq=resume.seq, sense=False), VerifyMission)
+    assert verify.items == sim.ctrl.mission.items

@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from bench.detg_sim import simulate, simulate_popup, simulate_unknown, track_clearance_m
 from companion.config import load_world
@@ -18,6 +21,7 @@ from mission.detg_tg import (
     departure_turn,
     first_conflict,
     hold_point,
+    hold_return,
     replan,
 )
 from mission.geometry import Ellipse, EllipseArray
@@ -380,3 +384,43 @@ def test_hold_point_backs_off_along_the_route_until_the_disc_is_clear() -> None:
     # the bounds count too
     assert hold_point([(0.0, 0.0), (10.0, 0.0)], [], radius_m=1.0,
                       bounds_m=(-5.0, -5.0, 10.5, 5.0)) == (9.25, 0.0)
+
+
+def _on_segment(p: tuple[float, float], a: tuple[float, float], b: tuple[float, float]) -> bool:
+    ab, ap = np.subtract(b, a), np.subtract(p, a)
+    cross = float(ab[0] * ap[1] - ab[1] * ap[0])
+    t = float(np.dot(ap, ab)) / max(float(np.dot(ab, ab)), 1e-12)
+    return abs(cross) <= 1e-6 * max(1.0, float(np.hypot(*ab))) and -1e-9 <= t <= 1 + 1e-9
+
+
+_coord = st.floats(0.0, 100.0, allow_nan=False)
+
+
+@settings(max_examples=200, deadline=None)
+@given(route=st.lists(st.tuples(_coord, _coord), min_size=2, max_size=6),
+       blobs=st.lists(st.tuples(_coord, _coord, st.floats(1.0, 30.0), st.floats(1.0, 30.0)),
+                      max_size=4))
+def test_the_way_back_to_the_hold_place_flies_the_route_itself(
+        route: list[tuple[float, float]],
+        blobs: list[tuple[float, float, float, float]]) -> None:
+    """Seen in a simulated flight (a multirotor at 5x, the goal ringed by unknown
+    obstacles): the mission flew from the end of its route straight to a hold point back on
+    the route, and that chord crossed an obstacle the route went round. The way back is the
+    route's own legs, in reverse."""
+    obstacles = [Ellipse(x, y, a, b) for x, y, a, b in blobs]
+    back = hold_return(route, obstacles, radius_m=2.0)
+    point = hold_point(route, obstacles, radius_m=2.0)
+    if back is None:
+        assert point is None
+        return
+    assert point == (back[-1] if back else route[-1])
+    way = [route[-1], *back]
+    legs = list(itertools.pairwise(route))
+    # every leg of the way back lies on one of the route's legs, taken in reverse order
+    k = len(legs) - 1
+    for p, q in itertools.pairwise(way):
+        while k >= 0 and not (_on_segment(p, *legs[k]) and _on_segment(q, *legs[k])):
+            k -= 1
+        assert k >= 0, f"{p} -> {q} is not on the route {route}"
+    if obstacles:
+        assert distance_to_ellipses(obstacles, point).min() >= 1.1 * 2.0
