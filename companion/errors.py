@@ -5,6 +5,7 @@ from __future__ import annotations
 __all__ = [
     "CompanionError",
     "ConfigError",
+    "ControllerFailed",
     "FlightNotCompleted",
     "LinkError",
     "LinkTimeoutError",
@@ -55,3 +56,8 @@ class FlightNotCompleted(CompanionError):
 
 class ObstacleEntered(CompanionError):
     """The vehicle entered an obstacle during ``fly``."""
+
+
+class ControllerFailed(CompanionError):
+    """The in-flight controller raised (a bug): ``fly`` commanded the vehicle to hold where
+    it is and stopped; the message says what the vehicle was told. Exit status 1."""

@@ -11,6 +11,7 @@ from enum import IntEnum
 from companion.errors import (
     CompanionError,
     ConfigError,
+    ControllerFailed,
     FlightNotCompleted,
     LinkError,
     MissionUploadError,
@@ -65,6 +66,8 @@ def exit_code_for(exc: BaseException) -> ExitCode:
         return ExitCode.INTERRUPTED
     if isinstance(exc, ObstacleEntered):
         return ExitCode.OBSTACLE_ENTERED
+    if isinstance(exc, ControllerFailed):
+        return ExitCode.INTERNAL  # a bug, reported as one line; the vehicle was told to hold
     if isinstance(exc, FlightNotCompleted):
         return ExitCode.NOT_REACHED
     if isinstance(exc, VehicleRefused):

@@ -95,7 +95,13 @@ from typing import Any
 from companion import messages as m
 from companion import telemetry
 from companion.commands import command_int, command_long, require_accepted
-from companion.errors import CompanionError, LinkError, LinkTimeoutError, MissionUploadError
+from companion.errors import (
+    CompanionError,
+    ControllerFailed,
+    LinkError,
+    LinkTimeoutError,
+    MissionUploadError,
+)
 from companion.flight_controller import ControllerOptions, ControllerSetup, FlightController
 from companion.flight_events import (
     Command,
@@ -105,6 +111,7 @@ from companion.flight_events import (
     FlightState,
     HoldAt,
     HoldDone,
+    HoldMethod,
     Interrupted,
     Launch,
     LaunchDone,
@@ -134,7 +141,7 @@ from companion.modes import FlightMode, flight_mode
 from companion.sensor import Sensor
 from companion.upload import MissionClient, replace_mission
 from mission.flight_route import RouteKeeper, RouteReason, Strategy, first_not_passed
-from mission.vehicle import VehicleProfile
+from mission.vehicle import VehicleProfile, VehicleType
 from mission.world import World
 
 __all__ = [
@@ -552,19 +559,24 @@ class Flight:
         # transfer made it miss the stub's vehicle-time deadlines on a busy machine.
         feeders = [asyncio.create_task(self._ticks())]
         try:
-            self._execute(ctrl.start(time_s=link.now_s()))
-            while self._finish is None:
-                if len(feeders) == 1 and ctrl.state is not FlightState.STARTING:
-                    feeders += [asyncio.create_task(self._positions()),
-                                asyncio.create_task(self._mission_ends())]
-                done = [t for t in feeders if t.done()]
-                if done:
-                    done[0].result()  # a feeder's error (the link failed) ends the flight
-                item = await self._events.get()
-                events = self._state_event() if item is None else [item]
-                for event in events:
-                    if self._finish is None:
-                        self._execute(ctrl.handle(event))
+            try:
+                self._execute(ctrl.start(time_s=link.now_s()))
+                while self._finish is None:
+                    if len(feeders) == 1 and ctrl.state is not FlightState.STARTING:
+                        feeders += [asyncio.create_task(self._positions()),
+                                    asyncio.create_task(self._mission_ends())]
+                    done = [t for t in feeders if t.done()]
+                    if done:
+                        done[0].result()  # a feeder's error (the link failed) ends the flight
+                    item = await self._events.get()
+                    events = self._state_event() if item is None else [item]
+                    for event in events:
+                        if self._finish is None:
+                            self._execute(ctrl.handle(event))
+            except (CompanionError, asyncio.CancelledError):
+                raise
+            except Exception as exc:  # a bug: never a traceback, never a flight left unwatched
+                raise await self._controller_failed(exc) from exc
         finally:
             if interrupt:
                 loop.remove_signal_handler(signal.SIGINT)
@@ -595,6 +607,40 @@ class Flight:
             raise _FlightTimeout(f"{fin.message} on {link.url}{link.silence_note()}",
                                  reason=fin.reason)
         raise FlightEnded(fin.message, reason=fin.reason)
+
+    async def _controller_failed(self, exc: Exception) -> ControllerFailed:
+        """The controller (or the shell) raised: the flight is no longer watched, so the
+        vehicle, when it flies in the companion's modes, is told to hold where it is
+        (DO_REPOSITION at its position: PX4 Hold, ArduPilot GUIDED) and the pilot to take
+        over. A pilot's mode is left alone. The traceback goes to the log (DEBUG)."""
+        log.debug("the flight controller failed", exc_info=exc)
+        what = f"internal error in the flight controller ({type(exc).__name__}: {exc})"
+        ctrl = self.controller
+        packet = self.link.latest(m.GlobalPositionInt)
+        if ctrl is None or ctrl.state is FlightState.STARTING or packet is None \
+                or not isinstance(packet.message, m.GlobalPositionInt):
+            return ControllerFailed(f"{what}; the vehicle was not launched")
+        mode = self._mode()
+        if mode is not None and not (mode.mission or mode.hold):
+            return ControllerFailed(f"{what}; the vehicle flies in a mode that is not the "
+                                    f"companion's: left as it is")
+        pos = telemetry.Position.from_message(packet.message, packet.time_s)
+        here = self.frame.to_local(pos.lat_deg, pos.lon_deg)
+        fixed_wing = self.vehicle.type is VehicleType.FIXED_WING
+        radius = (max(self.vehicle.loiter_radius_m, self.vehicle.min_turn_radius_m)
+                  if fixed_wing else self.vehicle.acceptance_radius_m)
+        hold = HoldAt(op_id=-1, method=HoldMethod.REPOSITION, center_m=here, radius_m=radius,
+                      clockwise=True, rel_alt_m=pos.rel_alt_m,
+                      reason="the flight controller failed")
+        where = f"({here[0]:.0f}, {here[1]:.0f}) m, radius {radius:.0f} m"
+        try:
+            require_accepted(await command_hold(self.link, self.frame, hold),
+                             "DO_REPOSITION (hold)")
+            told = f"the vehicle was told to hold where it is, at {where} (accepted)"
+        except CompanionError as err:
+            told = f"the hold where it is, at {where}, was NOT accepted ({err})"
+        return ControllerFailed(f"{what}; {told}: take over the vehicle (the traceback: "
+                                f"--log-level DEBUG)")
 
     async def _wait_landed(self, timeout_s: float = 60.0) -> None:
         deadline = self.link.now_s() + timeout_s

@@ -279,3 +279,50 @@ async def test_ctrl_c_during_fly_holds_clear_and_exits_130(processes: Starter, t
     data = json.loads(report.read_text())
     assert data["final_state"]["mode"] == ("HOLD" if flavour == "px4" else "GUIDED"), text
     assert not data["clearance"]["entered_obstacle"]
+
+
+#: ``companion`` with a bug injected into the in-flight controller: it raises on the 20th
+#: position it handles while flying (the only way to reach the shell's failure path).
+_FAULTY_COMPANION = """
+import sys
+from companion import flight_controller as fc
+from companion.flight_events import FlightState, VehicleState
+handle = fc.FlightController.handle
+flying = [0]
+def faulty(self, event):
+    if isinstance(event, VehicleState) and self.state is FlightState.FLYING:
+        flying[0] += 1
+        if flying[0] == 20:
+            raise ZeroDivisionError("injected by the test")
+    return handle(self, event)
+fc.FlightController.handle = faulty
+from companion.cli import main
+sys.exit(main(sys.argv[1:]))
+"""
+
+
+@pytest.mark.parametrize("flavour", ["px4", "ardupilot"])
+async def test_a_controller_bug_holds_the_vehicle_and_exits_1_without_a_traceback(
+        processes: Starter, tmp_path: Path, flavour: str) -> None:
+    """Issue 12: a bug in the controller mid-flight left the vehicle flying its mission
+    unwatched and ``fly`` ended in a traceback. Now the vehicle is told to hold where it
+    is, the message says so in one line, and the exit status is 1 (an internal bug)."""
+    port = free_udp_port()
+    world = WORLDS / "default_popup.yaml"
+    report = tmp_path / "stub.json"
+    stub = await start_stub(processes, world, port, report, flavour, speedup="10")
+    fly = await processes("-c", _FAULTY_COMPANION, "fly", str(world), "--connect",
+                          f"udpin:127.0.0.1:{port}", "--vehicle", str(VEHICLE), "--timeout",
+                          "60", stdout=asyncio.subprocess.PIPE)
+    out, err = await asyncio.wait_for(fly.communicate(), 60.0)
+    text = out.decode() + err.decode()
+    assert fly.returncode == 1, text
+    assert "Traceback" not in text, text
+    assert ("internal error in the flight controller (ZeroDivisionError: injected by the "
+            "test); the vehicle was told to hold where it is") in text, text
+    assert "(accepted): take over the vehicle" in text, text
+    stub.send_signal(signal.SIGTERM)
+    await asyncio.wait_for(stub.wait(), 10.0)
+    data = json.loads(report.read_text())
+    assert data["final_state"]["mode"] == ("HOLD" if flavour == "px4" else "GUIDED"), text
+    assert not data["clearance"]["entered_obstacle"]
