@@ -3,6 +3,7 @@ in simulated time (no sockets, no clock: every event carries its time)."""
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Sequence
 from dataclasses import replace
@@ -42,8 +43,9 @@ from companion.mission_items import HomeLocation
 from companion.modes import FlightMode
 from companion.sensor import SimulatedSensor
 from mission.flight_route import ReplanFailure, RouteReason
-from mission.geometry import EllipseArray
+from mission.geometry import Ellipse, EllipseArray
 from mission.loiter import circle_enters
+from mission.sensing import SensedObstacle
 from mission.vehicle import VehicleProfile
 from mission.world import World, world_from_mapping
 
@@ -329,7 +331,19 @@ def test_at_low_speed_up_the_same_conflict_needs_no_hold() -> None:
 
 def _to_resume() -> tuple[Sim, Resume]:
     """The hold scene through a failed and an accepted upload from the hold to the Resume."""
-    sim, hold, out = _hold_scene()
+    sim, _up, out = _to_current()
+    # ... then MISSION_START alone, where the way onto the route is clear
+    resume = only(out, Resume)
+    assert not resume.set_current
+    return sim, resume
+
+
+def _to_current(late_m: float | None = None, scale: float = 20.0
+                ) -> tuple[Sim, UploadMission, list[Command]]:
+    """The hold scene through a failed and an accepted upload from the hold, up to what
+    follows its first item made current. ``late_m``: an obstacle is sensed on the new route
+    that far along it from the vehicle, after the route was planned."""
+    sim, hold, out = _hold_scene(scale)
     out = sim.ctrl.handle(HoldDone(time_s=sim.t + 0.1, op_id=hold.op_id, accepted=True,
                                    elapsed_s=0.1))
     assert sim.ctrl.state is FlightState.HOLDING
@@ -351,12 +365,42 @@ def _to_resume() -> tuple[Sim, Resume]:
     # the first item made current while holding (not yet the mission mode) ...
     sc = only(out, SetCurrent)
     assert sc.seq == up.first_seq and sim.ctrl.state is FlightState.HOLDING
+    if late_m is not None:
+        route = [(3990.0, 2700.0), *up.route_m[1:]]
+        x, y = _along(route, late_m)
+        real = Ellipse(x, y, 40.0, 40.0)
+        late = SensedObstacle("late", real, Ellipse(x, y, 90.0, 90.0))
+        sim.ctrl.handle(ObstaclesSensed(time_s=sim.t + 0.1, obstacles=[late]))
     out = sim.ctrl.handle(SetCurrentDone(time_s=sim.t + 0.2, op_id=sc.op_id, seq=sc.seq,
                                          confirmed=True, elapsed_s=0.2))
-    # ... then MISSION_START alone, where the way onto the route is clear
-    resume = only(out, Resume)
-    assert resume.seq == sc.seq and not resume.set_current
-    return sim, resume
+    return sim, up, out
+
+
+def _along(path: Sequence[tuple[float, float]], dist_m: float) -> tuple[float, float]:
+    for a, b in itertools.pairwise(path):
+        leg = math.dist(a, b)
+        if dist_m <= leg:
+            t = dist_m / leg
+            return (a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1]))
+        dist_m -= leg
+    raise AssertionError("past the end of the path")
+
+
+@pytest.mark.parametrize(("late_m", "resumed"), [(1150.0, False), (2500.0, True)])
+def test_the_resume_waits_for_a_route_clear_beyond_the_budget(late_m: float,
+                                                              resumed: bool) -> None:
+    """12.2: from the hold, the mission is resumed only when its first conflict lies beyond
+    what one more attempt and a hold cost (simulated flight 66 resumed into a conflict 121
+    m ahead, held again, and the orbit's capture overshot into the obstacle). An obstacle
+    sensed after the route from the hold was planned, past its first item (the way onto
+    that item is clear): 1,150 m along it (its margin 1,060 m), no Resume; 2,500 m, Resume."""
+    sim, up, out = _to_current(late_m, scale=30.0)
+    first_item_m = math.dist((3990.0, 2700.0), up.route_m[1])
+    attempt_m, hold_m = sim.ctrl._budget_m(sim.ctrl._last)  # type: ignore[arg-type]
+    # 1,110 m here (20 m/s at 30x)
+    assert first_item_m < late_m - 90.0
+    assert (late_m - 90.0 < attempt_m + hold_m) is not resumed
+    assert ("Resume" in kinds(out)) is resumed
 
 
 def test_from_the_hold_a_clear_route_is_uploaded_and_the_mission_resumed() -> None:
