@@ -290,6 +290,9 @@ class _Confirming:
     attempts: int = 0
     flagged_until_s: float | None = None  # PX4's flagged current: wait for it until then
     current_ok: bool = False  # in the hold: the first item is current, Resume when clear
+    #: the seq MISSION_CURRENT showed when the upload was accepted: on ArduPilot that item
+    #: is cached from the old mission, so showing it again confirms nothing
+    seq_at_accept: int | None = None
 
 
 class FlightController:
@@ -331,6 +334,9 @@ class FlightController:
         self._last_time_s: float | None = None
         self._older_since_s: float | None = None
         self._resumed: tuple[int, float] | None = None  # an unconfirmed resume's (seq, since)
+        #: ArduPilot after an upload: the old mission's items (its cached item may be a
+        #: loiter that never completes) and when a set-current was last sent for it
+        self._cached_from: tuple[tuple[MissionItem, ...], float, int | None] | None = None
         self._hold_declined_at: Point | None = None  # where a hold worse than flying on was
         self._t_start: float | None = None
         self._lost_since: float | None = None
@@ -817,9 +823,12 @@ class FlightController:
                                   instead_of_flying_on=True)
         c = self._confirming
         if (c is not None and isinstance(self._op, SetCurrent) and st.seq is not None
-                and st.seq == self._sent_current_seq and self.state is not FlightState.HOLDING):
+                and st.seq == self._sent_current_seq and self.state is not FlightState.HOLDING
+                and not (self.flavour.has_home_at_seq0 and st.seq == c.seq_at_accept)):
             # MISSION_CURRENT shows the item: that confirms the attempt whose own answer is
-            # late (round trips over the attempt's timeout)
+            # late (round trips over the attempt's timeout) — unless ArduPilot showed that
+            # seq before: its cached item of the old mission (seen in simulated flights: a
+            # multirotor loitered on at the old route's end, the new item never loaded)
             self._current_lat.add(now - self._op_started_s)
             return out + self._confirmed(st.seq, now)
         if self._op is not None or self._hold_op is not None:
@@ -845,6 +854,10 @@ class FlightController:
             return out
         if self._resumed is not None:
             out += self._check_resumed(st, now)
+            if self._op is not None:
+                return out
+        if self._cached_from is not None and self._confirming is None:
+            out += self._check_cached_loiter(st, now)
             if self._op is not None:
                 return out
         # -- what to upload next -----------------------------------------------------------
@@ -953,6 +966,7 @@ class FlightController:
         if now - since_s < max(1.0, 1.5 * self._current_lat.estimate_s):
             return []
         self._resumed = (seq, now)
+        self._cached_from = None
         self.report.set_current_retries += 1
         self._sent_current_seq = seq
         return [Notify(text=f"the vehicle flies item {st.seq}, not item {seq} it resumed "
@@ -960,6 +974,35 @@ class FlightController:
                 *self._issue(SetCurrent(op_id=self._op_id(), seq=seq,
                                         timeout_s=max(_SET_CURRENT_TIMEOUT_S,
                                                       1.5 * self._hold_lat.estimate_s)), now)]
+
+    def _check_cached_loiter(self, st: VehicleState, now: float) -> list[Command]:
+        """ArduPilot flies its cached item of the old mission after an upload, then the new
+        mission's next item; a cached NAV_LOITER_UNLIM (the end of a partial route) never
+        completes, and MISSION_CURRENT shows the same seq either way. While the vehicle
+        shows a seq that was such a loiter in the old mission and is another item in the
+        new one, that item is made current (reloaded), at most once a command's latency.
+        (Seen in simulated flights: a multirotor reached the old route's end just before
+        the extension landed and loitered there to the end, flying to no goal.)"""
+        assert self._cached_from is not None and self.mission is not None
+        old, sent_s, at_accept = self._cached_from
+        seq, new = st.seq, self.mission.items
+        if seq is None or not 0 < seq < len(old) or old[seq].command != MavCmd.NAV_LOITER_UNLIM:
+            return []
+        if at_accept is not None and seq not in (at_accept, at_accept + 1):
+            return []  # not an item it can have been flying when the upload landed
+        if seq < len(new) and (new[seq].command, new[seq].x, new[seq].y) == (
+                old[seq].command, old[seq].x, old[seq].y):
+            return []  # the same loiter in the new mission: nothing to reload
+        if now - sent_s < max(1.0, 1.5 * self._current_lat.estimate_s):
+            return []
+        target = min(seq, len(new) - 1)
+        self._cached_from = (old, now, at_accept)
+        self.report.set_current_retries += 1
+        self._sent_current_seq = target
+        return [Notify(text=f"the vehicle loiters on item {seq} of the old mission (its cached "
+                            f"item); making item {target} of the new one current", warning=True),
+                *self._issue(SetCurrent(op_id=self._op_id(), seq=target,
+                                        timeout_s=_SET_CURRENT_TIMEOUT_S), now)]
 
     def _resumed_conflict_m(self, position_m: Point, heading_rad: float | None,
                             index: int) -> float:
@@ -1021,9 +1064,12 @@ class FlightController:
             self._finish_item_since_s = st.boot_s
         if self.report.closest_goal_m <= self.vehicle.acceptance_radius_m:
             return True
+        if self.vehicle.type is not VehicleType.FIXED_WING:
+            return False  # a multirotor gets there (simulated flight 573: claimed 274 m off)
         radius = max(self.vehicle.loiter_radius_m, self.vehicle.acceptance_radius_m)
         orbit_s = 2.0 * math.pi * radius / max(self.vehicle.cruise_speed_mps, 0.1)
-        return st.boot_s - self._finish_item_since_s >= orbit_s
+        return (self.report.closest_goal_m <= radius + self.vehicle.acceptance_radius_m
+                and st.boot_s - self._finish_item_since_s >= orbit_s)
 
     def _left_mission_mode(self, st: VehicleState, now: float) -> list[Command]:
         """ArduPlane's RTL at the end of a mission that ran out is ours to undo (Resume);
@@ -1137,13 +1183,20 @@ class FlightController:
                 out += self._on_state(self._last, fresh=False)
             return out
         # accepted
+        old = self.mission
+        self._cached_from = None
+        if (self.flavour.has_home_at_seq0 and old is not None and old.items
+                and old.items[-1].command == MavCmd.NAV_LOITER_UNLIM):
+            self._cached_from = (old.items, -math.inf,
+                                 self._last.seq if self._last is not None else None)
         self.mission = HeldMission(d.route_m, False, self.home_shift, p.items, p.fillers)
         self._mission_since_s, self._mission_ended_seen = p.started_s, False
         self._mission_unknown = False
         self.keeper.accept(d, hold=p.loiter)
         self.report.routes_m.append(list(d.route_m))
         self._pending = None
-        self._confirming = _Confirming(p, ev.elapsed_s, ev.resends)
+        self._confirming = _Confirming(p, ev.elapsed_s, ev.resends, seq_at_accept=(
+            self._last.seq if self._last is not None else None))
         st = self._last
         target = p.first_seq + self._passed_items(d.route_m)
         if self.state is FlightState.HOLDING:
@@ -1201,6 +1254,7 @@ class FlightController:
         # measure is the launch's), at least _SET_CURRENT_TIMEOUT_S
         timeout_s = max(_SET_CURRENT_TIMEOUT_S, 1.5 * self._hold_lat.estimate_s)
         self._sent_current_seq = target
+        self._cached_from = None  # a set-current reloads the nav item from the new mission
         return self._issue(SetCurrent(op_id=self._op_id(), seq=target, timeout_s=timeout_s),
                            now)
 
@@ -1209,6 +1263,8 @@ class FlightController:
             return []
         self._op = None
         c = self._confirming
+        if ev.confirmed:
+            self._cached_from = None  # the new item reloaded from storage
         if c is None:
             return []
         if ev.confirmed:
@@ -1458,6 +1514,7 @@ class FlightController:
         self._flying_to_m = None
         self.state = FlightState.FLYING
         self._resumed = None if ev.confirmed else (ev.seq, ev.time_s)
+        self._cached_from = None  # MISSION_START reloaded the item from the new mission
         out.append(Notify(text=f"back in AUTO (the mission mode), flying item {ev.seq}"
                                + ("" if ev.confirmed else " (not confirmed)")))
         if self._last is not None:

@@ -526,6 +526,8 @@ class RouteKeeper:
         r = max(1, target_index)
         if not self.route:
             return None
+        if r >= len(self.route) - 1:
+            self._plan_past_a_short_route()
         if r >= len(self.route):
             # At the end of the mission. In the unknown world that is the loiter at the last
             # planned point (the vehicle got there before the next legs were uploaded, e.g.
@@ -676,6 +678,20 @@ class RouteKeeper:
         note = "; ".join(x for x in (note, tnote) if x)
         return _Legs(route=route, flags=flags, note=note, planner=step.planner,
                      blocked=blocked + tblocked)
+
+    def _plan_past_a_short_route(self) -> None:
+        """The unknown-world planner has reached the goal, but the route the vehicle holds
+        stops short of it (only its first legs were uploaded, to get through a lossy link):
+        its legs past the held route's end were never flown, so they are dropped and it
+        plans on from there. (Simulated flight 507: the multirotor loitered at the end of
+        such a route, 54 m short of the goal, to the end of the flight.)"""
+        if self._planner is None or not self._planner.done or self.at_goal_route:
+            return
+        pa = self._planner.route_m
+        end = self.route[-1]
+        at = [i for i in range(len(pa)) if math.dist((float(pa[i, 0]), float(pa[i, 1])),
+                                                     end) <= 1e-6]
+        self._planner.discard_unflown(len(pa) - 1 - at[-1] if at else 1)
 
     def _extend_from_hold(self, pos: Point, heading_rad: float | None,
                           lead_m: float) -> Decision | ReplanFailure:

@@ -46,7 +46,7 @@ from mission.flight_route import ReplanFailure, RouteReason
 from mission.geometry import Ellipse, EllipseArray
 from mission.loiter import circle_enters
 from mission.sensing import SensedObstacle
-from mission.vehicle import VehicleProfile
+from mission.vehicle import VehicleProfile, VehicleType
 from mission.world import World, world_from_mapping
 
 SHORT = VehicleProfile(sensor_range_m=1500.0, leg_limit_m=500.0)
@@ -80,13 +80,13 @@ class Sim:
     """A controller and a simple clock: ``scale`` vehicle seconds per wall second."""
 
     def __init__(self, world: World, *, flavour: Flavour = Flavour.PX4, scale: float = 1.0,
-                 **options: object) -> None:
+                 vehicle: VehicleProfile = SHORT, **options: object) -> None:
         self.world = world
         self.scale = scale
         self.t = 0.0
         self.sensor = SimulatedSensor(world, SHORT.sensor_range_m)
         self.ctrl = FlightController(ControllerSetup(
-            world=world, vehicle=SHORT, flavour=flavour, frame=LocalFrame(47.0, 8.0),
+            world=world, vehicle=vehicle, flavour=flavour, frame=LocalFrame(47.0, 8.0),
             home=HomeLocation(47.0, 8.0, 0.0), start_m=world.start_m,
             sensor_range_m=SHORT.sensor_range_m,
             options=ControllerOptions(**options)))  # type: ignore[arg-type]
@@ -726,3 +726,57 @@ def test_a_read_back_compares_with_the_mission_last_accepted() -> None:
     sim.t += 0.3
     verify = only(sim.state((4000.0, 2700.0), seq=resume.seq, sense=False), VerifyMission)
     assert verify.items == sim.ctrl.mission.items
+
+
+def _unknown_world() -> World:
+    return world_from_mapping({"bounds": [0, 0, 10000, 6000], "r_safe": 50,
+                               "start": [500, 3000], "goal": [9500, 3000], "obstacles": [],
+                               "unknown_obstacles": [{"center": [5000, 500], "a": 100,
+                                                      "b": 100}]})
+
+
+def test_arduplanes_cached_loiter_of_the_old_mission_is_replaced_by_the_new_item() -> None:
+    """ArduPilot flies its cached item after an upload, then the new mission's next item; a
+    cached loiter at the end of a partial route never ends, and MISSION_CURRENT shows the
+    same seq. The extension below is aligned (no set-current needed while the vehicle
+    flies to item 3), but the vehicle reached item 3 and went on to the old loiter (item
+    4) before the upload landed: item 4 of the new mission is made current."""
+    sim = Sim(_unknown_world(), flavour=Flavour.ARDUPILOT)
+    sim.launch()
+    old = sim.ctrl.mission
+    assert old is not None and old.items[4].command == MavCmd.NAV_LOITER_UNLIM
+    sim.warm_clock((600.0, 3000.0))
+    up = only(sim.state((1100.0, 3000.0), seq=3), UploadMission)
+    assert up.first_seq == 3
+    verify = only(sim.ctrl.handle(UploadDone(time_s=sim.t + 0.2, op_id=up.op_id,
+                                             outcome=UploadOutcome.ACCEPTED, elapsed_s=0.2)),
+                  VerifyMission)
+    sim.t += 0.5
+    sim.ctrl.handle(VerifyDone(time_s=sim.t, op_id=verify.op_id, mismatches=()))
+    sent: list[SetCurrent] = []
+    for k in range(30):  # round the old loiter (seq 4), a second and a half
+        out = sim.state((1500.0 + 10.0 * k, 3100.0), seq=4, sense=False)
+        sent += [c for c in out if isinstance(c, SetCurrent)]
+    assert [c.seq for c in sent] == [4]
+    sim.ctrl.handle(SetCurrentDone(time_s=sim.t + 0.1, op_id=sent[0].op_id, seq=4,
+                                   confirmed=True, elapsed_s=0.1))
+    for _ in range(30):  # reloaded: nothing more
+        out = sim.state((1700.0, 3000.0), seq=4, sense=False)
+        assert not any(isinstance(c, SetCurrent) for c in out)
+
+
+def test_a_multirotor_claims_the_goal_only_there() -> None:
+    """The finish item current is not the goal reached for a multirotor: it gets there
+    (simulated flight 573 claimed it 274 m off, after an orbit's time on the finish item)."""
+    copter = VehicleProfile(type=VehicleType.MULTIROTOR, cruise_speed_mps=10.0,
+                            min_turn_radius_m=0.0, acceptance_radius_m=5.0,
+                            sensor_range_m=1500.0, leg_limit_m=500.0)
+    sim = Sim(_world([]), vehicle=copter)
+    sim.launch()
+    assert sim.ctrl.keeper.route[-1] == sim.world.goal_m
+    finish_seq = sim.ctrl.mission.vehicle_seq(len(sim.ctrl.keeper.route) - 1) + 1
+    for k in range(200):  # 20 s on the finish item, 274-80 m short of the goal
+        out = sim.state((9226.0 + k, 3000.0), v=(10.0, 0.0), seq=finish_seq, sense=False)
+        assert not any(isinstance(c, Finish) for c in out), out
+    out = sim.state((9498.0, 3000.0), v=(1.0, 0.0), seq=finish_seq, sense=False)
+    assert only(out, Finish).reason is FinishReason.GOAL_REACHED

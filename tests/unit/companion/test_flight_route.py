@@ -4,6 +4,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -144,6 +146,24 @@ def test_unknown_world_carries_on_from_the_end_of_a_partial_mission() -> None:
     d = k.decide((1500.0, 3100.0), 0.0, 3)  # loitering at the last planned point
     assert isinstance(d, Decision) and d.reason is RouteReason.EXTEND
     assert d.route_m[0] == (1500.0, 3100.0) and round(d.route_m[1][0]) == 2000
+
+
+def test_a_route_shortened_short_of_the_goal_is_planned_on_from_its_end() -> None:
+    """The planner has reached the goal, but only the first leg of its route was uploaded
+    (a shortened upload for a lossy link): at the end of that leg the vehicle is given the
+    rest, not left loitering there (simulated flight 507: 54 m short of the goal, to the end
+    of the flight)."""
+    w = world_from_mapping({"bounds": [0, 0, 4000, 6000], "r_safe": 50, "start": [500, 3000],
+                            "goal": [1800, 3000], "obstacles": [],
+                            "unknown_obstacles": [{"center": [3000, 500], "a": 100, "b": 100}]})
+    k = _keeper(w, strategy=Strategy.UNKNOWN)
+    d = k.decide((1050.0, 3000.0), 0.0, 2)  # on the last planned leg: on to the goal
+    assert isinstance(d, Decision) and d.route_m[-1] == w.goal_m
+    k.accept(replace(d, route_m=d.route_m[:2], is_pa=d.is_pa[:2]))  # the first leg only
+    assert not k.at_goal_route
+    on = k.decide((1500.0, 3000.0), 0.0, 2)  # at the end of the held route
+    assert isinstance(on, Decision) and on.reason is RouteReason.EXTEND
+    assert on.route_m[0] == (1500.0, 3000.0) and on.route_m[-1] == w.goal_m
 
 
 def test_unknown_world_conflict_reanchors_at_the_vehicle() -> None:
