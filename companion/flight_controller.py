@@ -626,7 +626,8 @@ class FlightController:
         """The first commands: the initial route's upload (or Finish when there is none)."""
         first = self.keeper.initial_route()
         if isinstance(first, ReplanFailure):
-            return self._finish(FinishReason.NO_ROUTE, f"no initial route: {first.message}",
+            return self._finish(FinishReason.OVER_RANGE if first.over_range
+                                else FinishReason.NO_ROUTE, f"no initial route: {first.message}",
                                 time_s)
         return self._upload(first, self.setup.start_m, 0.0, time_s, takeoff=True)
 

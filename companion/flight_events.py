@@ -97,6 +97,7 @@ class FinishReason(Enum):
 
     GOAL_REACHED = "goal_reached"
     NO_ROUTE = "no_route"  # no initial route from the start
+    OVER_RANGE = "over_range"  # no initial route within the vehicle's range (max_range_m)
     UPLOAD_FAILED = "upload_failed"  # the initial mission was not accepted
     LAUNCH_FAILED = "launch_failed"  # arming, take-off or the mission start refused
     PILOT_TOOK_OVER = "pilot_took_over"  # a mode change that was not the companion's

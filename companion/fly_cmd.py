@@ -45,7 +45,7 @@ from companion.outputs import check_output
 from companion.replan import Flight, FlightEnded, FlyOptions, Strategy
 from companion.sensor import SimulatedSensor
 from companion.upload_cmd import DEFAULT_ORIGIN
-from mission.errors import NoPathError
+from mission.errors import ConstraintViolation, MissionError, NoPathError
 from mission.world import World
 
 __all__ = ["EXIT_INTERRUPTED", "EXIT_OBSTACLE_ENTERED", "HELP", "NAME", "add_arguments",
@@ -234,10 +234,11 @@ def _summary(report: FlightReport) -> list[str]:
     return lines + verdict_lines(report)
 
 
-def _ended(error: CompanionError) -> CompanionError | NoPathError:
+def _ended(error: CompanionError) -> CompanionError | MissionError:
     """The error a flight ended with, as the type whose exit code says why (cli.main maps
     types to codes): a flight that ended by its reason becomes FlightNotCompleted (7),
-    VehicleRefused (6) or NoPathError (3); a lost link stays a LinkError (5)."""
+    VehicleRefused (6), NoPathError (3) or ConstraintViolation (4: no route within the
+    range, as for ``plan``); a lost link stays a LinkError (5)."""
     if not isinstance(error, FlightEnded):
         return error
     reason = error.reason
@@ -247,6 +248,8 @@ def _ended(error: CompanionError) -> CompanionError | NoPathError:
         return VehicleRefused(str(error))
     if reason is FinishReason.NO_ROUTE:
         return NoPathError(str(error))  # exit 3, as for ``plan``
+    if reason is FinishReason.OVER_RANGE:
+        return ConstraintViolation(str(error))  # exit 4, as for ``plan``
     return error
 
 

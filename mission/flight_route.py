@@ -30,6 +30,7 @@ from mission.detg_tg import (
 from mission.geometry import Ellipse, EllipseArray, FloatArray, Point
 from mission.loiter import Loiter, tangent_loiter
 from mission.planner import plan_route
+from mission.result import PlanResult, PlanStatus
 from mission.sensing import SensedObstacle
 from mission.turns import fly_over_arc, flyable_turns
 from mission.vehicle import VehicleProfile, VehicleType
@@ -102,6 +103,8 @@ class ReplanFailure:
     reason: RouteReason
     message: str
     trigger: tuple[str, ...]
+    #: no route is within the vehicle's range (``max_range_m``): a check failed, not a path
+    over_range: bool = False
 
 
 @dataclass(frozen=True)
@@ -257,10 +260,13 @@ class RouteKeeper:
         if self._planner is None:
             res = plan_route(self.start_m, self.world.goal_m, self._known,
                              bounds_m=self.world.bounds_m)
+            found = res.ok
+            if found:
+                res = self._within_range(res)
             ms = (time.perf_counter() - t0) * 1e3
             if not res.ok:
                 return ReplanFailure(reason=RouteReason.INITIAL, message=res.message,
-                                     trigger=())
+                                     trigger=(), over_range=found)
             route = _pts(res.waypoints_m)
             return Decision(reason=RouteReason.INITIAL, route_m=tuple(route), trigger=(),
                             plan_ms=ms, planner=res.planner, is_pa=tuple([True] * len(route)))
@@ -273,6 +279,30 @@ class RouteKeeper:
                                             [True] * (1 + len(step.waypoints_m)))
         return Decision(reason=RouteReason.INITIAL, route_m=tuple(route), trigger=(),
                         plan_ms=ms, planner=step.planner, note=note, is_pa=tuple(flags))
+
+    def _within_range(self, res: PlanResult) -> PlanResult:
+        """The first route of a known world, within the vehicle's range (issue 13.1, as
+        for ``companion plan``): when SETG-TG's route is longer than ``max_range_m``, the
+        optimal planner's route over the same obstacles, said so; when that is longer too,
+        a failure that says the shortest route is over the range."""
+        from mission import optimal
+
+        limit = self.vehicle.max_range_m
+        if res.length_m <= limit or res.planner.startswith("optimal"):
+            best = res
+        else:
+            best = optimal.plan(self.start_m, self.world.goal_m, self._known,
+                                bounds_m=self.world.bounds_m)
+            if best.ok:
+                best = optimal.as_fallback(
+                    best, reason=f"SETG-TG's route, {res.length_m / 1e3:.1f} km, is over the "
+                                 f"{limit / 1e3:.1f} km range", iterations=res.iterations)
+        if not best.ok or best.length_m <= limit:
+            return best
+        return PlanResult(PlanStatus.NO_PATH, best.planner, np.zeros((0, 2)), 0.0,
+                          message=f"no route within the range: the shortest route is "
+                                  f"{best.length_m / 1e3:.1f} km, over the vehicle's "
+                                  f"{limit / 1e3:.1f} km (max_range_m)")
 
     def accept(self, decision: Decision, *, hold: Loiter | None = None) -> None:
         """The vehicle now flies ``decision.route_m``, and orbits ``hold`` at its end (a fixed

@@ -244,6 +244,30 @@ async def test_fly_without_a_vehicle_fails_clearly(tmp_path: Path) -> None:
     assert f"no autopilot HEARTBEAT from system 1 on udpin:127.0.0.1:{port}" in err
 
 
+async def test_fly_with_no_route_within_the_range_uploads_nothing_and_exits_4(
+        processes: Starter, tmp_path: Path) -> None:
+    """13.1: the multirotor profile's 20 km range against a 120 km world: `fly` says the
+    shortest route is over the range and exits 4 (a check failed) before any upload; the
+    stub holds no mission and never flew."""
+    port = free_udp_port()
+    world = WORLDS / "popup.yaml"
+    report = tmp_path / "stub.json"
+    stub = await start_stub(processes, world, port, report, "px4")
+    fly = await processes("-m", "companion", "fly", str(world), "--connect",
+                          f"udpin:127.0.0.1:{port}", "--vehicle",
+                          str(REPO / "configs" / "vehicles" / "multirotor.yaml"), "--timeout",
+                          "30", stdout=asyncio.subprocess.PIPE)
+    out, err = await asyncio.wait_for(fly.communicate(), 60.0)
+    text = out.decode() + err.decode()
+    assert fly.returncode == 4, text
+    assert "no route within the range: the shortest route is 120.5 km" in text, text
+    assert "Traceback" not in text and "uploaded" not in text, text
+    stub.send_signal(signal.SIGTERM)
+    await asyncio.wait_for(stub.wait(), 10.0)
+    data = json.loads(report.read_text())
+    assert data["distance_flown_m"] == 0.0 and data["final_state"]["on_ground"], data
+
+
 async def test_fly_with_a_bad_world_fails_before_connecting(tmp_path: Path) -> None:
     bad = tmp_path / "bad.yaml"
     bad.write_text("bounds: [0, 0, 10, 10]\nstart: [1, 1]\ngoal: [20, 1]\n")

@@ -137,6 +137,15 @@ def test_no_initial_route_finishes_with_its_reason() -> None:
     assert fin.reason is FinishReason.NO_ROUTE and "no initial route" in fin.message
 
 
+def test_no_initial_route_within_the_range_finishes_over_range() -> None:
+    """13.1: the first route is checked against the vehicle's range before anything is
+    uploaded; no route within it ends the flight with its own reason (exit 4 in ``fly``)."""
+    short_range = replace(SHORT, max_range_m=5000.0)  # the route is 9 km
+    fin = only(Sim(_world([]), vehicle=short_range).ctrl.start(time_s=0.0), Finish)
+    assert fin.reason is FinishReason.OVER_RANGE
+    assert "the shortest route is 9.0 km, over the vehicle's 5.0 km (max_range_m)" in fin.message
+
+
 def test_the_initial_upload_is_retried_on_the_ground() -> None:
     sim = Sim(_world())
     up = only(sim.ctrl.start(time_s=0.0), UploadMission)

@@ -364,3 +364,42 @@ def test_a_multirotor_has_no_turns_to_check() -> None:
     k = RouteKeeper(_turn_world(), mr, strategy=Strategy.POPUP, start_m=(500.0, 3000.0))
     assert k.turn_conflict_m((5000.0, 3000.0), 0.0, [(5000.0, 3000.0), (3000.0, 3000.0)]) \
         == np.inf
+
+
+def _range_world() -> World:
+    return world_from_mapping({"bounds": [0, 0, 3000, 3000], "r_safe": 50,
+                               "start": [200, 1000], "goal": [2800, 1000],
+                               "obstacles": [{"center": [1500, 1000], "a": 400, "b": 250}],
+                               "unknown_obstacles": [{"center": [2500, 2800], "a": 50,
+                                                      "b": 50}]})
+
+
+def test_the_first_route_over_the_range_falls_back_to_the_optimal_one(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """13.1 for ``fly``: a SETG-TG route longer than the vehicle's range is replaced by the
+    optimal planner's route when that one is within it, and the planner says so."""
+    from mission import flight_route
+    from mission.result import PlanResult, PlanStatus
+
+    w = _range_world()
+
+    def detour(start, goal, obstacles, *, bounds_m=None):  # type: ignore[no-untyped-def]
+        pts = np.array([start, [200.0, 2500.0], [2800.0, 2500.0], goal])
+        return PlanResult(PlanStatus.OK, "setg-tg", pts, 0.0)
+
+    monkeypatch.setattr(flight_route, "plan_route", detour)
+    k = RouteKeeper(w, replace(SHORT, max_range_m=3000.0), strategy=Strategy.POPUP,
+                    start_m=w.start_m)
+    first = k.initial_route()
+    assert isinstance(first, Decision)
+    assert first.planner.startswith("optimal (fallback: SETG-TG's route, 5.6 km, is over the "
+                                    "3.0 km range")
+    length = float(np.hypot(*np.diff(np.array(first.route_m), axis=0).T).sum())
+    assert 2600.0 < length <= 3000.0
+    # with a range shorter than the shortest route, no route: said so, with both lengths
+    k = RouteKeeper(w, replace(SHORT, max_range_m=2000.0), strategy=Strategy.POPUP,
+                    start_m=w.start_m)
+    fail = k.initial_route()
+    assert isinstance(fail, ReplanFailure)
+    assert fail.message.startswith("no route within the range: the shortest route is 2.7 km, "
+                                   "over the vehicle's 2.0 km (max_range_m)")
