@@ -388,18 +388,19 @@ def test_the_first_route_over_the_range_falls_back_to_the_optimal_one(
         return PlanResult(PlanStatus.OK, "setg-tg", pts, 0.0)
 
     monkeypatch.setattr(flight_route, "plan_route", detour)
-    k = RouteKeeper(w, replace(SHORT, max_range_m=3000.0), strategy=Strategy.POPUP,
-                    start_m=w.start_m)
-    first = k.initial_route()
+
+    def first_route(range_m: float) -> Decision | ReplanFailure:
+        return RouteKeeper(w, replace(SHORT, max_range_m=range_m), strategy=Strategy.POPUP,
+                           start_m=w.start_m).initial_route()
+
+    first = first_route(3000.0)
     assert isinstance(first, Decision)
     assert first.planner.startswith("optimal (fallback: SETG-TG's route, 5.6 km, is over the "
                                     "3.0 km range")
     length = float(np.hypot(*np.diff(np.array(first.route_m), axis=0).T).sum())
     assert 2600.0 < length <= 3000.0
     # with a range shorter than the shortest route, no route: said so, with both lengths
-    k = RouteKeeper(w, replace(SHORT, max_range_m=2000.0), strategy=Strategy.POPUP,
-                    start_m=w.start_m)
-    fail = k.initial_route()
+    fail = first_route(2000.0)
     assert isinstance(fail, ReplanFailure)
     assert fail.message.startswith("no route within the range: the shortest route is 2.7 km, "
                                    "over the vehicle's 2.0 km (max_range_m)")
