@@ -337,6 +337,7 @@ class FlightController:
         #: ArduPilot after an upload: the old mission's items (its cached item may be a
         #: loiter that never completes) and when a set-current was last sent for it
         self._cached_from: tuple[tuple[MissionItem, ...], float, int | None] | None = None
+        self._cached_stay: tuple[int, float] | None = None  # (seq, since boot_s) round it
         self._hold_declined_at: Point | None = None  # where a hold worse than flying on was
         self._t_start: float | None = None
         self._lost_since: float | None = None
@@ -981,19 +982,40 @@ class FlightController:
         mission's next item; a cached NAV_LOITER_UNLIM (the end of a partial route) never
         completes, and MISSION_CURRENT shows the same seq either way. While the vehicle
         shows a seq that was such a loiter in the old mission and is another item in the
-        new one, that item is made current (reloaded), at most once a command's latency.
-        (Seen in simulated flights: a multirotor reached the old route's end just before
-        the extension landed and loitered there to the end, flying to no goal.)"""
+        new one, and the vehicle stays round the old loiter (two crossings of its circle's
+        time: a vehicle that went on to the new item leaves it), that item is made current
+        (reloaded), at most once a command's latency. (Seen in simulated flights: a
+        multirotor reached the old route's end just before the extension landed and loitered
+        there to the end, flying to no goal. Without the stay, a plane that had gone on to
+        the new item was made to restart it from where it was, off its leg, and flew 32 m
+        into an obstacle on the stub.)"""
         assert self._cached_from is not None and self.mission is not None
         old, sent_s, at_accept = self._cached_from
         seq, new = st.seq, self.mission.items
-        if seq is None or not 0 < seq < len(old) or old[seq].command != MavCmd.NAV_LOITER_UNLIM:
+        if seq is None:
             return []
-        if at_accept is not None and seq not in (at_accept, at_accept + 1):
-            return []  # not an item it can have been flying when the upload landed
+        if at_accept is not None and seq > at_accept + 1:
+            self._cached_from = None  # it went on: no cached item of that mission is left
+            return []
+        if not 0 < seq < len(old) or old[seq].command != MavCmd.NAV_LOITER_UNLIM or (
+                at_accept is not None and seq < at_accept):
+            self._cached_stay = None
+            return []  # not a loiter it can have been flying when the upload landed
         if seq < len(new) and (new[seq].command, new[seq].x, new[seq].y) == (
                 old[seq].command, old[seq].x, old[seq].y):
             return []  # the same loiter in the new mission: nothing to reload
+        v = self.vehicle
+        stay_m = (1.25 * max(v.loiter_radius_m, v.acceptance_radius_m) + v.acceptance_radius_m
+                  if v.type is VehicleType.FIXED_WING else 2.0 * v.acceptance_radius_m)
+        centre = self.setup.frame.to_local(old[seq].x / 1e7, old[seq].y / 1e7)
+        if math.dist(st.position_m, centre) > stay_m:
+            self._cached_stay = None
+            return []
+        if self._cached_stay is None or self._cached_stay[0] != seq:
+            self._cached_stay = (seq, st.boot_s)
+        stay_s = 2.0 * stay_m / max(v.cruise_speed_mps, 0.1) + 2.0
+        if st.boot_s - self._cached_stay[1] < stay_s:
+            return []
         if now - sent_s < max(1.0, 1.5 * self._current_lat.estimate_s):
             return []
         target = min(seq, len(new) - 1)
@@ -1185,9 +1207,10 @@ class FlightController:
             return out
         # accepted
         old = self.mission
-        self._cached_from = None
-        if (self.flavour.has_home_at_seq0 and old is not None and old.items
-                and old.items[-1].command == MavCmd.NAV_LOITER_UNLIM):
+        # (a vehicle still on the cached loiter of an earlier mission keeps it through
+        # later uploads: that earlier mission is the one to compare with)
+        if (self._cached_from is None and self.flavour.has_home_at_seq0 and old is not None
+                and old.items and old.items[-1].command == MavCmd.NAV_LOITER_UNLIM):
             self._cached_from = (old.items, -math.inf,
                                  self._last.seq if self._last is not None else None)
         self.mission = HeldMission(d.route_m, False, self.home_shift, p.items, p.fillers)

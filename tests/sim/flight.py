@@ -236,6 +236,7 @@ class _Shell:
         self.latest_delivered: VehicleSample | None = None
         self.latest_delivered_t = -math.inf
         self.watch: tuple[int, int, float] | None = None  # (op_id, seq, deadline) set-current
+        self.watch_acked = False  # its COMMAND_ACK has arrived
         self.mode_watchers: list[Callable[[CompanionMode], None]] = []
         self.holds = 0
         self.uploads = 0
@@ -325,8 +326,14 @@ class _Shell:
                 self.v.command(_CMD_DO_SET_MISSION_CURRENT, float(c.seq))))
         deadline = t0 + c.timeout_s * self.sc.speedup
         self.watch = (c.op_id, c.seq, deadline)
+        # as the companion's client: MISSION_CURRENT confirms only after the COMMAND_ACK
+        # (companion.upload.MissionClient.set_current); a lost command never "shows"
+        self.watch_acked = False
         if tl.acked_at_s is not None and tl.acked_at_s < deadline:
             def on_ack() -> None:
+                if self.watch is not None and self.watch[0] == c.op_id and result \
+                        and result[0] in (0, _MAV_RESULT_UNSUPPORTED):
+                    self.watch_acked = True
                 if result and result[0] == _MAV_RESULT_UNSUPPORTED:
                     # real PX4: the companion's client sends MISSION_SET_CURRENT instead
                     # (companion.upload.MissionClient.set_current) and waits for it to show
@@ -510,7 +517,8 @@ class _Shell:
             for check in list(self.mode_watchers):
                 check(mode)
             w = self.watch
-            if w is not None and s.current_seq == w[1] and s.t_s >= self._t_watch0:
+            if w is not None and self.watch_acked and s.current_seq == w[1] \
+                    and s.t_s >= self._t_watch0:
                 self.watch = None
                 self.deliver(fe.SetCurrentDone(
                     time_s=self.wall(), op_id=w[0], seq=w[1], confirmed=True,

@@ -691,6 +691,31 @@ def test_mission_current_confirms_a_set_current_whose_answer_is_late() -> None:
     assert sim.ctrl.report.set_current_retries == 0
 
 
+def test_mission_current_repeating_the_seq_it_showed_at_the_acceptance_confirms_nothing(
+        ) -> None:
+    """ArduPilot keeps flying its cached item of the old mission after an upload, and
+    MISSION_CURRENT shows the same seq either way: when the item to make current is the seq
+    the vehicle already showed when the upload was accepted, only the set-current's own
+    answer confirms it."""
+    sim = Sim(_world(), flavour=Flavour.ARDUPILOT)
+    sim.launch()
+    sim.warm_clock((3000.0, 3000.0))
+    up = only(sim.state((3200.0, 3000.0), seq=2), UploadMission)
+    sim.state((3300.0, 3000.0), seq=3, sense=False)  # on to the old mission's item 3
+    sc = only(sim.ctrl.handle(UploadDone(time_s=sim.t + 0.2, op_id=up.op_id,
+                                         outcome=UploadOutcome.ACCEPTED, elapsed_s=0.2)),
+              SetCurrent)
+    assert sc.seq == 3
+    records = len(sim.ctrl.report.replans)
+    sim.state((3310.0, 3000.0), seq=3, sense=False)
+    assert len(sim.ctrl.report.replans) == records  # not confirmed by MISSION_CURRENT
+    sim.ctrl.handle(SetCurrentDone(time_s=sim.t + 0.3, op_id=sc.op_id, seq=3, confirmed=True,
+                                   elapsed_s=0.3))
+    rec = sim.ctrl.report.replans[-1]
+    assert len(sim.ctrl.report.replans) == records + 1 and rec.ok
+    assert math.isfinite(rec.current_ms)
+
+
 def test_the_link_lost_right_after_the_launch_is_noticed() -> None:
     """No position ever after the launch (the vehicle gone at once): lost, then give up."""
     sim = Sim(_world([]), link_loss_s=1.0, give_up_s=2.0)
@@ -744,16 +769,15 @@ def _unknown_world() -> World:
                                                       "b": 100}]})
 
 
-def test_arduplanes_cached_loiter_of_the_old_mission_is_replaced_by_the_new_item() -> None:
-    """ArduPilot flies its cached item after an upload, then the new mission's next item; a
-    cached loiter at the end of a partial route never ends, and MISSION_CURRENT shows the
-    same seq. The extension below is aligned (no set-current needed while the vehicle
-    flies to item 3), but the vehicle reached item 3 and went on to the old loiter (item
-    4) before the upload landed: item 4 of the new mission is made current."""
+def _cached_loiter_scene() -> tuple[Sim, tuple[float, float]]:
+    """ArduPilot, an unknown world: the extension below is aligned (no set-current needed
+    while the plane flies to item 3), but the plane may reach item 3 and go on to the old
+    mission's loiter (item 4) before the upload lands. Returns the old loiter's centre."""
     sim = Sim(_unknown_world(), flavour=Flavour.ARDUPILOT)
     sim.launch()
     old = sim.ctrl.mission
     assert old is not None and old.items[4].command == MavCmd.NAV_LOITER_UNLIM
+    centre = sim.ctrl.setup.frame.to_local(old.items[4].x / 1e7, old.items[4].y / 1e7)
     sim.warm_clock((600.0, 3000.0))
     up = only(sim.state((1100.0, 3000.0), seq=3), UploadMission)
     assert up.first_seq == 3
@@ -762,16 +786,49 @@ def test_arduplanes_cached_loiter_of_the_old_mission_is_replaced_by_the_new_item
                   VerifyMission)
     sim.t += 0.5
     sim.ctrl.handle(VerifyDone(time_s=sim.t, op_id=verify.op_id, mismatches=()))
+    return sim, centre
+
+
+def test_arduplanes_cached_loiter_of_the_old_mission_is_replaced_by_the_new_item() -> None:
+    """A cached loiter at the end of a partial route never ends, and MISSION_CURRENT shows
+    the same seq: a plane that stays round the old loiter has item 4 of the new mission made
+    current (once its circle's crossing time has shown it is not leaving)."""
+    sim, (cx, cy) = _cached_loiter_scene()
     sent: list[SetCurrent] = []
-    for k in range(30):  # round the old loiter (seq 4), a second and a half
-        out = sim.state((1500.0 + 10.0 * k, 3100.0), seq=4, sense=False)
+    for k in range(100):  # round the old loiter, 50 s; the next extensions are accepted
+        a = k * 0.5 * 20.0 / 250.0
+        out = sim.state((cx + 250.0 * math.cos(a), cy + 250.0 * math.sin(a)), seq=4, dt=0.5,
+                        sense=False)
         sent += [c for c in out if isinstance(c, SetCurrent)]
+        _answer(sim, out)
     assert [c.seq for c in sent] == [4]
     sim.ctrl.handle(SetCurrentDone(time_s=sim.t + 0.1, op_id=sent[0].op_id, seq=4,
                                    confirmed=True, elapsed_s=0.1))
     for _ in range(30):  # reloaded: nothing more
         out = sim.state((1700.0, 3000.0), seq=4, sense=False)
         assert not any(isinstance(c, SetCurrent) for c in out)
+
+
+def test_a_plane_that_went_on_to_the_new_item_is_not_made_to_restart_it() -> None:
+    """The same seq, but the plane flew on from item 3 to the new mission's item 4: it
+    leaves the old loiter's circle, and nothing is sent (restarting the item from where the
+    plane is put it off its leg: 32 m into an obstacle on the stub)."""
+    sim, _centre = _cached_loiter_scene()
+    for k in range(100):
+        out = sim.state((1500.0 + 10.0 * k, 3000.0), seq=4, dt=0.5, sense=False)
+        assert not any(isinstance(c, SetCurrent) for c in out), out
+        _answer(sim, out)
+
+
+def _answer(sim: Sim, out: list[Command]) -> None:
+    """Uploads accepted and read-backs equal at once (their set-currents are not)."""
+    for c in out:
+        if isinstance(c, UploadMission):
+            _answer(sim, sim.ctrl.handle(UploadDone(time_s=sim.t, op_id=c.op_id,
+                                                    outcome=UploadOutcome.ACCEPTED,
+                                                    elapsed_s=0.1)))
+        elif isinstance(c, VerifyMission):
+            sim.ctrl.handle(VerifyDone(time_s=sim.t, op_id=c.op_id, mismatches=()))
 
 
 def test_a_multirotor_claims_the_goal_only_there() -> None:
