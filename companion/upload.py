@@ -207,14 +207,31 @@ class _Machine(abc.ABC):
         """The current step (named in error reports)."""
 
     def _on_denied(self, now_s: float, what: str) -> list[m.Message]:
+        return self._on_busy(now_s, what, MissionResult.DENIED)
+
+    def _on_busy(self, now_s: float, what: str, code: int) -> list[m.Message]:
+        """Back off and start again: DENIED (ArduPilot: another partner's transfer) at any
+        step, or MAV_MISSION_ERROR as the answer to the opening message.
+
+        PX4 answers a MISSION_COUNT or MISSION_REQUEST_LIST with MAV_MISSION_ERROR while it
+        is busy with a transfer ("IGN MISSION_COUNT: Busy"), a ground station's download of
+        its mission included; and an ERROR that arrives before the vehicle asked for
+        anything may be its late answer to a stray frame of an earlier transfer (seen in a
+        loaded CI run, after a flood had cost a transfer its replies). Neither says the
+        transfer itself is wrong, so both get the back-off before the failure is reported.
+        """
         self.denied += 1
         if self.denied > len(self.timing.denied_backoff_s):
-            return self._fail(
-                f"{what} denied {self.denied} times: the vehicle is busy with another "
-                f"partner's transfer ({MissionResult.DENIED.describe()})",
-                result=MissionResult.DENIED, step=self._step())
+            if code == MissionResult.DENIED:
+                reason = (f"denied {self.denied} times: the vehicle is busy with another "
+                          f"partner's transfer ({MissionResult.DENIED.describe()})")
+            else:
+                reason = (f"refused at {self._step()} {self.denied} times: "
+                          f"{MissionResult.describe_code(code)}")
+            return self._fail(f"{what} {reason}", result=code, step=self._step())
         wait_s = self.timing.denied_backoff_s[self.denied - 1]
-        log.info("%s denied (another transfer in progress); retrying in %.1f s", what, wait_s)
+        log.info("%s refused (%s: a transfer in progress?); retrying in %.1f s", what,
+                 MissionResult.describe_code(code), wait_s)
         self.phase = _Phase.BACKOFF
         self.deadline_s = now_s + wait_s
         return []
@@ -334,6 +351,8 @@ class UploadMachine(_Machine):
             return []
         if code == MissionResult.DENIED:
             return self._on_denied(now_s, what)
+        if code == MissionResult.ERROR and self.phase is _Phase.WAIT_FIRST:
+            return self._on_busy(now_s, what, code)
         if code == MissionResult.INVALID_SEQUENCE and self.phase is _Phase.SENDING:
             log.debug("vehicle: %s; waiting for its next request", MissionResult(code).describe())
             return []
@@ -429,6 +448,8 @@ class DownloadMachine(_Machine):
             what = f"{_type_name(self.mission_type)} download"
             if msg.type == MissionResult.DENIED:
                 return self._on_denied(now_s, what)
+            if msg.type == MissionResult.ERROR and self.phase is _Phase.WAIT_FIRST:
+                return self._on_busy(now_s, what, msg.type)
             if msg.type == MissionResult.ACCEPTED:
                 self.ignored += 1
                 return []

@@ -118,6 +118,8 @@ class DirectionStats:
     bytes: int = 0
     unknown_peer: int = 0
     injected: int = 0
+    #: Injected datagrams the relay thread has sent on (``injected`` less those still queued).
+    injected_sent: int = 0
     #: Datagrams forwarded per MAVLink message id (-1: not a MAVLink frame).
     forwarded_by_msgid: dict[int, int] = field(default_factory=dict)
 
@@ -391,12 +393,14 @@ class Relay:
         if transport is None or addr is None or transport.is_closing():
             return
         transport.sendto(data, addr)
-        if count:
-            with self._lock:
-                st = self._dirs[name].stats
-                st.forwarded += 1
-                msgid = frame_msgid(data)
-                st.forwarded_by_msgid[msgid] = st.forwarded_by_msgid.get(msgid, 0) + 1
+        with self._lock:
+            st = self._dirs[name].stats
+            if not count:
+                st.injected_sent += 1
+                return
+            st.forwarded += 1
+            msgid = frame_msgid(data)
+            st.forwarded_by_msgid[msgid] = st.forwarded_by_msgid.get(msgid, 0) + 1
 
 
 class _Proto(asyncio.DatagramProtocol):

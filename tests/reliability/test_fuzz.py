@@ -11,6 +11,7 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import pytest
@@ -46,6 +47,31 @@ async def inject(rig: StubRig, fuzzer: FrameFuzzer, direction: str, n: int) -> N
         await asyncio.sleep(0.01)
 
 
+async def flushed(rig: StubRig, direction: str, read: Callable[[], int] | None = None,
+                  timeout_s: float = 30.0) -> None:
+    """Wait until the relay thread has sent every injected frame, then a little longer for
+    the receiver to read them. ``inject`` only queues them: on a loaded CI machine the relay
+    ran behind, and a fuzzed MISSION_ACK (result 1, from the vehicle's ids) arrived during the
+    final upload, which rightly read it as a rejection. ``read``, when given, counts what the
+    receiver has read; the wait ends when it stops growing."""
+    deadline = time.monotonic() + timeout_s
+    while True:
+        st = getattr(rig.relay.stats(), direction)
+        if st.injected_sent >= st.injected:
+            break
+        assert time.monotonic() < deadline, \
+            f"relay sent {st.injected_sent} of {st.injected} injected frames in {timeout_s} s"
+        await asyncio.sleep(0.05)
+    seen = -1
+    while True:  # the receiver's socket buffer, read by its own loop
+        await asyncio.sleep(0.5)
+        now = read() if read is not None else 0
+        if now == seen:
+            return
+        assert time.monotonic() < deadline, f"the receiver still reading after {timeout_s} s"
+        seen = now
+
+
 async def fuzz_stub(rigs, tmp: Path, flavour: str) -> None:  # type: ignore[no-untyped-def]
     tmp.mkdir()
     rig = start_rig(tmp, flavour, speedup=5)
@@ -59,6 +85,7 @@ async def fuzz_stub(rigs, tmp: Path, flavour: str) -> None:  # type: ignore[no-u
         t0 = time.monotonic()
         await inject(rig, fuzzer, "b2a", FRAMES_PER_TARGET)
         fuzz_s = time.monotonic() - t0
+        await flushed(rig, "b2a")
         assert rig.proc.poll() is None, "the stub died"
         # still answering: a fresh heartbeat, then the mission protocol
         await client.link.recv(m.Heartbeat, what="HEARTBEAT after the fuzz", timeout_s=3.0,
@@ -114,6 +141,7 @@ async def fuzz_companion(rigs, tmp: Path, flavour: str) -> None:  # type: ignore
                 uploads += 1
         finally:
             await fuzz
+        await flushed(rig, "a2b", read=lambda: link.stats().bad_frames)
         stats = link.stats()
         assert link.is_open and link.vehicle == vehicle
         await link.recv(m.Heartbeat, what="HEARTBEAT after the fuzz", timeout_s=3.0,
@@ -129,7 +157,11 @@ async def fuzz_companion(rigs, tmp: Path, flavour: str) -> None:  # type: ignore
     print(f"\n[{flavour} companion] {sum(fuzzer.counts.values())} frames during {uploads} "
           f"verified uploads ({timeouts} timed out); link counted {stats.bad_frames} bad frames, "
           f"{stats.unknown_messages} unknown messages, {stats.packets_received} decoded")
-    assert uploads >= 1
+    # Beside two CPU hogs the flood fills the companion's socket buffer and the kernel drops
+    # most of the vehicle's replies too, so every transfer during it may fail (seen: one
+    # ArduPilot attempt, 5 x 1.5 s without a MISSION_REQUEST): what must hold is that one
+    # overlapped the flood and that the one after it verified (and a clean download agrees)
+    assert uploads + timeouts >= 1, "no transfer overlapped the fuzz"
     assert stats.bad_frames > 0
 
 

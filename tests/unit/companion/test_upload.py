@@ -113,6 +113,37 @@ def test_upload_denied_backs_off_then_restarts_with_count() -> None:
     assert "denied 3 times" in str(up.error)
 
 
+def test_upload_error_before_any_request_backs_off_like_denied() -> None:
+    """MAV_MISSION_ERROR as the answer to MISSION_COUNT: PX4 busy with a transfer, or a late
+    answer to a stray item of an earlier transfer (real ArduPilot answers one with ERROR)."""
+    up = _upload(2, timing=TransferTiming(denied_backoff_s=(0.5,)))
+    up.start(0.0)
+    assert up.on_message(m.MissionAck(1, 191, MissionResult.ERROR), 0.1) == []
+    assert not up.finished and up.deadline_s == pytest.approx(0.6)
+    assert up.on_timeout(0.6) == [m.MissionCount(1, 1, 2, 0, 0)]
+    up.on_message(m.MissionAck(1, 191, MissionResult.ERROR), 0.7)
+    assert up.error is not None and up.error.result == MissionResult.ERROR
+    assert "refused at MISSION_COUNT (2 items) 2 times" in str(up.error), up.error
+
+
+def test_upload_error_after_a_request_is_a_rejection() -> None:
+    up = _upload(2)
+    up.start(0.0)
+    up.on_message(m.MissionRequestInt(1, 191, 0), 0.1)
+    up.on_message(m.MissionAck(1, 191, MissionResult.ERROR), 0.2)
+    assert up.error is not None and up.denied == 0
+    assert "rejected the mission upload at item 0" in str(up.error), up.error
+
+
+def test_download_error_before_the_count_backs_off() -> None:
+    dl = DownloadMachine(target=VEHICLE, own=OWN, timing=TransferTiming(denied_backoff_s=(0.5,)))
+    dl.start(0.0)
+    assert dl.on_message(m.MissionAck(1, 191, MissionResult.ERROR), 0.1) == []
+    assert dl.on_timeout(0.6) == [m.MissionRequestList(1, 1, 0)]
+    assert [type(x) for x in dl.on_message(m.MissionCount(1, 191, 0), 0.7)] == [m.MissionAck]
+    assert dl.succeeded and dl.denied == 1
+
+
 def test_upload_invalid_sequence_is_not_fatal() -> None:
     up = _upload(2)
     up.start(0.0)
