@@ -338,7 +338,8 @@ def _chord_roots(u0: FloatArray, v0: FloatArray, du: FloatArray, dv: FloatArray
 
 def _hits(aa: FloatArray, cc: FloatArray, disc: FloatArray, t_in: FloatArray,
           t_out: FloatArray) -> NDArray[np.bool_]:
-    hit = (disc > 0.0) & (t_in < 1.0) & (t_out > 0.0) & (t_out - t_in > 1e-12)
+    with np.errstate(invalid="ignore"):  # a point chord's inf - inf: decided by aa and cc
+        hit = (disc > 0.0) & (t_in < 1.0) & (t_out > 0.0) & (t_out - t_in > 1e-12)
     return np.asarray(hit | ((aa <= 0.0) & (cc < 0.0)))
 
 

@@ -70,7 +70,9 @@ def test_segment_hits_agree_with_dense_sampling(e: Ellipse, x0: float, y0: float
         mid = 0.5 * (lo + hi)
         assert e.value(x0 + mid * (x1 - x0), y0 + mid * (y1 - y0)) < 1.0 + 1e-9
     # the analytic minimum is never above the sampled minimum
-    assert arr.segment_min_values((x0, y0), (x1, y1))[0] <= vals.min() + 1e-9
+    # relative tolerance: the values reach 1e6 (a 1 m axis seen from 1 km), where doubles
+    # differ in the 1e-9 place (1350296.9436370963 against ...0952 was drawn)
+    assert arr.segment_min_values((x0, y0), (x1, y1))[0] <= vals.min() * (1 + 1e-12) + 1e-9
     batched = arr.segments_hit_any(np.array([[x0, y0]]), np.array([[x1, y1]]))[0]
     if batched != hit[0]:
         # only a segment that just touches the outline (at an end, within rounding) may be
