@@ -205,6 +205,17 @@ class HeldMission:
             first = max(first, vehicle_seq)
         return tuple(it for it in self.items[first:] if it.command == MavCmd.NAV_WAYPOINT)
 
+    def tail_m(self, frame: LocalFrame, vehicle_seq: int | None) -> list[Point]:
+        """:meth:`tail_items` in local metres."""
+        return [frame.to_local(it.x / 1e7, it.y / 1e7) for it in self.tail_items(vehicle_seq)]
+
+    def end_loiter_m(self, frame: LocalFrame) -> tuple[Point, float] | None:
+        """Centre and radius (m) of the loiter the mission ends on past the route, if any."""
+        for it in self.items[self.vehicle_seq(len(self.route) - 1) + 1:]:
+            if it.command == MavCmd.NAV_LOITER_UNLIM:
+                return frame.to_local(it.x / 1e7, it.y / 1e7), abs(it.param3)
+        return None
+
 
 class VehicleClock:
     """The vehicle's time scale: its ``time_boot`` against our clock (SITL speed-up).
@@ -551,18 +562,19 @@ class FlightController:
         r = self._target_index(st)
         path = self.keeper.held_path(st.position_m, r, self._flying_to_m)
         # the straight legs on to the end of the mission, past the route's last point
-        frame = self.setup.frame
-        tail = [frame.to_local(it.x / 1e7, it.y / 1e7)
-                for it in self.mission.tail_items(st.seq)]
+        tail = self.mission.tail_m(self.setup.frame, st.seq)
         d, _k = conflict_distance_m([*path, *tail], legs)
         heading = self._course(st)
         taking_off = st.seq is not None and st.seq == self.mission.in_takeoff_seq
         if heading is not None and len(path) > 1 and not taking_off:
-            # the fixed wing's own turns: onto it from its course, and at each waypoint (a
-            # turn blocked on both sides is flown all the same). Not while it climbs on its
-            # take-off item: it turns onto the route at the top, from a course the climb
-            # does not tell (checked from the climb-out course, `make demo` held at once)
-            d = min(d, self.keeper.turn_conflict_m(st.position_m, heading, path, turns))
+            # the fixed wing's own turns: onto it from its course, at each waypoint (a turn
+            # blocked on both sides is flown all the same), and onto the loiter it ends on.
+            # Not while it climbs on its take-off item: it turns onto the route at the top,
+            # from a course the climb does not tell (checked from the climb-out course,
+            # `make demo` held at once)
+            d = min(d, self.keeper.turn_conflict_m(
+                st.position_m, heading, [*path, *tail], turns,
+                loiter_m=self.mission.end_loiter_m(self.setup.frame)))
         if self._pending is not None and isinstance(self._op, UploadMission):
             p = self._pending
             d = min(d, self._landing_conflict_m(st, p.decision.route_m, p.items, p.fillers,
@@ -599,14 +611,16 @@ class FlightController:
 
     def _flown_conflict_m(self, position_m: Point, heading_rad: float | None,
                           path: Sequence[Point], legs: EllipseArray | None = None,
-                          turns: EllipseArray | None = None) -> float:
+                          turns: EllipseArray | None = None, *,
+                          loiter_m: tuple[Point, float] | None = None) -> float:
         """Distance along ``path`` (from ``position_m``) to its first entry into ``legs``
         (default: the conflict outlines), or into ``turns`` (default: half the margin) on
-        a fixed wing's turns flown from ``heading_rad``."""
+        a fixed wing's turns flown from ``heading_rad`` (onto ``loiter_m`` at the end)."""
         d, _k = conflict_distance_m(path, self.keeper.conflict_array if legs is None
                                     else legs)
         if heading_rad is not None:
-            d = min(d, self.keeper.turn_conflict_m(position_m, heading_rad, path, turns))
+            d = min(d, self.keeper.turn_conflict_m(position_m, heading_rad, path, turns,
+                                                   loiter_m=loiter_m))
         return d
 
     def _hold_place(self, st: VehicleState) -> HoldPlace:
@@ -1034,8 +1048,12 @@ class FlightController:
         a resume into a conflict nearer than the budget is only a hold again, and each hold
         is an orbit captured with an overshoot."""
         assert self.mission is not None
+        held = self.mission
+        frame = self.setup.frame
         return self._flown_conflict_m(position_m, heading_rad,
-                                      [position_m, *self.mission.route[index:]])
+                                      [position_m, *held.route[index:],
+                                       *held.tail_m(frame, None)],
+                                      loiter_m=held.end_loiter_m(frame))
 
     def _shortened(self, decision: Decision) -> Decision:
         """Only the next legs of ``decision`` (the vehicle then holds at their end, on the

@@ -359,6 +359,22 @@ def test_a_sharp_turn_at_a_waypoint_is_checked_as_flown() -> None:
     assert k.turn_conflict_m((4000.0, 3000.0), 0.0, right) == np.inf
 
 
+def test_the_turn_onto_the_end_loiter_is_checked_as_flown() -> None:
+    """At the end of the path (reached heading east) the plane turns towards the centre of
+    the loiter it ends on: north-west of it, that turn goes left round the obstacle's
+    side; south, it goes clear. Only the way to the circle counts, not its inside."""
+    k = RouteKeeper(_turn_world(), SHORT, strategy=Strategy.POPUP, start_m=(500.0, 3000.0))
+    path = [(4000.0, 3000.0), (5000.0, 3000.0)]
+    assert k.turn_conflict_m((4000.0, 3000.0), 0.0, path) == np.inf
+    d = k.turn_conflict_m((4000.0, 3000.0), 0.0, path, loiter_m=((4800.0, 3100.0), 50.0))
+    assert 1000.0 < d < 1000.0 + np.pi * 200.0  # the leg, then short of a half turn
+    assert k.turn_conflict_m((4000.0, 3000.0), 0.0, path,
+                             loiter_m=((5000.0, 2600.0), 150.0)) == np.inf
+    # a loiter round the obstacle itself (a circle of 400 m): its inside is not flown
+    assert k.turn_conflict_m((4000.0, 3000.0), 0.0, [(4000.0, 3000.0), (4600.0, 3000.0)],
+                             loiter_m=((5000.0, 3400.0), 400.0)) == np.inf
+
+
 def test_a_multirotor_has_no_turns_to_check() -> None:
     mr = VehicleProfile(type=VehicleType.MULTIROTOR, sensor_range_m=300.0)
     k = RouteKeeper(_turn_world(), mr, strategy=Strategy.POPUP, start_m=(500.0, 3000.0))
