@@ -364,6 +364,8 @@ class FlightController:
         self._rebase_due = False
         self._mission_unknown = False  # the vehicle may hold a part of some mission
         self._flying_to_m: Point | None = None  # the cached item it flies to, not the route's
+        # (vehicle seq, where it was) of an item taken on a resume: its leg starts there
+        self._resumed_leg: tuple[int, Point] | None = None
         self._attempt = 0  # attempts at the current conflict
         self._holding: HoldAt | None = None
         self._last_hold: HoldAt | None = None  # the last hold sent, until a resume
@@ -560,7 +562,8 @@ class FlightController:
         if self.mission is None or not self.keeper.route:
             return math.inf
         r = self._target_index(st)
-        path = self.keeper.held_path(st.position_m, r, self._flying_to_m)
+        path = self.keeper.held_path(st.position_m, r, self._flying_to_m,
+                                     leg_from_m=self._resumed_leg_from(st))
         # the straight legs on to the end of the mission, past the route's last point
         tail = self.mission.tail_m(self.setup.frame, st.seq)
         d, _k = conflict_distance_m([*path, *tail], legs)
@@ -583,6 +586,17 @@ class FlightController:
         if late and EllipseArray(list(late)).containing(*path[0]).any():
             d = 0.0  # already in an obstacle the route never knew: not a margin to leave
         return d
+
+    def _resumed_leg_from(self, st: VehicleState) -> Point | None:
+        """Where the leg the vehicle flies starts, when it took its item on a resume: the
+        autopilot tracks the line from there, not the route's (a plane resumed onto a short
+        last leg from its hold overshot that line and flew into an obstacle the route's leg
+        cleared). Forgotten once it flies another item."""
+        leg = self._resumed_leg
+        if leg is None or st.seq != leg[0]:
+            self._resumed_leg = None
+            return None
+        return leg[1]
 
     def _landing_path(self, st: VehicleState, route: Sequence[Point],
                       items: Sequence[MissionItem], fillers: int) -> list[Point]:
@@ -1556,6 +1570,7 @@ class FlightController:
         self._flying_to_m = None
         self.state = FlightState.FLYING
         self._resumed = None if ev.confirmed else (ev.seq, ev.time_s)
+        self._resumed_leg = None if self._last is None else (ev.seq, self._last.position_m)
         self._cached_from = None  # MISSION_START reloaded the item from the new mission
         out.append(Notify(text=f"back in AUTO (the mission mode), flying item {ev.seq}"
                                + ("" if ev.confirmed else " (not confirmed)")))

@@ -541,18 +541,24 @@ class RouteKeeper:
         return self._replan(pos, heading_rad, r, lead_m, reason=reason)
 
     def held_path(self, position_m: Point, target_index: int,
-                  flying_to_m: Point | None = None) -> list[Point]:
+                  flying_to_m: Point | None = None, *,
+                  leg_from_m: Point | None = None) -> list[Point]:
         """The path the vehicle flies on the route it holds, from its projection on the leg
         it flies (where the autopilot's track controller holds it; a fixed wing's turn
         may take it into a margin, which is not a conflict). ``flying_to_m``: the item it
         really flies to when that is not the route's (ArduPilot's cached item after an
-        upload whose new item is not current yet), straight from the vehicle."""
+        upload whose new item is not current yet), straight from the vehicle.
+        ``leg_from_m``: where the leg to ``route[target_index]`` starts when that is not the
+        route's previous point (a mission resumed from a hold: the autopilot tracks the line
+        from where the vehicle took the item)."""
         r = max(1, target_index)
         if flying_to_m is not None:
             return [(float(position_m[0]), float(position_m[1])), flying_to_m,
                     *self.route[r:]]
         if not self.route or r >= len(self.route):
             return [(float(position_m[0]), float(position_m[1]))]
+        if leg_from_m is not None:
+            return [_on_segment(position_m, leg_from_m, self.route[r]), *self.route[r:]]
         return [self.on_route(position_m, r), *self.route[r:]]
 
     def on_route(self, position_m: Point, target_index: int) -> Point:
@@ -560,12 +566,7 @@ class RouteKeeper:
         where the autopilot's track controller holds it, and the start of the planned
         remaining route."""
         r = max(1, min(target_index, len(self.route) - 1))
-        a, b = self.route[r - 1], self.route[r]
-        dx, dy = b[0] - a[0], b[1] - a[1]
-        den = dx * dx + dy * dy
-        t = 0.0 if den <= 0.0 else max(0.0, min(1.0, ((position_m[0] - a[0]) * dx
-                                                      + (position_m[1] - a[1]) * dy) / den))
-        return (a[0] + t * dx, a[1] + t * dy)
+        return _on_segment(position_m, self.route[r - 1], self.route[r])
 
     def decide(self, position_m: Point, heading_rad: float | None, target_index: int, *,
                lead_m: float = 0.0) -> Decision | ReplanFailure | None:
@@ -839,6 +840,15 @@ def first_not_passed(route: Sequence[Point], position_m: Point, start: int,
             break
         i += 1
     return i
+
+
+def _on_segment(p: Point, a: Point, b: Point) -> Point:
+    """The point of the segment ``a -> b`` nearest to ``p``."""
+    dx, dy = b[0] - a[0], b[1] - a[1]
+    den = dx * dx + dy * dy
+    t = 0.0 if den <= 0.0 else max(0.0, min(1.0, ((p[0] - a[0]) * dx
+                                                  + (p[1] - a[1]) * dy) / den))
+    return (a[0] + t * dx, a[1] + t * dy)
 
 
 def flown_turn_m(position_m: Point, heading_rad: float, target_m: Point,

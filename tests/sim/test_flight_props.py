@@ -16,7 +16,7 @@ vehicle (:mod:`tests.sim.flight`). Asserted, from the ground truth:
 
 Example counts: 6 per run (CI and default profiles; the ``ci`` profile derandomizes),
 300 with ``HYPOTHESIS_PROFILE=thorough`` (300 passed in 292 s on 18 Dec 2026; on 1c8031e it
-found the seed-2 flight pinned below as an expected failure, after 7 min). A flight costs
+found the seed-2 flight pinned below, after 7 min). A flight costs
 0.2-3 s of CPU (most of it in the controller), hence the modest count and the long timeout.
 """
 
@@ -72,19 +72,15 @@ def scenarios(draw: st.DrawFn) -> Scenario:
                      flavour=Flavour.ARDUPILOT, speedup=5.0,
                      faults=LinkFaults(base_latency_s=1.078125, jitter_s=0.203125,
                                        max_burst=0)))
-# found by the thorough profile on 1c8031e and NOT fixed (an open safety finding, kept here so
-# that it stays visible and this example errors once it passes): a plane resumed from a hold
-# onto a partial route's last item tracks the leg from where it took the item, overshoots
-# that short leg's line, passes the finish line 48 m off the waypoint and turns onto the end
-# loiter from there; the controller's model (leg from the route's previous point, turn at
-# the waypoint itself) puts that turn 22 m clear of the real outline; flown, it is 31 m in
+# found by the thorough profile on 1c8031e: a plane resumed from a hold onto a partial route's
+# last item tracked the leg from where it took the item (not the route's leg), overshot that
+# short leg's line, passed 48 m off the item and turned onto the end loiter from there: 31 m
+# into unknown_obstacles[2]. The controller now measures that leg (and the loiter's turn)
 @example(sc=Scenario(seed=2, kind=WorldKind.UNKNOWN, airframe=Airframe.FIXED_WING,
                      flavour=Flavour.ARDUPILOT, speedup=5.0,
                      faults=LinkFaults(loss=0.10066284479330607,
                                        base_latency_s=1.4380364580581029, jitter_s=0.296875,
-                                       ack_loss=0.125, max_burst=1))).xfail(
-    reason="open: the turn onto a partial route's end loiter after a resume (issue 12)",
-    raises=AssertionError)
+                                       ack_loss=0.125, max_burst=1)))
 def test_no_obstacle_entered_when_the_sensor_leaves_room(sc: Scenario) -> None:
     vehicle = sc.vehicle()
     r = room(vehicle, sc.faults, r_safe_m=scale_for(vehicle).r_safe_m, speedup=sc.speedup,

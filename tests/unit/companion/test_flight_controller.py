@@ -9,6 +9,7 @@ from collections.abc import Sequence
 from dataclasses import replace
 from typing import TypeVar
 
+import numpy as np
 import pytest
 
 from companion.flight_controller import ControllerOptions, ControllerSetup, FlightController
@@ -419,6 +420,38 @@ def test_from_the_hold_a_clear_route_is_uploaded_and_the_mission_resumed() -> No
     assert sim.ctrl.state is FlightState.FLYING and not sim.ctrl.holding
     assert any(isinstance(c, Notify) and "back in AUTO" in c.text for c in out)
     assert sim.ctrl.report.holds[0].accepted
+
+
+def test_a_resumed_item_is_flown_on_the_leg_from_where_the_vehicle_took_it() -> None:
+    """The thorough property run's seed 2: after a resume the autopilot tracks the line from
+    where the vehicle took the item, not the route's leg to it (a plane overshot a short last
+    leg's line that way, 31 m into an obstacle). An obstacle on that line and far from the
+    route's leg is a conflict once resumed."""
+    sim, resume = _to_resume()
+    took = (4300.0, 1900.0)
+    sim.state(took, mode=GUIDED, sense=False)
+    sim.ctrl.handle(ResumeDone(time_s=sim.t + 0.1, op_id=resume.op_id, seq=resume.seq,
+                               accepted=True, confirmed=True, elapsed_s=0.1))
+    mission = sim.ctrl.mission
+    assert mission is not None
+    r = mission.target_index(resume.seq)
+    a, target = mission.route[r - 1], mission.route[r]
+    mid = ((took[0] + target[0]) / 2.0, (took[1] + target[1]) / 2.0)
+    on_leg = EllipseArray([Ellipse(mid[0], mid[1], 90.0, 90.0)])
+    assert not on_leg.segments_hit_any(np.array([a]), np.array([target])).any()
+    assert math.dist(took, target) > 600.0
+    late = SensedObstacle("late", Ellipse(mid[0], mid[1], 40.0, 40.0),
+                          Ellipse(mid[0], mid[1], 90.0, 90.0))
+    sim.ctrl.handle(ObstaclesSensed(time_s=sim.t + 0.2, obstacles=[late]))
+    quarter = ((3 * took[0] + target[0]) / 4.0, (3 * took[1] + target[1]) / 4.0)
+    v = ((target[0] - took[0]) / 40.0, (target[1] - took[1]) / 40.0)
+    sim.state(quarter, v=v, seq=resume.seq, sense=False)
+    st = sim.ctrl._last
+    assert st is not None
+    d = sim.ctrl._measure_conflict(st)
+    assert math.isfinite(d) and d < math.dist(quarter, mid)
+    sim.ctrl._resumed_leg = None  # the route's own leg: the obstacle is not on it
+    assert sim.ctrl._measure_conflict(st) == math.inf
 
 
 def test_an_unconfirmed_resume_is_made_current_again_until_the_vehicle_shows_it() -> None:
