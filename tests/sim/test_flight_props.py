@@ -16,7 +16,8 @@ vehicle (:mod:`tests.sim.flight`). Asserted, from the ground truth:
 
 Example counts: 6 per run (CI and default profiles; the ``ci`` profile derandomizes),
 300 with ``HYPOTHESIS_PROFILE=thorough`` (300 passed in 292 s on 18 Dec 2026; on 1c8031e it
-found the seed-2 flight pinned below, after 7 min). A flight costs
+found the seed-2 flight pinned below, after 7 min; on c44b5e3 seed 8380, pinned below as an
+expected failure, after 8.5 min). A flight costs
 0.2-3 s of CPU (most of it in the controller), hence the modest count and the long timeout.
 """
 
@@ -81,6 +82,18 @@ def scenarios(draw: st.DrawFn) -> Scenario:
                      faults=LinkFaults(loss=0.10066284479330607,
                                        base_latency_s=1.4380364580581029, jitter_s=0.296875,
                                        ack_loss=0.125, max_burst=1)))
+# found by the thorough profile on c44b5e3 (and failing on 1c8031e too) and NOT fixed: an open
+# safety finding, kept visible here (this example errors once it passes). An enclosed goal,
+# x1: 25 s after the cached-loiter rule made the new mission's item current, the conflict was
+# seen 118 m ahead; the hold's orbit was captured with an overshoot, 46 m into the obstacle.
+# Suspected (not verified): after a set-current the autopilot's leg starts elsewhere than
+# the route's previous point, as after a resume
+@example(sc=Scenario(seed=8380, kind=WorldKind.ENCLOSED, airframe=Airframe.FIXED_WING,
+                     flavour=Flavour.ARDUPILOT, speedup=1.0,
+                     faults=LinkFaults(base_latency_s=1.2528894832392137, jitter_s=0.75,
+                                       max_burst=0))).xfail(
+    reason="open: seen 118 m before the conflict after a set-current (issue 12)",
+    raises=AssertionError)
 def test_no_obstacle_entered_when_the_sensor_leaves_room(sc: Scenario) -> None:
     vehicle = sc.vehicle()
     r = room(vehicle, sc.faults, r_safe_m=scale_for(vehicle).r_safe_m, speedup=sc.speedup,
