@@ -40,7 +40,7 @@ from enum import Enum
 
 from companion import messages as m
 from companion.commands import CommandRefused, command_long, require_accepted
-from companion.errors import CompanionError
+from companion.errors import CompanionError, LinkTimeoutError
 from companion.link import Link
 from companion.modes import flight_mode
 
@@ -53,6 +53,8 @@ CMD_COMPONENT_ARM_DISARM = 400
 CMD_MISSION_START = 300
 _MAV_MODE_FLAG_SAFETY_ARMED = 0x80
 _MAV_TYPE_FIXED_WING = 1
+#: How long an accepted disarm may take to show in the HEARTBEAT (three at 1 Hz).
+_DISARM_SHOWN_S = 3.0
 #: A copter counts as taking off once it is this far above where it was armed.
 TAKEOFF_CLIMB_M = 1.0
 
@@ -148,14 +150,32 @@ async def _refused_start(link: Link, ack: m.CommandAck, *, since_s: float,
     if disarm:
         try:
             off = await command_long(link, CMD_COMPONENT_ARM_DISARM, 0.0, what="disarm")
-            disarmed = ("; disarmed again" if off.result == m.MavResult.ACCEPTED else
-                        f"; disarming it again was refused "
-                        f"({m.MavResult.describe_code(off.result)}): it is ARMED")
+            if off.result != m.MavResult.ACCEPTED:
+                disarmed = (f"; disarming it again was refused "
+                            f"({m.MavResult.describe_code(off.result)}): it is ARMED")
+            elif await _disarm_shown(link, _DISARM_SHOWN_S):
+                disarmed = "; disarmed again"
+            else:
+                disarmed = (f"; disarming it again was accepted, but its HEARTBEAT still "
+                            f"says ARMED after {_DISARM_SHOWN_S:.0f} s: it may be ARMED")
         except CompanionError as exc:
             disarmed = f"; disarming it again failed ({exc}): it may be ARMED"
     raise CommandRefused(f"vehicle refused MISSION_START: "
                          f"{m.MavResult.describe_code(ack.result)}{said}{hint}{disarmed}",
                          command=ack.command, result=ack.result)
+
+
+async def _disarm_shown(link: Link, timeout_s: float) -> bool:
+    """Whether a HEARTBEAT without the armed flag comes within ``timeout_s`` (an accepted
+    disarm is reported as done only when the vehicle says so)."""
+    try:
+        await link.recv(m.Heartbeat, what="a disarmed HEARTBEAT", timeout_s=timeout_s,
+                        condition=lambda hb: isinstance(hb, m.Heartbeat) and not (
+                            hb.base_mode & _MAV_MODE_FLAG_SAFETY_ARMED),
+                        source=link.vehicle_source())
+    except LinkTimeoutError:
+        return False
+    return True
 
 
 def _rel_alt_m(link: Link) -> float:

@@ -250,6 +250,8 @@ def test_airplane_mission_refused_without_a_landing_is_a_clear_error(
         assert text.count("MISSION_START") == 1, text  # one error, not a warning and an error
         # PX4's own word: armed by the companion, then disarmed, never airborne
         assert obs.wait_for(lambda o: any(hb[1] & _ARMED for hb in o.heartbeats), 1.0)
-        hb = obs.latest_heartbeat()
-        assert hb is not None and not hb[1] & _ARMED, hb
+        # the companion reports "disarmed again" once its own link shows it; this observer's
+        # link may be a heartbeat behind (beside two CPU hogs it was: armed at the check)
+        assert obs.wait_for(lambda o: (hb := o.latest_heartbeat()) is not None
+                            and not hb[1] & _ARMED, 3.0), obs.latest_heartbeat()
         assert max(s.rel_alt_m for s in obs.track()) < 1.0
