@@ -206,8 +206,10 @@ class _Machine(abc.ABC):
     def _step(self) -> str:
         """The current step (named in error reports)."""
 
-    def _on_denied(self, now_s: float, what: str) -> list[m.Message]:
-        return self._on_busy(now_s, what, MissionResult.DENIED)
+    def _busy(self, code: int) -> bool:
+        """Whether ``code`` asks for the back-off (:meth:`_on_busy`) rather than a failure."""
+        return code == MissionResult.DENIED or (
+            code == MissionResult.ERROR and self.phase is _Phase.WAIT_FIRST)
 
     def _on_busy(self, now_s: float, what: str, code: int) -> list[m.Message]:
         """Back off and start again: DENIED (ArduPilot: another partner's transfer) at any
@@ -349,9 +351,7 @@ class UploadMachine(_Machine):
             self.opaque_id = ack.opaque_id
             self._done()
             return []
-        if code == MissionResult.DENIED:
-            return self._on_denied(now_s, what)
-        if code == MissionResult.ERROR and self.phase is _Phase.WAIT_FIRST:
+        if self._busy(code):
             return self._on_busy(now_s, what, code)
         if code == MissionResult.INVALID_SEQUENCE and self.phase is _Phase.SENDING:
             log.debug("vehicle: %s; waiting for its next request", MissionResult(code).describe())
@@ -446,9 +446,7 @@ class DownloadMachine(_Machine):
             if not self._for_us(msg.target_system, msg.target_component, msg.mission_type):
                 return []
             what = f"{_type_name(self.mission_type)} download"
-            if msg.type == MissionResult.DENIED:
-                return self._on_denied(now_s, what)
-            if msg.type == MissionResult.ERROR and self.phase is _Phase.WAIT_FIRST:
+            if self._busy(msg.type):
                 return self._on_busy(now_s, what, msg.type)
             if msg.type == MissionResult.ACCEPTED:
                 self.ignored += 1

@@ -50,10 +50,10 @@ async def inject(rig: StubRig, fuzzer: FrameFuzzer, direction: str, n: int) -> N
 async def flushed(rig: StubRig, direction: str, read: Callable[[], int] | None = None,
                   timeout_s: float = 30.0) -> None:
     """Wait until the relay thread has sent every injected frame, then a little longer for
-    the receiver to read them. ``inject`` only queues them: on a loaded CI machine the relay
-    ran behind, and a fuzzed MISSION_ACK (result 1, from the vehicle's ids) arrived during the
-    final upload, which rightly read it as a rejection. ``read``, when given, counts what the
-    receiver has read; the wait ends when it stops growing."""
+    the receiver to read them. ``inject`` only queues them, and on a loaded machine the relay
+    thread ran behind: without the wait the checks after the fuzz ran while it went on.
+    ``read``, when given, counts what the receiver has read; the wait ends when it stops
+    growing."""
     deadline = time.monotonic() + timeout_s
     while True:
         st = getattr(rig.relay.stats(), direction)
