@@ -80,6 +80,7 @@ from companion.mission_items import (
     with_current,
     with_fillers,
 )
+from companion.vehicle_motion import TurnRate, predicted_poses
 from mission.detg_tg import hold_return
 from mission.flight_route import (
     Decision,
@@ -304,6 +305,9 @@ class _Confirming:
     #: the seq MISSION_CURRENT showed when the upload was accepted: on ArduPilot that item
     #: is cached from the old mission, so showing it again confirms nothing
     seq_at_accept: int | None = None
+    #: the mission whose item the vehicle flies until the new item is current (ArduPilot:
+    #: its cached item of the old one)
+    flown_items: tuple[MissionItem, ...] = ()
 
 
 class FlightController:
@@ -376,6 +380,16 @@ class FlightController:
         self._resume_wait_since = 0.0
         self._settle_s = _UPLOAD_SETTLE_S
         self._sent_current_seq = -1
+        v = setup.vehicle
+        self._turn = TurnRate(1.5 * v.cruise_speed_mps / v.min_turn_radius_m
+                              if v.type is VehicleType.FIXED_WING and v.min_turn_radius_m > 0
+                              else 1.5)
+        #: boot_s since which a set-current waits for the moment of its orbit when the way
+        #: onto the item is clear (None: not waiting)
+        self._current_wait_since: float | None = None
+        #: boot_s of the last report when the hold was taken as done: later reports show
+        #: whether the vehicle is in it
+        self._hold_seen_s: float | None = None
 
     # -- helpers --------------------------------------------------------------------------
     def _op_id(self) -> int:
@@ -777,6 +791,7 @@ class FlightController:
         now = st.time_s
         if fresh:
             self.clock.add(st.boot_s, now)
+            self._turn.add(st.boot_s, self._course(st))
             self._last, self._last_time_s = st, now
             if self.state is FlightState.STARTING:
                 return out
@@ -826,6 +841,11 @@ class FlightController:
                     return out + self._left_mission_mode(st, now)
                 return out
         self._left_mode_since = None
+        if (fresh and self.state is FlightState.HOLDING and self._holding is not None
+                and mode is not None and mode.mission and not mode.hold
+                and not isinstance(self._op, Resume) and self._hold_seen_s is not None
+                and st.boot_s > self._hold_seen_s):
+            out += self._hold_lost(st)
         # -- finished? ---------------------------------------------------------------------
         if not self.holding and self._finished(st):
             return out + self._finish(
@@ -1033,8 +1053,7 @@ class FlightController:
                 old[seq].command, old[seq].x, old[seq].y):
             return []  # the same loiter in the new mission: nothing to reload
         v = self.vehicle
-        stay_m = (1.25 * max(v.loiter_radius_m, v.acceptance_radius_m) + v.acceptance_radius_m
-                  if v.type is VehicleType.FIXED_WING else 2.0 * v.acceptance_radius_m)
+        stay_m = self._loiter_stay_m()
         centre = self.setup.frame.to_local(old[seq].x / 1e7, old[seq].y / 1e7)
         if math.dist(st.position_m, centre) > stay_m:
             self._cached_stay = None
@@ -1047,6 +1066,9 @@ class FlightController:
         if now - sent_s < max(1.0, 1.5 * self._current_lat.estimate_s):
             return []
         target = min(seq, len(new) - 1)
+        if not self._clear_onto(st, target, now):
+            return self._wait_for_the_moment(st, target, now)
+        self._current_wait_since = None
         self._cached_from = (old, now, at_accept)
         self.report.set_current_retries += 1
         self._sent_current_seq = target
@@ -1245,6 +1267,8 @@ class FlightController:
                 and old.items and old.items[-1].command == MavCmd.NAV_LOITER_UNLIM):
             self._cached_from = (old.items, -math.inf,
                                  self._last.seq if self._last is not None else None)
+        flown = (self._cached_from[0] if self._cached_from is not None
+                 else old.items if old is not None else ())
         self.mission = HeldMission(d.route_m, False, self.home_shift, p.items, p.fillers)
         self._mission_since_s, self._mission_ended_seen = p.started_s, False
         self._mission_unknown = False
@@ -1252,7 +1276,7 @@ class FlightController:
         self.report.routes_m.append(list(d.route_m))
         self._pending = None
         self._confirming = _Confirming(p, ev.elapsed_s, ev.resends, seq_at_accept=(
-            self._last.seq if self._last is not None else None))
+            self._last.seq if self._last is not None else None), flown_items=flown)
         st = self._last
         target = p.first_seq + self._passed_items(d.route_m)
         if self.state is FlightState.HOLDING:
@@ -1261,17 +1285,13 @@ class FlightController:
             # every position, _resume_when_clear); planned again after two orbits without
             self._resume_wait_since = st.boot_s if st is not None else 0.0
             return self._set_current(ev.time_s)
-        if (d.reason not in (RouteReason.TRANSITION, RouteReason.HOLD) and st is not None
-                and not self.keeper.transition_ok(st.position_m, self._course(st),
-                                                  self.mission.target_index(target))):
-            self._rebase_due = True
-            self._flying_to_m = None
-            self._confirming = None
-            rec = self._record(p, ev.elapsed_s, math.nan, target, ev.resends, ev.time_s)
-            return [rec, Notify(text=f"new mission uploaded; item {target} not made current: the "
-                                f"vehicle at ({st.position_m[0]:.0f}, {st.position_m[1]:.0f}) "
-                                f"m cannot turn onto it clear of the obstacles; replanning "
-                                f"from there")]
+        if (d.reason is not RouteReason.HOLD and st is not None
+                and not (self.flavour.has_home_at_seq0 and self._orbiting(st, flown))
+                and not self._clear_onto(st, target, ev.time_s)):
+            # judged from where the vehicle is when the item would take effect, for every
+            # reason: a transition planned before a 40 s upload (a lossy link at x1) was
+            # made current 800 m on, 16 m short of an obstacle's margin (simulated flight)
+            return self._not_made_current(st, target, ev.time_s)
         if (not self.flavour.has_home_at_seq0 or p.aligned) and target == p.first_seq:
             # PX4 takes the upload's current flag; ArduPilot's aligned extension goes on
             # from the item it flies to: wait a moment for MISSION_CURRENT to show it.
@@ -1306,6 +1326,13 @@ class FlightController:
         target = c.pending.first_seq
         if self.state is not FlightState.HOLDING:  # in the hold the route starts here
             target += self._passed_items(c.pending.decision.route_m)
+            st = self._last
+            if (st is not None and c.pending.decision.reason is not RouteReason.HOLD
+                    and not self._clear_onto(st, target, now)):
+                if self.flavour.has_home_at_seq0 and self._orbiting(st, c.flown_items):
+                    return self._wait_for_the_moment(st, target, now)
+                return self._not_made_current(st, target, now)
+        self._current_wait_since = None
         # one attempt waits for the COMMAND_ACK as long as a command took here (the first
         # measure is the launch's), at least _SET_CURRENT_TIMEOUT_S
         timeout_s = max(_SET_CURRENT_TIMEOUT_S, 1.5 * self._hold_lat.estimate_s)
@@ -1313,6 +1340,83 @@ class FlightController:
         self._cached_from = None  # a set-current reloads the nav item from the new mission
         return self._issue(SetCurrent(op_id=self._op_id(), seq=target, timeout_s=timeout_s),
                            now)
+
+    def _not_made_current(self, st: VehicleState, seq: int, now: float, *,
+                          why: str = "") -> list[Command]:
+        """The accepted route's item ``seq`` is not made current (the way onto it from
+        where the vehicle will be is not clear): a new route from there, at once."""
+        c = self._confirming
+        assert c is not None
+        self._rebase_due = True
+        self._flying_to_m = None
+        self._confirming = None
+        self._current_wait_since = None
+        rec = self._record(c.pending, c.ack_s, math.nan, seq, c.resends, now)
+        why = why or (f"the vehicle at ({st.position_m[0]:.0f}, {st.position_m[1]:.0f}) m "
+                      f"cannot turn onto it clear of the obstacles")
+        return [rec, Notify(text=f"new mission uploaded; item {seq} not made current: {why}; "
+                                 f"replanning from there")]
+
+    def _orbiting(self, st: VehicleState, items: Sequence[MissionItem]) -> bool:
+        """Whether the vehicle circles item ``st.seq`` of ``items`` (the mission it flies:
+        on ArduPilot after an upload, the old one's cached item), a NAV_LOITER_UNLIM,
+        within a loiter's stay of its centre."""
+        if st.seq is None:
+            return False
+        if not 0 <= st.seq < len(items) or items[st.seq].command != MavCmd.NAV_LOITER_UNLIM:
+            return False
+        it = items[st.seq]
+        centre = self.setup.frame.to_local(it.x / 1e7, it.y / 1e7)
+        return math.dist(st.position_m, centre) <= self._loiter_stay_m()
+
+    def _loiter_stay_m(self) -> float:
+        """How far from a loiter's centre a vehicle circling it can be."""
+        v = self.vehicle
+        if v.type is VehicleType.FIXED_WING:
+            return 1.25 * max(v.loiter_radius_m, v.acceptance_radius_m) + v.acceptance_radius_m
+        return 2.0 * v.acceptance_radius_m
+
+    def _clear_onto(self, st: VehicleState, seq: int, now: float) -> bool:
+        """Whether the way onto item ``seq`` of the held mission is clear from every pose
+        the vehicle takes until a command sent now lands (:mod:`companion.vehicle_motion`:
+        along its turn, from the last report to twice the measured command latency past
+        its age), as a resume from the hold is judged (:meth:`_resume_when_clear`)."""
+        assert self.mission is not None
+        idx = self.mission.target_index(seq)
+        heading = self._course(st)
+        if heading is None:
+            return self.keeper.transition_ok(st.position_m, None, idx)
+        peak = self.clock.peak
+        ahead_s = peak * (max(0.0, now - st.time_s) + 2.0 * max(
+            self._current_lat.estimate_s, self._hold_lat.estimate_s))
+        poses = predicted_poses(st.position_m, heading, math.hypot(*st.velocity_mps),
+                                self._turn.rate_rps, from_s=0.0, to_s=ahead_s)
+        budget_m = sum(self._budget_m(st))
+        return all(self.keeper.transition_ok(p.position_m, p.course_rad, idx)
+                   and self._resumed_conflict_m(p.position_m, p.course_rad, idx) > budget_m
+                   for p in poses)
+
+    def _wait_for_the_moment(self, st: VehicleState, seq: int, now: float) -> list[Command]:
+        """A vehicle circling a clear loiter whose way onto item ``seq`` is not clear now:
+        the set-current waits for the moment of the orbit when it is (checked at every
+        report); after two orbits without one, a new route is planned from where the
+        vehicle is."""
+        if self._current_wait_since is None or st.boot_s < self._current_wait_since:
+            self._current_wait_since = st.boot_s
+            return [Notify(text=f"item {seq} not made current yet: from the vehicle's orbit "
+                                f"the way onto it is not clear now; waiting for the moment "
+                                f"when it is")]
+        radius = max(self.vehicle.loiter_radius_m, self.vehicle.acceptance_radius_m)
+        orbit_s = 2.0 * math.pi * radius / max(self.vehicle.cruise_speed_mps, 0.1)
+        if st.boot_s - self._current_wait_since <= 2.0 * orbit_s:
+            return []
+        self._current_wait_since = None
+        why = "in two orbits the way onto it was never clear"
+        if self._confirming is None:  # the reload of a cached loiter (_check_cached_loiter)
+            self._rebase_due = True
+            self._cached_from = None
+            return [Notify(text=f"item {seq} not made current: {why}; replanning from there")]
+        return self._not_made_current(st, seq, now, why=why)
 
     def _on_set_current(self, ev: SetCurrentDone) -> list[Command]:
         if not isinstance(self._op, SetCurrent) or ev.op_id != self._op.op_id:
@@ -1518,6 +1622,7 @@ class FlightController:
         if ev.accepted:
             self._hold_lat.add(ev.elapsed_s)
             self._holding = op
+            self._hold_seen_s = st.boot_s if st is not None else None
             if self._interrupted:
                 return self._finish(FinishReason.INTERRUPTED, self._interrupt_message(
                     f"the vehicle holds at ({op.center_m[0]:.0f}, {op.center_m[1]:.0f}) m"),
@@ -1540,6 +1645,20 @@ class FlightController:
         if st is not None:
             out += self._on_state(st, fresh=False)  # decides again: hold, or replan
         return out
+
+    def _hold_lost(self, st: VehicleState) -> list[Command]:
+        """The vehicle flies its mission (a report sent after the hold was seen shows the
+        mission mode, and no resume of ours runs): the hold is not what it flies — a late
+        MISSION_START of a resume taken as failed, or a GCS. Its mission is judged again
+        at once, as in flight (conflict, hold)."""
+        self._holding = None
+        self._hold_seen_s = None
+        self._confirming = None
+        self._flying_to_m = None
+        self.state = FlightState.RESOLVING
+        self._attempt = 0
+        return [Notify(text=f"the vehicle flies its mission (item {st.seq}), not the "
+                            f"companion's hold; judging that mission again", warning=True)]
 
     def _on_resume(self, ev: ResumeDone) -> list[Command]:
         if not isinstance(self._op, Resume) or ev.op_id != self._op.op_id:

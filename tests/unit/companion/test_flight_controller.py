@@ -689,6 +689,26 @@ def test_a_hold_whose_answer_was_lost_is_still_ours() -> None:
     assert sim.ctrl.state is FlightState.HOLDING
 
 
+def test_a_vehicle_that_flies_its_mission_while_held_is_judged_again() -> None:
+    """The hold was taken as done, but later reports show the mission mode (a resume's
+    late MISSION_START, a ground station; in a simulated flight a stale report): the
+    companion no longer counts on the hold — it measures the mission the vehicle flies
+    again, and holds anew when that is in conflict."""
+    sim, hold, _out = _hold_scene()
+    sim.ctrl.handle(HoldDone(time_s=sim.t + 0.5, op_id=hold.op_id, accepted=True,
+                             elapsed_s=0.5))
+    sim.t += 0.5
+    for _ in range(3):  # in the hold
+        out = sim.state((3950.0, 2950.0), mode=GUIDED, sense=False)
+        _answer(sim, out)
+    assert sim.ctrl.state is FlightState.HOLDING
+    out = sim.state((3960.0, 3000.0), seq=1, mode=MISSION, sense=False)
+    assert sim.ctrl.state is FlightState.RESOLVING and sim.ctrl.conflict_m < 800.0
+    assert any(isinstance(c, Notify) and "not the companion's hold" in c.text for c in out)
+    assert any(isinstance(c, HoldAt) for c in out), "the conflict ahead is held again"
+    assert not any(isinstance(c, Finish) for c in out)
+
+
 def test_inside_an_obstacle_the_route_never_knew_is_still_a_conflict() -> None:
     """A vehicle that flew into a pop-up (its hold too late) does not hold a clear mission
     just because the path starts inside the obstacle (margins are left, obstacles not)."""
