@@ -440,12 +440,21 @@ class Flight:
             ok, message = False, str(exc)
         self._post(LaunchDone(time_s=link.now_s(), op_id=cmd.op_id, ok=ok, message=message))
 
-    async def _wait_mode(self, want: Callable[[FlightMode], bool], timeout_s: float) -> bool:
+    async def _wait_mode(self, want: Callable[[FlightMode], bool], timeout_s: float, *,
+                         since_s: float) -> bool:
+        """Whether a HEARTBEAT received after ``since_s`` (when the command was first
+        sent) shows a mode ``want`` accepts, within ``timeout_s``. An older one says
+        nothing about the command: a hold commanded just after a resume was taken as done
+        from the hold mode of the heartbeat before the resume (simulated flight: the
+        controller judged the vehicle held while it flew its mission into an obstacle)."""
         deadline = self.link.now_s() + timeout_s
         while self.link.now_s() < deadline:
-            mode = self._mode()
-            if mode is not None and want(mode):
-                return True
+            beat = self.link.latest(m.Heartbeat)
+            if beat is not None and beat.time_s > since_s and isinstance(
+                    beat.message, m.Heartbeat):
+                mode = flight_mode(self.flavour, beat.message.type, beat.message.custom_mode)
+                if want(mode):
+                    return True
             await asyncio.sleep(0.05)
         return False
 
@@ -458,7 +467,7 @@ class Flight:
         t0 = link.now_s()
         accepted, message = False, ""
         sending = asyncio.create_task(command_hold(link, self.frame, cmd))
-        seen = asyncio.create_task(self._wait_mode(lambda mode: mode.hold, 4.5))
+        seen = asyncio.create_task(self._wait_mode(lambda mode: mode.hold, 4.5, since_s=t0))
         try:
             done, _pending = await asyncio.wait({sending, seen},
                                                 return_when=asyncio.FIRST_COMPLETED)
@@ -504,7 +513,7 @@ class Flight:
                 require_accepted(ack, "MISSION_START")
             except LinkTimeoutError:
                 pass  # a late or lost COMMAND_ACK: the mode says whether it took effect
-            accepted = await self._wait_mode(lambda mode: mode.mission, _MODE_WAIT_S)
+            accepted = await self._wait_mode(lambda mode: mode.mission, _MODE_WAIT_S, since_s=t0)
             if not accepted:
                 message = f"the vehicle did not return to its mission mode within " \
                           f"{_MODE_WAIT_S:g} s of MISSION_START"

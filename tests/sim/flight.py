@@ -237,7 +237,7 @@ class _Shell:
         self.latest_delivered_t = -math.inf
         self.watch: tuple[int, int, float] | None = None  # (op_id, seq, deadline) set-current
         self.watch_acked = False  # its COMMAND_ACK has arrived
-        self.mode_watchers: list[Callable[[CompanionMode], None]] = []
+        self.mode_watchers: list[Callable[[CompanionMode, float], None]] = []
         self.holds = 0
         self.uploads = 0
         self.upload_failures = 0
@@ -403,11 +403,14 @@ class _Shell:
     def _watch_mode(self, want: Callable[[CompanionMode], bool], deadline_s: float,
                     done: Callable[[bool], None]) -> None:
         """``done(True)`` when a delivered state shows a mode ``want`` accepts, else
-        ``done(False)`` at ``deadline_s`` (vehicle time)."""
+        ``done(False)`` at ``deadline_s`` (vehicle time). Only states the vehicle sent after
+        the command went out count, as in the shell (``companion.replan.Flight._wait_mode``):
+        a late, reordered one from before says nothing about it."""
         fired = {"v": False}
+        sent_s = self.clock.now_s()
 
-        def check(mode: CompanionMode) -> None:
-            if not fired["v"] and want(mode):
+        def check(mode: CompanionMode, sample_t_s: float) -> None:
+            if not fired["v"] and sample_t_s > sent_s and want(mode):
                 fired["v"] = True
                 self.mode_watchers.remove(check)
                 done(True)
@@ -515,7 +518,7 @@ class _Shell:
         def arrive() -> None:
             self.latest_delivered = s
             for check in list(self.mode_watchers):
-                check(mode)
+                check(mode, s.t_s)
             w = self.watch
             if w is not None and self.watch_acked and s.current_seq == w[1] \
                     and s.t_s >= self._t_watch0:

@@ -16,9 +16,9 @@ vehicle (:mod:`tests.sim.flight`). Asserted, from the ground truth:
 
 Example counts: 6 per run (CI and default profiles; the ``ci`` profile derandomizes),
 300 with ``HYPOTHESIS_PROFILE=thorough`` (300 passed in 292 s on 18 Dec 2026; on 1c8031e it
-found the seed-2 flight pinned below, after 7 min; on c44b5e3 seed 8380, pinned below as an
-expected failure, after 8.5 min). A flight costs
-0.2-3 s of CPU (most of it in the controller), hence the modest count and the long timeout.
+found the seed-2 flight pinned below, after 7 min; on c44b5e3 seed 8380, pinned below). A
+flight costs 0.2-3 s of CPU (most of it in the controller), hence the modest count and the
+long timeout.
 """
 
 from __future__ import annotations
@@ -82,18 +82,36 @@ def scenarios(draw: st.DrawFn) -> Scenario:
                      faults=LinkFaults(loss=0.10066284479330607,
                                        base_latency_s=1.4380364580581029, jitter_s=0.296875,
                                        ack_loss=0.125, max_burst=1)))
-# found by the thorough profile on c44b5e3 (and failing on 1c8031e too) and NOT fixed: an open
-# safety finding, kept visible here (this example errors once it passes). An enclosed goal,
-# x1: 25 s after the cached-loiter rule made the new mission's item current, the conflict was
-# seen 118 m ahead; the hold's orbit was captured with an overshoot, 46 m into the obstacle.
-# Suspected (not verified): after a set-current the autopilot's leg starts elsewhere than
-# the route's previous point, as after a resume
+# found by the thorough profile on c44b5e3 (failing on 1c8031e too): an enclosed goal, x1.
+# A transition route uploaded (21 s) while the plane circled its old mission's loiter was
+# made current at once; by the time it took effect the plane had turned 60 degrees further
+# round, and the way onto the item from there crossed an obstacle 118 m ahead (the hold's
+# orbit, too late, went 46 m into it). A set-current from an orbit now waits for the moment
+# its way is clear from every pose until the command lands (companion.vehicle_motion)
 @example(sc=Scenario(seed=8380, kind=WorldKind.ENCLOSED, airframe=Airframe.FIXED_WING,
                      flavour=Flavour.ARDUPILOT, speedup=1.0,
                      faults=LinkFaults(base_latency_s=1.2528894832392137, jitter_s=0.75,
-                                       max_burst=0))).xfail(
-    reason="open: seen 118 m before the conflict after a set-current (issue 12)",
-    raises=AssertionError)
+                                       max_burst=0)))
+# flight 103 of bench.sim_flights (found while fixing the above): a transition planned before
+# a 40 s upload was made current 800 m on, 16 m short of a margin, 32 m into the obstacle
+# after the hold. Every accepted route is now judged from where the vehicle will be
+@example(sc=Scenario(seed=103, kind=WorldKind.ENCLOSED, airframe=Airframe.FIXED_WING,
+                     flavour=Flavour.ARDUPILOT, speedup=1.0,
+                     faults=LinkFaults(loss=0.042980333699412676,
+                                       base_latency_s=1.1023293638780092,
+                                       jitter_s=0.14809036249236576,
+                                       ack_loss=0.1205486472534279, reject=0.1, max_burst=3)))
+# flight 10 of bench.sim_flights: a hold commanded just after a resume was taken as done from
+# a late report of the old hold; the plane flew its mission 15 m into an obstacle while the
+# controller counted it held (fixed in both shells: only reports sent after the command
+# count; and the controller judges the mission again when reports show it flies it)
+@example(sc=Scenario(seed=10, kind=WorldKind.UNKNOWN, airframe=Airframe.FIXED_WING,
+                     flavour=Flavour.ARDUPILOT, speedup=1.0,
+                     faults=LinkFaults(loss=0.16266425027146403,
+                                       base_latency_s=0.3091473482092526,
+                                       jitter_s=2.2161563016419734,
+                                       ack_loss=0.13069450678023517, reject=0.1,
+                                       max_burst=3)))
 def test_no_obstacle_entered_when_the_sensor_leaves_room(sc: Scenario) -> None:
     vehicle = sc.vehicle()
     r = room(vehicle, sc.faults, r_safe_m=scale_for(vehicle).r_safe_m, speedup=sc.speedup,
