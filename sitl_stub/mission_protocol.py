@@ -9,7 +9,9 @@ MISSION_ACK) is locked to the (sysid, compid) that sent MISSION_COUNT and is ato
 items are collected aside and the active plan is replaced only when the last one is in,
 so an abandoned, failed or interleaved upload leaves the old plan in place. Duplicate items
 are ignored and out-of-order ones dropped, the expected item being requested again (the
-ArduPilot flavour first answers MISSION_ACK INVALID_SEQUENCE, as ArduPilot does).
+ArduPilot flavour first answers MISSION_ACK INVALID_SEQUENCE, as ArduPilot does). A second
+MISSION_COUNT from the uploader restarts the upload on ArduPilot; PX4 asks for item 0 again
+before it has it, and refuses (MISSION_ACK ERROR, the transfer going on) after.
 Downloads are served from the active plan at any time (except that a MISSION_REQUEST_LIST
 during an upload is refused, as both autopilots do).
 """
@@ -29,7 +31,7 @@ from sitl_stub.dialect import (
     mavlink,
     statustext,
 )
-from sitl_stub.flavour import FlavourTraits
+from sitl_stub.flavour import Flavour, FlavourTraits
 from sitl_stub.mission_store import (
     GLOBAL_FRAMES,
     MAX_ITEMS,
@@ -204,6 +206,18 @@ class MissionProtocol:
                 up.partner.compid,
             )
             return [self._ack(peer, MissionResult(self._traits.busy_result), mt)]
+        if up is not None and self._traits.flavour is Flavour.PX4:
+            # PX4 (MavlinkMissionManager::handle_mission_count, state GETLIST): the same
+            # partner's MISSION_COUNT before item 0 only asks for item 0 again (the count of
+            # the transfer stays); after it, MISSION_ACK ERROR and the transfer goes on.
+            # ArduPilot restarts the upload for the same partner (handle_mission_count).
+            up.last_progress_s = now_s
+            if up.next_seq == 0:
+                return [self._request(up)]
+            log.info("MISSION_COUNT from %d/%d refused: already receiving seq %d",
+                     peer.sysid, peer.compid, up.next_seq)
+            return [Outgoing(statustext(SEVERITY_WARNING, "WPM: REJ. CMD: Busy")),
+                    self._ack(peer, MissionResult.ERROR, mt)]
         count = int(msg.count)
         if count > MAX_ITEMS[mt]:
             self._upload = None

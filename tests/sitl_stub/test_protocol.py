@@ -316,6 +316,38 @@ def test_second_uploader_is_refused_and_cannot_spoil_the_upload(shared_stub: Stu
     assert_mission(b, flavour, new)
 
 
+def test_the_uploaders_second_count_mid_transfer(shared_stub: Stub) -> None:
+    """The same uploader sends MISSION_COUNT again after item 0 is in: real PX4 answers
+    MISSION_ACK ERROR ("WPM: REJ. CMD: Busy") and goes on with the transfer it has; ArduPilot
+    starts the upload again (both handle_mission_count)."""
+    s = shared_stub
+    flavour = s.flavour
+    items = mission(flavour, [(1000, 0), (1000, 1000)])
+    kinds = ["MISSION_REQUEST", "MISSION_REQUEST_INT"]
+    s.gcs.flush()
+    s.gcs.send(mavlink.MAVLink_mission_count_message(1, 1, len(items), 0))
+    s.gcs.expect(kinds, 2.0, cond=lambda m: m.seq == 0)
+    s.gcs.send(mavlink.MAVLink_mission_count_message(1, 1, len(items), 0))  # before item 0
+    s.gcs.expect(kinds, 2.0, cond=lambda m: m.seq == 0)
+    s.gcs.send(items[0].message((1, 1)))
+    s.gcs.expect(kinds, 2.0, cond=lambda m: m.seq == 1)
+    s.gcs.flush()
+    s.gcs.send(mavlink.MAVLink_mission_count_message(1, 1, len(items), 0))  # after it
+    if flavour == "px4":
+        assert s.gcs.expect("MISSION_ACK", 2.0).type == ERROR
+        s.gcs.expect("STATUSTEXT", 2.0, cond=lambda m: "Busy" in m.text)
+        first = 1  # the transfer goes on from item 1
+    else:
+        s.gcs.expect(kinds, 2.0, cond=lambda m: m.seq == 0)
+        first = 0  # started again
+    for it in items[first:-1]:
+        s.gcs.send(it.message((1, 1)))
+        s.gcs.expect(kinds, 2.0, cond=lambda m, q=it.seq + 1: m.seq == q)
+    s.gcs.send(items[-1].message((1, 1)))
+    assert s.gcs.expect("MISSION_ACK", 2.0, cond=lambda m: m.type != ERROR).type == ACCEPTED
+    assert_mission(s.gcs, flavour, items)
+
+
 def test_item_validation(shared_stub: Stub) -> None:
     s = shared_stub
     flavour = s.flavour
