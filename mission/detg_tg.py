@@ -610,9 +610,13 @@ class UnknownWorldPlanner:
         """
         st = self._st
         self.learn(sensed)
-        if not st.ca:
-            return Step(StepStatus.GOAL, _readonly([]), known=len(self._known))
         pos = (float(position_m[0]), float(position_m[1]))
+        if not st.ca and (math.dist(pos, st.pa[-1]) <= _SAME_POINT_M
+                          or math.dist(pos, self._goal) <= _SAME_POINT_M):
+            return Step(StepStatus.GOAL, _readonly([]), known=len(self._known))
+        # (re-anchored away from a goal it had reached — a vehicle held short of it — it
+        # plans from there again: answering "goal" left real ArduPlane orbiting its hold
+        # 600 m short of the goal, every replan an empty route, for 134 s)
         if math.dist(pos, st.pa[-1]) > _SAME_POINT_M:
             st.pa.append(pos)
             st.seen.clear()

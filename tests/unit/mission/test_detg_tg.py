@@ -254,6 +254,21 @@ def test_reanchoring_past_a_candidate_does_not_turn_back_to_it() -> None:
     assert p.candidates_m[0].tolist() == [100.0, 0.0]
 
 
+def test_reanchored_short_of_a_goal_it_reached_it_plans_on() -> None:
+    """The planner reached the goal, but the vehicle is elsewhere (held short of it by a
+    conflict): re-anchored there it plans to the goal again instead of answering "goal"
+    with no legs (real ArduPlane orbited its hold 600 m short, every replan empty)."""
+    p = UnknownWorldPlanner((0.0, 0.0), (10.0, 0.0), leg_limit_m=3.0)
+    while p.next_waypoints(tuple(p.route_m[-1]), []).status is not StepStatus.GOAL:
+        pass
+    assert p.route_m[-1].tolist() == [10.0, 0.0]
+    assert p.next_waypoints((10.0, 0.0), []).status is StepStatus.GOAL  # at the goal: done
+    s = p.next_waypoints((6.0, 2.0), [], legs=2)
+    assert s.ok and len(s.waypoints_m) == 2
+    assert math.dist(tuple(s.waypoints_m[0]), (6.0, 2.0)) == pytest.approx(3.0)
+    assert s.waypoints_m[-1].tolist() == [10.0, 0.0]
+
+
 def test_stale_candidates_are_dropped() -> None:
     p = UnknownWorldPlanner((0.0, 0.0), (20.0, 0.0), leg_limit_m=50.0)
     p.next_waypoints((0.0, 0.0), [Ellipse(10.0, 0.0, 2.0, 2.0)])
