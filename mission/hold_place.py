@@ -5,12 +5,13 @@ it flies before the hold command lands. The in-flight controller
 (:mod:`companion.flight_controller`) commands the place found here.
 
 * **Fixed wing:** an orbit tangent to the course at the point the vehicle reaches when the
-  command lands (``lead_m`` ahead), at the loiter radius or the minimum turn radius, on the
-  side that is clear. Grades, best first: clear of the obstacles grown by room to settle
-  (``max(r_safe, R_min / 4)``: the orbit is captured with an overshoot); clear of the
-  inflated outlines; of half the margin; of the real outlines. Failing all of them, the
-  orbit that enters the real outlines least (in steps of 25, 50, 100, 200 m), with
-  ``clear`` False: the caller decides whether that is better than flying on.
+  command lands (``lead_m`` ahead), at the loiter radius (the tightest orbit a plane holds
+  with margin to correct, 1.25 minimum turn radii), on the side that is clear. Grades, best
+  first: clear of the obstacles grown by room to settle (``max(r_safe, R_min / 4)``: the
+  orbit is captured with an overshoot); clear of the inflated outlines; of half the
+  margin; of the real outlines. Failing all of them, the orbit that enters the real
+  outlines least (in steps of 25, 50, 100, 200 m), with ``clear`` False: the caller
+  decides whether that is better than flying on.
 * **Multirotor:** a stop point: where it stops braking at ``brake_mps2``, or where it is,
   clear of the obstacles grown by twice the acceptance radius; failing that, where it is
   (``clear`` while its braking path stays out of the real outlines).
@@ -104,16 +105,18 @@ def hold_place(known: tuple[Ellipse, ...], vehicle: VehicleProfile, *, position_
         if len(exact) and (exact.first_hit(pos, q) >= 0 or exact.containing(*q).any()):
             break
         places.append(q)
-    radii = sorted({loiter_r, max(vehicle.min_turn_radius_m, 1.0)}, reverse=True)
+    # the loiter radius only: a plane holds no tighter orbit with margin to correct (the
+    # SITL stub flies a 200 m request at its 250 m loiter radius; an orbit chosen at the
+    # minimum turn radius as "clear of half the margin" took the plane 23 m into the
+    # obstacle on every lap of a simulated flight)
     for shrink, note, clear in grades:
         obstacles = list(known) if shrink == 0.0 else _shrunk(known, shrink)
         for p in places:
-            for radius in radii:
-                back = (p[0] - hx * radius, p[1] - hy * radius)
-                loiter = tangent_loiter([back, p], obstacles, radius_m=radius,
-                                        bounds_m=bounds_m, max_extension_m=0.0)
-                if loiter is not None:
-                    return HoldPlace(loiter.center_m, radius, loiter.clockwise, note, clear)
+            back = (p[0] - hx * loiter_r, p[1] - hy * loiter_r)
+            loiter = tangent_loiter([back, p], obstacles, radius_m=loiter_r,
+                                    bounds_m=bounds_m, max_extension_m=0.0)
+            if loiter is not None:
+                return HoldPlace(loiter.center_m, loiter_r, loiter.clockwise, note, clear)
     # nothing at all: the side away from the nearest obstacle, said as such
     left = (pos[0] - hy * loiter_r, pos[1] + hx * loiter_r)
     right = (pos[0] + hy * loiter_r, pos[1] - hx * loiter_r)

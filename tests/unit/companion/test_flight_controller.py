@@ -288,8 +288,8 @@ def test_too_little_time_to_conflict_commands_a_clear_hold() -> None:
 
 
 def _corridor_scene(popup_y_m: float) -> tuple[Sim, list[Command]]:
-    """A 500 m corridor (real outlines 250 m either side of the route: no 200 m orbit is
-    clear of them, the best enters them 150 m) and a 50 m pop-up at (5000, ``popup_y_m``),
+    """A 500 m corridor (real outlines 250 m either side of the route: no 250 m orbit is
+    clear of them, the best enters them 250 m) and a 50 m pop-up at (5000, ``popup_y_m``),
     sensed at 20x with less room than an attempt and a hold cost."""
     walls = [{"center": [5000, s * 550], "a": 3000, "b": 300} for s in (1, -1)]
     w = world_from_mapping({"bounds": [0, -3000, 10000, 3000], "r_safe": 50,
@@ -315,7 +315,7 @@ def test_the_least_bad_orbit_when_the_held_mission_enters_the_obstacle() -> None
     sim, out = _corridor_scene(0.0)  # the route crosses the pop-up itself
     assert sim.ctrl.holding
     hold = only(out, HoldAt)
-    assert hold.radius_m == SHORT.min_turn_radius_m
+    assert hold.radius_m == SHORT.loiter_radius_m  # the tightest orbit a plane holds
     assert any(isinstance(c, Notify) and "NO clear orbit" in c.text for c in out)
 
 

@@ -41,18 +41,19 @@ def test_in_the_open_the_orbit_has_room_to_settle() -> None:
 
 
 def test_a_corridor_narrower_than_the_orbit_gives_the_least_bad_one_said_so() -> None:
-    # 250 m from the course to each real outline; an orbit tangent to the course is 400 m
-    # (200 m turns) or 500 m (the 250 m loiter radius) across: 150 m in at best
-    known = _corridor(250.0)
+    # 320 m from the course to each real outline; an orbit tangent to the course at the
+    # 250 m loiter radius is 500 m across: 180 m in (a 200 m one at the minimum turn radius
+    # would enter less, but a plane does not hold it: the stub flies it at 250 m)
+    known = _corridor(320.0)
     place = _place(known)
     assert not place.clear and "NO clear orbit" in place.note
-    assert place.radius_m == PLANE.min_turn_radius_m  # the smaller orbit enters less
+    assert place.radius_m == PLANE.loiter_radius_m
     real = [e.inflated(-R_SAFE) for e in known]
     assert circle_enters(EllipseArray(real), place.center_m, place.radius_m)
     depth = float(place.note.split("up to ")[1].split(" m")[0])
     shrunk = [Ellipse(e.cx_m, e.cy_m, e.a_m - depth, e.b_m - depth) for e in real]
     assert not circle_enters(EllipseArray(shrunk), place.center_m, place.radius_m)
-    assert depth == 200.0  # the first step over 150 m
+    assert depth == 200.0  # the first step over 180 m
 
 
 def test_a_multirotor_stops_clear_or_says_it_is_not() -> None:
