@@ -16,7 +16,8 @@ vehicle (:mod:`tests.sim.flight`). Asserted, from the ground truth:
 
 Example counts: 6 per run (CI and default profiles; the ``ci`` profile derandomizes),
 300 with ``HYPOTHESIS_PROFILE=thorough`` (300 passed in 292 s on 18 Dec 2026; on 1c8031e it
-found the seed-2 flight pinned below, after 7 min; on c44b5e3 seed 8380, pinned below). A
+found the seed-2 flight pinned below, after 7 min; on c44b5e3 seed 8380, pinned below; 300
+passed in 637 s on 23 Dec 2026, 7f20be9). A
 flight costs 0.2-3 s of CPU (most of it in the controller), hence the modest count and the
 long timeout.
 """
