@@ -990,9 +990,7 @@ class FlightController:
             return self._issue(Resume(op_id=self._op_id(), seq=target,
                                       set_current=not c.current_ok
                                       or target != c.pending.first_seq), now)
-        radius = max(self.vehicle.loiter_radius_m, self.vehicle.acceptance_radius_m)
-        orbit_s = 2.0 * math.pi * radius / max(self.vehicle.cruise_speed_mps, 0.1)
-        if st.boot_s - self._resume_wait_since > 2.0 * orbit_s:
+        if st.boot_s - self._resume_wait_since > 2.0 * self._orbit_s():
             self._confirming = None
             rec = self._record(c.pending, c.ack_s, math.nan, target, c.resends, now)
             return [rec, Notify(text=f"new mission uploaded; not resumed: in two orbits the "
@@ -1369,6 +1367,11 @@ class FlightController:
         centre = self.setup.frame.to_local(it.x / 1e7, it.y / 1e7)
         return math.dist(st.position_m, centre) <= self._loiter_stay_m()
 
+    def _orbit_s(self) -> float:
+        """One orbit's time at the loiter radius (vehicle seconds)."""
+        radius = max(self.vehicle.loiter_radius_m, self.vehicle.acceptance_radius_m)
+        return 2.0 * math.pi * radius / max(self.vehicle.cruise_speed_mps, 0.1)
+
     def _loiter_stay_m(self) -> float:
         """How far from a loiter's centre a vehicle circling it can be."""
         v = self.vehicle
@@ -1406,9 +1409,7 @@ class FlightController:
             return [Notify(text=f"item {seq} not made current yet: from the vehicle's orbit "
                                 f"the way onto it is not clear now; waiting for the moment "
                                 f"when it is")]
-        radius = max(self.vehicle.loiter_radius_m, self.vehicle.acceptance_radius_m)
-        orbit_s = 2.0 * math.pi * radius / max(self.vehicle.cruise_speed_mps, 0.1)
-        if st.boot_s - self._current_wait_since <= 2.0 * orbit_s:
+        if st.boot_s - self._current_wait_since <= 2.0 * self._orbit_s():
             return []
         self._current_wait_since = None
         why = "in two orbits the way onto it was never clear"
