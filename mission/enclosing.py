@@ -9,7 +9,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.spatial import ConvexHull, QhullError
 
 from mission.errors import InvalidGeometryError
 from mission.geometry import Ellipse, FloatArray
@@ -30,6 +29,8 @@ def _hull_vertices(points: FloatArray) -> FloatArray:
     span = float(np.ptp(points, axis=0).max())
     if span <= 0.0:
         raise InvalidGeometryError("polygon vertices all coincide")
+    from scipy.spatial import ConvexHull, QhullError  # lazy: 0.3 s of import, polygons only
+
     try:
         hull = ConvexHull(points)
     except QhullError as exc:
