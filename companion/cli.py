@@ -8,6 +8,7 @@ on stderr, ``companion COMMAND: error: ...``, and the code of their type
 from __future__ import annotations
 
 import argparse
+import importlib
 import logging
 import sys
 from collections.abc import Callable, Sequence
@@ -33,21 +34,20 @@ def version() -> str:
         return "0+unknown"
 
 
-def _commands() -> list[ModuleType]:
-    # Each module has ``NAME``, ``HELP``, ``add_arguments(parser)`` and ``run(args) -> int``.
-    from companion import (
-        abort_cmd,
-        bench_cmd,
-        download_cmd,
-        fly_cmd,
-        plan_cmd,
-        status_cmd,
-        upload_cmd,
-    )
+#: The sub-commands in help order; each is the module ``companion.<name>_cmd``, which has
+#: ``NAME``, ``HELP``, ``add_arguments(parser)`` and ``run(args) -> int``.
+COMMANDS = ("plan", "upload", "download", "fly", "status", "abort", "bench")
 
-    mods: list[ModuleType] = [plan_cmd, upload_cmd, download_cmd, fly_cmd, status_cmd,
-                              abort_cmd, bench_cmd]
-    return mods
+
+def _command_module(name: str) -> ModuleType:
+    module = importlib.import_module(f"companion.{name}_cmd")
+    assert name == module.NAME, (module.__name__, module.NAME)
+    return module
+
+
+def _named_command(argv: Sequence[str]) -> str | None:
+    """The sub-command ``argv`` names (its first token that is one), or None."""
+    return next((token for token in argv if token in COMMANDS), None)
 
 
 def _add_logging(parser: argparse.ArgumentParser, *, top: bool) -> None:
@@ -64,8 +64,12 @@ def _add_logging(parser: argparse.ArgumentParser, *, top: bool) -> None:
                    help="more log output: -v INFO, -vv DEBUG (overrides --log-level)")
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The argument parser with every sub-command."""
+def build_parser(commands: Sequence[str] = COMMANDS) -> argparse.ArgumentParser:
+    """The argument parser with the sub-commands ``commands`` (default: every one).
+
+    :func:`main` builds it with only the sub-command the command line names, so that
+    ``companion plan`` does not import the link, pymavlink and MAVSDK of ``fly``.
+    """
     parser = argparse.ArgumentParser(
         prog="companion",
         description="APPATT route planning and MAVLink mission upload for UAVs.",
@@ -74,7 +78,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"companion {version()}")
     _add_logging(parser, top=True)
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    for mod in _commands():
+    for mod in map(_command_module, commands):
         p = sub.add_parser(mod.NAME, help=mod.HELP, description=mod.HELP, epilog=EPILOG)
         mod.add_arguments(p)
         _add_logging(p, top=False)
@@ -93,7 +97,9 @@ def _log_level(args: argparse.Namespace) -> str:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point: parse, run the sub-command, turn known errors into one-line messages."""
-    parser = build_parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
+    named = _named_command(argv)
+    parser = build_parser(COMMANDS if named is None else (named,))
     args = parser.parse_args(argv)
     logging.basicConfig(level=_log_level(args), format="%(levelname)s %(name)s: %(message)s")
     run: Runner = args._run
