@@ -80,7 +80,7 @@ from companion.mission_items import (
     with_current,
     with_fillers,
 )
-from companion.vehicle_motion import TurnRate, predicted_poses
+from companion.vehicle_motion import Pose, TurnRate, predicted_poses
 from mission.detg_tg import hold_return
 from mission.flight_route import (
     Decision,
@@ -970,22 +970,7 @@ class FlightController:
             while idx < len(route) - 1 and math.dist(route[idx], hold.center_m) < near:
                 idx += 1
             target = self.mission.vehicle_seq(idx)
-        heading = self._course(st)
-        poses = [(st.position_m, heading)]
-        if hold is not None and heading is not None and hold.radius_m > 0.0:
-            # everywhere on the arc the vehicle flies until the command takes effect (twice
-            # the measured command latency, at the clock's peak rate)
-            lead = math.hypot(*st.velocity_mps) * self.clock.peak * 2.0 * max(
-                self._current_lat.estimate_s, self._hold_lat.estimate_s)
-            cx, cy = hold.center_m
-            dx, dy = st.position_m[0] - cx, st.position_m[1] - cy
-            for k in range(1, 5):
-                ang = k / 4 * lead / hold.radius_m * (-1.0 if hold.clockwise else 1.0)
-                ca, sa = math.cos(ang), math.sin(ang)
-                poses.append(((cx + ca * dx - sa * dy, cy + sa * dx + ca * dy), heading + ang))
-        budget_m = sum(self._budget_m(st))
-        if all(self.keeper.transition_ok(p, h, idx)
-               and self._resumed_conflict_m(p, h, idx) > budget_m for p, h in poses):
+        if self._way_clear(st, idx, now):
             self._resume_kind = "hold"
             return self._issue(Resume(op_id=self._op_id(), seq=target,
                                       set_current=not c.current_ok
@@ -1380,24 +1365,40 @@ class FlightController:
         return 2.0 * v.acceptance_radius_m
 
     def _clear_onto(self, st: VehicleState, seq: int, now: float) -> bool:
-        """Whether the way onto item ``seq`` of the held mission is clear from every pose
-        the vehicle takes until a command sent now lands (:mod:`companion.vehicle_motion`:
-        along its turn, from the last report to twice the measured command latency past
-        its age), as a resume from the hold is judged (:meth:`_resume_when_clear`)."""
+        """Whether the way onto item ``seq`` of the held mission is clear (:meth:`_way_clear`)."""
         assert self.mission is not None
-        idx = self.mission.target_index(seq)
+        return self._way_clear(st, self.mission.target_index(seq), now)
+
+    def _way_clear(self, st: VehicleState, index: int, now: float) -> bool:
+        """Whether the way onto ``route[index]`` of the held mission is clear from every pose
+        the vehicle takes until a command sent now lands: the transition check, and no
+        conflict nearer than the budget once on it. A set-current and a resume from the
+        hold are judged alike."""
         heading = self._course(st)
-        if heading is None:
-            return self.keeper.transition_ok(st.position_m, None, idx)
-        peak = self.clock.peak
-        ahead_s = peak * (max(0.0, now - st.time_s) + 2.0 * max(
-            self._current_lat.estimate_s, self._hold_lat.estimate_s))
-        poses = predicted_poses(st.position_m, heading, math.hypot(*st.velocity_mps),
-                                self._turn.rate_rps, from_s=0.0, to_s=ahead_s)
+        poses: list[tuple[Point, float | None]] = [(st.position_m, None)]
+        if heading is not None:
+            poses = [(p.position_m, p.course_rad)
+                     for p in self._poses_until_landed(st, heading, now)]
         budget_m = sum(self._budget_m(st))
-        return all(self.keeper.transition_ok(p.position_m, p.course_rad, idx)
-                   and self._resumed_conflict_m(p.position_m, p.course_rad, idx) > budget_m
-                   for p in poses)
+        return all(self.keeper.transition_ok(position_m, course_rad, index)
+                   and self._resumed_conflict_m(position_m, course_rad, index) > budget_m
+                   for position_m, course_rad in poses)
+
+    def _poses_until_landed(self, st: VehicleState, heading_rad: float,
+                            now: float) -> list[Pose]:
+        """The vehicle's poses from its last report until a command sent now lands (the
+        report's age plus twice the measured command latency, at the clock's peak rate),
+        :mod:`companion.vehicle_motion`: on its hold's orbit while it holds one, otherwise
+        along the turn its reports show."""
+        speed_mps = math.hypot(*st.velocity_mps)
+        ahead_s = self.clock.peak * (max(0.0, now - st.time_s) + 2.0 * max(
+            self._current_lat.estimate_s, self._hold_lat.estimate_s))
+        hold = self._holding
+        rate_rps = self._turn.rate_rps
+        if hold is not None and hold.radius_m > 0.0:
+            rate_rps = speed_mps / hold.radius_m * (-1.0 if hold.clockwise else 1.0)
+        return predicted_poses(st.position_m, heading_rad, speed_mps, rate_rps,
+                               from_s=0.0, to_s=ahead_s)
 
     def _wait_for_the_moment(self, st: VehicleState, seq: int, now: float) -> list[Command]:
         """A vehicle circling a clear loiter whose way onto item ``seq`` is not clear now:

@@ -218,10 +218,10 @@ class _FlightTimeout(FlightEnded, LinkTimeoutError):
     """The flight ended on a timeout (the link gone, the goal not reached in time)."""
 
 
-def _latest(link: Link, kind: type[Any]) -> Any:
-    """The latest message of ``kind`` from the vehicle, or None."""
+def _latest(link: Link, kind: type[Any], *, since_s: float = -math.inf) -> Any:
+    """The latest message of ``kind`` from the vehicle received after ``since_s``, or None."""
     packet = link.latest(kind)
-    if packet is None or not isinstance(packet.message, kind):
+    if packet is None or not isinstance(packet.message, kind) or packet.time_s <= since_s:
         return None
     return packet.message
 
@@ -300,8 +300,9 @@ class Flight:
     def _post(self, event: Event) -> None:
         self._events.put_nowait(event)
 
-    def _mode(self) -> FlightMode | None:
-        beat = _latest(self.link, m.Heartbeat)
+    def _mode(self, *, since_s: float = -math.inf) -> FlightMode | None:
+        """The mode of the latest HEARTBEAT received after ``since_s``, or None."""
+        beat = _latest(self.link, m.Heartbeat, since_s=since_s)
         if beat is None:
             return None
         return flight_mode(self.flavour, beat.type, beat.custom_mode)
@@ -449,12 +450,9 @@ class Flight:
         controller judged the vehicle held while it flew its mission into an obstacle)."""
         deadline = self.link.now_s() + timeout_s
         while self.link.now_s() < deadline:
-            beat = self.link.latest(m.Heartbeat)
-            if beat is not None and beat.time_s > since_s and isinstance(
-                    beat.message, m.Heartbeat):
-                mode = flight_mode(self.flavour, beat.message.type, beat.message.custom_mode)
-                if want(mode):
-                    return True
+            mode = self._mode(since_s=since_s)
+            if mode is not None and want(mode):
+                return True
             await asyncio.sleep(0.05)
         return False
 
