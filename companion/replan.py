@@ -141,7 +141,8 @@ from companion.modes import FlightMode, flight_mode
 from companion.sensor import Sensor
 from companion.upload import MissionClient, replace_mission
 from mission.flight_route import RouteKeeper, RouteReason, Strategy, first_not_passed
-from mission.vehicle import VehicleProfile, VehicleType
+from mission.hold_place import hold_radius_m
+from mission.vehicle import VehicleProfile
 from mission.world import World
 
 __all__ = [
@@ -633,9 +634,7 @@ class Flight:
                                     f"companion's: left as it is")
         pos = telemetry.Position.from_message(packet.message, packet.time_s)
         here = self.frame.to_local(pos.lat_deg, pos.lon_deg)
-        fixed_wing = self.vehicle.type is VehicleType.FIXED_WING
-        radius = (max(self.vehicle.loiter_radius_m, self.vehicle.min_turn_radius_m)
-                  if fixed_wing else self.vehicle.acceptance_radius_m)
+        radius = hold_radius_m(self.vehicle)
         hold = HoldAt(op_id=-1, method=HoldMethod.REPOSITION, center_m=here, radius_m=radius,
                       clockwise=True, rel_alt_m=pos.rel_alt_m,
                       reason="the flight controller failed")

@@ -29,7 +29,7 @@ from mission.loiter import tangent_loiter
 from mission.setg_tg import Bounds
 from mission.vehicle import VehicleProfile, VehicleType
 
-__all__ = ["HoldPlace", "hold_place"]
+__all__ = ["HoldPlace", "hold_place", "hold_radius_m"]
 
 #: how deep (m) into the real outlines the least-bad orbit may go, tried in this order
 _INTRUSION_STEPS_M = (25.0, 50.0, 100.0, 200.0)
@@ -52,6 +52,14 @@ def _shrunk(known: tuple[Ellipse, ...], shrink_m: float) -> list[Ellipse]:
     of each)."""
     return [Ellipse(e.cx_m, e.cy_m, max(e.a_m - shrink_m, 1.0), max(e.b_m - shrink_m, 1.0),
                     e.theta_rad) for e in known]
+
+
+def hold_radius_m(vehicle: VehicleProfile) -> float:
+    """The radius a vehicle holds at: a plane's loiter radius (no tighter than its turn), a
+    multirotor's acceptance radius (it stops)."""
+    if vehicle.type is VehicleType.FIXED_WING:
+        return max(vehicle.loiter_radius_m, vehicle.min_turn_radius_m, 1.0)
+    return vehicle.acceptance_radius_m
 
 
 def hold_place(known: tuple[Ellipse, ...], vehicle: VehicleProfile, *, position_m: Point,
@@ -77,14 +85,14 @@ def hold_place(known: tuple[Ellipse, ...], vehicle: VehicleProfile, *, position_
         for p in (brake, pos):
             if not len(grown) or (not grown.containing(*p).any()
                                   and grown.first_hit(pos, p) < 0):
-                return HoldPlace(p, vehicle.acceptance_radius_m, True, "clear stop", True)
+                return HoldPlace(p, hold_radius_m(vehicle), True, "clear stop", True)
         # it brakes along its course all the same: clear of the real outlines unless that
         # braking path enters one (stopping beats flying on into a conflict)
         real = EllipseArray(_shrunk(known, r_safe_m))
-        return HoldPlace(pos, vehicle.acceptance_radius_m, True,
+        return HoldPlace(pos, hold_radius_m(vehicle), True,
                          "stop where it is (not clear)",
                          not len(real) or real.first_hit(pos, brake) < 0)
-    loiter_r = max(vehicle.loiter_radius_m, vehicle.min_turn_radius_m, 1.0)
+    loiter_r = hold_radius_m(vehicle)
     # first with room to settle: the command lands where the vehicle is a latency later,
     # maybe in a turn, and the orbit is captured with an overshoot (seen on the stub: 65 m
     # outside a 200 m orbit, into an obstacle 51 m beyond it)
