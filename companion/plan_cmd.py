@@ -94,6 +94,11 @@ def format_report(report: RouteReport, world: World, vehicle: VehicleProfile, *,
                      for i, (x, y) in enumerate(report.plan.waypoints_m))
         lines.append(f"length: {report.plan.length_m / unit:.6g} {u} "
                      f"(raw {report.plan.raw_length_m / unit:.6g} {u})")
+        labels = tuple(o.label for o in world.obstacles)
+        if report.plan.short_legs:
+            lines.append(f"legs under {arc_leg_m(vehicle):g} m (max(min_leg_m, 2 x "
+                         f"acceptance_radius_m)) that the geometry leaves:")
+            lines.extend(f"  {leg.describe(labels)}" for leg in report.plan.short_legs)
     fly = report.flyable
     if fly is not None:
         what = ("plain B-spline" if not fly.repaired else

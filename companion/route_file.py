@@ -71,6 +71,8 @@ def route_document(report: RouteReport, world: World, *, planner_time_ms: float,
             if clearance is not None and 0 <= clearance.obstacle < len(world.obstacles)
             else None
         ),
+        "short_legs": [leg.describe(tuple(o.label for o in world.obstacles))
+                       for leg in plan.short_legs],
         "checks": [
             {"name": c.name, "value": _num(c.value), "limit": _num(c.limit), "ok": c.ok,
              "detail": c.detail}

@@ -36,7 +36,7 @@ from __future__ import annotations
 import itertools
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -886,7 +886,5 @@ def plan(
 
 def as_fallback(result: PlanResult, *, reason: str, iterations: int) -> PlanResult:
     """Label a complete-planner result as the fallback after SETG-TG stopped."""
-    return PlanResult(result.status, f"optimal (fallback: {reason})", result.waypoints_m.copy(),
-                      result.raw_length_m, message=result.message or reason,
-                      iterations=iterations, raw_waypoints_m=result.raw_waypoints_m.copy(),
-                      lower_bound_m=result.lower_bound_m)
+    return replace(result, planner=f"optimal (fallback: {reason})",
+                   message=result.message or reason, iterations=iterations)

@@ -5,10 +5,14 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 from enum import Enum
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from mission.geometry import FloatArray, path_length_m
+
+if TYPE_CHECKING:
+    from mission.short_legs import ShortLeg
 
 __all__ = ["PlanResult", "PlanStatus", "PlannerKind"]
 
@@ -38,6 +42,8 @@ class PlanResult:
     ``lower_bound_m`` is the length no collision-free route between the same start and goal
     can beat: the optimal planner's arc-exact optimum (among the obstacles grown by its
     planning pad of 1e-7 of the world's extent); NaN when the planner does not know it.
+    ``short_legs`` are the legs under the vehicle's shortest leg that the geometry leaves
+    (:func:`mission.short_legs.lengthen_short_legs`; empty unless a leg length was asked).
     """
 
     status: PlanStatus
@@ -48,6 +54,7 @@ class PlanResult:
     iterations: int = 0
     raw_waypoints_m: FloatArray = field(default_factory=lambda: np.zeros((0, 2)))
     lower_bound_m: float = math.nan
+    short_legs: tuple[ShortLeg, ...] = ()
 
     def __post_init__(self) -> None:
         for arr in (self.waypoints_m, self.raw_waypoints_m):

@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 from mission.geometry import Ellipse, EllipseArray
 from mission.optimal import shortest_path
 from mission.planner import plan_route
-from mission.result import PlanStatus
+from mission.result import PlannerKind, PlanStatus
 from mission.setg_tg import plan as setg_plan
 from tests.worlds import dense_check
 
@@ -91,3 +91,28 @@ def test_many_obstacles_do_not_hang() -> None:
     r = plan_route(START, GOAL, obs, bounds_m=BOUNDS)
     assert r.ok
     assert EllipseArray(obs).polyline_min_value(r.waypoints_m) >= 1.0
+
+
+@settings(deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(worlds(), st.sampled_from([PlannerKind.SETG_TG, PlannerKind.OPTIMAL]),
+       st.floats(20.0, 400.0))
+def test_legs_under_the_vehicle_leg_are_only_those_the_geometry_leaves(
+        obs: list[Ellipse], planner: PlannerKind, leg_m: float) -> None:
+    assume(_free(obs))
+    r = plan_route(START, GOAL, obs, bounds_m=BOUNDS, planner=planner, arc_leg_m=leg_m)
+    if not r.ok:
+        return
+    route = np.asarray(r.waypoints_m)
+    exact = EllipseArray(obs)
+    assert tuple(route[0]) == START and tuple(route[-1]) == GOAL
+    assert exact.polyline_min_value(route) >= 1.0
+    assert dense_check(route, obs, samples=200) >= 1.0
+    legs = np.hypot(*np.diff(route, axis=0).T)
+    assert [leg.index for leg in r.short_legs] == [int(j) for j in np.flatnonzero(legs < leg_m)]
+    for leg in r.short_legs:  # where one is left, neither of its ends could go
+        j = leg.index
+        for k in (j, j + 1):
+            if 0 < k < len(route) - 1:
+                pair = np.array([route[k - 1], route[k + 1]])
+                assert exact.polyline_min_value(pair) < 1.0 or not (
+                    (pair >= 0.0).all() and (pair <= SIZE_M).all())

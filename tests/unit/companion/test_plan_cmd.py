@@ -167,3 +167,24 @@ def test_failed_constraint_exits_4(tmp_path: Path, capsys: pytest.CaptureFixture
     assert failed == {"route_length_m", "smoothed_length_m", "min_leg_m"}
     # Collision-free, so the verified curve is still in the file, with the failed status.
     assert doc["status"] == "failed" and doc["smoothed"] is not None
+
+
+def test_the_report_says_where_a_short_leg_is_left() -> None:
+    from dataclasses import replace
+
+    from companion.plan_cmd import format_report
+    from mission.pipeline import plan_and_check
+    from mission.short_legs import ShortLeg
+    from mission.vehicle import DEFAULT_VEHICLE
+    from mission.world import world_from_mapping
+
+    world = world_from_mapping(GOOD)
+    report = plan_and_check(world)
+    leg = ShortLeg(1, 42.0, (1000.0, 700.0), (1040.0, 712.0), (0, 0))
+    text = format_report(replace(report, plan=replace(report.plan, short_legs=(leg,))), world,
+                         DEFAULT_VEHICLE, planner_time_ms=1.0, check_time_ms=1.0)
+    assert ("legs under 100 m (max(min_leg_m, 2 x acceptance_radius_m)) that the geometry "
+            "leaves:\n  leg 1 (waypoint 1 -> 2) is 42.0 m, from (1000, 700) to (1040, 712) m, "
+            "next to obstacles[0]") in text
+    assert "legs under" not in format_report(report, world, DEFAULT_VEHICLE,
+                                             planner_time_ms=1.0, check_time_ms=1.0)
