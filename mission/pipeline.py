@@ -14,6 +14,10 @@ optimal route fails, and when that is the range it says that the shortest collis
 route itself (the arc-exact optimum, :attr:`~mission.result.PlanResult.lower_bound_m`) is
 over the range: then no route at all can pass.
 
+A curve whose continuous clearance is >= 0 but one of whose sample chords fails eq. (2)
+(a chord spanning a corner that grazes an obstacle cuts it by up to spacing x turn / 4) is
+sampled again at half the spacing, at most four times, and verified again.
+
 The smoothed curve is exposed (:attr:`RouteReport.smoothed`) only when it is verified
 collision-free; otherwise it is ``None`` and the report says where the proposal failed.
 The pipeline is pure and does no timing: callers time it at the edge.
@@ -39,6 +43,8 @@ __all__ = ["COLLISION_CHECKS", "RouteReport", "RouteStatus", "arc_leg_m", "check
 
 #: The checks that make a smoothed curve collision-free.
 COLLISION_CHECKS = frozenset({"min_clearance_m", "eq2_min_value"})
+#: How many times a clear curve whose sample chords are not is sampled at half the spacing.
+_FINER_TRIES = 4
 
 
 class RouteStatus(Enum):
@@ -114,12 +120,19 @@ def check_route(
     labels = tuple(o.label for o in world.obstacles)
     fly = flyable_path(plan.waypoints_m, obstacles, min_turn_radius_m=vehicle.min_turn_radius_m,
                        spacing_m=spacing_m, bounds_m=world.bounds_m)
-    dense = dense_samples(fly.path)
-    clearance = curve_clearance(fly.path, obstacles, dense=dense)
-    checks = flight_checks(plan.waypoints_m, fly.path, vehicle, obstacles,
-                           bounds_m=world.bounds_m, labels=labels, clearance=clearance,
-                           dense=dense)
-    collision_free = all(c.ok for c in checks if c.name in COLLISION_CHECKS)
+    for _ in range(_FINER_TRIES + 1):
+        dense = dense_samples(fly.path)
+        clearance = curve_clearance(fly.path, obstacles, dense=dense)
+        checks = flight_checks(plan.waypoints_m, fly.path, vehicle, obstacles,
+                               bounds_m=world.bounds_m, labels=labels, clearance=clearance,
+                               dense=dense)
+        collision_free = all(c.ok for c in checks if c.name in COLLISION_CHECKS)
+        if collision_free or clearance.clearance_m < 0.0:
+            break
+        # the curve is clear but a chord between its samples is not: one that spans a
+        # corner grazing an obstacle cuts it by up to spacing x turn / 4 (a 0.05 degree
+        # corner 1 mm off an ellipse, 10 m samples); the same curve, sampled finer
+        fly = replace(fly, path=fly.path.resampled(fly.path.spacing_m / 2.0))
     failed = [c for c in checks if not c.ok]
     status = RouteStatus.FAILED if failed else RouteStatus.OK
     message = "; ".join(_check_text(c) for c in failed)

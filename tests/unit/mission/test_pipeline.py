@@ -7,9 +7,11 @@ from pathlib import Path
 import pytest
 import yaml
 
+from mission.geometry import EllipseArray
 from mission.pipeline import RouteStatus, check_or_fallback, check_route, plan_and_check
 from mission.planner import plan_world
 from mission.result import PlannerKind
+from mission.smoothing import DEFAULT_SPACING_M
 from mission.vehicle import VehicleProfile
 from mission.world import World, world_from_mapping
 
@@ -92,3 +94,20 @@ def test_a_passing_setg_route_is_kept() -> None:
     world = world_from_mapping(ONE_OBSTACLE)
     report = plan_and_check(world)
     assert report.ok and report.plan.planner == "setg-tg"
+
+
+def test_a_clear_curve_whose_sample_chord_cuts_a_grazing_corner_is_sampled_finer() -> None:
+    # a channel 33 m wide between two discs; SETG-TG's corner on the first disc turns by
+    # 0.05 degrees, 1.1 mm off its inflated outline: the fillet is clear, but the 10 m
+    # chord across it cut the outline by 0.5 mm (eq. 2 = 0.999999), and `plan` exited 4
+    world = world_from_mapping({
+        "name": "grazing", "bounds": [-3000, -2500, 3200, 2500], "r_safe": 5,
+        "start": [-2500, 300], "goal": [2600, -300],
+        "obstacles": [{"center": [0, -1005], "a": 1000, "b": 1000},
+                      {"center": [120, 1035], "a": 1000, "b": 1000}]})
+    report = plan_and_check(world)
+    assert report.ok, report.message
+    assert report.plan.planner == "setg-tg"
+    assert report.smoothed is not None and report.smoothed.spacing_m < DEFAULT_SPACING_M
+    obstacles = EllipseArray(world.inflated())
+    assert obstacles.polyline_min_value(report.smoothed.points_m) >= 1.0
