@@ -120,16 +120,20 @@ def _bitangents(e: EllipseArray, pi: NDArray[np.intp], pj: NDArray[np.intp]
     mxx, mxy, myy = _shape_terms(e)
     alpha = np.linspace(0.0, 2 * np.pi, _GRID, endpoint=False)
     nx, ny = np.cos(alpha), np.sin(alpha)
-    s_all = _support(mxx[:, None], mxy[:, None], myy[:, None], nx, ny)  # (m, G)
-    d_all = e.cx[:, None] * nx + e.cy[:, None] * ny
+    # The direction grid of the ellipses involved only (u), element for element the same
+    # values as a grid over all of e.
+    u, inv = np.unique(np.concatenate((pi, pj)), return_inverse=True)
+    s_all = _support(mxx[u, None], mxy[u, None], myy[u, None], nx, ny)  # (|u|, G)
+    d_all = e.cx[u, None] * nx + e.cy[u, None] * ny
+    ri, rj = inv[:len(pi)], inv[len(pi):]
     out_i: list[NDArray[np.intp]] = []
     out_j: list[NDArray[np.intp]] = []
     out_pi: list[FloatArray] = []
     out_pj: list[FloatArray] = []
-    common = d_all[pi] - d_all[pj] + s_all[pi]
+    common = d_all[ri] - d_all[rj] + s_all[ri]
     rho = np.maximum(e.a, e.b) ** 2 / np.minimum(e.a, e.b)
     bend = (np.hypot(e.cx[pi] - e.cx[pj], e.cy[pi] - e.cy[pj]) + rho[pi] + rho[pj])[:, None]
-    s_j = s_all[pj]
+    s_j = s_all[rj]
     step = 2 * np.pi / _GRID
     for inner in (False, True):
         sgn = 1.0 if inner else -1.0
