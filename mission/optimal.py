@@ -33,6 +33,7 @@ exists.
 
 from __future__ import annotations
 
+import heapq
 import itertools
 import math
 from collections.abc import Sequence
@@ -60,6 +61,9 @@ _NEWTON = 5
 _GOLDEN = 40
 _MAX_ARC_BANS = 50
 _GL_X, _GL_W = np.polynomial.legendre.leggauss(8)
+#: Search the tangent graph with A*, building it as the search reaches each ellipse
+#: (False: build the whole graph at each limit and run Dijkstra; same optimum).
+LAZY = True
 
 
 @dataclass(frozen=True, slots=True)
@@ -692,6 +696,362 @@ def _solve_bounded(start: Point, goal: Point, exact: EllipseArray, padded: Ellip
     return None
 
 
+_Stored = tuple[NDArray[np.intp], NDArray[np.intp], NDArray[np.intp], NDArray[np.intp],
+                FloatArray, FloatArray]
+
+
+class _PairStore(_TangentCache):
+    """Common tangents kept per ellipse across search limits, for :class:`_LazyRound`.
+
+    :meth:`tangents_of` returns the tangents of the pairs ``(k, j)`` asked for (global
+    indices; each pair is computed as ``(min, max)``, so the values do not depend on which
+    ellipse asked), computing in one batch only the pairs each ``k`` has not asked for before.
+    """
+
+    def __init__(self, padded: EllipseArray) -> None:
+        super().__init__(padded)
+        # per ellipse: (partners asked for, then per tangent: partner, ei, ej, p_i, p_j)
+        self.per_ellipse: dict[int, _Stored] = {}
+
+    def tangents_of(self, asks: list[tuple[int, NDArray[np.intp]]]
+                    ) -> tuple[NDArray[np.intp], NDArray[np.intp], FloatArray, FloatArray]:
+        """``(ei, ej, p_i, p_j)`` of the pairs ``(k, j)``, ``j`` in ``partners``, for each
+        ``(k, partners)`` in ``asks`` (no pair asked twice)."""
+        new: list[tuple[int, NDArray[np.intp]]] = []
+        for k, partners in asks:
+            had = self.per_ellipse.get(k)
+            fresh = partners if had is None else partners[~np.isin(partners, had[0])]
+            if len(fresh):
+                new.append((k, fresh))
+        self._compute(new)
+        out: list[tuple[NDArray[np.intp], NDArray[np.intp], FloatArray, FloatArray]] = []
+        for k, partners in asks:
+            had = self.per_ellipse.get(k)
+            if had is not None:
+                sel = np.isin(had[1], partners)
+                out.append((had[2][sel], had[3][sel], had[4][sel], had[5][sel]))
+        if not out:
+            return np.zeros(0, np.intp), np.zeros(0, np.intp), np.zeros((0, 2)), np.zeros((0, 2))
+        return (np.concatenate([o[0] for o in out]), np.concatenate([o[1] for o in out]),
+                np.vstack([o[2] for o in out]), np.vstack([o[3] for o in out]))
+
+    def _compute(self, asks: list[tuple[int, NDArray[np.intp]]]) -> None:
+        """Compute the pairs of ``asks`` in one :func:`_bitangents` batch and file them."""
+        if not asks:
+            return
+        owner = np.concatenate([np.full(len(p), k, dtype=np.intp) for k, p in asks])
+        partner = np.concatenate([p for _k, p in asks]).astype(np.intp)
+        lo, hi = np.minimum(owner, partner), np.maximum(owner, partner)
+        parts = [_bitangents(self.padded, lo[c:c + _PAIR_CHUNK], hi[c:c + _PAIR_CHUNK])
+                 for c in range(0, len(lo), _PAIR_CHUNK)]
+        ei = np.concatenate([q[0] for q in parts])
+        ej = np.concatenate([q[1] for q in parts])
+        p_i = np.vstack([q[2] for q in parts])
+        p_j = np.vstack([q[3] for q in parts])
+        pair_key = lo.astype(np.int64) * self.n + hi
+        order = np.argsort(pair_key)
+        at = order[np.searchsorted(pair_key[order], ei.astype(np.int64) * self.n + ej)]
+        t_owner = owner[at]
+        for k, partners in asks:
+            sel = np.flatnonzero(t_owner == k)
+            other = np.where(ei[sel] == k, ej[sel], ei[sel]).astype(np.intp)
+            fresh: _Stored = (partners, other, ei[sel], ej[sel], p_i[sel], p_j[sel])
+            had = self.per_ellipse.get(k)
+            if had is not None:
+                fresh = (np.concatenate((had[0], fresh[0])), np.concatenate((had[1], fresh[1])),
+                         np.concatenate((had[2], fresh[2])), np.concatenate((had[3], fresh[3])),
+                         np.vstack((had[4], fresh[4])), np.vstack((had[5], fresh[5])))
+            self.per_ellipse[k] = fresh
+
+
+_OPEN_NODE = -1  # node_ell of start and goal
+#: Ellipses opened together by :class:`_LazyRound` (the expanded one and the next ones
+#: on the heap).
+_OPEN_BATCH = 16
+
+
+class _LazyRound:
+    """The tangent graph of :func:`_solve_bounded` at one limit, built as A* reaches it.
+
+    Nodes, segment edges and arcs are exactly those of the eager graph (same formulas,
+    same filters, element for element the same floating-point values), but the common
+    tangents of an ellipse, their visibility and its arcs are computed only when the
+    search first expands a node on that ellipse ("opening" it). Start and goal tangents
+    are computed for every relevant ellipse up front. Node ids are local to the round.
+    """
+
+    def __init__(self, start: Point, goal: Point, exact: EllipseArray, padded: EllipseArray,
+                 bounds_m: Bounds | None, limit_m: float, store: _PairStore) -> None:
+        self.start, self.goal, self.bounds_m, self.limit_m = start, goal, bounds_m, limit_m
+        self.store = store
+        d_s, d_g = store.endpoint_distances(start, goal)
+        self.tol_m = limit_m * (1 + 1e-12) + 1e-9
+        self.rel = np.flatnonzero(d_s + d_g <= limit_m)
+        self.ex, self.pd = exact.subset(self.rel), padded.subset(self.rel)
+        self.m = len(self.rel)
+        self.cs, self.cg = d_s[self.rel], d_g[self.rel]
+        self.nb_flat, self.nb_start = _csr(_neighbours(self.ex) if self.m else [])
+        self.grid = _Grid(self.ex) if self.m else None
+        self.done = np.zeros((self.m, self.m), dtype=bool)
+        self.opened = np.zeros(self.m, dtype=bool)
+        self.xs: list[float] = [start[0], goal[0]]
+        self.ys: list[float] = [start[1], goal[1]]
+        self.ell: list[int] = [_OPEN_NODE, _OPEN_NODE]
+        self.h: list[float] = [math.dist(start, goal), 0.0]
+        self.adj: list[list[tuple[int, float, int]]] = [[], []]
+        self.on_ell: list[list[int]] = [[] for _ in range(self.m)]
+        self.arc_k: list[int] = []
+        self.arc_phi0: list[float] = []
+        self.arc_dphi: list[float] = []
+        self.arc_uv: list[tuple[int, int]] = []
+        self.segments = 0
+        self._endpoint_segments()
+
+    # -- building ---------------------------------------------------------------------
+    def _new_nodes(self, pts: FloatArray, owner: NDArray[np.intp]) -> list[int]:
+        first = len(self.xs)
+        gx, gy = self.goal
+        for (x, y), k in zip(pts.tolist(), owner.tolist(), strict=True):
+            self.xs.append(x)
+            self.ys.append(y)
+            self.ell.append(k)
+            self.h.append(math.hypot(x - gx, y - gy))
+            self.adj.append([])
+            self.on_ell[k].append(len(self.xs) - 1)
+        return list(range(first, len(self.xs)))
+
+    def _add_segments(self, u: list[int], v: list[int], length_m: FloatArray) -> None:
+        for a, b, w in zip(u, v, np.maximum(length_m, 1e-12).tolist(), strict=True):
+            self.adj[a].append((b, w, -1))
+            self.adj[b].append((a, w, -1))
+        self.segments += len(u)
+
+    def _valid(self, pts: FloatArray, owner: NDArray[np.intp]) -> NDArray[np.bool_]:
+        """The eager graph's node validity: focal bound, bounds, not inside a neighbour."""
+        sx, sy = self.start
+        gx, gy = self.goal
+        focal = np.hypot(pts[:, 0] - sx, pts[:, 1] - sy) + np.hypot(pts[:, 0] - gx,
+                                                                     pts[:, 1] - gy)
+        valid = focal <= self.tol_m
+        b = self.bounds_m
+        if b is not None:
+            valid &= ((pts[:, 0] >= b[0]) & (pts[:, 0] <= b[2])
+                      & (pts[:, 1] >= b[1]) & (pts[:, 1] <= b[3]))
+        idx = np.flatnonzero(valid)
+        valid[idx[_inside_neighbour(self.ex, self.nb_flat, self.nb_start, owner[idx],
+                                    pts[idx])]] = False
+        return np.asarray(valid)
+
+    def _free(self, p_u: FloatArray, p_v: FloatArray, ok: NDArray[np.bool_]
+              ) -> tuple[NDArray[np.intp], FloatArray]:
+        """Indices of the segments ``p_u -> p_v`` (where ``ok``) that pass the eager graph's
+        segment bound and visibility test, and their lengths."""
+        sx, sy = self.start
+        gx, gy = self.goal
+        seg_len = np.hypot(p_v[:, 0] - p_u[:, 0], p_v[:, 1] - p_u[:, 1])
+        s_u = np.hypot(p_u[:, 0] - sx, p_u[:, 1] - sy)
+        s_v = np.hypot(p_v[:, 0] - sx, p_v[:, 1] - sy)
+        g_u = np.hypot(p_u[:, 0] - gx, p_u[:, 1] - gy)
+        g_v = np.hypot(p_v[:, 0] - gx, p_v[:, 1] - gy)
+        lb = np.minimum(s_u + g_v, s_v + g_u) + seg_len
+        idx = np.flatnonzero(ok & (lb <= self.tol_m))
+        if self.m and len(idx):
+            assert self.grid is not None
+            idx = idx[~_segments_hit_any(self.ex, self.grid, p_u[idx], p_v[idx])]
+        return idx, seg_len[idx]
+
+    def _endpoint_segments(self) -> None:
+        """The start-goal segment and the tangents from start and from goal."""
+        ends = np.array([self.start, self.goal])
+        idx, length = self._free(ends[:1], ends[1:], np.ones(1, dtype=bool))
+        if len(idx):
+            self._add_segments([0], [1], length)
+        for which, p in ((0, self.start), (1, self.goal)):
+            pts: list[Point] = []
+            owner: list[int] = []
+            for k in range(self.m):
+                tp = self.pd.tangent_points(k, p)
+                if tp:
+                    pts.extend(tp)
+                    owner.extend((k, k))
+            if not pts:
+                continue
+            xy = np.array(pts)
+            own = np.array(owner, dtype=np.intp)
+            idx, length = self._free(np.repeat(ends[which:which + 1], len(xy), axis=0), xy,
+                                     self._valid(xy, own))
+            ids = self._new_nodes(xy[idx], own[idx])
+            self._add_segments([which] * len(ids), ids, length)
+
+    def open(self, ks: list[int]) -> None:
+        """Compute the common tangents of ellipses ``ks`` with their candidates (one batch),
+        then their arcs."""
+        asks: list[tuple[int, NDArray[np.intp]]] = []
+        for k in ks:
+            self.opened[k] = True
+            partner = self._candidates(k)
+            if len(partner):
+                asks.append((int(self.rel[k]), self.rel[partner]))
+        if asks:
+            ei, ej, p_i, p_j = self.store.tangents_of(asks)
+            li = np.searchsorted(self.rel, ei).astype(np.intp)
+            lj = np.searchsorted(self.rel, ej).astype(np.intp)
+            self._pair_tangents(li, lj, p_i, p_j)
+        for k in ks:
+            self._arcs(k)
+
+    def _candidates(self, k: int) -> NDArray[np.intp]:
+        """The ellipses whose pair with ``k`` the eager graph keeps and no opening has
+        taken yet (local indices); marks those pairs taken."""
+        pd, cs, cg = self.pd, self.cs, self.cg
+        j = np.flatnonzero(~self.done[k])
+        j = j[j != k]
+        lo, hi = np.minimum(j, k), np.maximum(j, k)
+        r = pd.radius
+        cij = np.maximum(np.hypot(pd.cx[lo] - pd.cx[hi], pd.cy[lo] - pd.cy[hi])
+                         - r[lo] - r[hi], 0.0)
+        pair_lb = np.minimum(cs[lo] + cg[hi], cs[hi] + cg[lo]) + cij
+        self.done[k, j] = True
+        self.done[j, k] = True
+        return np.asarray(j[pair_lb <= self.limit_m], dtype=np.intp)
+
+    def _pair_tangents(self, ei: NDArray[np.intp], ej: NDArray[np.intp], p_i: FloatArray,
+                       p_j: FloatArray) -> None:
+        sx, sy = self.start
+        gx, gy = self.goal
+        lb = (np.hypot(p_i[:, 0] - sx, p_i[:, 1] - sy)
+              + np.hypot(p_i[:, 0] - p_j[:, 0], p_i[:, 1] - p_j[:, 1])
+              + np.hypot(p_j[:, 0] - gx, p_j[:, 1] - gy))
+        lb2 = (np.hypot(p_j[:, 0] - sx, p_j[:, 1] - sy)
+               + np.hypot(p_i[:, 0] - p_j[:, 0], p_i[:, 1] - p_j[:, 1])
+               + np.hypot(p_i[:, 0] - gx, p_i[:, 1] - gy))
+        keep = np.minimum(lb, lb2) <= self.limit_m
+        ei, ej, p_i, p_j = ei[keep], ej[keep], p_i[keep], p_j[keep]
+        ok = self._valid(p_i, ei) & self._valid(p_j, ej)
+        idx, length = self._free(p_i, p_j, ok)
+        u = self._new_nodes(p_i[idx], ei[idx])
+        v = self._new_nodes(p_j[idx], ej[idx])
+        self._add_segments(u, v, length)
+
+    def _arcs(self, k: int) -> None:
+        """The eager graph's arcs of ellipse ``k``: between neighbouring used nodes, not
+        covered by a neighbour (12 samples) and inside the bounds."""
+        nodes = np.array(self.on_ell[k], dtype=np.intp)
+        if len(nodes) < 2:
+            return
+        xs = np.array([self.xs[i] for i in self.on_ell[k]])
+        ys = np.array([self.ys[i] for i in self.on_ell[k]])
+        own = np.full(len(nodes), k, dtype=np.intp)
+        phi = _param_angle(self.pd, own, xs, ys)
+        order = np.argsort(phi, kind="stable")
+        nodes, phi = nodes[order], phi[order]
+        a0 = phi
+        ad = np.mod(np.roll(phi, -1) - a0, 2 * np.pi)
+        samples = 12
+        frac = (np.arange(samples) + 0.5) / samples
+        arc_pts = _arc_points(self.pd, own, a0[:, None] + ad[:, None] * frac[None, :])
+        ok = np.ones(len(nodes), dtype=bool)
+        b = self.bounds_m
+        if b is not None:
+            ok &= ((arc_pts[..., 0] >= b[0]) & (arc_pts[..., 0] <= b[2])
+                   & (arc_pts[..., 1] >= b[1]) & (arc_pts[..., 1] <= b[3])).all(axis=1)
+        covered = _inside_neighbour(self.ex, self.nb_flat, self.nb_start,
+                                    np.repeat(own, samples), arc_pts.reshape(-1, 2))
+        ok &= ~covered.reshape(len(nodes), samples).any(axis=1)
+        idx = np.flatnonzero(ok)
+        lengths = _arc_lengths(self.pd, own[idx], a0[idx], ad[idx])
+        nxt = np.roll(nodes, -1)
+        for i, w in zip(idx.tolist(), np.maximum(lengths, 1e-12).tolist(), strict=True):
+            u, v = int(nodes[i]), int(nxt[i])
+            a = len(self.arc_k)
+            self.arc_k.append(k)
+            self.arc_phi0.append(float(a0[i]))
+            self.arc_dphi.append(float(ad[i]))
+            self.arc_uv.append((u, v))
+            self.adj[u].append((v, w, a))
+            self.adj[v].append((u, w, a))
+
+    # -- search -----------------------------------------------------------------------
+    def search(self, banned: set[int]) -> tuple[float, list[int], list[int]] | None:
+        """A* from start to goal (heuristic: distance to the goal), opening ellipses as
+        their nodes are expanded; ``(length, nodes, arcs used)`` or None beyond the limit."""
+        bound = self.limit_m * (1 + 1e-9)
+        g: dict[int, float] = {0: 0.0}
+        parent: dict[int, tuple[int, int]] = {}
+        heap: list[tuple[float, int]] = [(self.h[0], 0)]
+        closed: set[int] = set()
+        while heap:
+            _f, u = heapq.heappop(heap)
+            if u in closed:
+                continue
+            closed.add(u)
+            if u == 1:
+                return g[1], *self._trace(parent)
+            k = self.ell[u]
+            if k >= 0 and not self.opened[k]:
+                self.open(self._batch(k, heap))
+            gu = g[u]
+            for v, w, arc in self.adj[u]:
+                if arc in banned:
+                    continue
+                gv = gu + w
+                if gv < g.get(v, math.inf) and gv + self.h[v] <= bound * (1 + 1e-12):
+                    g[v] = gv
+                    parent[v] = (u, arc)
+                    closed.discard(v)
+                    heapq.heappush(heap, (gv + self.h[v], v))
+        return None
+
+    def _batch(self, k: int, heap: list[tuple[float, int]]) -> list[int]:
+        """Ellipse ``k`` and the unopened ellipses of the next nodes on the heap (up to
+        :data:`_OPEN_BATCH` in all): opening them together amortises the batch overhead."""
+        batch = [k]
+        for _f, v in heapq.nsmallest(4 * _OPEN_BATCH, heap):
+            e = self.ell[v]
+            if e >= 0 and not self.opened[e] and e not in batch:
+                batch.append(e)
+                if len(batch) == _OPEN_BATCH:
+                    break
+        return batch
+
+    @staticmethod
+    def _trace(parent: dict[int, tuple[int, int]]) -> tuple[list[int], list[int]]:
+        path, arcs = [1], []
+        while path[-1] != 0:
+            u, arc = parent[path[-1]]
+            if arc >= 0:
+                arcs.append(arc)
+            path.append(u)
+        path.reverse()
+        return path, arcs
+
+    def arc_data(self) -> tuple[NDArray[np.intp], FloatArray, FloatArray]:
+        """``(ellipse, phi0, dphi)`` of every arc, indexed by arc id."""
+        return (np.array(self.arc_k, dtype=np.intp), np.array(self.arc_phi0, dtype=float),
+                np.array(self.arc_dphi, dtype=float))
+
+
+def _solve_lazy(start: Point, goal: Point, exact: EllipseArray, padded: EllipseArray,
+                bounds_m: Bounds | None, limit_m: float, arc: ArcSpacing,
+                cache: _PairStore) -> OptimalPath | None:
+    """:func:`_solve_bounded` by A* over a lazily built graph (:class:`_LazyRound`)."""
+    rnd = _LazyRound(start, goal, exact, padded, bounds_m, limit_m, cache)
+    banned: set[int] = set()
+    for _ in range(_MAX_ARC_BANS):
+        found = rnd.search(banned)
+        if found is None or found[0] > limit_m * (1 + 1e-9):
+            return None
+        total, path, used = found
+        arcs = {rnd.arc_uv[a]: a for a in used}
+        xy = np.column_stack((rnd.xs, rnd.ys))
+        built = _to_polyline(rnd.pd, rnd.ex, xy, path, arcs, rnd.arc_data(), arc, bounds_m)
+        if isinstance(built, int):
+            banned.add(built)
+            continue
+        return OptimalPath(built, total, len(rnd.xs), rnd.segments + len(rnd.arc_k), rnd.m)
+    return None
+
+
 def _arc_polygon(pd: EllipseArray, k: int, phi0: float, dphi: float, steps: int,
                  reverse: bool) -> FloatArray:
     """The ``steps`` vertices of the tangent polygon of an arc, in flight order.
@@ -793,6 +1153,15 @@ def _drop_collinear(pts: FloatArray) -> FloatArray:
     return np.asarray(pts[keep], dtype=float)
 
 
+def _solve(start: Point, goal: Point, exact: EllipseArray, padded: EllipseArray,
+           bounds_m: Bounds | None, limit_m: float, arc: ArcSpacing,
+           cache: _TangentCache) -> OptimalPath | None:
+    """The solver :func:`shortest_path` uses (:data:`LAZY` selects A* or Dijkstra)."""
+    if LAZY and isinstance(cache, _PairStore):
+        return _solve_lazy(start, goal, exact, padded, bounds_m, limit_m, arc, cache)
+    return _solve_bounded(start, goal, exact, padded, bounds_m, limit_m, arc, cache)
+
+
 def shortest_path(
     start_m: Point,
     goal_m: Point,
@@ -827,9 +1196,9 @@ def shortest_path(
                    bounds_m[j]), goal) for i in (0, 2) for j in (1, 3))
     full = 3.0 * max(far)
     limit = max(direct * _FIRST_LIMIT, direct + 1e-6)
-    cache = _TangentCache(padded)
+    cache = _PairStore(padded) if LAZY else _TangentCache(padded)
     while True:
-        result = _solve_bounded(start, goal, exact, padded, bounds_m, limit,
+        result = _solve(start, goal, exact, padded, bounds_m, limit,
                                 ArcSpacing(arc_step_rad, arc_leg_m), cache)
         if result is not None:
             break
@@ -842,7 +1211,7 @@ def shortest_path(
         if verify_route(exact, result.polyline_m, bounds_m):
             return result
         step /= 2
-        refined = _solve_bounded(start, goal, exact, padded, bounds_m,
+        refined = _solve(start, goal, exact, padded, bounds_m,
                                  result.arc_length_m * (1 + 1e-9) + 1e-9,
                                  ArcSpacing(step, arc_leg_m), cache)
         if refined is None:
