@@ -64,6 +64,9 @@ _GL_X, _GL_W = np.polynomial.legendre.leggauss(8)
 #: Search the tangent graph with A*, building it as the search reaches each ellipse
 #: (False: build the whole graph at each limit and run Dijkstra; same optimum).
 LAZY = True
+#: Fewer relevant obstacles than this are searched eagerly: the lazy graph's batches have a
+#: fixed cost that only pays off in large worlds (measured in docs/benchmarks.md, 13.4).
+LAZY_MIN_OBSTACLES = 400
 
 
 @dataclass(frozen=True, slots=True)
@@ -1156,9 +1159,12 @@ def _drop_collinear(pts: FloatArray) -> FloatArray:
 def _solve(start: Point, goal: Point, exact: EllipseArray, padded: EllipseArray,
            bounds_m: Bounds | None, limit_m: float, arc: ArcSpacing,
            cache: _TangentCache) -> OptimalPath | None:
-    """The solver :func:`shortest_path` uses (:data:`LAZY` selects A* or Dijkstra)."""
+    """The solver :func:`shortest_path` uses: lazy A* (:data:`LAZY`) from
+    :data:`LAZY_MIN_OBSTACLES` relevant obstacles on, the eager graph and Dijkstra below."""
     if LAZY and isinstance(cache, _PairStore):
-        return _solve_lazy(start, goal, exact, padded, bounds_m, limit_m, arc, cache)
+        d_s, d_g = cache.endpoint_distances(start, goal)
+        if int(np.count_nonzero(d_s + d_g <= limit_m)) >= LAZY_MIN_OBSTACLES:
+            return _solve_lazy(start, goal, exact, padded, bounds_m, limit_m, arc, cache)
     return _solve_bounded(start, goal, exact, padded, bounds_m, limit_m, arc, cache)
 
 

@@ -27,6 +27,7 @@ def _both(monkeypatch: pytest.MonkeyPatch, start: tuple[float, float],
     out = []
     for lazy in (False, True):
         monkeypatch.setattr(optimal, "LAZY", lazy)
+        monkeypatch.setattr(optimal, "LAZY_MIN_OBSTACLES", 0)
         out.append(optimal.shortest_path(start, goal, obstacles, bounds_m=bounds))
     return out[0], out[1]
 
