@@ -103,13 +103,13 @@ def _peak_mb(world: World) -> float:
     return peak / 2**20
 
 
-def _worker(cache: Path) -> int:
+def _worker(cache: Path, *, certified: bool) -> int:
     """Answer ``time N`` / ``peak N`` lines on stdin with one JSON line each."""
     worlds: dict[int, World] = {}
     for line in sys.stdin:
         what, n_text = line.split()
         n = int(n_text)
-        world = worlds.setdefault(n, scaling_world(n, cache))
+        world = worlds.setdefault(n, scaling_world(n, cache, certified=certified))
         if what == "time":
             ms, result = _time_ms(world)
             out: dict[str, Any] = {"ms": ms, "optimum_m": None if result is None
@@ -194,14 +194,16 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     if args.worker:
-        return _worker(args.cache)
+        return _worker(args.cache, certified=not args.uncertified)
     sizes = [int(s) for s in args.sizes.split(",")]
     rows = []
     worker = None
     if args.against is not None:
         env = dict(os.environ, PYTHONPATH=str(args.against))
+        # (the worker must plan on the same worlds: certified or not)
+        flags = ["--uncertified"] if args.uncertified else []
         worker = subprocess.Popen([sys.executable, __file__, "--worker", "--cache",
-                                   str(args.cache)], env=env, stdin=subprocess.PIPE,
+                                   str(args.cache), *flags], env=env, stdin=subprocess.PIPE,
                                   stdout=subprocess.PIPE, text=True)
     sys.stdout.write(f"{'N':>6} {'median ms':>11} {'peak MB':>9} {'optimum km':>12}\n")
     for n in sizes:
