@@ -14,6 +14,12 @@ optimal route fails, and when that is the range it says that the shortest collis
 route itself (the arc-exact optimum, :attr:`~mission.result.PlanResult.lower_bound_m`) is
 over the range: then no route at all can pass.
 
+**A wider route where the shortest has no room to turn.** When the optimal route fails
+only the turn radius or a smoothing it cannot repair (its corners hug sharply curved
+outlines), the optimal route round the obstacles grown by 0.25, 0.5, 1 and 2 minimum turn
+radii more is checked, against the world's own obstacles, in that order; the first that
+passes is the report, its ``planner`` saying how much more clearance it took.
+
 A curve whose continuous clearance is >= 0 but one of whose sample chords fails eq. (2)
 (a chord spanning a corner that grazes an obstacle cuts it by up to spacing x turn / 4) is
 sampled again at half the spacing, at most four times, and verified again.
@@ -207,7 +213,8 @@ def check_or_fallback(
     if report.status is not RouteStatus.FAILED:
         return report
     if _is_optimal(plan):
-        return replace(report, message=_no_route_message(report, world, vehicle, ""))
+        wider = _wider_route(world, vehicle, report, spacing_m=spacing_m)
+        return wider or replace(report, message=_no_route_message(report, world, vehicle, ""))
     failed = ", ".join(c.name for c in report.failed)
     optimum = plan_world(world, planner=PlannerKind.OPTIMAL, arc_leg_m=arc_leg_m(vehicle))
     fallback = as_fallback(optimum, reason=f"SETG-TG route failed {failed}",
@@ -217,8 +224,45 @@ def check_or_fallback(
         return alternative
     if alternative.status is RouteStatus.NO_PATH:  # cannot happen when SETG-TG found one
         return report
-    return replace(alternative,
-                   message=_no_route_message(alternative, world, vehicle, failed))
+    wider = _wider_route(world, vehicle, alternative, spacing_m=spacing_m)
+    return wider or replace(alternative,
+                            message=_no_route_message(alternative, world, vehicle, failed))
+
+
+#: Extra clearance (multiples of the minimum turn radius) tried, in order, when the
+#: shortest route's corners leave no room for the vehicle's turns.
+WIDER_MARGINS = (0.25, 0.5, 1.0, 2.0)
+#: The failed checks a wider route can cure (not the range: a wider route is longer).
+_CURABLE = frozenset({"min_turn_radius_m"}) | COLLISION_CHECKS
+
+
+def _wider_route(world: World, vehicle: VehicleProfile, failing: RouteReport, *,
+                 spacing_m: float) -> RouteReport | None:
+    """A route with room for the vehicle's turns, where the shortest one has none: the
+    optimal route round the obstacles grown by an extra margin (:data:`WIDER_MARGINS`),
+    checked against the world's own (every check, as any route), the first that passes;
+    None when the failure is one a wider route cannot cure or none passes.
+
+    The tangent routes hug the inflated outlines, so a corner next to a sharply curved
+    outline (a thin ellipse's end, a building's corner) has no room for a fillet at the
+    turn radius; round the grown outlines every corner has the margin's room."""
+    names = {c.name for c in failing.failed}
+    if not names or not names <= _CURABLE or vehicle.min_turn_radius_m <= 0.0:
+        return None
+    for factor in WIDER_MARGINS:
+        extra_m = factor * vehicle.min_turn_radius_m
+        grown = replace(world, r_safe_m=world.r_safe_m + extra_m)
+        plan = plan_world(grown, planner=PlannerKind.OPTIMAL, arc_leg_m=arc_leg_m(vehicle))
+        if not plan.ok:
+            return None  # the margin closes the way; a larger one cannot open it
+        reason = (f"{failing.plan.planner}'s route failed {', '.join(sorted(names))}; "
+                  f"{_length_text(extra_m, world)} more clearance")
+        report = check_route(world, vehicle, replace(plan, planner=f"optimal ({reason})",
+                                                     lower_bound_m=failing.plan.lower_bound_m),
+                             spacing_m=spacing_m)
+        if report.ok:
+            return report
+    return None
 
 
 def plan_and_check(

@@ -111,3 +111,17 @@ def test_a_clear_curve_whose_sample_chord_cuts_a_grazing_corner_is_sampled_finer
     assert report.smoothed is not None and report.smoothed.spacing_m < DEFAULT_SPACING_M
     obstacles = EllipseArray(world.inflated())
     assert obstacles.polyline_min_value(report.smoothed.points_m) >= 1.0
+
+
+def test_where_the_shortest_route_has_no_room_to_turn_a_wider_one_is_flown() -> None:
+    # maze C24 for a vehicle turning no tighter than 1.5 km: SETG-TG's and the shortest
+    # route's corners hug the walls (964.8 m turns at best); round the walls grown by a
+    # quarter of the turn radius every corner has room
+    c24 = _bench_world("C24-M4-s0.yaml")
+    wide_turns = VehicleProfile(min_turn_radius_m=1500.0, max_range_m=1e7)
+    report = plan_and_check(c24, wide_turns)
+    assert report.ok, report.message
+    assert report.plan.planner.startswith("optimal (") and "0.375 km more clearance" in \
+        report.plan.planner
+    assert 1.0 < report.plan.length_m / report.plan.lower_bound_m < 1.05
+    assert report.smoothed is not None and report.smoothed.min_turn_radius_m >= 1500.0
