@@ -133,6 +133,25 @@ def _curvature_of(c: FloatArray, k: FloatArray, t: FloatArray) -> FloatArray:
     return out
 
 
+def _speed_rows(g: FloatArray, t: FloatArray) -> FloatArray:
+    """``|C'(t)|`` from gathered rows ``g`` (6, m) = ``c1x, c1y, 2 c2x, 2 c2y, c3x, c3y``.
+
+    ``t`` has shape (m,) or (k, m). The same operations as :func:`_speed_of` in the same
+    order (``2 c2`` is exact), done in place, so the result is bit-identical.
+    """
+    vx = t * 3.0
+    vx *= g[4]
+    vx += g[2]
+    vx *= t
+    vx += g[0]
+    vy = t * 3.0
+    vy *= g[5]
+    vy += g[3]
+    vy *= t
+    vy += g[1]
+    return np.asarray(np.hypot(vx, vy, out=vx))
+
+
 def _cross(a: FloatArray, b: FloatArray) -> FloatArray:
     return np.asarray(a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0])
 
@@ -249,18 +268,36 @@ class BSplineCurve:
         seg = idx // _SUBDIV
         lo = (idx % _SUBDIV) / _SUBDIV
         hi = lo + 1.0 / _SUBDIV
-        c = self.coeffs[seg]
+        g = self._speed_table[:, seg]
         base = cum[idx]
         piece = cum[idx + 1] - base
         frac = np.divide(s - base, piece, out=np.zeros_like(s), where=piece > 0.0)
         t = lo + frac / _SUBDIV
         for _ in range(2):  # Newton on s(t) - s = 0, kept inside the sub-interval
-            nodes = lo[:, None] + (t - lo)[:, None] * _GL_X[None, :]
-            arc = (_speed_of(c[:, None], nodes) * _GL_W).sum(axis=1) * (t - lo)
-            sp = _speed_of(c, t)
-            step = np.divide(base + arc - s, sp, out=np.zeros_like(s), where=sp > 0.0)
+            width = t - lo
+            nodes = width * _GL_X[:, None]
+            nodes += lo
+            sp_nodes = _speed_rows(g[:, None, :], nodes)
+            sp_nodes *= _GL_W[:, None]
+            arc = sp_nodes[0] + sp_nodes[1]  # the 5-node sum, left to right
+            for row in sp_nodes[2:]:
+                arc += row
+            arc *= width
+            arc += base
+            arc -= s
+            sp = _speed_rows(g, t)
+            step = np.divide(arc, sp, out=np.zeros_like(s), where=sp > 0.0)
             t = np.clip(t - step, lo, hi)
         return np.asarray(seg + t)
+
+    @functools.cached_property
+    def _speed_table(self) -> FloatArray:
+        """Rows ``c1x, c1y, 2 c2x, 2 c2y, c3x, c3y`` per segment, shape (6, n_segments)."""
+        c = self.coeffs
+        rows = np.stack((c[:, 1, 0], c[:, 1, 1], 2.0 * c[:, 2, 0], 2.0 * c[:, 2, 1],
+                         c[:, 3, 0], c[:, 3, 1]))
+        rows.setflags(write=False)
+        return rows
 
     def max_curvature(self) -> tuple[float, float]:
         """The largest ``|curvature|`` over the whole curve and its global parameter ``tau``.

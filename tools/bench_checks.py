@@ -10,7 +10,8 @@ and optimal, default profile, default spacing) the route is planned once and
 ``check_route`` timed ``--repeats`` times; the world's figure is the median. The JSON file
 keeps every check's value too, so ``--compare`` (a file written by another tree, e.g. with
 ``PYTHONPATH`` pointing at it) prints the time ratio and says whether any reported figure
-changed (relative 1e-9). ``--against OLD_TREE`` measures both in one run, for ratios that
+changed (relative 1e-9; the emitted sample count and the sum of the emitted
+coordinates are compared too). ``--against OLD_TREE`` measures both in one run, for ratios that
 a busy machine does not skew: a worker process with ``OLD_TREE`` first on ``PYTHONPATH``
 times the same route, world by world and repeat by repeat, alternating with this one; the
 JSON then has both trees' times.
@@ -68,8 +69,11 @@ class _Timer:
         t0 = time.perf_counter()
         report = check_route(world, DEFAULT_VEHICLE, plan)
         ms = (time.perf_counter() - t0) * 1e3
+        path = report.flyable.path if report.flyable is not None else None
         return {"n": len(world.obstacles), "ms": ms, "status": report.status.value,
-                "checks": [[c.name, c.value, c.ok] for c in report.checks]}
+                "checks": [[c.name, c.value, c.ok] for c in report.checks],
+                "samples": len(path.points_m) if path is not None else 0,
+                "points_sum_m": float(path.points_m.sum()) if path is not None else 0.0}
 
 
 def _worker() -> int:
@@ -150,7 +154,9 @@ def main(argv: list[str] | None = None) -> int:
             if o is None:
                 continue
             ratios.append(o["ms"] / r["ms"])
-            same = o["status"] == r["status"] and all(
+            same = (o["status"] == r["status"]
+                    and o.get("samples") == r.get("samples")
+                    and _same(o.get("points_sum_m"), r.get("points_sum_m"))) and all(
                 a[0] == b[0] and a[2] == b[2] and _same(a[1], b[1])
                 for a, b in zip(o["checks"], r["checks"], strict=True))
             if not same:
