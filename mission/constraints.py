@@ -24,7 +24,7 @@ problem exactly (Eberly's reduction to one monotone root, found by vectorised bi
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -198,6 +198,92 @@ def _radial_upper(points: FloatArray, arr: EllipseArray) -> FloatArray:
         return np.asarray(np.where(vals >= 1.0, r * (1.0 - 1.0 / np.sqrt(vals)), 0.0))
 
 
+def _golden_step(lo: FloatArray, hi: FloatArray, x1: FloatArray, x2: FloatArray,
+                 left: NDArray[np.bool_]) -> tuple[FloatArray, ...]:
+    """One golden-section step on the brackets: ``(lo, hi, x1, x2, new)`` after keeping
+    ``[lo, x2]`` where ``left`` (else ``[x1, hi]``); ``new`` is the point to evaluate."""
+    hi = np.where(left, x2, hi)
+    lo = np.where(left, lo, x1)
+    new = np.where(left, hi - _INV_PHI * (hi - lo), lo + _INV_PHI * (hi - lo))
+    return lo, hi, np.where(left, new, x2), np.where(left, x1, new), new
+
+
+def _golden_minimise(f: Callable[[FloatArray], FloatArray], lo: FloatArray, hi: FloatArray,
+                    *, iterations: int, lookahead: int = 4) -> tuple[FloatArray, FloatArray]:
+    """Golden-section search for a minimum of ``f`` on every bracket ``[lo[i], hi[i]]``
+    (shape (p,)); returns the final brackets ``(lo, hi)``.
+
+    ``f`` maps points of shape (q p,) (``q`` whole copies of the ``p`` brackets, copy ``j``
+    at ``[j p, (j + 1) p)``) to values elementwise. The result is that of the plain
+    sequential search, one new point per bracket and iteration, bit for bit: each call of
+    ``f`` evaluates the ``2^lookahead - 1`` points the next ``lookahead`` iterations may
+    ask for (both outcomes of every comparison not yet known), so ``f`` is called about
+    ``iterations / lookahead`` times instead of ``iterations`` (it is dominated by its
+    per-call cost on a few points), then the comparisons are replayed in order.
+
+    >>> lo, hi = _golden_minimise(lambda x: (x - 0.3) ** 2, np.zeros(1), np.ones(1),
+    ...                          iterations=30)
+    >>> round(float(0.5 * (lo + hi)[0]), 6)
+    0.3
+    """
+    p = len(lo)
+    x1 = hi - _INV_PHI * (hi - lo)
+    x2 = lo + _INV_PHI * (hi - lo)
+    f12 = f(np.concatenate((x1, x2)))
+    f1, f2 = f12[:p], f12[p:]
+    ar = np.arange(p)
+    done = 0
+    while done < iterations:
+        depth = min(lookahead, iterations - done)
+        left = f1 < f2
+        # Level k holds 2^k candidate states per bracket, row 2 r + b after outcome b of r.
+        levels = [tuple(a[None, :] for a in _golden_step(lo, hi, x1, x2, left))]
+        for _ in range(depth - 1):
+            b_lo, b_hi, b_x1, b_x2 = levels[-1][:4]
+            no = _golden_step(b_lo, b_hi, b_x1, b_x2, np.zeros(b_lo.shape, dtype=bool))
+            yes = _golden_step(b_lo, b_hi, b_x1, b_x2, np.ones(b_lo.shape, dtype=bool))
+            levels.append(tuple(np.stack((a, b), axis=1).reshape(-1, p)
+                                for a, b in zip(no, yes, strict=True)))
+        values = f(np.concatenate([lv[4].ravel() for lv in levels]))
+        code = np.zeros(p, dtype=np.intp)
+        start = 0
+        for k, lv in enumerate(levels):
+            if k > 0:
+                code = 2 * code + left
+            f_new = values[start:start + lv[4].size].reshape(-1, p)[code, ar]
+            start += lv[4].size
+            lo, hi, x1, x2 = (a[code, ar] for a in lv[:4])
+            f1, f2 = np.where(left, f_new, f2), np.where(left, f1, f_new)
+            left = f1 < f2
+        done += depth
+    return lo, hi
+
+
+def _nearest_sample(points: FloatArray, obstacles: EllipseArray, k: int,
+                    below: float) -> tuple[float, int]:
+    """The smallest signed distance from ``points`` (m, 2) to obstacle ``k`` and the first
+    sample attaining it, when it is below ``below``; ``(inf, -1)`` otherwise.
+
+    Only the samples whose bounding-circle bound ``|p - c| - max(a, b)`` (a lower bound of
+    the signed distance, inside or out) is below ``below`` can be closer, so only they get
+    the exact distance; the minimum, and its first index, are those of all the samples.
+
+    >>> from mission.geometry import Ellipse
+    >>> arr = EllipseArray([Ellipse(0.0, 0.0, 2.0, 1.0, 0.0)])
+    >>> _nearest_sample(np.array([[9.0, 0.0], [5.0, 0.0], [0.0, 4.0]]), arr, 0, 3.5)
+    (3.0, 1)
+    """
+    r = np.hypot(points[:, 0] - obstacles.cx[k], points[:, 1] - obstacles.cy[k])
+    cand = np.nonzero(r - obstacles.radius[k] <= below + _slack(below))[0]
+    if len(cand) == 0:
+        return math.inf, -1
+    dist = ellipse_distance(points[cand], obstacles, np.full(len(cand), k, dtype=np.intp))
+    i = int(np.argmin(dist))
+    if not dist[i] < below:
+        return math.inf, -1
+    return float(dist[i]), int(cand[i])
+
+
 def curve_clearance(path: SmoothedPath, obstacles: EllipseArray, *,
                     dense: SmoothedPath | None = None) -> Clearance:
     """The minimum distance from the smoothed curve to the obstacles' boundaries.
@@ -265,19 +351,11 @@ def curve_clearance(path: SmoothedPath, obstacles: EllipseArray, *,
     curve = dense.curve
 
     def f(x: FloatArray) -> FloatArray:
-        return ellipse_distance(_curve_points(curve, x), obstacles, ks)
+        # x holds whole copies of the pairs (_golden_minimise asks several at once).
+        return ellipse_distance(_curve_points(curve, x), obstacles,
+                                np.tile(ks, len(x) // len(ks)))
 
-    x1 = hi_t - _INV_PHI * (hi_t - lo_t)
-    x2 = lo_t + _INV_PHI * (hi_t - lo_t)
-    f1, f2 = f(x1), f(x2)
-    for _ in range(_GOLDEN_ITERS):
-        left = f1 < f2
-        hi_t = np.where(left, x2, hi_t)
-        lo_t = np.where(left, lo_t, x1)
-        new = np.where(left, hi_t - _INV_PHI * (hi_t - lo_t), lo_t + _INV_PHI * (hi_t - lo_t))
-        f_new = f(new)
-        x1, x2 = np.where(left, new, x2), np.where(left, x1, new)
-        f1, f2 = np.where(left, f_new, f2), np.where(left, f1, f_new)
+    lo_t, hi_t = _golden_minimise(f, lo_t, hi_t, iterations=_GOLDEN_ITERS)
     t_best = 0.5 * (lo_t + hi_t)
     refined = f(t_best)
     sampled = np.array([p[0] for p in chosen])
@@ -287,12 +365,11 @@ def curve_clearance(path: SmoothedPath, obstacles: EllipseArray, *,
     j = int(np.argmin(vals_all))
     # The search is local: never report more clearance than a sample of the caller's own
     # path shows for that obstacle.
-    own = ellipse_distance(path.points_m, obstacles, np.full(len(path.points_m), ks[j]))
-    i_own = int(np.argmin(own))
-    if own[i_own] < vals_all[j]:
+    own, i_own = _nearest_sample(path.points_m, obstacles, int(ks[j]), float(vals_all[j]))
+    if own < vals_all[j]:
         vals_all = vals_all.copy()
         t_all = t_all.copy()
-        vals_all[j], t_all[j] = own[i_own], path.tau[i_own]
+        vals_all[j], t_all[j] = own, path.tau[i_own]
     at = _curve_points(curve, t_all[j:j + 1])[0]
     # Index of the nearest sample of the (caller's) path.
     near = int(np.clip(np.searchsorted(path.tau, t_all[j]), 0, len(path.tau) - 1))

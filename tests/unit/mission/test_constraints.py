@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Callable
 
 import numpy as np
 import pytest
@@ -11,6 +12,8 @@ from scipy.optimize import minimize_scalar
 
 from mission.constraints import (
     Check,
+    _golden_minimise,
+    _nearest_sample,
     check_bounds,
     check_clearance,
     check_eq2,
@@ -101,6 +104,55 @@ def test_curve_clearance_agrees_with_brute_force_on_a_curved_path() -> None:
     brute = min(float(ellipse_distance(fine, EllipseArray([e]),
                                        np.zeros(len(fine), dtype=np.intp)).min()) for e in ells)
     assert c.clearance_m == pytest.approx(brute, abs=1e-4)
+
+
+def _sequential_golden(f: Callable[[np.ndarray], np.ndarray], lo: np.ndarray, hi: np.ndarray,
+                       iterations: int) -> tuple[np.ndarray, np.ndarray]:
+    """The plain golden-section search, one point per bracket and iteration."""
+    inv_phi = (math.sqrt(5.0) - 1.0) / 2.0
+    x1, x2 = hi - inv_phi * (hi - lo), lo + inv_phi * (hi - lo)
+    f1, f2 = f(x1), f(x2)
+    for _ in range(iterations):
+        left = f1 < f2
+        hi, lo = np.where(left, x2, hi), np.where(left, lo, x1)
+        new = np.where(left, hi - inv_phi * (hi - lo), lo + inv_phi * (hi - lo))
+        f_new = f(new)
+        x1, x2 = np.where(left, new, x2), np.where(left, x1, new)
+        f1, f2 = np.where(left, f_new, f2), np.where(left, f1, f_new)
+    return lo, hi
+
+
+@pytest.mark.parametrize("iterations", [0, 1, 5, 28])
+@pytest.mark.parametrize("lookahead", [1, 2, 4, 6])
+def test_golden_minimise_is_the_sequential_search_bit_for_bit(iterations: int,
+                                                              lookahead: int) -> None:
+    rng = np.random.default_rng(iterations + 10 * lookahead)
+    lo = rng.uniform(-3.0, 0.0, 7)
+    hi = lo + rng.uniform(0.1, 4.0, 7)
+    freq = rng.uniform(0.5, 6.0, 7)  # several local minima per bracket
+
+    def f(x: np.ndarray) -> np.ndarray:
+        return np.asarray(np.sin(freq[np.arange(len(x)) % 7] * x) + 0.1 * x * x)
+
+    got = _golden_minimise(f, lo, hi, iterations=iterations, lookahead=lookahead)
+    want = _sequential_golden(f, lo, hi, iterations)
+    assert np.array_equal(got[0], want[0]) and np.array_equal(got[1], want[1])
+
+
+@pytest.mark.parametrize("k", range(len(ELLIPSES)))
+@pytest.mark.parametrize("below", [-5.0, 0.0, 3.0, 40.0, math.inf])
+def test_nearest_sample_is_the_full_minimum_below_the_bound(k: int, below: float) -> None:
+    rng = np.random.default_rng(k)
+    pts = rng.uniform(-150.0, 450.0, (400, 2))
+    arr = EllipseArray(ELLIPSES)
+    full = ellipse_distance(pts, arr, np.full(len(pts), k, dtype=np.intp))
+    pts = np.vstack((pts, pts[np.argmin(full)]))  # a tie: the first sample is reported
+    full = np.append(full, full.min())
+    value, i = _nearest_sample(pts, arr, k, below)
+    if full.min() < below:
+        assert (value, i) == (float(full.min()), int(np.argmin(full)))
+    else:
+        assert (value, i) == (math.inf, -1)
 
 
 def test_dense_samples_caps_the_count() -> None:
