@@ -146,7 +146,7 @@ def ellipse_distance(points: FloatArray, ellipses: EllipseArray,
         f = r0 * r0 + r1 * r1 - 1.0
         df = -2.0 * (r0 * r0 / (t + 1.0) + r1 * r1 / (t + e1p * e1p))
         step = np.divide(f, df, out=np.zeros_like(f), where=df < 0.0)
-        t = np.clip(t - step, lo, hi)
+        t = np.minimum(np.maximum(t - step, lo), hi)
     x0 = y0p / (t + 1.0)
     x1 = e1p * e1p * y1p / (t + e1p * e1p)
     d_pos = np.hypot(x0 - y0p, x1 - y1p)

@@ -66,6 +66,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import NDArray
 
 from mission.constraints import curve_clearance, ellipse_distance, eq2_violation
 from mission.geometry import Ellipse, EllipseArray, FloatArray, Point
@@ -252,7 +253,8 @@ class _Local:
     * every chord of arc length ``h`` (the emitted sample spacing) that starts or ends at
       a sample enters no obstacle (exact segment test; the curve continues straight along
       the legs beyond the turn), so the emitted polyline's chords are clear whatever their
-      phase, to within the sampling of the phase.
+      phase, to within the sampling of the phase. Only the chords of samples within ``h``
+      of an obstacle can enter one (:meth:`_within_chord`), so only they are built.
     """
 
     def __init__(self, obstacles: EllipseArray, c: _Corner, reach_m: float,
@@ -271,6 +273,7 @@ class _Local:
         self.arc = np.linspace(0.0, self.length, _LOCAL_SAMPLES * self.curve.n_segments + 1)
         self.unit_pts = self._unit_at(self.arc)
         self.spacing = spacing_m
+        self.min_axis = np.minimum(self.near.a, self.near.b)
 
     def _unit_at(self, s: FloatArray) -> FloatArray:
         """Unit-fillet points at arc lengths ``s``; straight along the legs outside it."""
@@ -288,15 +291,33 @@ class _Local:
         if _inside_polygon(np.column_stack((self.near.cx, self.near.cy)),
                            np.vstack((self.p[None, :], pts))).any():
             return False
-        if (self.near.values(pts) < 1.0).any():
+        values = self.near.values(pts)
+        if (values < 1.0).any():
             return False
+        idx = np.nonzero(self._within_chord(values))[0]
+        if len(idx) == 0:
+            return True
         step = self.spacing / rho
-        n = len(self.arc)
-        shifted = self.p + rho * self._unit_at(np.concatenate((self.arc - step,
-                                                               self.arc + step)))
-        starts = np.vstack((shifted[:n], pts))
-        ends = np.vstack((pts, shifted[n:]))
+        arc = self.arc[idx]
+        shifted = self.p + rho * self._unit_at(np.concatenate((arc - step, arc + step)))
+        sub = pts[idx]
+        starts = np.vstack((shifted[:len(idx)], sub))
+        ends = np.vstack((sub, shifted[len(idx):]))
         return not bool(self.near.segments_hit_matrix(starts, ends).any())
+
+    def _within_chord(self, values: FloatArray) -> NDArray[np.bool_]:
+        """Samples (outside every obstacle, eq. 2 ``values`` shape (m, K)) that an obstacle
+        may lie within one chord length ``h`` of.
+
+        A chord of arc length ``h`` from a sample stays in the disc of radius ``h`` around
+        it. Outside an ellipse, with ``s = sqrt(eq. 2 value)``, the distance to it is at
+        least ``(s - 1) min(a, b)`` (the gap between the ellipse and its homothetic copy
+        through the point), so a sample whose bound exceeds ``h`` (with a 1e-6 relative
+        margin for rounding) for every obstacle has no chord that can enter one: skipping
+        its chords leaves the test's answer unchanged.
+        """
+        lower = (np.sqrt(values) - 1.0) * self.min_axis
+        return np.asarray((lower <= self.spacing * (1.0 + 1e-6)).any(axis=1))
 
 
 def _inside_polygon(points: FloatArray, ring: FloatArray) -> np.ndarray:

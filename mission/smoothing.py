@@ -233,7 +233,7 @@ class BSplineCurve:
 
     def split(self, tau: FloatArray) -> tuple[NDArray[np.intp], FloatArray]:
         """Global parameters ``tau`` in ``[0, n_segments]`` as ``(segment, t)``."""
-        tau = np.clip(np.asarray(tau, dtype=float), 0.0, float(self.n_segments))
+        tau = np.minimum(np.maximum(np.asarray(tau, dtype=float), 0.0), float(self.n_segments))
         seg = np.minimum(np.floor(tau).astype(np.intp), self.n_segments - 1)
         return seg, tau - seg
 
@@ -263,10 +263,10 @@ class BSplineCurve:
     def tau_at_arc(self, s_m: FloatArray) -> FloatArray:
         """Global parameters at arc lengths ``s_m`` (clipped to [0, length]), shape (m,)."""
         cum = self._arc_cum
-        s = np.clip(np.asarray(s_m, dtype=float), 0.0, cum[-1])
-        idx = np.clip(np.searchsorted(cum, s, side="right") - 1, 0, len(cum) - 2)
-        seg = idx // _SUBDIV
-        lo = (idx % _SUBDIV) / _SUBDIV
+        s = np.minimum(np.maximum(np.asarray(s_m, dtype=float), 0.0), cum[-1])
+        idx = np.minimum(np.maximum(np.searchsorted(cum, s, side="right") - 1, 0), len(cum) - 2)
+        seg, sub = np.divmod(idx, _SUBDIV)
+        lo = sub / _SUBDIV
         hi = lo + 1.0 / _SUBDIV
         g = self._speed_table[:, seg]
         base = cum[idx]
@@ -275,19 +275,17 @@ class BSplineCurve:
         t = lo + frac / _SUBDIV
         for _ in range(2):  # Newton on s(t) - s = 0, kept inside the sub-interval
             width = t - lo
-            nodes = width * _GL_X[:, None]
+            nodes = width * _GL_X[:, None]  # the Gauss-Legendre nodes on [lo, t]
             nodes += lo
             sp_nodes = _speed_rows(g[:, None, :], nodes)
             sp_nodes *= _GL_W[:, None]
-            arc = sp_nodes[0] + sp_nodes[1]  # the 5-node sum, left to right
-            for row in sp_nodes[2:]:
-                arc += row
+            arc = np.add.reduce(sp_nodes, axis=0)  # row by row, left to right
             arc *= width
             arc += base
             arc -= s
             sp = _speed_rows(g, t)
             step = np.divide(arc, sp, out=np.zeros_like(s), where=sp > 0.0)
-            t = np.clip(t - step, lo, hi)
+            t = np.minimum(np.maximum(t - step, lo), hi)
         return np.asarray(seg + t)
 
     @functools.cached_property

@@ -11,7 +11,7 @@ import yaml
 
 from mission.geometry import Ellipse, EllipseArray
 from mission.pipeline import RouteStatus, check_route, plan_and_check
-from mission.repair import flyable_path
+from mission.repair import _corner, _inside_polygon, _Local, flyable_path
 from mission.result import PlannerKind, PlanResult, PlanStatus
 from mission.smoothing import SmoothedPath
 from mission.vehicle import DEFAULT_VEHICLE, VehicleProfile, VehicleType
@@ -156,3 +156,34 @@ def test_shipped_worlds_plan_and_verify(name: str, planner: PlannerKind,
     assert report.clearance.clearance_m >= 0.0
     assert_flyable(report.smoothed, report.waypoints_m, list(world.inflated()),
                    vehicle.min_turn_radius_m)
+
+
+def _all_chords_clear(local: _Local, rho: float) -> bool:
+    """The fillet's chord test over every sample (no pruning), for comparison."""
+    pts = local.p + rho * local.unit_pts
+    step = local.spacing / rho
+    shifted = local.p + rho * local._unit_at(np.concatenate((local.arc - step,
+                                                            local.arc + step)))
+    n = len(local.arc)
+    starts, ends = np.vstack((shifted[:n], pts)), np.vstack((pts, shifted[n:]))
+    return not bool(local.near.segments_hit_matrix(starts, ends).any())
+
+
+@pytest.mark.parametrize("spacing_m", [10.0, 60.0])
+def test_fillet_chord_test_builds_only_chords_that_can_hit(spacing_m: float) -> None:
+    obstacles = EllipseArray([Ellipse(700.0, 300.0, 290.0, 200.0, 0.4),
+                              Ellipse(1150.0, 600.0, 80.0, 30.0, 1.0)])
+    corner = _corner(list(CORNER), 1, 200.0)
+    local = _Local(obstacles, corner, 900.0, spacing_m)
+    seen = set()
+    for rho in np.geomspace(5.0, 2000.0, 60):
+        pts = local.p + rho * local.unit_pts
+        values = local.near.values(pts)
+        if (values < 1.0).any():
+            continue
+        pruned = bool(local._within_chord(values).all())
+        seen.add(pruned)
+        if not _inside_polygon(np.column_stack((local.near.cx, local.near.cy)),
+                               np.vstack((local.p[None, :], pts))).any():
+            assert local.clear(rho) == _all_chords_clear(local, rho)
+    assert False in seen  # some radii skip chords
