@@ -91,6 +91,8 @@ _PUSH_GROWTH = 1.5
 _LOCAL_SAMPLES = 24
 _SHRINK = 1e-3
 _MERGE_FACTOR = 1.5
+_PROBE_STRIDE = 8
+_PROBE_CHUNK = 2048
 
 
 @dataclass(frozen=True, slots=True)
@@ -635,6 +637,51 @@ def _push_all(poly: list[FloatArray], pushed: list[float], obstacles: EllipseArr
     return corners, plans
 
 
+def _vertex_min_value(points: FloatArray, obstacles: EllipseArray) -> float:
+    """The smallest eq. (2) left-hand side over the points (m, 2) and obstacles (inf when
+    there are none), chunk by chunk against the obstacles whose bounding circles meet the
+    chunk's box (no other obstacle can give a value below 1)."""
+    best = math.inf
+    for lo in range(0, len(points), _PROBE_CHUNK):
+        chunk = points[lo:lo + _PROBE_CHUNK]
+        x0, y0 = chunk.min(axis=0)
+        x1, y1 = chunk.max(axis=0)
+        gx = np.maximum(np.maximum(x0 - obstacles.cx, obstacles.cx - x1), 0.0)
+        gy = np.maximum(np.maximum(y0 - obstacles.cy, obstacles.cy - y1), 0.0)
+        k = np.nonzero(np.hypot(gx, gy) <= obstacles.radius)[0]
+        if len(k) == 0:
+            continue
+        dx = chunk[:, :1] - obstacles.cx[k]
+        dy = chunk[:, 1:2] - obstacles.cy[k]
+        u = (dx * obstacles.cos[k] + dy * obstacles.sin[k]) * obstacles.inv_a[k]
+        v = (dy * obstacles.cos[k] - dx * obstacles.sin[k]) * obstacles.inv_b[k]
+        best = min(best, float((u * u + v * v).min()))
+    return best
+
+
+def _surely_fails(curve: BSplineCurve, obstacles: EllipseArray, min_radius_m: float,
+                  spacing_m: float) -> bool:
+    """True when the curve sampled at ``spacing_m`` certainly fails :func:`_passes`, found
+    without sampling all of it.
+
+    The sampled path's minimum turn radius is at most ``1 / max_curvature`` of the curve;
+    and eq. (2) on a polyline is at most its value at any vertex, so a probe of every
+    ``_PROBE_STRIDE``-th sample (the same arc lengths, hence the same points, as the
+    sampling) with a value below ``1 - 1e-9`` (a margin for rounding) fails the eq. (2)
+    test. False means only that the probe could not tell.
+    """
+    kmax, _tau = curve.max_curvature()
+    if kmax > 0.0 and 1.0 / kmax < min_radius_m:
+        return True
+    length = curve.length_m()
+    n = max(2, math.ceil(length / spacing_m - 1e-9) + 1)
+    arc = np.linspace(0.0, length, n)[1:-1:_PROBE_STRIDE]
+    if len(arc) == 0 or len(obstacles) == 0:
+        return False
+    pts = curve.point(*curve.split(curve.tau_at_arc(arc)))
+    return _vertex_min_value(pts, obstacles) < 1.0 - 1e-9
+
+
 def _passes(path: SmoothedPath, obstacles: EllipseArray, min_radius_m: float) -> bool:
     if path.min_turn_radius_m < min_radius_m:
         return False
@@ -670,11 +717,13 @@ def flyable_path(
     """
     arr = obstacles if isinstance(obstacles, EllipseArray) else EllipseArray(list(obstacles))
     route = np.asarray(route_m, dtype=float).reshape(-1, 2)
-    plain = smooth(route, spacing_m=spacing_m)
-    if len(route) <= 2 or _passes(plain, arr, min_turn_radius_m):
-        return Flyable(plain, "plain", (), plain.control_m, 0)
+    plain_curve = BSplineCurve.from_control(route)
+    if len(route) <= 2 or not _surely_fails(plain_curve, arr, min_turn_radius_m, spacing_m):
+        plain = smooth(route, spacing_m=spacing_m)
+        if len(route) <= 2 or _passes(plain, arr, min_turn_radius_m):
+            return Flyable(plain, "plain", (), plain.control_m, 0)
 
-    poly = [p.copy() for p in plain.control_m]
+    poly = [p.copy() for p in plain_curve.control_m]
     merged = [1] * len(poly)
     n0 = len(poly)
     _drop_reversals(poly, merged, arr, min_turn_radius_m, bounds_m)

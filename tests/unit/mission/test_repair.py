@@ -11,9 +11,17 @@ import yaml
 
 from mission.geometry import Ellipse, EllipseArray
 from mission.pipeline import RouteStatus, check_route, plan_and_check
-from mission.repair import _corner, _inside_polygon, _Local, flyable_path
+from mission.repair import (
+    _corner,
+    _inside_polygon,
+    _Local,
+    _passes,
+    _surely_fails,
+    _vertex_min_value,
+    flyable_path,
+)
 from mission.result import PlannerKind, PlanResult, PlanStatus
-from mission.smoothing import SmoothedPath
+from mission.smoothing import BSplineCurve, SmoothedPath, smooth
 from mission.vehicle import DEFAULT_VEHICLE, VehicleProfile, VehicleType
 from mission.world import world_from_mapping
 
@@ -187,3 +195,26 @@ def test_fillet_chord_test_builds_only_chords_that_can_hit(spacing_m: float) -> 
                                np.vstack((local.p[None, :], pts))).any():
             assert local.clear(rho) == _all_chords_clear(local, rho)
     assert False in seen  # some radii skip chords
+
+
+@pytest.mark.parametrize(("ellipses", "radius_m", "fails"), [
+    ([], 200.0, False),
+    ([], 400.0, True),  # the plain corner turns at ~354 m
+    ([Ellipse(700.0, 300.0, 290.0, 290.0)], 200.0, True),  # the plain curve cuts into it
+    ([Ellipse(500.0, -400.0, 100.0, 100.0)], 200.0, False),  # far outside the turn
+])
+def test_surely_fails_only_where_the_plain_curve_fails(ellipses: list[Ellipse],
+                                                      radius_m: float, fails: bool) -> None:
+    arr = EllipseArray(ellipses)
+    curve = BSplineCurve.from_control(CORNER)
+    assert _surely_fails(curve, arr, radius_m, 10.0) is fails
+    if fails:
+        assert not _passes(smooth(CORNER, spacing_m=10.0), arr, radius_m)
+
+
+def test_vertex_min_value_is_the_smallest_eq2_value() -> None:
+    ellipses = [Ellipse(700.0, 300.0, 290.0, 150.0, 0.3), Ellipse(-50.0, 20.0, 40.0, 10.0)]
+    pts = np.random.default_rng(0).uniform(-200.0, 1200.0, (5000, 2))
+    assert _vertex_min_value(pts, EllipseArray(ellipses)) == pytest.approx(
+        worst_value(pts, ellipses), rel=1e-12)
+    assert _vertex_min_value(pts, EllipseArray([])) == math.inf
