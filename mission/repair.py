@@ -92,7 +92,7 @@ _LOCAL_SAMPLES = 24
 _SHRINK = 1e-3
 _MERGE_FACTOR = 1.5
 _PROBE_STRIDE = 8
-_PROBE_CHUNK = 2048
+_PROBE_CHUNK = 256
 
 
 @dataclass(frozen=True, slots=True)
@@ -637,11 +637,10 @@ def _push_all(poly: list[FloatArray], pushed: list[float], obstacles: EllipseArr
     return corners, plans
 
 
-def _vertex_min_value(points: FloatArray, obstacles: EllipseArray) -> float:
-    """The smallest eq. (2) left-hand side over the points (m, 2) and obstacles (inf when
-    there are none), chunk by chunk against the obstacles whose bounding circles meet the
-    chunk's box (no other obstacle can give a value below 1)."""
-    best = math.inf
+def _vertex_inside(points: FloatArray, obstacles: EllipseArray, *, below: float) -> bool:
+    """Whether some point (m, 2) has an eq. (2) left-hand side below ``below`` (<= 1) for
+    some obstacle; chunk by chunk (stopping at the first such chunk) against the obstacles
+    whose bounding circles meet the chunk's box (no other obstacle gives a value below 1)."""
     for lo in range(0, len(points), _PROBE_CHUNK):
         chunk = points[lo:lo + _PROBE_CHUNK]
         x0, y0 = chunk.min(axis=0)
@@ -655,8 +654,9 @@ def _vertex_min_value(points: FloatArray, obstacles: EllipseArray) -> float:
         dy = chunk[:, 1:2] - obstacles.cy[k]
         u = (dx * obstacles.cos[k] + dy * obstacles.sin[k]) * obstacles.inv_a[k]
         v = (dy * obstacles.cos[k] - dx * obstacles.sin[k]) * obstacles.inv_b[k]
-        best = min(best, float((u * u + v * v).min()))
-    return best
+        if (u * u + v * v < below).any():
+            return True
+    return False
 
 
 def _surely_fails(curve: BSplineCurve, obstacles: EllipseArray, min_radius_m: float,
@@ -679,7 +679,7 @@ def _surely_fails(curve: BSplineCurve, obstacles: EllipseArray, min_radius_m: fl
     if len(arc) == 0 or len(obstacles) == 0:
         return False
     pts = curve.point(*curve.split(curve.tau_at_arc(arc)))
-    return _vertex_min_value(pts, obstacles) < 1.0 - 1e-9
+    return _vertex_inside(pts, obstacles, below=1.0 - 1e-9)
 
 
 def _passes(path: SmoothedPath, obstacles: EllipseArray, min_radius_m: float) -> bool:

@@ -17,7 +17,7 @@ from mission.repair import (
     _Local,
     _passes,
     _surely_fails,
-    _vertex_min_value,
+    _vertex_inside,
     flyable_path,
 )
 from mission.result import PlannerKind, PlanResult, PlanStatus
@@ -212,9 +212,12 @@ def test_surely_fails_only_where_the_plain_curve_fails(ellipses: list[Ellipse],
         assert not _passes(smooth(CORNER, spacing_m=10.0), arr, radius_m)
 
 
-def test_vertex_min_value_is_the_smallest_eq2_value() -> None:
+@pytest.mark.parametrize("below", [0.5, 1.0])
+def test_vertex_inside_agrees_with_the_smallest_eq2_value(below: float) -> None:
     ellipses = [Ellipse(700.0, 300.0, 290.0, 150.0, 0.3), Ellipse(-50.0, 20.0, 40.0, 10.0)]
-    pts = np.random.default_rng(0).uniform(-200.0, 1200.0, (5000, 2))
-    assert _vertex_min_value(pts, EllipseArray(ellipses)) == pytest.approx(
-        worst_value(pts, ellipses), rel=1e-12)
-    assert _vertex_min_value(pts, EllipseArray([])) == math.inf
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        pts = rng.uniform(-200.0, 1200.0, (int(rng.integers(1, 600)), 2))
+        assert _vertex_inside(pts, EllipseArray(ellipses), below=below) is (
+            worst_value(pts, ellipses) < below)
+    assert not _vertex_inside(pts, EllipseArray([]), below=below)
