@@ -86,6 +86,7 @@ _PUSH_TARGET = 1.5
 _MIN_PUSH_RADIUS = 1e-3  # with no turn limit, push until some fillet fits
 _MIN_SHARE = 0.25
 _BISECT = 24
+_LOOKAHEAD = 4
 _PUSH_STEPS = 24
 _PUSH_GROWTH = 1.5
 _LOCAL_SAMPLES = 24
@@ -287,29 +288,43 @@ class _Local:
         return np.asarray(np.where((s > self.length)[:, None], after, out))
 
     def clear(self, rho: float) -> bool:
+        """Whether the turn of radius ``rho`` passes the test (see the class docstring)."""
+        return bool(self.clear_many(np.array([rho], dtype=float))[0])
+
+    def clear_many(self, rhos: FloatArray) -> NDArray[np.bool_]:
+        """:meth:`clear` for each radius of ``rhos`` (shape (r,)) in one vectorised pass;
+        each answer is computed with the same operations as a single test."""
+        rhos = np.asarray(rhos, dtype=float)
+        ok = np.ones(len(rhos), dtype=bool)
         if len(self.near) == 0:
-            return True
-        pts = self.p + rho * self.unit_pts
-        if _inside_polygon(np.column_stack((self.near.cx, self.near.cy)),
-                           np.vstack((self.p[None, :], pts))).any():
-            return False
-        values = self.near.values(pts)
-        if (values < 1.0).any():
-            return False
-        idx = np.nonzero(self._within_chord(values))[0]
+            return ok
+        pts = self.p + rhos[:, None, None] * self.unit_pts  # (r, m, 2)
+        rings = np.concatenate((np.broadcast_to(self.p, (len(rhos), 1, 2)), pts), axis=1)
+        centres = np.column_stack((self.near.cx, self.near.cy))
+        ok &= ~_inside_polygons(centres, rings).any(axis=1)
+        values = self.near.values(pts.reshape(-1, 2)).reshape(len(rhos), len(self.arc), -1)
+        ok &= ~(values < 1.0).any(axis=(1, 2))
+        live = np.nonzero(ok)[0]
+        which, idx = np.nonzero(self._within_chord(values[live]))
         if len(idx) == 0:
-            return True
+            return ok
+        rho = rhos[live[which]]
         step = self.spacing / rho
         arc = self.arc[idx]
-        shifted = self.p + rho * self._unit_at(np.concatenate((arc - step, arc + step)))
-        sub = pts[idx]
+        scale = np.concatenate((rho, rho))[:, None]
+        shifted = self.p + scale * self._unit_at(np.concatenate((arc - step, arc + step)))
+        sub = pts[live[which], idx]
         starts = np.vstack((shifted[:len(idx)], sub))
         ends = np.vstack((sub, shifted[len(idx):]))
-        return not bool(self.near.segments_hit_matrix(starts, ends).any())
+        hits = self.near.segments_hit_matrix(starts, ends).any(axis=1)
+        hit = np.zeros(len(live), dtype=bool)
+        np.logical_or.at(hit, np.concatenate((which, which)), hits)
+        ok[live[hit]] = False
+        return ok
 
     def _within_chord(self, values: FloatArray) -> NDArray[np.bool_]:
-        """Samples (outside every obstacle, eq. 2 ``values`` shape (m, K)) that an obstacle
-        may lie within one chord length ``h`` of.
+        """Samples (outside every obstacle, eq. 2 ``values`` shape (..., m, K)) that an
+        obstacle may lie within one chord length ``h`` of, shape (..., m).
 
         A chord of arc length ``h`` from a sample stays in the disc of radius ``h`` around
         it. Outside an ellipse, with ``s = sqrt(eq. 2 value)``, the distance to it is at
@@ -319,36 +334,64 @@ class _Local:
         its chords leaves the test's answer unchanged.
         """
         lower = (np.sqrt(values) - 1.0) * self.min_axis
-        return np.asarray((lower <= self.spacing * (1.0 + 1e-6)).any(axis=1))
+        return np.asarray((lower <= self.spacing * (1.0 + 1e-6)).any(axis=-1))
 
 
 def _inside_polygon(points: FloatArray, ring: FloatArray) -> np.ndarray:
     """Even-odd test of ``points`` (k, 2) against the closed polygon ``ring`` (m, 2)."""
-    x, y = points[:, 0:1], points[:, 1:2]
-    x0, y0 = ring[:, 0], ring[:, 1]
-    x1, y1 = np.roll(x0, -1), np.roll(y0, -1)
+    return np.asarray(_inside_polygons(points, ring[None])[0])
+
+
+def _inside_polygons(points: FloatArray, rings: FloatArray) -> np.ndarray:
+    """Even-odd test of ``points`` (k, 2) against each closed polygon of ``rings``
+    (r, m, 2), shape (r, k)."""
+    x, y = points[None, :, 0:1], points[None, :, 1:2]
+    x0, y0 = rings[:, None, :, 0], rings[:, None, :, 1]
+    x1, y1 = np.roll(x0, -1, axis=-1), np.roll(y0, -1, axis=-1)
     crosses = (y0 > y) != (y1 > y)
     with np.errstate(divide="ignore", invalid="ignore"):
         xi = x0 + (y - y0) * (x1 - x0) / (y1 - y0)
-    return np.asarray(((crosses & (x < xi)).sum(axis=1) % 2) == 1)
+    return np.asarray(((crosses & (x < xi)).sum(axis=-1) % 2) == 1)
 
 
 def _max_clear_radius(local: _Local, cap: float) -> float:
     """The largest radius in (0, cap] whose turn passes :meth:`_Local.clear` (0 if none),
-    shrunk by a hair so the continuous curve keeps strictly off the obstacles."""
+    shrunk by a hair so the continuous curve keeps strictly off the obstacles.
+
+    Bisection from ``[cap 1e-6, cap]``, ``_BISECT`` halvings. The tests are batched: one
+    :meth:`_Local.clear_many` call answers the ``2^k - 1`` midpoints the next ``k =
+    _LOOKAHEAD`` halvings may ask for (both outcomes of each test not yet known), then the
+    halvings are replayed in order, so the result is the sequential bisection's, bit for bit.
+    """
     if cap <= 0.0:
         return 0.0
-    if local.clear(cap):
-        return cap
     lo, hi = cap * 1e-6, cap
-    if not local.clear(lo):
+    ends = local.clear_many(np.array([cap, lo]))
+    if ends[0]:
+        return cap
+    if not ends[1]:
         return 0.0
-    for _ in range(_BISECT):
-        mid = 0.5 * (lo + hi)
-        if local.clear(mid):
-            lo = mid
-        else:
-            hi = mid
+    done = 0
+    while done < _BISECT:
+        depth = min(_LOOKAHEAD, _BISECT - done)
+        los, his = np.array([lo]), np.array([hi])
+        levels = []  # midpoints of level k: 2^k candidates, row 2 r + b after outcome b of r
+        for _ in range(depth):
+            mids = 0.5 * (los + his)
+            levels.append(mids)
+            los = np.stack((los, mids), axis=1).ravel()
+            his = np.stack((mids, his), axis=1).ravel()
+        ok = local.clear_many(np.concatenate(levels))
+        code, start = 0, 0
+        for mids in levels:
+            passed = bool(ok[start + code])
+            if passed:
+                lo = float(mids[code])
+            else:
+                hi = float(mids[code])
+            start += len(mids)
+            code = 2 * code + int(passed)
+        done += depth
     return lo * (1.0 - _SHRINK)
 
 

@@ -15,6 +15,7 @@ from mission.repair import (
     _corner,
     _inside_polygon,
     _Local,
+    _max_clear_radius,
     _passes,
     _surely_fails,
     _vertex_inside,
@@ -221,3 +222,26 @@ def test_vertex_inside_agrees_with_the_smallest_eq2_value(below: float) -> None:
         assert _vertex_inside(pts, EllipseArray(ellipses), below=below) is (
             worst_value(pts, ellipses) < below)
     assert not _vertex_inside(pts, EllipseArray([]), below=below)
+
+
+def _sequential_max_clear_radius(local: _Local, cap: float) -> float:
+    """The plain bisection of the radius, one test at a time, for comparison."""
+    if local.clear(cap):
+        return cap
+    lo, hi = cap * 1e-6, cap
+    if not local.clear(lo):
+        return 0.0
+    for _ in range(24):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if local.clear(mid) else (lo, mid)
+    return lo * (1.0 - 1e-3)
+
+
+@pytest.mark.parametrize("cap", [0.5, 150.0, 400.0, 900.0, 3000.0])
+def test_max_clear_radius_batches_the_bisection_bit_for_bit(cap: float) -> None:
+    obstacles = EllipseArray([Ellipse(700.0, 300.0, 290.0, 200.0, 0.4),
+                              Ellipse(1150.0, 600.0, 80.0, 30.0, 1.0)])
+    local = _Local(obstacles, _corner(list(CORNER), 1, 200.0), 900.0, 10.0)
+    rhos = np.geomspace(1.0, 3000.0, 40)
+    assert local.clear_many(rhos).tolist() == [local.clear(float(r)) for r in rhos]
+    assert _max_clear_radius(local, cap) == _sequential_max_clear_radius(local, cap)
