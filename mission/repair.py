@@ -466,6 +466,8 @@ def _merge(poly: list[FloatArray], merged: list[int], obstacles: EllipseArray,
     (:func:`_tight`): both are replaced by the point where the outer legs' lines meet (on
     those legs or their extensions; the new legs checked free and in bounds)."""
     tight: dict[tuple[float, float], bool] = {}
+    free: dict[tuple[float, ...], bool] = {}
+    known: dict[tuple[float, ...], _Corner] = {}
 
     def is_tight(c: _Corner) -> bool:
         key = (float(c.p[0]), float(c.p[1]))
@@ -473,8 +475,21 @@ def _merge(poly: list[FloatArray], merged: list[int], obstacles: EllipseArray,
             tight[key] = _tight(c, obstacles, spacing_m)
         return tight[key]
 
+    def is_free(p: FloatArray, q: FloatArray) -> bool:
+        # Each pass re-examines the same pairs away from the last merge: test each leg once.
+        key = (float(p[0]), float(p[1]), float(q[0]), float(q[1]))
+        if key not in free:
+            free[key] = _segment_free(obstacles, p, q, bounds_m)
+        return free[key]
+
+    def corner(i: int) -> _Corner:
+        key = tuple(float(v) for v in np.concatenate(poly[i - 1:i + 2]))
+        if key not in known:
+            known[key] = _corner(poly, i, min_radius_m)
+        return known[key]
+
     while True:
-        corners = [_corner(poly, i, min_radius_m) for i in range(1, len(poly) - 1)]
+        corners = [corner(i) for i in range(1, len(poly) - 1)]
         best: tuple[float, int, FloatArray] | None = None
         for j in range(len(corners) - 1):
             a, b = corners[j], corners[j + 1]
@@ -496,8 +511,7 @@ def _merge(poly: list[FloatArray], merged: list[int], obstacles: EllipseArray,
                 continue
             x = a.p + alpha * a.u_in
             before, after = poly[j], poly[j + 3]
-            if not (_segment_free(obstacles, before, x, bounds_m)
-                    and _segment_free(obstacles, x, after, bounds_m)):
+            if not (is_free(before, x) and is_free(x, after)):
                 continue
             if best is None or a.leg_out < best[0]:
                 best = (a.leg_out, j + 1, x)
