@@ -86,7 +86,8 @@ _PUSH_TARGET = 1.5
 _MIN_PUSH_RADIUS = 1e-3  # with no turn limit, push until some fillet fits
 _MIN_SHARE = 0.25
 _BISECT = 24
-_LOOKAHEAD = 4
+_MAX_LOOKAHEAD = 5
+_CALL_POINTS = 1500.0
 _PUSH_STEPS = 24
 _PUSH_GROWTH = 1.5
 _LOCAL_SAMPLES = 24
@@ -277,6 +278,7 @@ class _Local:
         self.unit_pts = self._unit_at(self.arc)
         self.spacing = spacing_m
         self.min_axis = np.minimum(self.near.a, self.near.b)
+        self.chord_points = 0.0  # chord end points built per radius tested (last batch)
 
     def _unit_at(self, s: FloatArray) -> FloatArray:
         """Unit-fillet points at arc lengths ``s``; straight along the legs outside it."""
@@ -306,6 +308,8 @@ class _Local:
         ok &= ~(values < 1.0).any(axis=(1, 2))
         live = np.nonzero(ok)[0]
         which, idx = np.nonzero(self._within_chord(values[live]))
+        if len(live) > 0:
+            self.chord_points = 2.0 * len(idx) / len(live)
         if len(idx) == 0:
             return ok
         rho = rhos[live[which]]
@@ -354,14 +358,30 @@ def _inside_polygons(points: FloatArray, rings: FloatArray) -> np.ndarray:
     return np.asarray(((crosses & (x < xi)).sum(axis=-1) % 2) == 1)
 
 
+def _lookahead(chord_points: float) -> int:
+    """Halvings to batch per call when each radius tested builds ``chord_points`` chord end
+    points: the ``k`` in 1.._MAX_LOOKAHEAD with the least cost per halving,
+    ``(_CALL_POINTS + (2^k - 1) chord_points) / k``, a call costing about as much as
+    ``_CALL_POINTS`` chord points.
+
+    >>> _lookahead(0.0), _lookahead(100.0), _lookahead(400.0), _lookahead(5000.0)
+    (5, 3, 2, 1)
+    """
+    def cost(k: int) -> float:
+        return float(_CALL_POINTS + (2**k - 1) * chord_points) / k
+
+    return min(range(1, _MAX_LOOKAHEAD + 1), key=cost)
+
+
 def _max_clear_radius(local: _Local, cap: float) -> float:
     """The largest radius in (0, cap] whose turn passes :meth:`_Local.clear` (0 if none),
     shrunk by a hair so the continuous curve keeps strictly off the obstacles.
 
     Bisection from ``[cap 1e-6, cap]``, ``_BISECT`` halvings. The tests are batched: one
-    :meth:`_Local.clear_many` call answers the ``2^k - 1`` midpoints the next ``k =
-    _LOOKAHEAD`` halvings may ask for (both outcomes of each test not yet known), then the
-    halvings are replayed in order, so the result is the sequential bisection's, bit for bit.
+    :meth:`_Local.clear_many` call answers the ``2^k - 1`` midpoints the next ``k``
+    halvings may ask for (both outcomes of each test not yet known), then the halvings are
+    replayed in order, so the result is the sequential bisection's, bit for bit; ``k``
+    (:func:`_lookahead`) trades the calls saved against the chords built for nothing.
     """
     if cap <= 0.0:
         return 0.0
@@ -373,7 +393,7 @@ def _max_clear_radius(local: _Local, cap: float) -> float:
         return 0.0
     done = 0
     while done < _BISECT:
-        depth = min(_LOOKAHEAD, _BISECT - done)
+        depth = min(_lookahead(local.chord_points), _BISECT - done)
         los, his = np.array([lo]), np.array([hi])
         levels = []  # midpoints of level k: 2^k candidates, row 2 r + b after outcome b of r
         for _ in range(depth):

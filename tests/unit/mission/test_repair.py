@@ -15,6 +15,7 @@ from mission.repair import (
     _corner,
     _inside_polygon,
     _Local,
+    _lookahead,
     _max_clear_radius,
     _passes,
     _surely_fails,
@@ -245,3 +246,8 @@ def test_max_clear_radius_batches_the_bisection_bit_for_bit(cap: float) -> None:
     rhos = np.geomspace(1.0, 3000.0, 40)
     assert local.clear_many(rhos).tolist() == [local.clear(float(r)) for r in rhos]
     assert _max_clear_radius(local, cap) == _sequential_max_clear_radius(local, cap)
+
+
+def test_lookahead_batches_fewer_halvings_as_chords_grow() -> None:
+    ks = [_lookahead(c) for c in (0.0, 50.0, 100.0, 400.0, 1000.0, 1e5)]
+    assert ks == sorted(ks, reverse=True) and ks[0] == 5 and ks[-1] == 1
