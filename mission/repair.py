@@ -70,7 +70,7 @@ from numpy.typing import NDArray
 
 from mission.constraints import curve_clearance, ellipse_distance, eq2_violation
 from mission.geometry import Ellipse, EllipseArray, FloatArray, Point
-from mission.smoothing import BSplineCurve, SmoothedPath, smooth
+from mission.smoothing import BSplineCurve, SmoothedPath, sample, smooth
 
 __all__ = ["MAX_STEP_RAD", "CornerRepair", "Flyable", "flyable_path"]
 
@@ -796,7 +796,7 @@ def flyable_path(
     route = np.asarray(route_m, dtype=float).reshape(-1, 2)
     plain_curve = BSplineCurve.from_control(route)
     if len(route) <= 2 or not _surely_fails(plain_curve, arr, min_turn_radius_m, spacing_m):
-        plain = smooth(route, spacing_m=spacing_m)
+        plain = sample(plain_curve, spacing_m=spacing_m)
         if len(route) <= 2 or _passes(plain, arr, min_turn_radius_m):
             return Flyable(plain, "plain", (), plain.control_m, 0)
 

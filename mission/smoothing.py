@@ -52,6 +52,7 @@ __all__ = [
     "BSplineCurve",
     "SmoothedPath",
     "clamped_control_points",
+    "sample",
     "smooth",
 ]
 
@@ -412,6 +413,17 @@ def _sample(curve: BSplineCurve, spacing_m: float) -> SmoothedPath:
         min_turn_radius_m=(1.0 / kmax) if kmax > 0.0 else math.inf,
         min_radius_point_m=(float(at[0]), float(at[1])),
     )
+
+
+def sample(curve: BSplineCurve, *, spacing_m: float = DEFAULT_SPACING_M) -> SmoothedPath:
+    """Sample an already built curve as :func:`smooth` does (reusing its cached arc-length
+    table and maximum curvature).
+
+    >>> c = BSplineCurve.from_control(np.array([[0.0, 0.0], [100.0, 0.0], [100.0, 100.0]]))
+    >>> len(sample(c, spacing_m=5.0).points_m) == len(smooth(c.control_m, spacing_m=5.0).points_m)
+    True
+    """
+    return _sample(curve, spacing_m)
 
 
 def smooth(control_m: FloatArray, *, spacing_m: float = DEFAULT_SPACING_M) -> SmoothedPath:

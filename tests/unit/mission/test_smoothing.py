@@ -14,6 +14,7 @@ from mission.smoothing import (
     BSplineCurve,
     SmoothedPath,
     clamped_control_points,
+    sample,
     smooth,
 )
 
@@ -165,3 +166,14 @@ def test_bad_input_messages(control: list[list[float]], spacing: float, message:
     with pytest.raises(InvalidGeometryError) as err:
         smooth(np.array(control), spacing_m=spacing)
     assert str(err.value) == message
+
+
+def test_sample_of_a_built_curve_is_smooth_bit_for_bit() -> None:
+    control = np.array([[0.0, 0.0], [400.0, 30.0], [420.0, 500.0], [-100.0, 900.0]])
+    curve = BSplineCurve.from_control(control)
+    curve.max_curvature()  # cached values are reused, not changed
+    a, b = sample(curve, spacing_m=7.0), smooth(control, spacing_m=7.0)
+    for name in ("points_m", "arc_m", "tau", "curvature_per_m"):
+        assert np.array_equal(getattr(a, name), getattr(b, name))
+    assert (a.length_m, a.min_turn_radius_m) == (b.length_m, b.min_turn_radius_m)
+    assert a.curve is curve
