@@ -71,6 +71,7 @@ _GL_X, _GL_W = np.polynomial.legendre.leggauss(5)
 _GL_X = (_GL_X + 1.0) / 2.0
 _GL_W = _GL_W / 2.0
 _SUBDIV = 16  # arc-length table: sub-intervals per segment
+_TAU_BLOCK = 8192
 _GRID = 64  # curvature search: grid points per segment
 _GOLDEN_ITERS = 20
 _INV_PHI = (math.sqrt(5.0) - 1.0) / 2.0
@@ -262,9 +263,20 @@ class BSplineCurve:
         return float(self._arc_cum[-1])
 
     def tau_at_arc(self, s_m: FloatArray) -> FloatArray:
-        """Global parameters at arc lengths ``s_m`` (clipped to [0, length]), shape (m,)."""
+        """Global parameters at arc lengths ``s_m`` (clipped to [0, length]), shape (m,).
+
+        Long inputs are inverted in blocks of ``_TAU_BLOCK`` (every element is computed on
+        its own, so the blocks only keep the temporaries in cache).
+        """
+        s_all = np.asarray(s_m, dtype=float).reshape(-1)
+        if len(s_all) <= _TAU_BLOCK:
+            return self._tau_at_arc(s_all)
+        return np.concatenate([self._tau_at_arc(s_all[i:i + _TAU_BLOCK])
+                               for i in range(0, len(s_all), _TAU_BLOCK)])
+
+    def _tau_at_arc(self, s_m: FloatArray) -> FloatArray:
         cum = self._arc_cum
-        s = np.minimum(np.maximum(np.asarray(s_m, dtype=float), 0.0), cum[-1])
+        s = np.minimum(np.maximum(s_m, 0.0), cum[-1])
         idx = np.minimum(np.maximum(np.searchsorted(cum, s, side="right") - 1, 0), len(cum) - 2)
         seg, sub = np.divmod(idx, _SUBDIV)
         lo = sub / _SUBDIV

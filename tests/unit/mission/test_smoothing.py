@@ -177,3 +177,11 @@ def test_sample_of_a_built_curve_is_smooth_bit_for_bit() -> None:
         assert np.array_equal(getattr(a, name), getattr(b, name))
     assert (a.length_m, a.min_turn_radius_m) == (b.length_m, b.min_turn_radius_m)
     assert a.curve is curve
+
+
+def test_tau_at_arc_in_blocks_is_elementwise() -> None:
+    curve = BSplineCurve.from_control(ZIGZAG)
+    s = np.random.default_rng(0).uniform(-5.0, curve.length_m() + 5.0, 20_000)
+    whole = curve.tau_at_arc(s)
+    parts = np.concatenate([curve.tau_at_arc(s[i:i + 777]) for i in range(0, len(s), 777)])
+    assert np.array_equal(whole, parts)
