@@ -253,7 +253,7 @@ class BSplineCurve:
         lo = edges[:-1]
         nodes = lo[:, None] + _GL_X[None, :] / _SUBDIV
         seg, t = self.split(nodes.ravel())
-        sp = self.speed(seg, t).reshape(nodes.shape)
+        sp = _speed_rows(self._speed_table[:, seg], t).reshape(nodes.shape)
         pieces = (sp * _GL_W[None, :]).sum(axis=1) / _SUBDIV
         cum = np.concatenate(([0.0], np.cumsum(pieces)))
         return edges, cum
