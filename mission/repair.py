@@ -66,10 +66,11 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import NDArray
 
 from mission.constraints import curve_clearance, ellipse_distance, eq2_violation
 from mission.geometry import Ellipse, EllipseArray, FloatArray, Point
-from mission.smoothing import BSplineCurve, SmoothedPath, smooth
+from mission.smoothing import BSplineCurve, SmoothedPath, sample, smooth
 
 __all__ = ["MAX_STEP_RAD", "CornerRepair", "Flyable", "flyable_path"]
 
@@ -85,11 +86,15 @@ _PUSH_TARGET = 1.5
 _MIN_PUSH_RADIUS = 1e-3  # with no turn limit, push until some fillet fits
 _MIN_SHARE = 0.25
 _BISECT = 24
+_MAX_LOOKAHEAD = 5
+_CALL_POINTS = 1500.0
 _PUSH_STEPS = 24
 _PUSH_GROWTH = 1.5
 _LOCAL_SAMPLES = 24
 _SHRINK = 1e-3
 _MERGE_FACTOR = 1.5
+_PROBE_STRIDE = 8
+_PROBE_CHUNK = 256
 
 
 @dataclass(frozen=True, slots=True)
@@ -252,7 +257,8 @@ class _Local:
     * every chord of arc length ``h`` (the emitted sample spacing) that starts or ends at
       a sample enters no obstacle (exact segment test; the curve continues straight along
       the legs beyond the turn), so the emitted polyline's chords are clear whatever their
-      phase, to within the sampling of the phase.
+      phase, to within the sampling of the phase. Only the chords of samples within ``h``
+      of an obstacle can enter one (:meth:`_within_chord`), so only they are built.
     """
 
     def __init__(self, obstacles: EllipseArray, c: _Corner, reach_m: float,
@@ -271,6 +277,8 @@ class _Local:
         self.arc = np.linspace(0.0, self.length, _LOCAL_SAMPLES * self.curve.n_segments + 1)
         self.unit_pts = self._unit_at(self.arc)
         self.spacing = spacing_m
+        self.min_axis = np.minimum(self.near.a, self.near.b)
+        self.chord_points = 0.0  # chord end points built per radius tested (last batch)
 
     def _unit_at(self, s: FloatArray) -> FloatArray:
         """Unit-fillet points at arc lengths ``s``; straight along the legs outside it."""
@@ -282,50 +290,128 @@ class _Local:
         return np.asarray(np.where((s > self.length)[:, None], after, out))
 
     def clear(self, rho: float) -> bool:
+        """Whether the turn of radius ``rho`` passes the test (see the class docstring)."""
+        return bool(self.clear_many(np.array([rho], dtype=float))[0])
+
+    def clear_many(self, rhos: FloatArray) -> NDArray[np.bool_]:
+        """:meth:`clear` for each radius of ``rhos`` (shape (r,)) in one vectorised pass;
+        each answer is computed with the same operations as a single test."""
+        rhos = np.asarray(rhos, dtype=float)
+        ok = np.ones(len(rhos), dtype=bool)
         if len(self.near) == 0:
-            return True
-        pts = self.p + rho * self.unit_pts
-        if _inside_polygon(np.column_stack((self.near.cx, self.near.cy)),
-                           np.vstack((self.p[None, :], pts))).any():
-            return False
-        if (self.near.values(pts) < 1.0).any():
-            return False
+            return ok
+        pts = self.p + rhos[:, None, None] * self.unit_pts  # (r, m, 2)
+        rings = np.concatenate((np.broadcast_to(self.p, (len(rhos), 1, 2)), pts), axis=1)
+        centres = np.column_stack((self.near.cx, self.near.cy))
+        ok &= ~_inside_polygons(centres, rings).any(axis=1)
+        values = self.near.values(pts.reshape(-1, 2)).reshape(len(rhos), len(self.arc), -1)
+        ok &= ~(values < 1.0).any(axis=(1, 2))
+        live = np.nonzero(ok)[0]
+        which, idx = np.nonzero(self._within_chord(values[live]))
+        if len(live) > 0:
+            self.chord_points = 2.0 * len(idx) / len(live)
+        if len(idx) == 0:
+            return ok
+        rho = rhos[live[which]]
         step = self.spacing / rho
-        n = len(self.arc)
-        shifted = self.p + rho * self._unit_at(np.concatenate((self.arc - step,
-                                                               self.arc + step)))
-        starts = np.vstack((shifted[:n], pts))
-        ends = np.vstack((pts, shifted[n:]))
-        return not bool(self.near.segments_hit_matrix(starts, ends).any())
+        arc = self.arc[idx]
+        scale = np.concatenate((rho, rho))[:, None]
+        shifted = self.p + scale * self._unit_at(np.concatenate((arc - step, arc + step)))
+        sub = pts[live[which], idx]
+        starts = np.vstack((shifted[:len(idx)], sub))
+        ends = np.vstack((sub, shifted[len(idx):]))
+        hits = self.near.segments_hit_matrix(starts, ends).any(axis=1)
+        hit = np.zeros(len(live), dtype=bool)
+        np.logical_or.at(hit, np.concatenate((which, which)), hits)
+        ok[live[hit]] = False
+        return ok
+
+    def _within_chord(self, values: FloatArray) -> NDArray[np.bool_]:
+        """Samples (outside every obstacle, eq. 2 ``values`` shape (..., m, K)) that an
+        obstacle may lie within one chord length ``h`` of, shape (..., m).
+
+        A chord of arc length ``h`` from a sample stays in the disc of radius ``h`` around
+        it. Outside an ellipse, with ``s = sqrt(eq. 2 value)``, the distance to it is at
+        least ``(s - 1) min(a, b)`` (the gap between the ellipse and its homothetic copy
+        through the point), so a sample whose bound exceeds ``h`` (with a 1e-6 relative
+        margin for rounding) for every obstacle has no chord that can enter one: skipping
+        its chords leaves the test's answer unchanged.
+        """
+        lower = (np.sqrt(values) - 1.0) * self.min_axis
+        return np.asarray((lower <= self.spacing * (1.0 + 1e-6)).any(axis=-1))
 
 
 def _inside_polygon(points: FloatArray, ring: FloatArray) -> np.ndarray:
     """Even-odd test of ``points`` (k, 2) against the closed polygon ``ring`` (m, 2)."""
-    x, y = points[:, 0:1], points[:, 1:2]
-    x0, y0 = ring[:, 0], ring[:, 1]
-    x1, y1 = np.roll(x0, -1), np.roll(y0, -1)
+    return np.asarray(_inside_polygons(points, ring[None])[0])
+
+
+def _inside_polygons(points: FloatArray, rings: FloatArray) -> np.ndarray:
+    """Even-odd test of ``points`` (k, 2) against each closed polygon of ``rings``
+    (r, m, 2), shape (r, k)."""
+    x, y = points[None, :, 0:1], points[None, :, 1:2]
+    x0, y0 = rings[:, None, :, 0], rings[:, None, :, 1]
+    x1, y1 = np.roll(x0, -1, axis=-1), np.roll(y0, -1, axis=-1)
     crosses = (y0 > y) != (y1 > y)
     with np.errstate(divide="ignore", invalid="ignore"):
         xi = x0 + (y - y0) * (x1 - x0) / (y1 - y0)
-    return np.asarray(((crosses & (x < xi)).sum(axis=1) % 2) == 1)
+    return np.asarray(((crosses & (x < xi)).sum(axis=-1) % 2) == 1)
+
+
+def _lookahead(chord_points: float) -> int:
+    """Halvings to batch per call when each radius tested builds ``chord_points`` chord end
+    points: the ``k`` in 1.._MAX_LOOKAHEAD with the least cost per halving,
+    ``(_CALL_POINTS + (2^k - 1) chord_points) / k``, a call costing about as much as
+    ``_CALL_POINTS`` chord points.
+
+    >>> _lookahead(0.0), _lookahead(100.0), _lookahead(400.0), _lookahead(5000.0)
+    (5, 3, 2, 1)
+    """
+    def cost(k: int) -> float:
+        return float(_CALL_POINTS + (2**k - 1) * chord_points) / k
+
+    return min(range(1, _MAX_LOOKAHEAD + 1), key=cost)
 
 
 def _max_clear_radius(local: _Local, cap: float) -> float:
     """The largest radius in (0, cap] whose turn passes :meth:`_Local.clear` (0 if none),
-    shrunk by a hair so the continuous curve keeps strictly off the obstacles."""
+    shrunk by a hair so the continuous curve keeps strictly off the obstacles.
+
+    Bisection from ``[cap 1e-6, cap]``, ``_BISECT`` halvings. The tests are batched: one
+    :meth:`_Local.clear_many` call answers the ``2^k - 1`` midpoints the next ``k``
+    halvings may ask for (both outcomes of each test not yet known), then the halvings are
+    replayed in order, so the result is the sequential bisection's, bit for bit; ``k``
+    (:func:`_lookahead`) trades the calls saved against the chords built for nothing.
+    """
     if cap <= 0.0:
         return 0.0
-    if local.clear(cap):
-        return cap
     lo, hi = cap * 1e-6, cap
-    if not local.clear(lo):
+    ends = local.clear_many(np.array([cap, lo]))
+    if ends[0]:
+        return cap
+    if not ends[1]:
         return 0.0
-    for _ in range(_BISECT):
-        mid = 0.5 * (lo + hi)
-        if local.clear(mid):
-            lo = mid
-        else:
-            hi = mid
+    done = 0
+    while done < _BISECT:
+        depth = min(_lookahead(local.chord_points), _BISECT - done)
+        los, his = np.array([lo]), np.array([hi])
+        levels = []  # midpoints of level k: 2^k candidates, row 2 r + b after outcome b of r
+        for _ in range(depth):
+            mids = 0.5 * (los + his)
+            levels.append(mids)
+            los = np.stack((los, mids), axis=1).ravel()
+            his = np.stack((mids, his), axis=1).ravel()
+        ok = local.clear_many(np.concatenate(levels))
+        code, start = 0, 0
+        for mids in levels:
+            passed = bool(ok[start + code])
+            if passed:
+                lo = float(mids[code])
+            else:
+                hi = float(mids[code])
+            start += len(mids)
+            code = 2 * code + int(passed)
+        done += depth
     return lo * (1.0 - _SHRINK)
 
 
@@ -400,6 +486,8 @@ def _merge(poly: list[FloatArray], merged: list[int], obstacles: EllipseArray,
     (:func:`_tight`): both are replaced by the point where the outer legs' lines meet (on
     those legs or their extensions; the new legs checked free and in bounds)."""
     tight: dict[tuple[float, float], bool] = {}
+    free: dict[tuple[float, ...], bool] = {}
+    known: dict[tuple[float, ...], _Corner] = {}
 
     def is_tight(c: _Corner) -> bool:
         key = (float(c.p[0]), float(c.p[1]))
@@ -407,8 +495,21 @@ def _merge(poly: list[FloatArray], merged: list[int], obstacles: EllipseArray,
             tight[key] = _tight(c, obstacles, spacing_m)
         return tight[key]
 
+    def is_free(p: FloatArray, q: FloatArray) -> bool:
+        # Each pass re-examines the same pairs away from the last merge: test each leg once.
+        key = (float(p[0]), float(p[1]), float(q[0]), float(q[1]))
+        if key not in free:
+            free[key] = _segment_free(obstacles, p, q, bounds_m)
+        return free[key]
+
+    def corner(i: int) -> _Corner:
+        key = tuple(float(v) for v in np.concatenate(poly[i - 1:i + 2]))
+        if key not in known:
+            known[key] = _corner(poly, i, min_radius_m)
+        return known[key]
+
     while True:
-        corners = [_corner(poly, i, min_radius_m) for i in range(1, len(poly) - 1)]
+        corners = [corner(i) for i in range(1, len(poly) - 1)]
         best: tuple[float, int, FloatArray] | None = None
         for j in range(len(corners) - 1):
             a, b = corners[j], corners[j + 1]
@@ -430,8 +531,7 @@ def _merge(poly: list[FloatArray], merged: list[int], obstacles: EllipseArray,
                 continue
             x = a.p + alpha * a.u_in
             before, after = poly[j], poly[j + 3]
-            if not (_segment_free(obstacles, before, x, bounds_m)
-                    and _segment_free(obstacles, x, after, bounds_m)):
+            if not (is_free(before, x) and is_free(x, after)):
                 continue
             if best is None or a.leg_out < best[0]:
                 best = (a.leg_out, j + 1, x)
@@ -614,6 +714,51 @@ def _push_all(poly: list[FloatArray], pushed: list[float], obstacles: EllipseArr
     return corners, plans
 
 
+def _vertex_inside(points: FloatArray, obstacles: EllipseArray, *, below: float) -> bool:
+    """Whether some point (m, 2) has an eq. (2) left-hand side below ``below`` (<= 1) for
+    some obstacle; chunk by chunk (stopping at the first such chunk) against the obstacles
+    whose bounding circles meet the chunk's box (no other obstacle gives a value below 1)."""
+    for lo in range(0, len(points), _PROBE_CHUNK):
+        chunk = points[lo:lo + _PROBE_CHUNK]
+        x0, y0 = chunk.min(axis=0)
+        x1, y1 = chunk.max(axis=0)
+        gx = np.maximum(np.maximum(x0 - obstacles.cx, obstacles.cx - x1), 0.0)
+        gy = np.maximum(np.maximum(y0 - obstacles.cy, obstacles.cy - y1), 0.0)
+        k = np.nonzero(np.hypot(gx, gy) <= obstacles.radius)[0]
+        if len(k) == 0:
+            continue
+        dx = chunk[:, :1] - obstacles.cx[k]
+        dy = chunk[:, 1:2] - obstacles.cy[k]
+        u = (dx * obstacles.cos[k] + dy * obstacles.sin[k]) * obstacles.inv_a[k]
+        v = (dy * obstacles.cos[k] - dx * obstacles.sin[k]) * obstacles.inv_b[k]
+        if (u * u + v * v < below).any():
+            return True
+    return False
+
+
+def _surely_fails(curve: BSplineCurve, obstacles: EllipseArray, min_radius_m: float,
+                  spacing_m: float) -> bool:
+    """True when the curve sampled at ``spacing_m`` certainly fails :func:`_passes`, found
+    without sampling all of it.
+
+    The sampled path's minimum turn radius is at most ``1 / max_curvature`` of the curve;
+    and eq. (2) on a polyline is at most its value at any vertex, so a probe of every
+    ``_PROBE_STRIDE``-th sample (the same arc lengths, hence the same points, as the
+    sampling) with a value below ``1 - 1e-9`` (a margin for rounding) fails the eq. (2)
+    test. False means only that the probe could not tell.
+    """
+    kmax, _tau = curve.max_curvature()
+    if kmax > 0.0 and 1.0 / kmax < min_radius_m:
+        return True
+    length = curve.length_m()
+    n = max(2, math.ceil(length / spacing_m - 1e-9) + 1)
+    arc = np.linspace(0.0, length, n)[1:-1:_PROBE_STRIDE]
+    if len(arc) == 0 or len(obstacles) == 0:
+        return False
+    pts = curve.point(*curve.split(curve.tau_at_arc(arc)))
+    return _vertex_inside(pts, obstacles, below=1.0 - 1e-9)
+
+
 def _passes(path: SmoothedPath, obstacles: EllipseArray, min_radius_m: float) -> bool:
     if path.min_turn_radius_m < min_radius_m:
         return False
@@ -649,11 +794,13 @@ def flyable_path(
     """
     arr = obstacles if isinstance(obstacles, EllipseArray) else EllipseArray(list(obstacles))
     route = np.asarray(route_m, dtype=float).reshape(-1, 2)
-    plain = smooth(route, spacing_m=spacing_m)
-    if len(route) <= 2 or _passes(plain, arr, min_turn_radius_m):
-        return Flyable(plain, "plain", (), plain.control_m, 0)
+    plain_curve = BSplineCurve.from_control(route)
+    if len(route) <= 2 or not _surely_fails(plain_curve, arr, min_turn_radius_m, spacing_m):
+        plain = sample(plain_curve, spacing_m=spacing_m)
+        if len(route) <= 2 or _passes(plain, arr, min_turn_radius_m):
+            return Flyable(plain, "plain", (), plain.control_m, 0)
 
-    poly = [p.copy() for p in plain.control_m]
+    poly = [p.copy() for p in plain_curve.control_m]
     merged = [1] * len(poly)
     n0 = len(poly)
     _drop_reversals(poly, merged, arr, min_turn_radius_m, bounds_m)

@@ -52,6 +52,7 @@ __all__ = [
     "BSplineCurve",
     "SmoothedPath",
     "clamped_control_points",
+    "sample",
     "smooth",
 ]
 
@@ -70,6 +71,7 @@ _GL_X, _GL_W = np.polynomial.legendre.leggauss(5)
 _GL_X = (_GL_X + 1.0) / 2.0
 _GL_W = _GL_W / 2.0
 _SUBDIV = 16  # arc-length table: sub-intervals per segment
+_TAU_BLOCK = 8192
 _GRID = 64  # curvature search: grid points per segment
 _GOLDEN_ITERS = 20
 _INV_PHI = (math.sqrt(5.0) - 1.0) / 2.0
@@ -131,6 +133,25 @@ def _curvature_of(c: FloatArray, k: FloatArray, t: FloatArray) -> FloatArray:
     sp3 = sp**3
     np.divide(cross, sp3, out=out, where=(sp3 > 0.0) & (cross != 0.0))
     return out
+
+
+def _speed_rows(g: FloatArray, t: FloatArray) -> FloatArray:
+    """``|C'(t)|`` from gathered rows ``g`` (6, m) = ``c1x, c1y, 2 c2x, 2 c2y, c3x, c3y``.
+
+    ``t`` has shape (m,) or (k, m). The same operations as :func:`_speed_of` in the same
+    order (``2 c2`` is exact), done in place, so the result is bit-identical.
+    """
+    vx = t * 3.0
+    vx *= g[4]
+    vx += g[2]
+    vx *= t
+    vx += g[0]
+    vy = t * 3.0
+    vy *= g[5]
+    vy += g[3]
+    vy *= t
+    vy += g[1]
+    return np.asarray(np.hypot(vx, vy, out=vx))
 
 
 def _cross(a: FloatArray, b: FloatArray) -> FloatArray:
@@ -214,7 +235,7 @@ class BSplineCurve:
 
     def split(self, tau: FloatArray) -> tuple[NDArray[np.intp], FloatArray]:
         """Global parameters ``tau`` in ``[0, n_segments]`` as ``(segment, t)``."""
-        tau = np.clip(np.asarray(tau, dtype=float), 0.0, float(self.n_segments))
+        tau = np.minimum(np.maximum(np.asarray(tau, dtype=float), 0.0), float(self.n_segments))
         seg = np.minimum(np.floor(tau).astype(np.intp), self.n_segments - 1)
         return seg, tau - seg
 
@@ -232,7 +253,7 @@ class BSplineCurve:
         lo = edges[:-1]
         nodes = lo[:, None] + _GL_X[None, :] / _SUBDIV
         seg, t = self.split(nodes.ravel())
-        sp = self.speed(seg, t).reshape(nodes.shape)
+        sp = _speed_rows(self._speed_table[:, seg], t).reshape(nodes.shape)
         pieces = (sp * _GL_W[None, :]).sum(axis=1) / _SUBDIV
         cum = np.concatenate(([0.0], np.cumsum(pieces)))
         return edges, cum
@@ -242,25 +263,52 @@ class BSplineCurve:
         return float(self._arc_cum[-1])
 
     def tau_at_arc(self, s_m: FloatArray) -> FloatArray:
-        """Global parameters at arc lengths ``s_m`` (clipped to [0, length]), shape (m,)."""
+        """Global parameters at arc lengths ``s_m`` (clipped to [0, length]), shape (m,).
+
+        Long inputs are inverted in blocks of ``_TAU_BLOCK`` (every element is computed on
+        its own, so the blocks only keep the temporaries in cache).
+        """
+        s_all = np.asarray(s_m, dtype=float).reshape(-1)
+        if len(s_all) <= _TAU_BLOCK:
+            return self._tau_at_arc(s_all)
+        return np.concatenate([self._tau_at_arc(s_all[i:i + _TAU_BLOCK])
+                               for i in range(0, len(s_all), _TAU_BLOCK)])
+
+    def _tau_at_arc(self, s_m: FloatArray) -> FloatArray:
         cum = self._arc_cum
-        s = np.clip(np.asarray(s_m, dtype=float), 0.0, cum[-1])
-        idx = np.clip(np.searchsorted(cum, s, side="right") - 1, 0, len(cum) - 2)
-        seg = idx // _SUBDIV
-        lo = (idx % _SUBDIV) / _SUBDIV
+        s = np.minimum(np.maximum(s_m, 0.0), cum[-1])
+        idx = np.minimum(np.maximum(np.searchsorted(cum, s, side="right") - 1, 0), len(cum) - 2)
+        seg, sub = np.divmod(idx, _SUBDIV)
+        lo = sub / _SUBDIV
         hi = lo + 1.0 / _SUBDIV
-        c = self.coeffs[seg]
+        g = self._speed_table[:, seg]
         base = cum[idx]
         piece = cum[idx + 1] - base
         frac = np.divide(s - base, piece, out=np.zeros_like(s), where=piece > 0.0)
         t = lo + frac / _SUBDIV
         for _ in range(2):  # Newton on s(t) - s = 0, kept inside the sub-interval
-            nodes = lo[:, None] + (t - lo)[:, None] * _GL_X[None, :]
-            arc = (_speed_of(c[:, None], nodes) * _GL_W).sum(axis=1) * (t - lo)
-            sp = _speed_of(c, t)
-            step = np.divide(base + arc - s, sp, out=np.zeros_like(s), where=sp > 0.0)
-            t = np.clip(t - step, lo, hi)
+            width = t - lo
+            nodes = width * _GL_X[:, None]  # the Gauss-Legendre nodes on [lo, t]
+            nodes += lo
+            sp_nodes = _speed_rows(g[:, None, :], nodes)
+            sp_nodes *= _GL_W[:, None]
+            arc = np.add.reduce(sp_nodes, axis=0)  # row by row, left to right
+            arc *= width
+            arc += base
+            arc -= s
+            sp = _speed_rows(g, t)
+            step = np.divide(arc, sp, out=np.zeros_like(s), where=sp > 0.0)
+            t = np.minimum(np.maximum(t - step, lo), hi)
         return np.asarray(seg + t)
+
+    @functools.cached_property
+    def _speed_table(self) -> FloatArray:
+        """Rows ``c1x, c1y, 2 c2x, 2 c2y, c3x, c3y`` per segment, shape (6, n_segments)."""
+        c = self.coeffs
+        rows = np.stack((c[:, 1, 0], c[:, 1, 1], 2.0 * c[:, 2, 0], 2.0 * c[:, 2, 1],
+                         c[:, 3, 0], c[:, 3, 1]))
+        rows.setflags(write=False)
+        return rows
 
     def max_curvature(self) -> tuple[float, float]:
         """The largest ``|curvature|`` over the whole curve and its global parameter ``tau``.
@@ -377,6 +425,17 @@ def _sample(curve: BSplineCurve, spacing_m: float) -> SmoothedPath:
         min_turn_radius_m=(1.0 / kmax) if kmax > 0.0 else math.inf,
         min_radius_point_m=(float(at[0]), float(at[1])),
     )
+
+
+def sample(curve: BSplineCurve, *, spacing_m: float = DEFAULT_SPACING_M) -> SmoothedPath:
+    """Sample an already built curve as :func:`smooth` does (reusing its cached arc-length
+    table and maximum curvature).
+
+    >>> c = BSplineCurve.from_control(np.array([[0.0, 0.0], [100.0, 0.0], [100.0, 100.0]]))
+    >>> len(sample(c, spacing_m=5.0).points_m) == len(smooth(c.control_m, spacing_m=5.0).points_m)
+    True
+    """
+    return _sample(curve, spacing_m)
 
 
 def smooth(control_m: FloatArray, *, spacing_m: float = DEFAULT_SPACING_M) -> SmoothedPath:

@@ -11,9 +11,19 @@ import yaml
 
 from mission.geometry import Ellipse, EllipseArray
 from mission.pipeline import RouteStatus, check_route, plan_and_check
-from mission.repair import flyable_path
+from mission.repair import (
+    _corner,
+    _inside_polygon,
+    _Local,
+    _lookahead,
+    _max_clear_radius,
+    _passes,
+    _surely_fails,
+    _vertex_inside,
+    flyable_path,
+)
 from mission.result import PlannerKind, PlanResult, PlanStatus
-from mission.smoothing import SmoothedPath
+from mission.smoothing import BSplineCurve, SmoothedPath, smooth
 from mission.vehicle import DEFAULT_VEHICLE, VehicleProfile, VehicleType
 from mission.world import world_from_mapping
 
@@ -156,3 +166,88 @@ def test_shipped_worlds_plan_and_verify(name: str, planner: PlannerKind,
     assert report.clearance.clearance_m >= 0.0
     assert_flyable(report.smoothed, report.waypoints_m, list(world.inflated()),
                    vehicle.min_turn_radius_m)
+
+
+def _all_chords_clear(local: _Local, rho: float) -> bool:
+    """The fillet's chord test over every sample (no pruning), for comparison."""
+    pts = local.p + rho * local.unit_pts
+    step = local.spacing / rho
+    shifted = local.p + rho * local._unit_at(np.concatenate((local.arc - step,
+                                                            local.arc + step)))
+    n = len(local.arc)
+    starts, ends = np.vstack((shifted[:n], pts)), np.vstack((pts, shifted[n:]))
+    return not bool(local.near.segments_hit_matrix(starts, ends).any())
+
+
+@pytest.mark.parametrize("spacing_m", [10.0, 60.0])
+def test_fillet_chord_test_builds_only_chords_that_can_hit(spacing_m: float) -> None:
+    obstacles = EllipseArray([Ellipse(700.0, 300.0, 290.0, 200.0, 0.4),
+                              Ellipse(1150.0, 600.0, 80.0, 30.0, 1.0)])
+    corner = _corner(list(CORNER), 1, 200.0)
+    local = _Local(obstacles, corner, 900.0, spacing_m)
+    seen = set()
+    for rho in np.geomspace(5.0, 2000.0, 60):
+        pts = local.p + rho * local.unit_pts
+        values = local.near.values(pts)
+        if (values < 1.0).any():
+            continue
+        pruned = bool(local._within_chord(values).all())
+        seen.add(pruned)
+        if not _inside_polygon(np.column_stack((local.near.cx, local.near.cy)),
+                               np.vstack((local.p[None, :], pts))).any():
+            assert local.clear(rho) == _all_chords_clear(local, rho)
+    assert False in seen  # some radii skip chords
+
+
+@pytest.mark.parametrize(("ellipses", "radius_m", "fails"), [
+    ([], 200.0, False),
+    ([], 400.0, True),  # the plain corner turns at ~354 m
+    ([Ellipse(700.0, 300.0, 290.0, 290.0)], 200.0, True),  # the plain curve cuts into it
+    ([Ellipse(500.0, -400.0, 100.0, 100.0)], 200.0, False),  # far outside the turn
+])
+def test_surely_fails_only_where_the_plain_curve_fails(ellipses: list[Ellipse],
+                                                      radius_m: float, fails: bool) -> None:
+    arr = EllipseArray(ellipses)
+    curve = BSplineCurve.from_control(CORNER)
+    assert _surely_fails(curve, arr, radius_m, 10.0) is fails
+    if fails:
+        assert not _passes(smooth(CORNER, spacing_m=10.0), arr, radius_m)
+
+
+@pytest.mark.parametrize("below", [0.5, 1.0])
+def test_vertex_inside_agrees_with_the_smallest_eq2_value(below: float) -> None:
+    ellipses = [Ellipse(700.0, 300.0, 290.0, 150.0, 0.3), Ellipse(-50.0, 20.0, 40.0, 10.0)]
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        pts = rng.uniform(-200.0, 1200.0, (int(rng.integers(1, 600)), 2))
+        assert _vertex_inside(pts, EllipseArray(ellipses), below=below) is (
+            worst_value(pts, ellipses) < below)
+    assert not _vertex_inside(pts, EllipseArray([]), below=below)
+
+
+def _sequential_max_clear_radius(local: _Local, cap: float) -> float:
+    """The plain bisection of the radius, one test at a time, for comparison."""
+    if local.clear(cap):
+        return cap
+    lo, hi = cap * 1e-6, cap
+    if not local.clear(lo):
+        return 0.0
+    for _ in range(24):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if local.clear(mid) else (lo, mid)
+    return lo * (1.0 - 1e-3)
+
+
+@pytest.mark.parametrize("cap", [0.5, 150.0, 400.0, 900.0, 3000.0])
+def test_max_clear_radius_batches_the_bisection_bit_for_bit(cap: float) -> None:
+    obstacles = EllipseArray([Ellipse(700.0, 300.0, 290.0, 200.0, 0.4),
+                              Ellipse(1150.0, 600.0, 80.0, 30.0, 1.0)])
+    local = _Local(obstacles, _corner(list(CORNER), 1, 200.0), 900.0, 10.0)
+    rhos = np.geomspace(1.0, 3000.0, 40)
+    assert local.clear_many(rhos).tolist() == [local.clear(float(r)) for r in rhos]
+    assert _max_clear_radius(local, cap) == _sequential_max_clear_radius(local, cap)
+
+
+def test_lookahead_batches_fewer_halvings_as_chords_grow() -> None:
+    ks = [_lookahead(c) for c in (0.0, 50.0, 100.0, 400.0, 1000.0, 1e5)]
+    assert ks == sorted(ks, reverse=True) and ks[0] == 5 and ks[-1] == 1
