@@ -214,7 +214,8 @@ def check_or_fallback(
         return report
     if _is_optimal(plan):
         wider = _wider_route(world, vehicle, report, spacing_m=spacing_m)
-        return wider or replace(report, message=_no_route_message(report, world, vehicle, ""))
+        return wider or replace(report, message=_no_route_message(report, world, vehicle, "")
+                                + _no_wider_note(report, vehicle))
     failed = ", ".join(c.name for c in report.failed)
     optimum = plan_world(world, planner=PlannerKind.OPTIMAL, arc_leg_m=arc_leg_m(vehicle))
     fallback = as_fallback(optimum, reason=f"SETG-TG route failed {failed}",
@@ -226,7 +227,8 @@ def check_or_fallback(
         return report
     wider = _wider_route(world, vehicle, alternative, spacing_m=spacing_m)
     return wider or replace(alternative,
-                            message=_no_route_message(alternative, world, vehicle, failed))
+                            message=_no_route_message(alternative, world, vehicle, failed)
+                            + _no_wider_note(alternative, vehicle))
 
 
 #: Extra clearance (multiples of the minimum turn radius) tried, in order, when the
@@ -234,6 +236,18 @@ def check_or_fallback(
 WIDER_MARGINS = (0.25, 0.5, 1.0, 2.0)
 #: The failed checks a wider route can cure (not the range: a wider route is longer).
 _CURABLE = frozenset({"min_turn_radius_m"}) | COLLISION_CHECKS
+
+
+def _curable(report: RouteReport, vehicle: VehicleProfile) -> bool:
+    names = {c.name for c in report.failed}
+    return bool(names) and names <= _CURABLE and vehicle.min_turn_radius_m > 0.0
+
+
+def _no_wider_note(report: RouteReport, vehicle: VehicleProfile) -> str:
+    if not _curable(report, vehicle):
+        return ""
+    return (f"; nor does a route with {WIDER_MARGINS[0]:g}-{WIDER_MARGINS[-1]:g} turn radii "
+            f"more clearance (or that margin closes the way)")
 
 
 def _wider_route(world: World, vehicle: VehicleProfile, failing: RouteReport, *,
@@ -246,9 +260,9 @@ def _wider_route(world: World, vehicle: VehicleProfile, failing: RouteReport, *,
     The tangent routes hug the inflated outlines, so a corner next to a sharply curved
     outline (a thin ellipse's end, a building's corner) has no room for a fillet at the
     turn radius; round the grown outlines every corner has the margin's room."""
-    names = {c.name for c in failing.failed}
-    if not names or not names <= _CURABLE or vehicle.min_turn_radius_m <= 0.0:
+    if not _curable(failing, vehicle):
         return None
+    names = {c.name for c in failing.failed}
     for factor in WIDER_MARGINS:
         extra_m = factor * vehicle.min_turn_radius_m
         grown = replace(world, r_safe_m=world.r_safe_m + extra_m)

@@ -96,15 +96,18 @@ def test_a_passing_setg_route_is_kept() -> None:
     assert report.ok and report.plan.planner == "setg-tg"
 
 
+#: a channel 33 m wide between two discs
+GRAZING = {"name": "grazing", "bounds": [-3000, -2500, 3200, 2500], "r_safe": 5,
+           "start": [-2500, 300], "goal": [2600, -300],
+           "obstacles": [{"center": [0, -1005], "a": 1000, "b": 1000},
+                         {"center": [120, 1035], "a": 1000, "b": 1000}]}
+
+
 def test_a_clear_curve_whose_sample_chord_cuts_a_grazing_corner_is_sampled_finer() -> None:
-    # a channel 33 m wide between two discs; SETG-TG's corner on the first disc turns by
-    # 0.05 degrees, 1.1 mm off its inflated outline: the fillet is clear, but the 10 m
-    # chord across it cut the outline by 0.5 mm (eq. 2 = 0.999999), and `plan` exited 4
-    world = world_from_mapping({
-        "name": "grazing", "bounds": [-3000, -2500, 3200, 2500], "r_safe": 5,
-        "start": [-2500, 300], "goal": [2600, -300],
-        "obstacles": [{"center": [0, -1005], "a": 1000, "b": 1000},
-                      {"center": [120, 1035], "a": 1000, "b": 1000}]})
+    # SETG-TG's corner on the first disc turns by 0.05 degrees, 1.1 mm off its inflated
+    # outline: the fillet is clear, but the 10 m chord across it cut the outline by 0.5 mm
+    # (eq. 2 = 0.999999), and `plan` exited 4
+    world = world_from_mapping(GRAZING)
     report = plan_and_check(world)
     assert report.ok, report.message
     assert report.plan.planner == "setg-tg"
@@ -125,3 +128,20 @@ def test_where_the_shortest_route_has_no_room_to_turn_a_wider_one_is_flown() -> 
         report.plan.planner
     assert 1.0 < report.plan.length_m / report.plan.lower_bound_m < 1.05
     assert report.smoothed is not None and report.smoothed.min_turn_radius_m >= 1500.0
+
+
+def test_when_no_wider_route_fits_the_message_says_so() -> None:
+    # a hairpin round the tip of a thin wall between start and goal 200 m apart; growing
+    # the wall's semi-axes leaves its tip as sharp (radius (b + d)^2 / (a + d)) and, at
+    # 0.5 turn radii, takes in the start. (A plane could fly it: out, a wide U-turn beyond
+    # the tip, back: a known limit of the tangent routes' margin, not a proof that no
+    # route exists.)
+    world = world_from_mapping({
+        "name": "hairpin", "bounds": [-2000, -1000, 2000, 4000], "r_safe": 10,
+        "start": [-100, 1000], "goal": [100, 1000],
+        "obstacles": [{"center": [0, 1000], "a": 1000, "b": 5, "theta_deg": 90}]})
+    report = plan_and_check(world)
+    assert report.status is RouteStatus.FAILED
+    assert "min_turn_radius_m = 0.75" in report.message
+    assert report.message.endswith("; nor does a route with 0.25-2 turn radii more clearance "
+                                   "(or that margin closes the way)")
