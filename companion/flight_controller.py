@@ -80,7 +80,7 @@ from companion.mission_items import (
     with_current,
     with_fillers,
 )
-from companion.vehicle_motion import Pose, TurnRate, predicted_poses
+from companion.vehicle_motion import TurnRate
 from mission.detg_tg import hold_return
 from mission.flight_route import (
     Decision,
@@ -95,6 +95,7 @@ from mission.flight_route import (
 from mission.geometry import EllipseArray, Point, path_length_m
 from mission.hold_place import HoldPlace, hold_place
 from mission.loiter import Loiter
+from mission.motion import Pose, predicted_poses
 from mission.sensing import SensedObstacle
 from mission.track_check import ClearanceTracker, TrackVerdict
 from mission.vehicle import VehicleProfile, VehicleType
@@ -662,7 +663,7 @@ class FlightController:
                           velocity_mps=st.velocity_mps, heading_rad=self._course(st),
                           lead_s=2.0 * self.clock.peak * self._hold_lat.estimate_s,
                           r_safe_m=self.world.r_safe_m, bounds_m=self.world.bounds_m,
-                          brake_mps2=_BRAKE_MPS2)
+                          brake_mps2=_BRAKE_MPS2, turn_rate_rps=self._turn.rate_rps)
 
     # -- entry points -----------------------------------------------------------------------
     def start(self, *, time_s: float) -> list[Command]:

@@ -1,5 +1,5 @@
-"""Where the vehicle will be when a command lands: its turn rate from successive reports,
-and its poses dead-reckoned along that turn.
+"""The vehicle's turn rate from successive reports: what :func:`mission.motion.predicted_poses`
+dead-reckons along to find where the vehicle will be when a command lands.
 
 A command sent now takes effect a round trip (and the report's own age) later; a plane on
 an orbit has turned on by then — 70 degrees in 3.5 s on a 250 m circle at 20 m/s. A check
@@ -12,22 +12,11 @@ obstacle 118 m ahead).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
-from mission.geometry import Point
-
-__all__ = ["Pose", "TurnRate", "predicted_poses"]
+__all__ = ["TurnRate"]
 
 #: reports further apart than this (vehicle seconds) do not give a turn rate
 _MAX_GAP_S = 2.0
-
-
-@dataclass(frozen=True, slots=True)
-class Pose:
-    """A position and course (radians, counter-clockwise from east)."""
-
-    position_m: Point
-    course_rad: float
 
 
 class TurnRate:
@@ -54,29 +43,3 @@ class TurnRate:
         else:
             self.rate_rps = 0.0
         self._last = (boot_s, course_rad)
-
-
-def predicted_poses(position_m: Point, course_rad: float, speed_mps: float,
-                    rate_rps: float, *, from_s: float, to_s: float,
-                    samples: int = 5) -> list[Pose]:
-    """The vehicle's poses ``from_s`` to ``to_s`` (vehicle seconds after the report) on a
-    constant turn at ``rate_rps`` and ground speed ``speed_mps``: ``samples`` poses, evenly
-    spaced, both ends included."""
-    if samples < 2 or to_s <= from_s:
-        times = [max(from_s, 0.0)]
-    else:
-        times = [from_s + (to_s - from_s) * k / (samples - 1) for k in range(samples)]
-    x0, y0 = position_m
-    out: list[Pose] = []
-    for t in times:
-        turned = rate_rps * t
-        if abs(turned) < 1e-9:
-            dist = speed_mps * t
-            out.append(Pose((x0 + dist * math.cos(course_rad),
-                             y0 + dist * math.sin(course_rad)), course_rad))
-            continue
-        radius = speed_mps / rate_rps  # signed: positive turns left
-        end = course_rad + turned
-        out.append(Pose((x0 + radius * (math.sin(end) - math.sin(course_rad)),
-                         y0 - radius * (math.cos(end) - math.cos(course_rad))), end))
-    return out

@@ -26,6 +26,7 @@ import numpy as np
 
 from mission.geometry import Ellipse, EllipseArray, Point
 from mission.loiter import tangent_loiter
+from mission.motion import predicted_poses
 from mission.setg_tg import Bounds
 from mission.vehicle import VehicleProfile, VehicleType
 
@@ -65,17 +66,26 @@ def hold_radius_m(vehicle: VehicleProfile) -> float:
 def hold_place(known: tuple[Ellipse, ...], vehicle: VehicleProfile, *, position_m: Point,
                velocity_mps: Point, heading_rad: float | None, lead_s: float,
                r_safe_m: float, bounds_m: Bounds | None,
-               brake_mps2: float) -> HoldPlace:
+               brake_mps2: float, turn_rate_rps: float = 0.0) -> HoldPlace:
     """The hold for a vehicle at ``position_m`` (module notes). ``lead_s``: the time until
-    the command takes effect (vehicle seconds)."""
+    the command takes effect (vehicle seconds); ``turn_rate_rps``: the rate the vehicle's
+    course turns at meanwhile (counter-clockwise positive)."""
     pos = (float(position_m[0]), float(position_m[1]))
     ve, vn = velocity_mps
     hx, hy = ((math.cos(heading_rad), math.sin(heading_rad)) if heading_rad is not None
               else (1.0, 0.0))
     ahead = (pos[0] + ve * lead_s, pos[1] + vn * lead_s)
+    ahead_h = (hx, hy)
+    if heading_rad is not None and turn_rate_rps and vehicle.type is VehicleType.FIXED_WING:
+        # a plane in a turn (on an orbit) is round it when the command lands: the orbit is
+        # tangent to the course it then has, where it then is
+        pose = predicted_poses(pos, heading_rad, math.hypot(ve, vn), turn_rate_rps,
+                               from_s=lead_s, to_s=lead_s)[0]
+        ahead = pose.position_m
+        ahead_h = (math.cos(pose.course_rad), math.sin(pose.course_rad))
     exact = EllipseArray(known)
     if len(exact) and exact.first_hit(pos, ahead) >= 0:
-        ahead = pos
+        ahead, ahead_h = pos, (hx, hy)
     if vehicle.type is not VehicleType.FIXED_WING:
         speed = math.hypot(ve, vn)
         stop = speed * speed / (2.0 * brake_mps2)
@@ -107,20 +117,21 @@ def hold_place(known: tuple[Ellipse, ...], vehicle: VehicleProfile, *, position_
     # where to orbit from: where the command lands, where the vehicle is, and a little
     # further along its course if the way there is clear (the orbits round the first two
     # may all be blocked in a dense pocket)
-    places = [ahead, pos]
+    places = [(ahead, ahead_h), (pos, (hx, hy))]
     for k in (1, 2, 3):
-        q = (ahead[0] + hx * 0.5 * k * loiter_r, ahead[1] + hy * 0.5 * k * loiter_r)
-        if len(exact) and (exact.first_hit(pos, q) >= 0 or exact.containing(*q).any()):
+        q = (ahead[0] + ahead_h[0] * 0.5 * k * loiter_r,
+             ahead[1] + ahead_h[1] * 0.5 * k * loiter_r)
+        if len(exact) and (exact.first_hit(ahead, q) >= 0 or exact.containing(*q).any()):
             break
-        places.append(q)
+        places.append((q, ahead_h))
     # the loiter radius only: a plane holds no tighter orbit with margin to correct (the
     # SITL stub flies a 200 m request at its 250 m loiter radius; an orbit chosen at the
     # minimum turn radius as "clear of half the margin" took the plane 23 m into the
     # obstacle on every lap of a simulated flight)
     for shrink, note, clear in grades:
         obstacles = list(known) if shrink == 0.0 else _shrunk(known, shrink)
-        for p in places:
-            back = (p[0] - hx * loiter_r, p[1] - hy * loiter_r)
+        for p, (ux, uy) in places:
+            back = (p[0] - ux * loiter_r, p[1] - uy * loiter_r)
             loiter = tangent_loiter([back, p], obstacles, radius_m=loiter_r,
                                     bounds_m=bounds_m, max_extension_m=0.0)
             if loiter is not None:

@@ -6,7 +6,8 @@ import math
 
 import pytest
 
-from companion.vehicle_motion import TurnRate, predicted_poses
+from companion.vehicle_motion import TurnRate
+from mission.motion import predicted_poses
 
 
 def test_straight_flight_goes_on_along_its_course() -> None:
