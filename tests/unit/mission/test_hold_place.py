@@ -65,3 +65,23 @@ def test_a_multirotor_stops_clear_or_says_it_is_not() -> None:
     # ... 10 m ahead, it is not
     place = _place((Ellipse(510.0, 0.0, 500.0, 500.0).inflated(R_SAFE),), COPTER)
     assert not place.clear and place.center_m == (0.0, 0.0)
+
+
+def test_a_turning_plane_gets_the_orbit_tangent_where_its_turn_takes_it() -> None:
+    # turning left at 0.08 rad/s (a 250 m circle at 20 m/s) for the 2 s until the hold
+    # lands: the plane is then 9.2 degrees round, and the orbit is tangent to that course
+    # at that point (tangent to the course it had, 40 m straight ahead, it would be joined
+    # from outside its circle: the capture overshoots)
+    speed, rate, lead = PLANE.cruise_speed_mps, 0.08, 2.0
+    place = hold_place((), PLANE, position_m=(0.0, 0.0), velocity_mps=(speed, 0.0),
+                       heading_rad=0.0, lead_s=lead, r_safe_m=R_SAFE, bounds_m=None,
+                       brake_mps2=3.0, turn_rate_rps=rate)
+    course = rate * lead
+    radius = speed / rate
+    at = (radius * math.sin(course), radius * (1.0 - math.cos(course)))
+    normal = (-math.sin(course), math.cos(course))  # left of the course
+    side = 1.0 if not place.clockwise else -1.0  # counter-clockwise orbits lie on the left
+    expect = (at[0] + side * normal[0] * place.radius_m, at[1] + side * normal[1] * place.radius_m)
+    assert math.dist(place.center_m, expect) < 1e-6
+    straight = _place(())
+    assert math.dist(straight.center_m, place.center_m) > 10.0
