@@ -7,8 +7,9 @@ it flies before the hold command lands. The in-flight controller
 * **Fixed wing:** an orbit tangent to the course at the point the vehicle reaches when the
   command lands (``lead_s`` later, along the turn it is in: :mod:`mission.motion`; an
   orbit tangent to the course it had, straight ahead, is joined from outside its circle
-  by a plane in a turn, and the capture overshoots), at the loiter radius (the tightest orbit a plane holds
-  with margin to correct, 1.25 minimum turn radii), on the side that is clear. Grades, best
+  by a plane in a turn, and the capture overshoots), at the loiter radius (the tightest
+  orbit a plane holds with margin to correct, 1.25 minimum turn radii), on the side that is
+  clear. Grades, best
   first: clear of the obstacles grown by room to settle (``max(r_safe, R_min / 4)``: the
   orbit is captured with an overshoot); clear of the inflated outlines; of half the
   margin; of the real outlines. Failing all of them, the orbit that enters the real
