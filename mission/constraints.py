@@ -399,11 +399,7 @@ def eq2_violation(points: FloatArray, obstacles: EllipseArray) -> tuple[float, i
         return best
     for lo in range(0, len(pts) - 1, _CHUNK):
         chunk = pts[lo:lo + _CHUNK + 1]
-        x0, y0 = chunk.min(axis=0)
-        x1, y1 = chunk.max(axis=0)
-        gx = np.maximum(np.maximum(x0 - obstacles.cx, obstacles.cx - x1), 0.0)
-        gy = np.maximum(np.maximum(y0 - obstacles.cy, obstacles.cy - y1), 0.0)
-        near = np.nonzero(np.hypot(gx, gy) <= obstacles.radius)[0]
+        near = obstacles.near_box(chunk)
         if len(near) == 0:
             continue
         vals = _segment_values(chunk, obstacles, near)

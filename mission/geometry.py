@@ -238,6 +238,21 @@ class EllipseArray:
         t_in, _t_out, hit = _chord(u0, v0, du, dv)
         return t_in, hit
 
+    def near_box(self, points: FloatArray) -> NDArray[np.intp]:
+        """Indices of the ellipses whose bounding circles meet the bounding box of
+        ``points`` (m, 2): no other ellipse has an eq. (2) value below 1 at any of them, nor
+        on a segment between two of them.
+
+        >>> arr = EllipseArray([Ellipse(0, 0, 1, 1), Ellipse(5, 0, 1, 1)])
+        >>> arr.near_box(np.array([[-3.0, 0.5], [0.5, 2.0]])).tolist()
+        [0]
+        """
+        x0, y0 = points.min(axis=0)
+        x1, y1 = points.max(axis=0)
+        gx = np.maximum(np.maximum(x0 - self.cx, self.cx - x1), 0.0)
+        gy = np.maximum(np.maximum(y0 - self.cy, self.cy - y1), 0.0)
+        return np.nonzero(np.hypot(gx, gy) <= self.radius)[0]
+
     def segments_hit_any(self, starts: FloatArray, ends: FloatArray) -> NDArray[np.bool_]:
         """For m segments, whether each enters any ellipse, shape (m,).
 

@@ -488,6 +488,20 @@ def _csr(lists: list[NDArray[np.intp]]) -> tuple[NDArray[np.intp], NDArray[np.in
     return flat, starts
 
 
+def _detour_within(start: Point, goal: Point, p_i: FloatArray, p_j: FloatArray,
+                   limit_m: float) -> NDArray[np.bool_]:
+    """Which tangents ``p_i -> p_j`` (either way round) a route from ``start`` to ``goal``
+    within ``limit_m`` can use: the shortest path through both ends is no longer."""
+    sx, sy = start
+    gx, gy = goal
+    between = np.hypot(p_i[:, 0] - p_j[:, 0], p_i[:, 1] - p_j[:, 1])
+    one_way = (np.hypot(p_i[:, 0] - sx, p_i[:, 1] - sy) + between
+               + np.hypot(p_j[:, 0] - gx, p_j[:, 1] - gy))
+    other_way = (np.hypot(p_j[:, 0] - sx, p_j[:, 1] - sy) + between
+                 + np.hypot(p_i[:, 0] - gx, p_i[:, 1] - gy))
+    return np.asarray(np.minimum(one_way, other_way) <= limit_m)
+
+
 def _inside_neighbour(e: EllipseArray, nb_flat: NDArray[np.intp], nb_start: NDArray[np.intp],
                       owner: NDArray[np.intp], pts: FloatArray) -> NDArray[np.bool_]:
     """Whether each point (on ellipse ``owner[i]``) lies strictly inside one of that
@@ -571,13 +585,7 @@ def _solve_bounded(start: Point, goal: Point, exact: EllipseArray, padded: Ellip
         ei, ej, p_i, p_j = cache.tangents(rel.astype(np.intp), pi.astype(np.intp),
                                           pj.astype(np.intp))
         if len(ei):
-            lb = (np.hypot(p_i[:, 0] - sx, p_i[:, 1] - sy)
-                  + np.hypot(p_i[:, 0] - p_j[:, 0], p_i[:, 1] - p_j[:, 1])
-                  + np.hypot(p_j[:, 0] - gx, p_j[:, 1] - gy))
-            lb2 = (np.hypot(p_j[:, 0] - sx, p_j[:, 1] - sy)
-                   + np.hypot(p_i[:, 0] - p_j[:, 0], p_i[:, 1] - p_j[:, 1])
-                   + np.hypot(p_i[:, 0] - gx, p_i[:, 1] - gy))
-            keep = np.minimum(lb, lb2) <= limit_m
+            keep = _detour_within((sx, sy), (gx, gy), p_i, p_j, limit_m)
             ei, ej, p_i, p_j = ei[keep], ej[keep], p_i[keep], p_j[keep]
             t = len(ei)
             node_xy.extend((p_i, p_j))
@@ -920,15 +928,7 @@ class _LazyRound:
 
     def _pair_tangents(self, ei: NDArray[np.intp], ej: NDArray[np.intp], p_i: FloatArray,
                        p_j: FloatArray) -> None:
-        sx, sy = self.start
-        gx, gy = self.goal
-        lb = (np.hypot(p_i[:, 0] - sx, p_i[:, 1] - sy)
-              + np.hypot(p_i[:, 0] - p_j[:, 0], p_i[:, 1] - p_j[:, 1])
-              + np.hypot(p_j[:, 0] - gx, p_j[:, 1] - gy))
-        lb2 = (np.hypot(p_j[:, 0] - sx, p_j[:, 1] - sy)
-               + np.hypot(p_i[:, 0] - p_j[:, 0], p_i[:, 1] - p_j[:, 1])
-               + np.hypot(p_i[:, 0] - gx, p_i[:, 1] - gy))
-        keep = np.minimum(lb, lb2) <= self.limit_m
+        keep = _detour_within(self.start, self.goal, p_i, p_j, self.limit_m)
         ei, ej, p_i, p_j = ei[keep], ej[keep], p_i[keep], p_j[keep]
         ok = self._valid(p_i, ei) & self._valid(p_j, ej)
         idx, length = self._free(p_i, p_j, ok)

@@ -720,11 +720,7 @@ def _vertex_inside(points: FloatArray, obstacles: EllipseArray, *, below: float)
     whose bounding circles meet the chunk's box (no other obstacle gives a value below 1)."""
     for lo in range(0, len(points), _PROBE_CHUNK):
         chunk = points[lo:lo + _PROBE_CHUNK]
-        x0, y0 = chunk.min(axis=0)
-        x1, y1 = chunk.max(axis=0)
-        gx = np.maximum(np.maximum(x0 - obstacles.cx, obstacles.cx - x1), 0.0)
-        gy = np.maximum(np.maximum(y0 - obstacles.cy, obstacles.cy - y1), 0.0)
-        k = np.nonzero(np.hypot(gx, gy) <= obstacles.radius)[0]
+        k = obstacles.near_box(chunk)
         if len(k) == 0:
             continue
         dx = chunk[:, :1] - obstacles.cx[k]
