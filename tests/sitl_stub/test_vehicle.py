@@ -55,8 +55,10 @@ def circumradius(pts: np.ndarray) -> np.ndarray:
     bc = np.linalg.norm(c - b, axis=1)
     ca = np.linalg.norm(a - c, axis=1)
     cross = np.abs((b - a)[:, 0] * (c - a)[:, 1] - (b - a)[:, 1] * (c - a)[:, 0])
-    with np.errstate(divide="ignore"):
-        return np.where(cross > 1e-9, ab * bc * ca / (2.0 * cross), np.inf)
+    radius = np.full(len(cross), np.inf)
+    curved = cross > 1e-9
+    radius[curved] = ab[curved] * bc[curved] * ca[curved] / (2.0 * cross[curved])
+    return radius
 
 
 def cross_track(pts: np.ndarray, a: tuple[float, float], b: tuple[float, float]) -> np.ndarray:
