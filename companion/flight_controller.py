@@ -1153,6 +1153,8 @@ class FlightController:
             f"pilot or a failsafe has it; the companion stops commanding it", now)
 
     def _issue(self, op: Command, now: float) -> list[Command]:
+        if self._interrupted and isinstance(op, (SetCurrent, Resume, UploadMission, Launch)):
+            return []  # after the user's interrupt only the hold and the finish go out
         self._op = op
         self._op_started_s = now
         return [op]
@@ -1263,6 +1265,18 @@ class FlightController:
             self._last.seq if self._last is not None else None), flown_items=flown)
         st = self._last
         target = p.first_seq + self._passed_items(d.route_m)
+        if self._interrupted:
+            # the user's Ctrl-C came while this upload was on its way: the mission is the
+            # vehicle's now, but nothing makes it current or resumes it (seen on real
+            # ArduPlane under load: the upload's MISSION_ACK landed just after the hold,
+            # its set-current and MISSION_START put the plane back in AUTO, and `fly`
+            # exited saying it held)
+            self._confirming = None
+            if self._holding is not None:
+                return self._finish(FinishReason.INTERRUPTED, self._interrupt_message(
+                    f"the vehicle holds at ({self._holding.center_m[0]:.0f}, "
+                    f"{self._holding.center_m[1]:.0f}) m"), ev.time_s)
+            return []  # the hold's answer finishes the flight
         if self.state is FlightState.HOLDING:
             # the first item made current while holding, then resumed (MISSION_START) from
             # the point of the orbit where the way onto the route is clear (checked at

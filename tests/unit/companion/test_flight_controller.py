@@ -642,6 +642,29 @@ def test_interrupt_holds_clear_then_finishes() -> None:
     assert "armed" in fin.message
 
 
+@pytest.mark.parametrize("hold_answer_first", [False, True])
+def test_an_upload_accepted_after_the_interrupt_is_not_made_current(
+        hold_answer_first: bool) -> None:
+    """Seen on real ArduPlane under load: a replan's MISSION_ACK landed just after the
+    interrupt's hold; its set-current and MISSION_START put the plane back in AUTO, and
+    `fly` exited 130 saying the vehicle held. After the interrupt only the hold and the
+    finish go out, whichever answer comes first."""
+    sim = Sim(_world(), flavour=Flavour.ARDUPILOT)
+    sim.launch()
+    sim.warm_clock((3000.0, 3000.0))
+    up = only(sim.state((3200.0, 3000.0)), UploadMission)
+    hold = only(sim.ctrl.handle(Interrupted(time_s=sim.t)), HoldAt)
+    accepted = UploadDone(time_s=sim.t + 0.1, op_id=up.op_id,
+                          outcome=UploadOutcome.ACCEPTED, elapsed_s=0.4)
+    held = HoldDone(time_s=sim.t + 0.1, op_id=hold.op_id, accepted=True, elapsed_s=0.2)
+    first, second = (held, accepted) if hold_answer_first else (accepted, held)
+    out = sim.ctrl.handle(first) + sim.ctrl.handle(second)
+    out += sim.state((3210.0, 3000.0), seq=2, mode=GUIDED, sense=False)
+    assert not [c for c in out if isinstance(c, (SetCurrent, Resume, UploadMission))], out
+    fin = only([c for c in out if isinstance(c, Finish)], Finish)
+    assert fin.reason is FinishReason.INTERRUPTED and "holds at" in fin.message
+
+
 def test_the_goal_is_reached_on_the_finish_item() -> None:
     sim = Sim(_world([]))
     sim.launch()
