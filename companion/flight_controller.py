@@ -1605,7 +1605,7 @@ class FlightController:
         self._hold_declined_at = None
         op = HoldAt(op_id=self._op_id(), method=HoldMethod.REPOSITION, center_m=place.center_m,
                     radius_m=place.radius_m, clockwise=place.clockwise, rel_alt_m=st.rel_alt_m,
-                    reason=reason)
+                    reason=reason, final=self._interrupted)
         self._hold_op = op
         self._last_hold = op
         self._hold_op_started_s = st.time_s

@@ -273,7 +273,9 @@ class Launch:
 class HoldAt:
     """Hold at a place that is itself clear: orbit ``center_m`` at ``radius_m``
     (``clockwise`` seen from above) for a fixed wing, stop there for a multirotor, at
-    ``rel_alt_m`` above home. ``method`` says how (per autopilot)."""
+    ``rel_alt_m`` above home. ``method`` says how (per autopilot). ``final``: the user's
+    interrupt; the shell first stops any set-current or resume still on its way (a late
+    resend of MISSION_START would take the vehicle out of the hold)."""
 
     op_id: int
     method: HoldMethod
@@ -282,6 +284,7 @@ class HoldAt:
     clockwise: bool
     rel_alt_m: float
     reason: str
+    final: bool = False
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)

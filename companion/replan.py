@@ -290,6 +290,7 @@ class Flight:
         self._sensed_at: tuple[float, float] | None = None
         self._state_posted_s = -math.inf
         self._ops: set[asyncio.Task[None]] = set()
+        self._moving: set[asyncio.Task[None]] = set()
         self._finish: Finish | None = None
 
     def say(self, text: str) -> None:
@@ -380,20 +381,29 @@ class Flight:
             elif isinstance(cmd, UploadMission):
                 self._start(self._upload(cmd))
             elif isinstance(cmd, SetCurrent):
-                self._start(self._set_current(cmd))
+                self._start(self._set_current(cmd), moves=True)
             elif isinstance(cmd, Launch):
-                self._start(self._launch(cmd))
+                self._start(self._launch(cmd), moves=True)
             elif isinstance(cmd, HoldAt):
+                if cmd.final:
+                    # the user's interrupt: nothing of ours may take the vehicle out of it
+                    for task in self._moving:
+                        task.cancel()
                 self._start(self._hold(cmd))
             elif isinstance(cmd, Resume):
-                self._start(self._resume(cmd))
+                self._start(self._resume(cmd), moves=True)
             elif isinstance(cmd, VerifyMission):
                 self._start(self._verify(cmd))
 
-    def _start(self, coro: Coroutine[Any, Any, None]) -> None:
+    def _start(self, coro: Coroutine[Any, Any, None], *, moves: bool = False) -> None:
+        """Run an operation; ``moves``: it commands the vehicle's item or mode (set-current,
+        resume, launch), and a final hold stops it."""
         task = asyncio.create_task(coro)
         self._ops.add(task)
         task.add_done_callback(self._ops.discard)
+        if moves:
+            self._moving.add(task)
+            task.add_done_callback(self._moving.discard)
 
     async def _upload(self, cmd: UploadMission) -> None:
         link = self.link

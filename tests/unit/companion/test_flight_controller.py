@@ -283,6 +283,7 @@ def test_too_little_time_to_conflict_commands_a_clear_hold() -> None:
     # the orbit passes (about) through where the vehicle will be, tangent to its course
     assert abs(math.dist(hold.center_m, (3900.0, 3000.0)) - hold.radius_m) < 600.0
     assert hold.radius_m >= SHORT.min_turn_radius_m
+    assert not hold.final  # a conflict's hold: the flight goes on from it
     # nothing else until the hold is answered: the route is planned from the hold
     assert kinds(out) == ["HoldAt"]
 
@@ -636,6 +637,7 @@ def test_interrupt_holds_clear_then_finishes() -> None:
     sim.launch()
     sim.state((1000.0, 3000.0))
     hold = only(sim.ctrl.handle(Interrupted(time_s=sim.t)), HoldAt)
+    assert hold.final  # the shell stops any set-current or resume still on its way
     fin = only(sim.ctrl.handle(HoldDone(time_s=sim.t + 0.2, op_id=hold.op_id, accepted=True,
                                         elapsed_s=0.2)), Finish)
     assert fin.reason is FinishReason.INTERRUPTED and "holds at" in fin.message
