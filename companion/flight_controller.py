@@ -1403,8 +1403,8 @@ class FlightController:
                             now: float) -> list[Pose]:
         """The vehicle's poses from its last report until a command sent now lands (the
         report's age plus twice the measured command latency, at the clock's peak rate),
-        :mod:`companion.vehicle_motion`: on its hold's orbit while it holds one, otherwise
-        along the turn its reports show."""
+        :func:`mission.motion.predicted_poses`: on its hold's orbit while it holds one,
+        otherwise along the turn its reports show (:class:`companion.vehicle_motion.TurnRate`)."""
         speed_mps = math.hypot(*st.velocity_mps)
         ahead_s = self.clock.peak * (max(0.0, now - st.time_s) + 2.0 * max(
             self._current_lat.estimate_s, self._hold_lat.estimate_s))

@@ -238,9 +238,12 @@ WIDER_MARGINS = (0.25, 0.5, 1.0, 2.0)
 _CURABLE = frozenset({"min_turn_radius_m"}) | COLLISION_CHECKS
 
 
-def _curable(report: RouteReport, vehicle: VehicleProfile) -> bool:
-    names = {c.name for c in report.failed}
-    return bool(names) and names <= _CURABLE and vehicle.min_turn_radius_m > 0.0
+def _curable(report: RouteReport, vehicle: VehicleProfile) -> frozenset[str]:
+    """The failed checks when a wider route may cure them all, else none."""
+    names = frozenset(c.name for c in report.failed)
+    if names <= _CURABLE and vehicle.min_turn_radius_m > 0.0:
+        return names
+    return frozenset()
 
 
 def _no_wider_note(report: RouteReport, vehicle: VehicleProfile) -> str:
@@ -260,9 +263,9 @@ def _wider_route(world: World, vehicle: VehicleProfile, failing: RouteReport, *,
     The tangent routes hug the inflated outlines, so a corner next to a sharply curved
     outline (a thin ellipse's end, a building's corner) has no room for a fillet at the
     turn radius; round the grown outlines every corner has the margin's room."""
-    if not _curable(failing, vehicle):
+    names = _curable(failing, vehicle)
+    if not names:
         return None
-    names = {c.name for c in failing.failed}
     for factor in WIDER_MARGINS:
         extra_m = factor * vehicle.min_turn_radius_m
         grown = replace(world, r_safe_m=world.r_safe_m + extra_m)

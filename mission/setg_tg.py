@@ -191,7 +191,7 @@ def verify_route(exact: EllipseArray, route: np.ndarray, bounds_m: Bounds | None
     return True
 
 
-def _intersect_rays(o: Point, u: Point, d: Point, w: Point) -> tuple[float, float] | None:
+def intersect_rays(o: Point, u: Point, d: Point, w: Point) -> tuple[float, float] | None:
     """Parameters (s, r) with o + s u = d + r w, or None when (nearly) parallel."""
     det = u[0] * (-w[1]) - u[1] * (-w[0])
     scale = math.hypot(*u) * math.hypot(*w)
@@ -261,7 +261,7 @@ def side_waypoint(padded: EllipseArray, cluster: Sequence[int], o: Point, d: Poi
     size = max(float(padded.radius[j]) for j in cluster)
     u = (t_o[0] - o[0], t_o[1] - o[1])
     w = (t_d[0] - d[0], t_d[1] - d[1])
-    sr = _intersect_rays(o, u, d, w)
+    sr = intersect_rays(o, u, d, w)
     far = FAR_FACTOR * (od_len + size)
     nx, ny = -ody / od_len * sign, odx / od_len * sign
     height = _support_height(padded, cluster, o, nx, ny)

@@ -27,7 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from mission.geometry import EllipseArray, FloatArray, Point, path_length_m
-from mission.setg_tg import Bounds, verify_route
+from mission.setg_tg import Bounds, intersect_rays, verify_route
 
 __all__ = ["ShortLeg", "lengthen_short_legs"]
 
@@ -89,13 +89,11 @@ def _merge(route: FloatArray, j: int, exact: EllipseArray,
         return None
     before, p, q, after = route[j - 1], route[j], route[j + 1], route[j + 2]
     u, w = p - before, after - q  # along the leg before, along the leg after
-    det = float(u[0] * w[1] - u[1] * w[0])
-    if abs(det) <= 1e-12 * float(np.hypot(*u) * np.hypot(*w)):
+    sr = intersect_rays((p[0], p[1]), (u[0], u[1]), (q[0], q[1]), (w[0], w[1]))
+    if sr is None:
         return None
-    rhs = q - p  # p + s u = q - r w, i.e. s u + r w = q - p
-    s = float((rhs[0] * w[1] - rhs[1] * w[0]) / det)
-    r = float((u[0] * rhs[1] - u[1] * rhs[0]) / det)
-    if s <= 0.0 or r <= 0.0:
+    s, r = sr  # p + s u = q + r w: beyond p, and before q (r < 0)
+    if s <= 0.0 or r >= 0.0:
         return None
     x = p + s * u
     if not _clear(exact, [before, x, after], bounds_m):
