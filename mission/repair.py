@@ -341,11 +341,6 @@ class _Local:
         return np.asarray((lower <= self.spacing * (1.0 + 1e-6)).any(axis=-1))
 
 
-def _inside_polygon(points: FloatArray, ring: FloatArray) -> np.ndarray:
-    """Even-odd test of ``points`` (k, 2) against the closed polygon ``ring`` (m, 2)."""
-    return np.asarray(_inside_polygons(points, ring[None])[0])
-
-
 def _inside_polygons(points: FloatArray, rings: FloatArray) -> np.ndarray:
     """Even-odd test of ``points`` (k, 2) against each closed polygon of ``rings``
     (r, m, 2), shape (r, k)."""

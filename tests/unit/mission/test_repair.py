@@ -13,7 +13,7 @@ from mission.geometry import Ellipse, EllipseArray
 from mission.pipeline import RouteStatus, check_route, plan_and_check
 from mission.repair import (
     _corner,
-    _inside_polygon,
+    _inside_polygons,
     _Local,
     _lookahead,
     _max_clear_radius,
@@ -193,8 +193,8 @@ def test_fillet_chord_test_builds_only_chords_that_can_hit(spacing_m: float) -> 
             continue
         pruned = bool(local._within_chord(values).all())
         seen.add(pruned)
-        if not _inside_polygon(np.column_stack((local.near.cx, local.near.cy)),
-                               np.vstack((local.p[None, :], pts))).any():
+        if not _inside_polygons(np.column_stack((local.near.cx, local.near.cy)),
+                                np.vstack((local.p[None, :], pts))[None]).any():
             assert local.clear(rho) == _all_chords_clear(local, rho)
     assert False in seen  # some radii skip chords
 
