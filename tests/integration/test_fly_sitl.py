@@ -24,6 +24,7 @@ from typing import Any
 import pytest
 
 from tests.integration.conftest import REPO, free_udp_port, run_companion
+from tests.report_precision import REPORT_LEG_TOLERANCE_M
 
 pytestmark = [pytest.mark.sitl, pytest.mark.timeout(90)]
 
@@ -154,7 +155,7 @@ async def test_completely_unknown_dense_world(processes: Starter, tmp_path: Path
     # Algorithm 2: the uploaded routes' legs are at most l = 500 m.
     for route in fly["routes_m"]:
         legs = [math.dist(p, q) for p, q in itertools.pairwise(route[1:])]
-        assert max(legs, default=0.0) <= 500.0 + 1e-3
+        assert max(legs, default=0.0) <= 500.0 + REPORT_LEG_TOLERANCE_M
 
 
 @pytest.mark.parametrize("flavour", ["px4", "ardupilot"])

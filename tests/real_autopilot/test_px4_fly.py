@@ -49,6 +49,7 @@ from tests.real_autopilot.px4 import (
     observing,
     time_scale,
 )
+from tests.report_precision import REPORT_LEG_TOLERANCE_M
 
 pytestmark = [pytest.mark.real_autopilot, pytest.mark.sitl, pytest.mark.timeout(300)]
 
@@ -199,7 +200,7 @@ def test_quadrotor_completely_unknown_world(px4: StartPx4, tmp_path: Path) -> No
     assert flown.report["strategy"] == "unknown" and len(flown.report["sensed"]) >= 5
     for route in flown.report["routes_m"]:  # Algorithm 2: legs of at most l = 200 m
         legs = [math.dist(p, q) for p, q in itertools.pairwise(route[1:])]
-        assert max(legs, default=0.0) <= 200.0 + 1e-3
+        assert max(legs, default=0.0) <= 200.0 + REPORT_LEG_TOLERANCE_M
     _check_landed_at_goal(flown, radius_m=5.0)
 
 
@@ -222,7 +223,7 @@ def test_airplane_completely_unknown_world(px4: StartPx4, tmp_path: Path) -> Non
     assert flown.report["strategy"] == "unknown" and len(flown.report["sensed"]) >= 4
     for route in flown.report["routes_m"]:  # Algorithm 2: legs of at most l = 500 m
         legs = [math.dist(p, q) for p, q in itertools.pairwise(route[1:])]
-        assert max(legs, default=0.0) <= 500.0 + 1e-3
+        assert max(legs, default=0.0) <= 500.0 + REPORT_LEG_TOLERANCE_M
     _check_orbiting_at_goal(flown, world, acceptance_m=50.0, orbit_reach_m=2 * 200.0 + 50.0)
 
 
