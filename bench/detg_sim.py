@@ -28,7 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from mission import optimal, setg_tg
-from mission.detg_tg import UnknownWorldPlanner, first_conflict, replan
+from mission.detg_tg import DEFAULT_DETOUR_LIMIT, UnknownWorldPlanner, first_conflict, replan
 from mission.geometry import Ellipse, EllipseArray, FloatArray, Point, path_length_m
 from mission.planner import plan_route
 from mission.sensing import polyline_distance_m, sensed_mask
@@ -122,9 +122,14 @@ def _finish(world: World, mode: str, reached: bool, message: str, track: list[Po
     )
 
 
-def simulate_popup(world: World, vehicle: VehicleProfile, *,
-                   sense_step_m: float = 100.0) -> SimResult:
-    """Fly the SETG-TG route over the known obstacles, replanning around sensed pop-ups."""
+def simulate_popup(world: World, vehicle: VehicleProfile, *, sense_step_m: float = 100.0,
+                   rejoin_choice: bool = True,
+                   detour_limit: float | None = DEFAULT_DETOUR_LIMIT) -> SimResult:
+    """Fly the SETG-TG route over the known obstacles, replanning around sensed pop-ups.
+
+    ``rejoin_choice`` and ``detour_limit`` go to :func:`mission.detg_tg.replan`; the defaults
+    are what ``companion fly`` uses. ``rejoin_choice=False, detour_limit=None`` is the
+    paper's DETG-TG."""
     known = list(world.inflated())
     unknown_real = [o.ellipse for o in world.unknown_obstacles]
     unknown_infl = [o.ellipse.inflated(world.r_safe_m) for o in world.unknown_obstacles]
@@ -155,7 +160,8 @@ def simulate_popup(world: World, vehicle: VehicleProfile, *,
             if first_conflict(EllipseArray(known), [pos, *remaining]) >= 0:
                 t0 = time.perf_counter()
                 rp = replan(pos, remaining, known, bounds_m=world.bounds_m, heading_rad=heading,
-                            turn_radius_m=vehicle.min_turn_radius_m)
+                            turn_radius_m=vehicle.min_turn_radius_m,
+                            rejoin_choice=rejoin_choice, detour_limit=detour_limit)
                 ms = (time.perf_counter() - t0) * 1e3
                 plan_ms_total += ms
                 replans.append(ReplanEvent(flown, pos, tuple(labels[k] for k in new), ms,

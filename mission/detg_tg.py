@@ -46,10 +46,27 @@ Decisions for what the paper leaves open:
   at ``T_k``, so it is sensed before the vehicle gets to ``T_k``.
 * **Every leg is verified** against the obstacles known when it is returned.
 
-**Detour guard (optional).** SETG-TG's rules can send a sub-path round the far side of a
-cluster (the paper's Fig. 8(e) remarks on tortuous paths). The in-flight loop passes
-``detour_limit`` (``companion fly --detour-limit``, default 1.3): such a sub-path is then
-replaced by the complete planner's, at the price of one complete-planner run per replan.
+**Rejoin choice (ours, on by default; issue 14).** The paper rejoins the old route at the
+first waypoint after the conflict outside every known obstacle. That waypoint is often a
+tangent point of a known obstacle on the far side of the pop-up, so the vehicle goes round
+the pop-up and back to it (tuning world C28 seed 0: 166 km to the goal where 103 km were
+enough). :func:`replan` also tries the later waypoints from which the rest of the route is
+clear (the goal always is one), and, for a first conflict beyond the current leg, a
+sub-path from the vehicle itself; the shortest sub-path plus rest of the route wins
+(at most :data:`REJOIN_CANDIDATES` sub-paths per start, pruned by the straight-line bound).
+``rejoin_choice=False`` is the paper's rule.
+
+**Detour guard.** SETG-TG's rules can send a sub-path round the far side of a cluster (the
+paper's Fig. 8(e) remarks on tortuous paths). With ``detour_limit`` such a sub-path is
+replaced by the complete planner's when it is longer than ``detour_limit`` times that one,
+at the price of one complete-planner run per sub-path tried. ``companion fly
+--detour-limit`` defaults to :data:`DEFAULT_DETOUR_LIMIT`, 1.05: within 5 % SETG-TG's
+tangent route is kept (at 1.0 the complete planner's near-equal route, which follows the
+inflated outline along its arcs, replaced it on the default pop-up world and the stub
+flight ended in an obstacle after two holds). On the tuning family's pop-up worlds
+(C27-C29, seeds 6-19) flown length / optimum went from median 1.085, max 1.751 (the
+paper's rules) to 1.022, max 1.101 with the rejoin choice and this guard (``python -m
+bench.popup_compare``; docs/benchmarks.md has the held-out family).
 
 **Heading (fixed-wing, minimum turn radius ``r``)** — :func:`replan` takes the vehicle's
 course ``heading_rad`` (radians from +x/east, counter-clockwise). When the leg the vehicle
@@ -98,6 +115,8 @@ from mission.setg_tg import (
 
 __all__ = [
     "ARC_STEP_RAD",
+    "DEFAULT_DETOUR_LIMIT",
+    "REJOIN_CANDIDATES",
     "TURN_ARC_MIN_RAD",
     "Replan",
     "ReplanStatus",
@@ -117,6 +136,11 @@ TURN_ARC_MIN_RAD = math.pi / 2
 #: Largest angular step between two arc waypoints.
 ARC_STEP_RAD = math.pi / 4
 _SAME_POINT_M = 1e-6
+#: At most this many sub-paths are planned to choose where a replanned sub-path rejoins.
+REJOIN_CANDIDATES = 2
+#: ``companion fly``'s detour limit (:func:`replan`): a SETG-TG sub-path longer than this
+#: times the complete planner's is replaced by that one.
+DEFAULT_DETOUR_LIMIT = 1.05
 
 
 def _as_points(route: FloatArray | Sequence[Point]) -> list[Point]:
@@ -149,6 +173,69 @@ def _plan_sub(o: Point, d: Point, obstacles: Sequence[Ellipse],
         return optimal.as_fallback(best, reason=f"SETG-TG sub-path {ratio:.2f}x the optimum",
                                    iterations=sub.iterations)
     return sub
+
+
+def _sub_origin(path: Sequence[Point], orig: Sequence[int], i: int, *,
+                heading_rad: float | None, lead_m: float, exact: EllipseArray,
+                bounds_m: Bounds | None) -> tuple[list[Point], list[int], Point, str]:
+    """Where a sub-path replanned from ``path[i]`` starts: (the kept prefix, its indices in
+    the old polyline, the sub-path's origin, a note). From the vehicle (``i == 0``) with a
+    heading and ``lead_m > 0`` the origin is the lead point, when the way to it is free."""
+    pos = path[0]
+    if i == 0 and heading_rad is not None and lead_m > 0.0:
+        lead = (pos[0] + lead_m * math.cos(heading_rad), pos[1] + lead_m * math.sin(heading_rad))
+        if (_in_bounds(lead, bounds_m) and exact.first_hit(pos, lead) < 0
+                and not exact.containing(*lead).any()):
+            return [pos], [0], lead, f"lead point {lead_m:.0f} m ahead"
+    return list(path[:i]), list(orig[:i]), path[i], ""
+
+
+def _best_rejoin(origin: Point, path: Sequence[Point], first_free: int, exact: EllipseArray,
+                 obstacles: Sequence[Ellipse], bounds_m: Bounds | None,
+                 detour_limit: float | None, choose: bool
+                 ) -> tuple[float, int, PlanResult] | str:
+    """Where the replanned sub-path from ``origin`` rejoins ``path``, and the sub-path.
+
+    The paper rejoins at the first waypoint after the conflict that lies outside every
+    known obstacle (``first_free``). With ``choose``, every later waypoint outside the
+    obstacles from which the rest of the route is clear (the goal always) is a candidate
+    too, and the one with the shortest
+    sub-path plus rest of the route wins: a pop-up met on a leg that ends at a tangent
+    point of a known obstacle otherwise makes the vehicle go round the pop-up *and* back
+    to that tangent point (C28 seed 0: 166 km to the goal where 103 km were enough).
+    Candidates are tried in the order of their lower bound (straight line plus the rest),
+    and the search stops when that bound reaches the best cost found, or after
+    :data:`REJOIN_CANDIDATES` sub-path plans. Returns (sub-path plus rest of the route in
+    m, the rejoin index, the sub-path), or a message when no sub-path is found.
+    """
+    pts = np.asarray(path, dtype=float)
+    tail = np.concatenate([np.cumsum(np.hypot(*np.diff(pts[::-1], axis=0).T))[::-1], [0.0]])
+    cands = [first_free]
+    if choose:
+        hits = exact.segments_hit_matrix(pts[:-1], pts[1:]).any(axis=1).astype(int)
+        clear_after = [*(int(n) == 0 for n in np.cumsum(hits[::-1])[::-1]), True]
+        cands += [k for k in range(first_free + 1, len(path))
+                  if clear_after[k] and (k == len(path) - 1
+                                         or not bool(exact.containing(*path[k]).any()))]
+    bound = {k: math.dist(origin, path[k]) + float(tail[k]) for k in cands}
+    order = sorted(cands, key=lambda k: bound[k])
+    best: tuple[float, int, PlanResult] | None = None
+    first_message = ""
+    for n, k in enumerate(order):
+        if best is not None and (bound[k] >= best[0] or n >= REJOIN_CANDIDATES):
+            break
+        sub = _plan_sub(origin, path[k], obstacles, bounds_m, detour_limit)
+        if not sub.ok:
+            first_message = first_message or (
+                f"no path from ({origin[0]:g}, {origin[1]:g}) to ({path[k][0]:g}, "
+                f"{path[k][1]:g}): {sub.message}")
+            continue
+        cost = sub.length_m + float(tail[k])
+        if best is None or cost < best[0]:
+            best = (cost, k, sub)
+    if best is None:
+        return first_message
+    return best
 
 
 def hold_point(route_m: FloatArray | Sequence[Point], obstacles: Sequence[Ellipse], *,
@@ -370,6 +457,7 @@ def replan(
     turn_radius_m: float = 0.0,
     lead_m: float = 0.0,
     detour_limit: float | None = None,
+    rejoin_choice: bool = True,
 ) -> Replan:
     """Replan only the conflicting sub-paths of the remaining route (pop-up case, Fig. 4).
 
@@ -418,19 +506,28 @@ def replan(
         j = i + 1
         while j < len(path) - 1 and bool(exact.containing(*path[j]).any()):
             j += 1
-        origin = path[i]
-        prefix, prefix_orig = path[:i], orig[:i]
-        if i == 0 and heading_rad is not None and lead_m > 0.0:
-            lead = (pos[0] + lead_m * math.cos(heading_rad),
-                    pos[1] + lead_m * math.sin(heading_rad))
-            if (_in_bounds(lead, bounds_m) and exact.first_hit(pos, lead) < 0
-                    and not exact.containing(*lead).any()):
-                prefix, prefix_orig, origin = [pos], [0], lead
-                note = f"lead point {lead_m:.0f} m ahead"
-        sub = _plan_sub(origin, path[j], obstacles, bounds_m, detour_limit)
-        if not sub.ok:
-            return _no_replan(f"no path from ({origin[0]:g}, {origin[1]:g}) to "
-                              f"({path[j][0]:g}, {path[j][1]:g}): {sub.message}")
+        # The paper replans from the point before the conflict; with rejoin_choice a
+        # first conflict further on is also replanned from the vehicle (one sub-path that
+        # leaves the route at once can be shorter than flying on to the next waypoint).
+        starts = [i, 0] if rejoin_choice and i > 0 and not replaced else [i]
+        best: tuple[float, int, list[Point], list[int], str, int, PlanResult] | None = None
+        message = ""
+        for s_i in starts:
+            prefix, prefix_orig, origin, lead_note = _sub_origin(
+                path, orig, s_i, heading_rad=heading_rad, lead_m=lead_m, exact=exact,
+                bounds_m=bounds_m)
+            found = _best_rejoin(origin, path, j, exact, obstacles, bounds_m, detour_limit,
+                                 rejoin_choice)
+            if isinstance(found, str):
+                message = message or found
+                continue
+            cost = path_length_m(np.array([*prefix, origin])) + found[0]
+            if best is None or cost < best[0]:
+                best = (cost, s_i, prefix, prefix_orig, lead_note, found[1], found[2])
+        if best is None:
+            return _no_replan(message)
+        _, i, prefix, prefix_orig, lead_note, j, sub = best
+        note = lead_note or note
         new_sub = _as_points(sub.waypoints_m)
         replaced.append((max(orig[i], 0), orig[j]))
         planners.append(sub.planner)

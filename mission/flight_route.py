@@ -184,6 +184,11 @@ class RouteKeeper:
         self._turn_cache: dict[tuple[Point, Point, Point], list[Point]] = {}
         self._route_known = 0  # ... the route the vehicle flies (accept)
         self._planner: UnknownWorldPlanner | None = None
+        # In flight the complete planner runs for the detour guard and every fallback: its
+        # first call would import scipy (1 s of wall clock, 20 s of vehicle time at x20).
+        from mission import optimal
+
+        optimal.preload()
         if self.strategy is Strategy.UNKNOWN:
             self._planner = UnknownWorldPlanner(self.start_m, world.goal_m,
                                                 leg_limit_m=vehicle.leg_limit_m,

@@ -47,7 +47,7 @@ from mission.result import PlanResult, PlanStatus
 from mission.setg_tg import Bounds, endpoint_problem, planning_pad_m, verify_route
 
 __all__ = ["DEFAULT_ARC_STEP_RAD", "MAX_ARC_STEP_RAD", "ArcSpacing", "OptimalPath", "as_fallback",
-           "plan", "shortest_path"]
+           "plan", "preload", "shortest_path"]
 
 DEFAULT_ARC_STEP_RAD = 0.05
 #: Largest parametric step of an arc's polygon when a minimum leg asks for long edges.
@@ -1228,6 +1228,13 @@ def shortest_path(
 
 def _no_path(message: str) -> PlanResult:
     return PlanResult(PlanStatus.NO_PATH, "optimal", np.zeros((0, 2)), math.nan, message=message)
+
+
+def preload() -> None:
+    """Import the scipy modules the planner loads on its first call (about 1 s): a process
+    that plans in flight calls this before take-off, so its first replan is not slowed."""
+    import scipy.sparse.csgraph
+    import scipy.spatial  # noqa: F401
 
 
 def plan(

@@ -78,7 +78,7 @@ def test_no_conflict_leaves_the_route_unchanged() -> None:
 def test_only_the_conflicting_sub_path_is_replanned() -> None:
     # Fig. 4: the pop-up B5 collides with F2 -> E; only that sub-path changes.
     popup = Ellipse(80.0, 15.0, 6.0, 4.0, 0.3)
-    r = replan((5.0, 7.5), FIG4_ROUTE[1:], [popup], bounds_m=BOUNDS)
+    r = replan((5.0, 7.5), FIG4_ROUTE[1:], [popup], bounds_m=BOUNDS, rejoin_choice=False)
     assert r.status is ReplanStatus.REPLANNED
     assert r.replaced == ((2, 3),)
     assert r.planner == ("setg-tg",)
@@ -90,7 +90,7 @@ def test_only_the_conflicting_sub_path_is_replanned() -> None:
 
 def test_conflict_on_the_current_leg_replans_from_the_position() -> None:
     popup = Ellipse(15.0, 22.0, 3.0, 3.0)
-    r = replan((5.0, 7.5), FIG4_ROUTE[1:], [popup], bounds_m=BOUNDS)
+    r = replan((5.0, 7.5), FIG4_ROUTE[1:], [popup], bounds_m=BOUNDS, rejoin_choice=False)
     assert r.replaced == ((0, 1),)
     assert r.route_m[0].tolist() == [5.0, 7.5]
     assert r.route_m[-3:].tolist() == [[20.0, 30.0], [60.0, 30.0], [100.0, 0.0]]
@@ -99,7 +99,7 @@ def test_conflict_on_the_current_leg_replans_from_the_position() -> None:
 
 def test_waypoints_swallowed_by_a_popup_are_skipped() -> None:
     popup = Ellipse(60.0, 30.0, 8.0, 5.0)  # covers F2
-    r = replan((5.0, 7.5), FIG4_ROUTE[1:], [popup], bounds_m=BOUNDS)
+    r = replan((5.0, 7.5), FIG4_ROUTE[1:], [popup], bounds_m=BOUNDS, rejoin_choice=False)
     assert r.replaced == ((1, 3),)
     assert [60.0, 30.0] not in r.route_m.tolist()
     assert dense_check(r.route_m, [popup]) >= 1.0
@@ -107,10 +107,38 @@ def test_waypoints_swallowed_by_a_popup_are_skipped() -> None:
 
 def test_two_separate_conflicts_are_both_replanned() -> None:
     pops = [Ellipse(40.0, 30.0, 3.0, 3.0), Ellipse(80.0, 15.0, 3.0, 3.0)]
-    r = replan((0.0, 0.0), FIG4_ROUTE[1:], pops, bounds_m=BOUNDS)
+    r = replan((0.0, 0.0), FIG4_ROUTE[1:], pops, bounds_m=BOUNDS, rejoin_choice=False)
     assert r.replaced == ((1, 2), (2, 3))
     assert r.route_m[1].tolist() == [20.0, 30.0]
     assert dense_check(r.route_m, pops) >= 1.0
+
+
+def test_rejoin_choice_leaves_the_route_where_that_is_shorter() -> None:
+    # Fig. 4's route without its known obstacles: the paper's rule keeps the detour up to
+    # F2 and replans only F2 -> E round the pop-up; the rejoin choice replans from the
+    # vehicle straight round the pop-up to the goal, which is shorter.
+    popup = Ellipse(80.0, 15.0, 6.0, 4.0, 0.3)
+    paper = replan((5.0, 7.5), FIG4_ROUTE[1:], [popup], bounds_m=BOUNDS, rejoin_choice=False)
+    r = replan((5.0, 7.5), FIG4_ROUTE[1:], [popup], bounds_m=BOUNDS)
+    assert r.status is ReplanStatus.REPLANNED and r.replaced == ((0, 3),)
+    assert r.route_m[0].tolist() == [5.0, 7.5] and r.route_m[-1].tolist() == [100.0, 0.0]
+    assert [20.0, 30.0] not in r.route_m.tolist()
+    assert r.length_m < 0.9 * paper.length_m
+    assert dense_check(r.route_m, [popup]) >= 1.0
+
+
+def test_rejoin_choice_keeps_a_route_the_known_obstacles_need() -> None:
+    # A known obstacle under the route makes its detour necessary: the choice still goes
+    # over it, and the new route is no longer than the paper's.
+    known = Ellipse(50.0, 5.0, 30.0, 20.0)
+    popup = Ellipse(80.0, 15.0, 6.0, 4.0, 0.3)
+    obstacles = [known, popup]
+    paper = replan((5.0, 7.5), FIG4_ROUTE[1:], obstacles, bounds_m=BOUNDS, rejoin_choice=False)
+    r = replan((5.0, 7.5), FIG4_ROUTE[1:], obstacles, bounds_m=BOUNDS)
+    assert r.status is ReplanStatus.REPLANNED
+    assert r.length_m <= paper.length_m + 1e-6
+    assert dense_check(r.route_m, obstacles) >= 1.0
+    assert max(y for _x, y in r.route_m.tolist()) > 25.0  # over the known obstacle
 
 
 def test_vehicle_or_goal_inside_an_obstacle_is_no_path() -> None:
