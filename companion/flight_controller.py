@@ -127,9 +127,6 @@ _MODE_GRACE_S = 1.5
 _CLOCK_RESTART_AFTER_S = 2.0
 #: from this attempt at one conflict on, the upload is only the next legs and a hold
 _SHORT_UPLOAD_ATTEMPT = 3
-#: a resume from the hold tries the way onto this many items beyond the first one outside
-#: the orbit
-_RESUME_LOOKAHEAD_ITEMS = 4
 #: how many legs a shortened upload keeps
 _SHORT_LEGS = 2
 #: a multirotor's braking deceleration for the hold budget (m/s^2)
@@ -973,16 +970,8 @@ class FlightController:
             near = hold.radius_m + self.vehicle.min_turn_radius_m
             while idx < len(route) - 1 and math.dist(route[idx], hold.center_m) < near:
                 idx += 1
-        # The first item beyond may lie in the middle of a turn arc planned from the orbit,
-        # whose turn onto the next arc point a vehicle coming straight from the orbit cannot
-        # fly (flight 1204 of the simulated flights held to its end): the next few items
-        # are tried too, the first one with a clear way wins.
-        last = idx if hold is None else min(len(route) - 1, idx + _RESUME_LOOKAHEAD_ITEMS)
-        clear = next((k for k in range(idx, last + 1) if self._way_clear(st, k, now)), None)
-        if hold is not None:
-            idx = idx if clear is None else clear
             target = self.mission.vehicle_seq(idx)
-        if clear is not None:
+        if self._way_clear(st, idx, now):
             self._resume_kind = "hold"
             return self._issue(Resume(op_id=self._op_id(), seq=target,
                                       set_current=not c.current_ok
