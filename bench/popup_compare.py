@@ -7,8 +7,9 @@ sensor range per world), which is run only to report a finished change. Planners
 
 * ``paper``: DETG-TG as the paper has it (sub-path from the point before the conflict to
   the first free waypoint after it, SETG-TG with the complete planner only when it stops);
-* ``fly``: what ``companion fly`` does (:func:`mission.detg_tg.replan` defaults: the rejoin
-  choice and :data:`mission.detg_tg.DEFAULT_DETOUR_LIMIT`);
+* ``ours``: :func:`mission.detg_tg.replan`'s defaults, the rejoin choice and
+  :data:`mission.detg_tg.DEFAULT_DETOUR_LIMIT` (``companion fly`` does not use them yet:
+  :data:`mission.detg_tg.FLIGHT_REJOIN_CHOICE`);
 * ``vfh``: the VFH baseline with the same sensor range.
 
 Every flown track is verified against every obstacle (known and pop-up) by the simulation
@@ -37,7 +38,7 @@ from bench.worlds import DYNAMIC_INSTANCES, generate
 from mission.vehicle import DEFAULT_VEHICLE, VehicleProfile
 from mission.world import World
 
-PLANNERS = ("paper", "fly", "vfh")
+PLANNERS = ("paper", "ours", "vfh")
 
 
 def _worlds(family: str, seeds: int) -> list[tuple[World, VehicleProfile]]:
@@ -106,10 +107,10 @@ def main(argv: Sequence[str] | None = None) -> int:
               f"{s['median_ratio']:.3f} p90 {s['p90_ratio']:.3f} max {s['max_ratio']:.3f}; "
               f"replan ms median {s['replan_ms_median']:.1f} p95 {s['replan_ms_p95']:.1f} "
               f"max {s['replan_ms_max']:.1f}", flush=True)
-    if {"fly", "vfh"} <= set(args.planners):
+    if {"ours", "vfh"} <= set(args.planners):
         worse = [n for n, r in per_world.items()
-                 if math.isfinite(r["vfh"]) and not r["fly"] <= r["vfh"]]
-        print(f"fly longer than VFH (or failed where VFH did not) on {len(worse)} of "
+                 if math.isfinite(r["vfh"]) and not r["ours"] <= r["vfh"]]
+        print(f"ours longer than VFH (or failed where VFH did not) on {len(worse)} of "
               f"{len(per_world)} worlds: {', '.join(worse) or '-'}")
     if args.out is not None:
         args.out.write_text(json.dumps({"family": args.family, "seeds": args.seeds,

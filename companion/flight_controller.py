@@ -81,7 +81,7 @@ from companion.mission_items import (
     with_fillers,
 )
 from companion.vehicle_motion import TurnRate
-from mission.detg_tg import DEFAULT_DETOUR_LIMIT, hold_return
+from mission.detg_tg import FLIGHT_DETOUR_LIMIT, hold_return
 from mission.flight_route import (
     Decision,
     ReplanFailure,
@@ -154,7 +154,7 @@ class ControllerOptions:
     verify_replans: bool = True
     #: the latency assumed before any was measured (upload, set-current, hold), wall s
     initial_latency_s: float = 0.25
-    detour_limit: float | None = DEFAULT_DETOUR_LIMIT
+    detour_limit: float | None = FLIGHT_DETOUR_LIMIT
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)

@@ -45,7 +45,7 @@ from companion.outputs import check_output
 from companion.replan import Flight, FlightEnded, FlyOptions, Strategy
 from companion.sensor import SimulatedSensor
 from companion.upload_cmd import DEFAULT_ORIGIN
-from mission.detg_tg import DEFAULT_DETOUR_LIMIT
+from mission.detg_tg import FLIGHT_DETOUR_LIMIT
 from mission.errors import ConstraintViolation, MissionError, NoPathError
 from mission.world import World
 
@@ -88,10 +88,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "(default 3)")
     parser.add_argument("--give-up", type=float, default=60.0, metavar="S",
                         help="seconds of lost link before the command stops (default 60)")
-    parser.add_argument("--detour-limit", type=float, default=DEFAULT_DETOUR_LIMIT, metavar="X",
+    parser.add_argument("--detour-limit", type=float, default=FLIGHT_DETOUR_LIMIT, metavar="X",
                         help="replace a replanned SETG-TG sub-path longer than X times the "
                              "complete planner's optimum by the optimum (0: never; default "
-                             f"{DEFAULT_DETOUR_LIMIT:g})")
+                             f"{FLIGHT_DETOUR_LIMIT:g})")
     parser.add_argument("--no-verify-replans", action="store_true",
                         help="skip the read-back of each replanned mission")
     parser.add_argument("--quiet", action="store_true", help="no progress line")

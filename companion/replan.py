@@ -140,7 +140,7 @@ from companion.mission_items import HomeLocation, item_mismatches
 from companion.modes import FlightMode, flight_mode
 from companion.sensor import Sensor
 from companion.upload import MissionClient, replace_mission
-from mission.detg_tg import DEFAULT_DETOUR_LIMIT
+from mission.detg_tg import FLIGHT_DETOUR_LIMIT
 from mission.flight_route import RouteKeeper, RouteReason, Strategy, first_not_passed
 from mission.hold_place import hold_radius_m
 from mission.vehicle import VehicleProfile
@@ -197,7 +197,7 @@ class FlyOptions:
     progress_period_s: float = 0.5
     verify_replans: bool = True
     initial_latency_s: float = 0.25
-    detour_limit: float | None = DEFAULT_DETOUR_LIMIT
+    detour_limit: float | None = FLIGHT_DETOUR_LIMIT
 
     def for_controller(self) -> ControllerOptions:
         """The part the pure controller needs."""

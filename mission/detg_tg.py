@@ -46,27 +46,28 @@ Decisions for what the paper leaves open:
   at ``T_k``, so it is sensed before the vehicle gets to ``T_k``.
 * **Every leg is verified** against the obstacles known when it is returned.
 
-**Rejoin choice (ours, on by default; issue 14).** The paper rejoins the old route at the
-first waypoint after the conflict outside every known obstacle. That waypoint is often a
-tangent point of a known obstacle on the far side of the pop-up, so the vehicle goes round
-the pop-up and back to it (tuning world C28 seed 0: 166 km to the goal where 103 km were
-enough). :func:`replan` also tries the later waypoints from which the rest of the route is
-clear (the goal always is one), and, for a first conflict beyond the current leg, a
-sub-path from the vehicle itself; the shortest sub-path plus rest of the route wins
-(at most :data:`REJOIN_CANDIDATES` sub-paths per start, pruned by the straight-line bound).
-``rejoin_choice=False`` is the paper's rule.
+**Rejoin choice (ours; on by default here, not yet in flight; issue 14).** The paper
+rejoins the old route at the first waypoint after the conflict outside every known
+obstacle. That waypoint is often a tangent point of a known obstacle on the far side of the
+pop-up, so the vehicle goes round the pop-up and back to it (tuning world C28 seed 0:
+166 km to the goal where 103 km were enough). :func:`replan` also tries the later waypoints
+from which the rest of the route is clear (the goal always is one), and, for a first
+conflict beyond the current leg, a sub-path from the vehicle itself; the shortest sub-path
+plus rest of the route wins (at most :data:`REJOIN_CANDIDATES` sub-paths per start, pruned
+by the straight-line bound). ``rejoin_choice=False`` is the paper's rule.
 
 **Detour guard.** SETG-TG's rules can send a sub-path round the far side of a cluster (the
 paper's Fig. 8(e) remarks on tortuous paths). With ``detour_limit`` such a sub-path is
 replaced by the complete planner's when it is longer than ``detour_limit`` times that one,
-at the price of one complete-planner run per sub-path tried. ``companion fly
---detour-limit`` defaults to :data:`DEFAULT_DETOUR_LIMIT`, 1.05: within 5 % SETG-TG's
-tangent route is kept (at 1.0 the complete planner's near-equal route, which follows the
-inflated outline along its arcs, replaced it on the default pop-up world and the stub
-flight ended in an obstacle after two holds). On the tuning family's pop-up worlds
-(C27-C29, seeds 6-19) flown length / optimum went from median 1.085, max 1.751 (the
-paper's rules) to 1.022, max 1.101 with the rejoin choice and this guard (``python -m
-bench.popup_compare``; docs/benchmarks.md has the held-out family).
+at the price of one complete-planner run per sub-path tried. With the rejoin choice it is
+:data:`DEFAULT_DETOUR_LIMIT`, 1.05: within 5 % SETG-TG's tangent route is kept (at 1.0 the
+complete planner's near-equal route, which follows the inflated outline along its arcs,
+replaced it on the default pop-up world and the stub flight ended in an obstacle after two
+holds). ``companion fly`` keeps the paper's rejoin rule and ``--detour-limit`` 1.3
+(:data:`FLIGHT_REJOIN_CHOICE`, :data:`FLIGHT_DETOUR_LIMIT`). On the tuning family's
+pop-up worlds (C27-C29, seeds 6-19) flown length / optimum went from median 1.085, max
+1.751 (the paper's rules) to 1.022, max 1.101 with the rejoin choice and this guard
+(``python -m bench.popup_compare``; docs/benchmarks.md has the held-out family).
 
 **Heading (fixed-wing, minimum turn radius ``r``)** — :func:`replan` takes the vehicle's
 course ``heading_rad`` (radians from +x/east, counter-clockwise). When the leg the vehicle
@@ -116,6 +117,8 @@ from mission.setg_tg import (
 __all__ = [
     "ARC_STEP_RAD",
     "DEFAULT_DETOUR_LIMIT",
+    "FLIGHT_DETOUR_LIMIT",
+    "FLIGHT_REJOIN_CHOICE",
     "REJOIN_CANDIDATES",
     "TURN_ARC_MIN_RAD",
     "Replan",
@@ -138,9 +141,15 @@ ARC_STEP_RAD = math.pi / 4
 _SAME_POINT_M = 1e-6
 #: At most this many sub-paths are planned to choose where a replanned sub-path rejoins.
 REJOIN_CANDIDATES = 2
-#: ``companion fly``'s detour limit (:func:`replan`): a SETG-TG sub-path longer than this
-#: times the complete planner's is replaced by that one.
+#: The detour limit that goes with the rejoin choice (:func:`replan`): a SETG-TG sub-path
+#: longer than this times the complete planner's is replaced by that one.
 DEFAULT_DETOUR_LIMIT = 1.05
+#: What ``companion fly`` uses in flight: the paper's rejoin rule and the 1.3 guard. The
+#: rejoin choice with the 1.05 guard is shorter, but over 920 seeded simulated pop-up and
+#: enclosed flights it had one real-obstacle entry the old rules do not have (flight 674,
+#: 55 m; not yet understood), so flight keeps the old rules until it is.
+FLIGHT_REJOIN_CHOICE = False
+FLIGHT_DETOUR_LIMIT = 1.3
 
 
 def _as_points(route: FloatArray | Sequence[Point]) -> list[Point]:

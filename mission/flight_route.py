@@ -21,6 +21,7 @@ from enum import Enum
 import numpy as np
 
 from mission.detg_tg import (
+    FLIGHT_REJOIN_CHOICE,
     UnknownWorldPlanner,
     departure_turn,
     first_conflict,
@@ -163,11 +164,13 @@ class RouteKeeper:
 
     def __init__(self, world: World, vehicle: VehicleProfile, *, strategy: Strategy,
                  start_m: Point, detour_limit: float | None = None,
-                 sensor_range_m: float | None = None) -> None:
+                 sensor_range_m: float | None = None,
+                 rejoin_choice: bool = FLIGHT_REJOIN_CHOICE) -> None:
         self.world = world
         self.sensor_range_m = (vehicle.sensor_range_m if sensor_range_m is None
                                else float(sensor_range_m))
         self.detour_limit = detour_limit
+        self.rejoin_choice = rejoin_choice
         self.vehicle = vehicle
         self.strategy = strategy.resolve(world)
         self.start_m = (float(start_m[0]), float(start_m[1]))
@@ -659,7 +662,7 @@ class RouteKeeper:
         if self._planner is None:
             rp = replan(pos, ahead, self._known, bounds_m=self.world.bounds_m,
                         heading_rad=heading_rad, turn_radius_m=turn_r, lead_m=lead_m,
-                        detour_limit=self.detour_limit)
+                        detour_limit=self.detour_limit, rejoin_choice=self.rejoin_choice)
             if not rp.ok:
                 return ReplanFailure(reason=reason, message=rp.message, trigger=trigger)
             route, flags, tnote, _ = self._turns(_pts(rp.route_m),
