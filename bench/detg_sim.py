@@ -128,8 +128,9 @@ def simulate_popup(world: World, vehicle: VehicleProfile, *, sense_step_m: float
     """Fly the SETG-TG route over the known obstacles, replanning around sensed pop-ups.
 
     ``rejoin_choice`` and ``detour_limit`` go to :func:`mission.detg_tg.replan`; the defaults
-    are what ``companion fly`` uses. ``rejoin_choice=False, detour_limit=None`` is the
-    paper's DETG-TG."""
+    are its own (``companion fly`` uses :data:`mission.detg_tg.FLIGHT_REJOIN_CHOICE` and
+    :data:`mission.detg_tg.FLIGHT_DETOUR_LIMIT`). ``rejoin_choice=False, detour_limit=None``
+    is the paper's DETG-TG."""
     known = list(world.inflated())
     unknown_real = [o.ellipse for o in world.unknown_obstacles]
     unknown_infl = [o.ellipse.inflated(world.r_safe_m) for o in world.unknown_obstacles]

@@ -35,6 +35,7 @@ import numpy as np
 from bench.detg_sim import simulate_popup
 from bench.dynamic import DynamicParams, run_vfh
 from bench.worlds import DYNAMIC_INSTANCES, generate
+from mission import optimal
 from mission.vehicle import DEFAULT_VEHICLE, VehicleProfile
 from mission.world import World
 
@@ -61,8 +62,9 @@ def _fly(world: World, vehicle: VehicleProfile, planner: str) -> tuple[float, li
     """(flown length / optimum or nan on failure, replan times in ms)."""
     if planner == "vfh":
         res = run_vfh(world, DynamicParams(sensor_range_m=vehicle.sensor_range_m))
-        sim = simulate_popup(world, vehicle, rejoin_choice=False, detour_limit=None)
-        return (res.length_m / sim.optimum_m if res.ok else math.nan), []
+        best = optimal.plan(world.start_m, world.goal_m, world.inflated(include_unknown=True),
+                            bounds_m=world.bounds_m)  # the reference simulate_popup uses
+        return (res.length_m / best.length_m if res.ok and best.ok else math.nan), []
     kw = {"rejoin_choice": False, "detour_limit": None} if planner == "paper" else {}
     sim = simulate_popup(world, vehicle, **kw)  # type: ignore[arg-type]
     return (sim.ratio if sim.ok else math.nan), [e.plan_ms for e in sim.replans]

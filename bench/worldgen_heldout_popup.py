@@ -17,7 +17,7 @@ family differs in every one of those statistics:
 Start and goal stay free, and every world has a path over all its obstacles (the complete
 planner finds one), else the attempt is redrawn. Seeds are >= :data:`HELDOUT_SEED_BASE`,
 as for the static held-out family; results are reported separately
-(``python -m bench.popup_heldout``) and only after a change is final.
+(``python -m bench.popup_compare --family heldout``) and only after a change is final.
 """
 
 from __future__ import annotations
