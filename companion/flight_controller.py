@@ -96,6 +96,7 @@ from mission.geometry import EllipseArray, Point, path_length_m
 from mission.hold_place import HoldPlace, hold_place
 from mission.loiter import Loiter
 from mission.motion import Pose, predicted_poses
+from mission.orbit_capture import Orbit
 from mission.sensing import SensedObstacle
 from mission.track_check import ClearanceTracker, TrackVerdict
 from mission.vehicle import VehicleProfile, VehicleType
@@ -211,11 +212,13 @@ class HeldMission:
         """:meth:`tail_items` in local metres."""
         return [frame.to_local(it.x / 1e7, it.y / 1e7) for it in self.tail_items(vehicle_seq)]
 
-    def end_loiter_m(self, frame: LocalFrame) -> tuple[Point, float] | None:
-        """Centre and radius (m) of the loiter the mission ends on past the route, if any."""
+    def end_orbit(self, frame: LocalFrame) -> Orbit | None:
+        """The loiter the mission ends on past the route, if any (param3: the radius,
+        negative counter-clockwise, on both autopilots)."""
         for it in self.items[self.vehicle_seq(len(self.route) - 1) + 1:]:
             if it.command == MavCmd.NAV_LOITER_UNLIM:
-                return frame.to_local(it.x / 1e7, it.y / 1e7), abs(it.param3)
+                return Orbit(frame.to_local(it.x / 1e7, it.y / 1e7), abs(it.param3),
+                             clockwise=it.param3 >= 0.0)
         return None
 
 
@@ -369,6 +372,9 @@ class FlightController:
         self._rebase_due = False
         self._mission_unknown = False  # the vehicle may hold a part of some mission
         self._flying_to_m: Point | None = None  # the cached item it flies to, not the route's
+        #: the vehicle seq it flies the cached item as, when no set-current follows (an
+        #: item not made current): then it goes on to the new mission's next seq
+        self._cached_then: int | None = None
         # (vehicle seq, where it was) of an item taken on a resume: its leg starts there
         self._resumed_leg: tuple[int, Point] | None = None
         self._attempt = 0  # attempts at the current conflict
@@ -565,10 +571,24 @@ class FlightController:
         d = self._path_conflict_m(st, self.keeper.conflict_array, None)
         if self._mission_unknown and self.mission is not None and self.keeper.route:
             # Beyond the item it flies to, what it holds is not known.
-            path = self.keeper.held_path(st.position_m, self._target_index(st),
-                                         self._flying_to_m)
+            path = self._held_path(st, resumed=False)
             d = min(d, math.dist(st.position_m, path[1]) if len(path) > 1 else 0.0)
         return d
+
+    def _held_path(self, st: VehicleState, *, resumed: bool = True) -> list[Point]:
+        """The path the vehicle flies on the held mission (:meth:`RouteKeeper.held_path`):
+        on ArduPilot, to its cached item first while that is what it flies; after an item
+        not made current, on from the new mission's next seq (INTEROP §7)."""
+        r = self._target_index(st)
+        if self._cached_then is not None:
+            if st.seq != self._cached_then:  # it took the cached item and went on
+                self._flying_to_m = self._cached_then = None
+            else:
+                assert self.mission is not None
+                r = self.mission.target_index(self._cached_then + 1)
+        return self.keeper.held_path(st.position_m, r, self._flying_to_m,
+                                     leg_from_m=self._resumed_leg_from(st) if resumed
+                                     else None)
 
     def _path_conflict_m(self, st: VehicleState, legs: EllipseArray,
                          turns: EllipseArray | None) -> float:
@@ -576,23 +596,32 @@ class FlightController:
         for a fixed wing's turns (None: the keeper's half-margin obstacles)."""
         if self.mission is None or not self.keeper.route:
             return math.inf
-        r = self._target_index(st)
-        path = self.keeper.held_path(st.position_m, r, self._flying_to_m,
-                                     leg_from_m=self._resumed_leg_from(st))
+        path = self._held_path(st)
         # the straight legs on to the end of the mission, past the route's last point
         tail = self.mission.tail_m(self.setup.frame, st.seq)
-        d, _k = conflict_distance_m([*path, *tail], legs)
+        orbit = self.mission.end_orbit(self.setup.frame)
+        d, _k = conflict_distance_m(self._onto_loiter([*path, *tail], orbit), legs)
         heading = self._course(st)
         taking_off = st.seq is not None and st.seq == self.mission.in_takeoff_seq
-        if heading is not None and len(path) > 1 and not taking_off:
+        if heading is not None and (len(path) + len(tail) > 1 or orbit is not None) \
+                and not taking_off:
             # the fixed wing's own turns: onto it from its course, at each waypoint (a turn
-            # blocked on both sides is flown all the same), and onto the loiter it ends on.
+            # blocked on both sides is flown all the same), and onto the loiter it ends on
+            # (past the route's last item: onto that loiter from where it is).
             # Not while it climbs on its take-off item: it turns onto the route at the top,
             # from a course the climb does not tell (checked from the climb-out course,
             # `make demo` held at once)
             d = min(d, self.keeper.turn_conflict_m(
                 st.position_m, heading, [*path, *tail], turns,
-                loiter_m=self.mission.end_loiter_m(self.setup.frame)))
+                orbit=orbit))
+        shown = self._resume_may_fly(st)
+        if shown is not None:
+            # a resume not confirmed yet: its set-current may be lost and the mode change
+            # not, and the vehicle flies the item it shows (seen in a simulated flight:
+            # PX4 turned back for the item made current in the hold, behind it, 62 m
+            # into an obstacle while the controller judged the item it resumed at)
+            d = min(d, self._flown_conflict_m(st.position_m, heading, shown, legs, turns,
+                                              orbit=orbit))
         if self._pending is not None and isinstance(self._op, UploadMission):
             p = self._pending
             d = min(d, self._landing_conflict_m(st, p.decision.route_m, p.items, p.fillers,
@@ -601,6 +630,18 @@ class FlightController:
         if late and EllipseArray(list(late)).containing(*path[0]).any():
             d = 0.0  # already in an obstacle the route never knew: not a margin to leave
         return d
+
+    def _resume_may_fly(self, st: VehicleState) -> list[Point] | None:
+        """While a resume is not confirmed and the vehicle shows an earlier item than the
+        one resumed at: the path it flies if it flies the item it shows, straight from
+        where it is (both autopilots fly from the vehicle to the current item on a mode
+        change); None otherwise."""
+        if self._resumed is None or st.seq is None or self.mission is None \
+                or st.seq >= self._resumed[0]:
+            return None
+        r = self.mission.target_index(st.seq)
+        route = self.mission.route
+        return [st.position_m, *route[r:], *self.mission.tail_m(self.setup.frame, st.seq)]
 
     def _resumed_leg_from(self, st: VehicleState) -> Point | None:
         """Where the leg the vehicle flies starts, when it took its item on a resume: the
@@ -622,10 +663,13 @@ class FlightController:
         if not self.flavour.has_home_at_seq0 or self.mission is None or st.seq is None:
             return [st.position_m, *route[1:]]
         held = self.mission.route
-        cached = held[min(self.mission.target_index(st.seq), len(held) - 1)]
-        nxt = HeldMission(tuple(route), False, self.home_shift, tuple(items),
-                          fillers).target_index(st.seq + 1)
-        return [st.position_m, cached, *(route[nxt:] if nxt < len(route) else route[-1:])]
+        cached = self._waypoint_m(self.mission.items, st.seq) or held[
+            min(self.mission.target_index(st.seq), len(held) - 1)]
+        new = HeldMission(tuple(route), False, self.home_shift, tuple(items), fillers)
+        nxt = new.target_index(st.seq + 1)
+        # past the new route's last item: onto its loiter from the cached item
+        return self._onto_loiter([st.position_m, cached, *route[nxt:]],
+                                 new.end_orbit(self.setup.frame))
 
     def _landing_conflict_m(self, st: VehicleState, route: Sequence[Point],
                             items: Sequence[MissionItem], fillers: int,
@@ -634,22 +678,24 @@ class FlightController:
         """Distance along :meth:`_landing_path` to its first known obstacle (its legs, and
         a fixed wing's turns on them; the conflict and half-margin outlines unless
         ``legs`` / ``turns`` say otherwise)."""
+        orbit = HeldMission(tuple(route), False, self.home_shift, tuple(items),
+                            fillers).end_orbit(self.setup.frame)
         return self._flown_conflict_m(st.position_m, self._course(st),
                                       self._landing_path(st, route, items, fillers), legs,
-                                      turns)
+                                      turns, orbit=orbit)
 
     def _flown_conflict_m(self, position_m: Point, heading_rad: float | None,
                           path: Sequence[Point], legs: EllipseArray | None = None,
                           turns: EllipseArray | None = None, *,
-                          loiter_m: tuple[Point, float] | None = None) -> float:
+                          orbit: Orbit | None = None) -> float:
         """Distance along ``path`` (from ``position_m``) to its first entry into ``legs``
         (default: the conflict outlines), or into ``turns`` (default: half the margin) on
-        a fixed wing's turns flown from ``heading_rad`` (onto ``loiter_m`` at the end)."""
-        d, _k = conflict_distance_m(path, self.keeper.conflict_array if legs is None
-                                    else legs)
+        a fixed wing's turns flown from ``heading_rad`` (onto ``orbit`` at the end)."""
+        d, _k = conflict_distance_m(self._onto_loiter(list(path), orbit),
+                                    self.keeper.conflict_array if legs is None else legs)
         if heading_rad is not None:
             d = min(d, self.keeper.turn_conflict_m(position_m, heading_rad, path, turns,
-                                                   loiter_m=loiter_m))
+                                                   orbit=orbit))
         return d
 
     def _hold_place(self, st: VehicleState) -> HoldPlace:
@@ -1073,7 +1119,7 @@ class FlightController:
         return self._flown_conflict_m(position_m, heading_rad,
                                       [position_m, *held.route[index:],
                                        *held.tail_m(frame, None)],
-                                      loiter_m=held.end_loiter_m(frame))
+                                      orbit=held.end_orbit(frame))
 
     def _shortened(self, decision: Decision) -> Decision:
         """Only the next legs of ``decision`` (the vehicle then holds at their end, on the
@@ -1300,8 +1346,23 @@ class FlightController:
             return []
         if self.flavour.has_home_at_seq0:
             # ArduPilot flies its cached item until the new one is current
-            self._flying_to_m = self._cached_target()
+            self._flying_to_m, self._cached_then = self._cached_target(), None
         return self._set_current(ev.time_s)
+
+    def _waypoint_m(self, items: Sequence[MissionItem], seq: int | None) -> Point | None:
+        """Where item ``seq`` of ``items`` is, when it is a waypoint (a cached loiter is
+        another matter: :meth:`_check_cached_loiter`)."""
+        if seq is None or not 0 < seq < len(items) or items[seq].command != MavCmd.NAV_WAYPOINT:
+            return None
+        return self.setup.frame.to_local(items[seq].x / 1e7, items[seq].y / 1e7)
+
+    def _onto_loiter(self, path: list[Point], orbit: Orbit | None) -> list[Point]:
+        """``path`` with a multirotor's straight way to the centre of the loiter it ends
+        on (a fixed wing's way onto it is its own: ``RouteKeeper.turn_conflict_m``)."""
+        if orbit is None or self.vehicle.type is VehicleType.FIXED_WING or not path \
+                or math.dist(path[-1], orbit.center_m) < 1e-6:
+            return path
+        return [*path, orbit.center_m]
 
     def _cached_target(self) -> Point | None:
         """Where ArduPilot's cached item is (the previous route's target), if known."""
@@ -1346,7 +1407,12 @@ class FlightController:
         c = self._confirming
         assert c is not None
         self._rebase_due = True
-        self._flying_to_m = None
+        # ArduPilot flies its cached item, then the new mission's next seq: a plane that
+        # went from there straight onto the new route's end loiter, off its tangent,
+        # swung 104 m into an obstacle while that path was never checked (simulated flight)
+        self._flying_to_m = (self._waypoint_m(c.flown_items, st.seq)
+                             if self.flavour.has_home_at_seq0 else None)
+        self._cached_then = st.seq if self._flying_to_m is not None else None
         self._confirming = None
         self._current_wait_since = None
         rec = self._record(c.pending, c.ack_s, math.nan, seq, c.resends, now)
@@ -1463,6 +1529,7 @@ class FlightController:
         if self.state is not FlightState.RESOLVING and c.attempts >= _SET_CURRENT_ATTEMPTS:
             self._confirming = None
             self._flying_to_m = None
+            self._cached_then = None
             rec = self._record(c.pending, c.ack_s, math.nan, ev.seq, c.resends, ev.time_s)
             return [*out, rec, Notify(text=f"new mission uploaded but item {ev.seq} was "
                                            f"not confirmed current after {c.attempts} "
@@ -1476,6 +1543,7 @@ class FlightController:
         assert c is not None
         self._confirming = None
         self._flying_to_m = None
+        self._cached_then = None
         current_s = now - c.pending.started_s
         out: list[Command] = [self._record(c.pending, c.ack_s, current_s, seq, c.resends, now)]
         st = self._last
@@ -1585,7 +1653,6 @@ class FlightController:
         """Command a hold. ``instead_of_flying_on``: a hold for a conflict, declined when no
         orbit is clear of the real outlines but the held mission is (an interrupt's hold
         is always commanded)."""
-        self._resumed = None  # the hold replaces what the resume set going
         declined = self._hold_declined_at
         if instead_of_flying_on and declined is not None and math.dist(declined, st.position_m) < \
                 0.5 * max(self.vehicle.min_turn_radius_m, self.vehicle.acceptance_radius_m) \
@@ -1603,6 +1670,9 @@ class FlightController:
                                 f"mission is; flying on while the conflict is resolved",
                            warning=True)]
         self._hold_declined_at = None
+        # the hold replaces what the resume set going (not before: whether flying on is
+        # clear is judged on the item the vehicle may fly after a resume not confirmed)
+        self._resumed = None
         op = HoldAt(op_id=self._op_id(), method=HoldMethod.REPOSITION, center_m=place.center_m,
                     radius_m=place.radius_m, clockwise=place.clockwise, rel_alt_m=st.rel_alt_m,
                     reason=reason, final=self._interrupted)
@@ -1672,6 +1742,7 @@ class FlightController:
         self._hold_seen_s = None
         self._confirming = None
         self._flying_to_m = None
+        self._cached_then = None
         self.state = FlightState.RESOLVING
         self._attempt = 0
         return [Notify(text=f"the vehicle flies its mission (item {st.seq}), not the "
@@ -1704,6 +1775,7 @@ class FlightController:
         if self._hold_op is None:  # a hold commanded meanwhile is still ours
             self._last_hold = None
         self._flying_to_m = None
+        self._cached_then = None
         self.state = FlightState.FLYING
         self._resumed = None if ev.confirmed else (ev.seq, ev.time_s)
         self._resumed_leg = None if self._last is None else (ev.seq, self._last.position_m)

@@ -30,6 +30,7 @@ from mission.detg_tg import (
 )
 from mission.geometry import Ellipse, EllipseArray, FloatArray, Point
 from mission.loiter import Loiter, tangent_loiter
+from mission.orbit_capture import Orbit, orbit_capture_m
 from mission.planner import plan_route
 from mission.result import PlanResult, PlanStatus
 from mission.sensing import SensedObstacle
@@ -433,7 +434,7 @@ class RouteKeeper:
 
     def turn_conflict_m(self, position_m: Point, heading_rad: float, path_m: Sequence[Point],
                         obstacles: EllipseArray | None = None, *,
-                        loiter_m: tuple[Point, float] | None = None) -> float:
+                        orbit: Orbit | None = None) -> float:
         """Distance along the path a fixed wing flies on ``path_m`` (the held path from
         :meth:`held_path`, which starts at or near the vehicle) to where it enters a known
         obstacle shrunk by half of ``r_safe``; inf when that is clear.
@@ -444,15 +445,25 @@ class RouteKeeper:
         where it was, an item made current behind it) and its turn at every waypoint after
         that (a sharp turn that could be neither anticipated nor flown as an arc clear of
         the obstacles: the autopilot turns all the same, and overshoots). ``obstacles``:
-        others than the half-margin ones (e.g. :attr:`real_array`). ``loiter_m``: the
-        centre and radius of the loiter the path ends on; the turn from the last leg
-        towards its centre is flown too, up to its circle (a plane resumed onto a partial
-        route's end from off its last leg met the tangent orbit there on another course,
-        turned towards the centre and swung 31 m into an obstacle: a thorough property
-        run's counterexample)."""
-        if self.vehicle.type is not VehicleType.FIXED_WING or not self._known or len(path_m) < 2:
+        others than the half-margin ones (e.g. :attr:`real_array`). ``orbit``: the loiter
+        the path ends on; the way onto it from the path's last point, on the last leg's
+        course, is flown too (:func:`mission.orbit_capture.orbit_capture_m`: a plane
+        resumed onto a partial route's end from off its last leg met the tangent orbit
+        there on another course and swung 31 m into an obstacle, a thorough property run's
+        counterexample). A path of one point is a vehicle past its route's last item,
+        flying the loiter item itself: its capture from the vehicle's pose (ArduPilot,
+        its cached item reached, went straight on to a loiter whose tangent point it never
+        flew: 580 m from the centre of a 250 m orbit and 104 m into an obstacle)."""
+        if self.vehicle.type is not VehicleType.FIXED_WING or not self._known or not path_m:
             return math.inf
+        obstacles = self.half_margin_array if obstacles is None else obstacles
         radius = self.vehicle.min_turn_radius_m
+        if len(path_m) < 2:
+            if orbit is None:
+                return math.inf
+            d, _k = conflict_distance_m(
+                orbit_capture_m(position_m, heading_rad, orbit, radius), obstacles)
+            return d
         start, first = path_m[0], path_m[1]
         aim = first
         leg = math.dist(start, first)
@@ -470,27 +481,13 @@ class RouteKeeper:
             turn = self._waypoint_turn(a, b, c, radius)
             flown.extend(turn)
             flown.append((float(c[0]), float(c[1])))
-        if loiter_m is not None:
-            flown.extend(self._loiter_join(path_m[-2] if len(path_m) > 2 else flown[-2],
-                                           path_m[-1], loiter_m, radius))
-        d, _k = conflict_distance_m(flown, self.half_margin_array if obstacles is None
-                                    else obstacles)
+        if orbit is not None:
+            a, b = (path_m[-2] if len(path_m) > 2 else flown[-2]), path_m[-1]
+            if math.dist(a, b) > 1e-6:
+                course = math.atan2(b[1] - a[1], b[0] - a[0])
+                flown.extend(orbit_capture_m(b, course, orbit, radius)[1:])
+        d, _k = conflict_distance_m(flown, obstacles)
         return d
-
-    def _loiter_join(self, a: Point, b: Point, loiter_m: tuple[Point, float],
-                     radius_m: float) -> list[Point]:
-        """The turn at ``b`` (reached from ``a``) towards the centre of ``loiter_m``, then
-        straight on to its circle: what lies inside the circle is not flown."""
-        centre, loiter_r = loiter_m
-        if math.dist(b, centre) < 1e-6:
-            return []
-        pts = self._waypoint_turn(a, b, centre, radius_m)
-        end = pts[-1] if pts else b
-        gap = math.dist(end, centre)
-        if gap > loiter_r:
-            t = 1.0 - loiter_r / gap
-            pts = [*pts, (end[0] + t * (centre[0] - end[0]), end[1] + t * (centre[1] - end[1]))]
-        return pts
 
     def _waypoint_turn(self, a: Point, b: Point, c: Point, radius_m: float) -> list[Point]:
         """The arc points of the turn a fixed wing flies at waypoint ``b`` from the leg

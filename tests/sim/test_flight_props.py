@@ -113,6 +113,16 @@ def scenarios(draw: st.DrawFn) -> Scenario:
                                        jitter_s=2.2161563016419734,
                                        ack_loss=0.13069450678023517, reject=0.1,
                                        max_burst=3)))
+# found by a random draw in an idle clean-clone CI run on 24 Dec (on ab6450e too): an item
+# not made current on ArduPilot; the plane flew its cached item, then the new mission's
+# next seq, the end loiter, whose tangent point it never flew: it met the circle from
+# inside against its direction and swung 580 m from its centre, 104 m into
+# unknown_obstacles[19], while the controller checked nothing past the route's end. The
+# way onto a loiter is now flown by mission.orbit_capture, and the cached item is kept
+@example(sc=Scenario(seed=642, kind=WorldKind.ENCLOSED, airframe=Airframe.FIXED_WING,
+                     flavour=Flavour.ARDUPILOT, speedup=5.0,
+                     faults=LinkFaults(loss=0.0627, base_latency_s=1.3245, ack_loss=0.0238,
+                                       max_burst=3)))
 def test_no_obstacle_entered_when_the_sensor_leaves_room(sc: Scenario) -> None:
     vehicle = sc.vehicle()
     r = room(vehicle, sc.faults, r_safe_m=scale_for(vehicle).r_safe_m, speedup=sc.speedup,

@@ -477,6 +477,32 @@ def test_an_unconfirmed_resume_is_made_current_again_until_the_vehicle_shows_it(
         assert not any(isinstance(c, SetCurrent) for c in out)
 
 
+@pytest.mark.parametrize(("shows", "conflict"), [(0, True), (1, False)])
+def test_after_an_unconfirmed_resume_the_item_the_vehicle_shows_is_judged_too(
+        shows: int, conflict: bool) -> None:
+    """Simulated flight 953 (PX4 plane, 2.75 s latency): the resume's set-current was lost,
+    its MISSION_START was not, and the plane turned back for the item made current in the
+    hold, 62 m into an obstacle, while the controller judged the item it resumed at (the
+    one behind it counted as passed). Until the vehicle shows the item resumed at, the way
+    to the item it shows counts as well."""
+    sim, resume = _to_resume()
+    sim.t += 0.3
+    sim.ctrl.handle(ResumeDone(time_s=sim.t, op_id=resume.op_id, seq=1, accepted=True,
+                               confirmed=False, elapsed_s=0.3))
+    mission = sim.ctrl.mission
+    assert mission is not None
+    shown = mission.route[mission.target_index(0)]  # item 0, behind the vehicle
+    # heading east, past item 0 and within the reach where it counts as passed
+    pos = (shown[0] + 300.0, shown[1] + 150.0)
+    on_the_way_back = (shown[0] + 150.0, shown[1] + 75.0)
+    late = SensedObstacle("late", Ellipse(*on_the_way_back, 40.0, 40.0),
+                          Ellipse(*on_the_way_back, 90.0, 90.0))
+    sim.ctrl.handle(ObstaclesSensed(time_s=sim.t, obstacles=[late]))
+    out = sim.state(pos, seq=shows, sense=False)
+    assert (sim.ctrl.state is FlightState.RESOLVING) is conflict
+    assert ("HoldAt" in kinds(out) or "UploadMission" in kinds(out)) is conflict
+
+
 def test_an_unconfirmed_resume_is_not_followed_up_in_a_newer_mission() -> None:
     """Simulated flight 406: after the resume a new mission was uploaded, and its item 2
     (its finish item) was made current 'again': the controller then claimed the goal 2 km

@@ -15,6 +15,7 @@ from companion.fly_cmd import report_json
 from companion.sensor import SimulatedSensor
 from mission.flight_route import Decision, ReplanFailure, RouteKeeper, RouteReason, Strategy
 from mission.geometry import EllipseArray
+from mission.orbit_capture import Orbit
 from mission.turns import flyable_turns
 from mission.vehicle import DEFAULT_VEHICLE, VehicleProfile, VehicleType
 from mission.world import World, world_from_mapping
@@ -359,20 +360,33 @@ def test_a_sharp_turn_at_a_waypoint_is_checked_as_flown() -> None:
     assert k.turn_conflict_m((4000.0, 3000.0), 0.0, right) == np.inf
 
 
-def test_the_turn_onto_the_end_loiter_is_checked_as_flown() -> None:
-    """At the end of the path (reached heading east) the plane turns towards the centre of
-    the loiter it ends on: north-west of it, that turn goes left round the obstacle's
-    side; south, it goes clear. Only the way to the circle counts, not its inside."""
+def test_the_way_onto_the_end_loiter_is_checked_as_flown() -> None:
+    """At the end of the path (reached at (5000, 3000)) the plane captures the orbit it
+    ends on. Met on its tangent (heading east, clockwise, centre south) it is on it at
+    once; met against its direction (counter-clockwise, heading a little north of east)
+    it reverses to the left at R_min 200 m, up to y ~ 3390: into the obstacle."""
     k = RouteKeeper(_turn_world(), SHORT, strategy=Strategy.POPUP, start_m=(500.0, 3000.0))
     path = [(4000.0, 3000.0), (5000.0, 3000.0)]
     assert k.turn_conflict_m((4000.0, 3000.0), 0.0, path) == np.inf
-    d = k.turn_conflict_m((4000.0, 3000.0), 0.0, path, loiter_m=((4800.0, 3100.0), 50.0))
-    assert 1000.0 < d < 1000.0 + np.pi * 200.0  # the leg, then short of a half turn
-    assert k.turn_conflict_m((4000.0, 3000.0), 0.0, path,
-                             loiter_m=((5000.0, 2600.0), 150.0)) == np.inf
-    # a loiter round the obstacle itself (a circle of 400 m): its inside is not flown
-    assert k.turn_conflict_m((4000.0, 3000.0), 0.0, [(4000.0, 3000.0), (4600.0, 3000.0)],
-                             loiter_m=((5000.0, 3400.0), 400.0)) == np.inf
+    with_it = Orbit((5000.0, 2750.0), 250.0, clockwise=True)
+    assert k.turn_conflict_m((4000.0, 3000.0), 0.0, path, orbit=with_it) == np.inf
+    against = Orbit((5000.0, 2750.0), 250.0, clockwise=False)
+    north_of_east = [(4000.0, 2650.0), (5000.0, 3000.0)]  # 19 degrees
+    d = k.turn_conflict_m((4000.0, 2650.0), 0.34, north_of_east, orbit=against)
+    assert 1060.0 < d < 1060.0 + np.pi * 200.0  # the leg, then short of a half turn
+
+
+def test_a_vehicle_past_its_route_is_checked_on_its_way_onto_the_loiter_item() -> None:
+    """A path of one point: the vehicle flies the loiter item itself (ArduPilot after its
+    cached item), from its own pose. Heading west at the circle's north point it is on
+    the counter-clockwise orbit; heading a little north of east it reverses into the
+    obstacle."""
+    k = RouteKeeper(_turn_world(), SHORT, strategy=Strategy.POPUP, start_m=(500.0, 3000.0))
+    orbit = Orbit((5000.0, 2750.0), 250.0, clockwise=False)
+    here = [(5000.0, 3000.0)]
+    assert k.turn_conflict_m((5000.0, 3000.0), np.pi, here, orbit=orbit) == np.inf
+    assert k.turn_conflict_m((5000.0, 3000.0), 0.34, here, orbit=orbit) < np.pi * 200.0
+    assert k.turn_conflict_m((5000.0, 3000.0), 0.34, here) == np.inf  # no loiter: nothing
 
 
 def test_a_multirotor_has_no_turns_to_check() -> None:
