@@ -100,7 +100,10 @@ async def test_link_dropped_mid_upload_exits_non_zero(fake, tmp_path: Path) -> N
                                         f"udpout:127.0.0.1:{fv.port}", "--tlog",
                                         str(tmp_path / "x.tlog"))
     assert rc == 5  # ExitCode.LINK
-    assert "no MISSION_REQUEST(_INT) for seq 3 (mission upload) within 1.50 s" in err
+    # 6 x 0.25 s, each scaled by the vehicle clock's measured rate: about x1.01 on a loaded
+    # machine (two CPU hogs, 24 Dec) made it 1.49 s
+    assert re.search(r"no MISSION_REQUEST\(_INT\) for seq 3 \(mission upload\) within "
+                     r"1\.(4[5-9]|50) s \(5 retries\)", err), err
     assert "link lost?" in err
     assert fv.plans[0] == []
 
