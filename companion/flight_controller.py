@@ -1021,7 +1021,8 @@ class FlightController:
             self._resume_kind = "hold"
             return self._issue(Resume(op_id=self._op_id(), seq=target,
                                       set_current=not c.current_ok
-                                      or target != c.pending.first_seq), now)
+                                      or target != c.pending.first_seq,
+                                      timeout_s=self._command_timeout_s()), now)
         if st.boot_s - self._resume_wait_since > 2.0 * self._orbit_s():
             self._confirming = None
             rec = self._record(c.pending, c.ack_s, math.nan, target, c.resends, now)
@@ -1052,8 +1053,7 @@ class FlightController:
         return [Notify(text=f"the vehicle flies item {st.seq}, not item {seq} it resumed "
                             f"at; making item {seq} current again", warning=True),
                 *self._issue(SetCurrent(op_id=self._op_id(), seq=seq,
-                                        timeout_s=max(_SET_CURRENT_TIMEOUT_S,
-                                                      1.5 * self._hold_lat.estimate_s)), now)]
+                                        timeout_s=self._command_timeout_s()), now)]
 
     def _check_cached_loiter(self, st: VehicleState, now: float) -> list[Command]:
         """ArduPilot flies its cached item of the old mission after an upload, then the new
@@ -1105,7 +1105,7 @@ class FlightController:
         return [Notify(text=f"the vehicle loiters on item {seq} of the old mission (its cached "
                             f"item); making item {target} of the new one current", warning=True),
                 *self._issue(SetCurrent(op_id=self._op_id(), seq=target,
-                                        timeout_s=_SET_CURRENT_TIMEOUT_S), now)]
+                                        timeout_s=self._command_timeout_s()), now)]
 
     def _resumed_conflict_m(self, position_m: Point, heading_rad: float | None,
                             index: int) -> float:
@@ -1189,8 +1189,9 @@ class FlightController:
             self._resume_kind = "rtl"
             return [Notify(text=f"the vehicle went to {mode.describe()} at the end of its "
                                 f"mission (the new mission was not current yet); taking it "
-                                f"back into AUTO"), *self._issue(Resume(op_id=self._op_id(),
-                                                                        seq=seq), now)]
+                                f"back into AUTO"), *self._issue(Resume(
+                                    op_id=self._op_id(), seq=seq,
+                                    timeout_s=self._command_timeout_s()), now)]
         if mode.rtl and self._mission_ended_seen and self.flavour is Flavour.ARDUPILOT:
             return []  # after the outstanding operation
         return self._finish(
@@ -1349,6 +1350,14 @@ class FlightController:
             self._flying_to_m, self._cached_then = self._cached_target(), None
         return self._set_current(ev.time_s)
 
+    def _command_timeout_s(self) -> float:
+        """How long one attempt of a set-current or resume command waits for its
+        COMMAND_ACK: as long as a command took here (the first measure is the launch's),
+        at least _SET_CURRENT_TIMEOUT_S. (A resume's fixed 0.5 s x 3 ran out at 1.5 s
+        one-way latency before PX4's MISSION_SET_CURRENT fallback could show: five resumes
+        in a row unconfirmed, simulated flight 981, 5.7 m into an obstacle.)"""
+        return max(_SET_CURRENT_TIMEOUT_S, 1.5 * self._hold_lat.estimate_s)
+
     def _waypoint_m(self, items: Sequence[MissionItem], seq: int | None) -> Point | None:
         """Where item ``seq`` of ``items`` is, when it is a waypoint (a cached loiter is
         another matter: :meth:`_check_cached_loiter`)."""
@@ -1392,9 +1401,7 @@ class FlightController:
                     return self._wait_for_the_moment(st, target, now)
                 return self._not_made_current(st, target, now)
         self._current_wait_since = None
-        # one attempt waits for the COMMAND_ACK as long as a command took here (the first
-        # measure is the launch's), at least _SET_CURRENT_TIMEOUT_S
-        timeout_s = max(_SET_CURRENT_TIMEOUT_S, 1.5 * self._hold_lat.estimate_s)
+        timeout_s = self._command_timeout_s()
         self._sent_current_seq = target
         self._cached_from = None  # a set-current reloads the nav item from the new mission
         return self._issue(SetCurrent(op_id=self._op_id(), seq=target, timeout_s=timeout_s),
@@ -1698,14 +1705,9 @@ class FlightController:
         op = self._hold_op
         if op is None or ev.op_id != op.op_id:
             return []
-        self._hold_op = None
+        self._close_hold_op(op, accepted=ev.accepted,
+                            ack_ms=ev.elapsed_s * 1e3 if ev.accepted else math.nan)
         st = self._last
-        self.report.holds.append(HoldRecord(
-            t_s=self._t(self._hold_op_started_s), boot_s=st.boot_s if st else 0.0,
-            position_m=st.position_m if st else self.setup.start_m, center_m=op.center_m,
-            radius_m=op.radius_m, reason=op.reason, conflict_m=self._conflict_m,
-            budget_m=sum(self._hold_budget), accepted=ev.accepted,
-            ack_ms=ev.elapsed_s * 1e3 if ev.accepted else math.nan))
         if ev.accepted:
             self._hold_lat.add(ev.elapsed_s)
             self._holding = op
@@ -1732,6 +1734,16 @@ class FlightController:
         if st is not None:
             out += self._on_state(st, fresh=False)  # decides again: hold, or replan
         return out
+
+    def _close_hold_op(self, op: HoldAt, *, accepted: bool, ack_ms: float) -> None:
+        """The outstanding hold ``op`` is over: its record."""
+        self._hold_op = None
+        st = self._last
+        self.report.holds.append(HoldRecord(
+            t_s=self._t(self._hold_op_started_s), boot_s=st.boot_s if st else 0.0,
+            position_m=st.position_m if st else self.setup.start_m, center_m=op.center_m,
+            radius_m=op.radius_m, reason=op.reason, conflict_m=self._conflict_m,
+            budget_m=sum(self._hold_budget), accepted=accepted, ack_ms=ack_ms))
 
     def _hold_lost(self, st: VehicleState) -> list[Command]:
         """The vehicle flies its mission (a report sent after the hold was seen shows the
@@ -1760,7 +1772,8 @@ class FlightController:
             # the item was made current by the first attempt: only MISSION_START again (a
             # DO_SET_MISSION_CURRENT each time pulled a vehicle that had resumed back)
             return out + self._issue(Resume(op_id=self._op_id(), seq=ev.seq,
-                                            set_current=False), ev.time_s)
+                                            set_current=False,
+                                            timeout_s=self._command_timeout_s()), ev.time_s)
         if kind == "rtl":
             self._mission_ended_seen = False
             self.report.mode_recoveries += 1
@@ -1771,6 +1784,14 @@ class FlightController:
             out.append(self._record(c.pending, c.ack_s, (ev.time_s - c.pending.started_s)
                                     if ev.confirmed else math.nan, ev.seq, c.resends,
                                     ev.time_s))
+        hold = self._hold_op
+        if hold is not None and hold.op_id < ev.op_id:
+            # a hold commanded before this resume (taken as in effect from the mode while
+            # its own answer was late): the resume ends it, and the shell stops it; its
+            # answer is not waited for. (Real ArduCopter beside CPU hogs: the answer came
+            # 45 s of flight later, and until then no conflict was acted on — the copter
+            # flew on at a sensed obstacle and entered it.)
+            self._close_hold_op(hold, accepted=self._holding is hold, ack_ms=math.nan)
         self._holding = None
         if self._hold_op is None:  # a hold commanded meanwhile is still ours
             self._last_hold = None

@@ -291,11 +291,14 @@ class HoldAt:
 class Resume:
     """Leave the companion's hold (or ArduPlane's mission-end RTL): make ``seq`` current
     (unless ``set_current`` is False: it was made current already) and start the mission
-    mode again (MAV_CMD_MISSION_START)."""
+    mode again (MAV_CMD_MISSION_START). ``timeout_s``: how long one attempt of each
+    command waits for its COMMAND_ACK (wall s; the controller sizes it from the latency
+    it measured, as for :class:`SetCurrent`)."""
 
     op_id: int
     seq: int
     set_current: bool = True
+    timeout_s: float = 0.5
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)

@@ -292,6 +292,7 @@ class Flight:
         self._state_posted_s = -math.inf
         self._ops: set[asyncio.Task[None]] = set()
         self._moving: set[asyncio.Task[None]] = set()
+        self._holding: set[asyncio.Task[None]] = set()
         self._finish: Finish | None = None
 
     def say(self, text: str) -> None:
@@ -390,21 +391,28 @@ class Flight:
                     # the user's interrupt: nothing of ours may take the vehicle out of it
                     for task in self._moving:
                         task.cancel()
-                self._start(self._hold(cmd))
+                self._start(self._hold(cmd), holds=True)
             elif isinstance(cmd, Resume):
+                # a resume ends the holds commanded before it: a late resend of their
+                # DO_REPOSITION would take the vehicle out of its mission again
+                for task in self._holding:
+                    task.cancel()
                 self._start(self._resume(cmd), moves=True)
             elif isinstance(cmd, VerifyMission):
                 self._start(self._verify(cmd))
 
-    def _start(self, coro: Coroutine[Any, Any, None], *, moves: bool = False) -> None:
+    def _start(self, coro: Coroutine[Any, Any, None], *, moves: bool = False,
+               holds: bool = False) -> None:
         """Run an operation; ``moves``: it commands the vehicle's item or mode (set-current,
-        resume, launch), and a final hold stops it."""
+        resume, launch), and a final hold stops it; ``holds``: a hold, which a resume
+        stops."""
         task = asyncio.create_task(coro)
         self._ops.add(task)
         task.add_done_callback(self._ops.discard)
-        if moves:
-            self._moving.add(task)
-            task.add_done_callback(self._moving.discard)
+        for flag, tasks in ((moves, self._moving), (holds, self._holding)):
+            if flag:
+                tasks.add(task)
+                task.add_done_callback(tasks.discard)
 
     async def _upload(self, cmd: UploadMission) -> None:
         link = self.link
@@ -459,13 +467,25 @@ class Flight:
         sent) shows a mode ``want`` accepts, within ``timeout_s``. An older one says
         nothing about the command: a hold commanded just after a resume was taken as done
         from the hold mode of the heartbeat before the resume (simulated flight: the
-        controller judged the vehicle held while it flew its mission into an obstacle)."""
-        deadline = self.link.now_s() + timeout_s
-        while self.link.now_s() < deadline:
+        controller judged the vehicle held while it flew its mission into an obstacle).
+        Every heartbeat counts, not only the latest: on real ArduCopter beside four CPU
+        hogs, GUIDED showed for 46 ms before the companion's own resume ended it, a poll
+        missed it, and the hold was taken as not accepted 4.5 s (45 s of flight) later."""
+        link = self.link
+        deadline = link.now_s() + timeout_s
+        with link.subscribe(m.Heartbeat, source=link.vehicle_source()) as beats:
             mode = self._mode(since_s=since_s)
             if mode is not None and want(mode):
                 return True
-            await asyncio.sleep(0.05)
+            while (remaining_s := deadline - link.now_s()) > 0.0:
+                try:
+                    packet = await beats.get(remaining_s)
+                except TimeoutError:
+                    return False
+                beat = packet.message
+                if isinstance(beat, m.Heartbeat) and packet.time_s > since_s and want(
+                        flight_mode(self.flavour, beat.type, beat.custom_mode)):
+                    return True
         return False
 
     async def _hold(self, cmd: HoldAt) -> None:
@@ -512,14 +532,15 @@ class Flight:
         try:
             if cmd.set_current:
                 try:
-                    await self.client.set_current(cmd.seq, timeout_s=0.5, retries=2,
-                                                  confirm=True)
+                    await self.client.set_current(cmd.seq, timeout_s=cmd.timeout_s,
+                                                  retries=2, confirm=True)
                     confirmed = True
                 except LinkTimeoutError:
                     confirmed = False
             try:
-                ack = await command_long(link, CMD_MISSION_START, 0.0, 0.0, timeout_s=0.5,
-                                         retries=3, what="MISSION_START")
+                ack = await command_long(link, CMD_MISSION_START, 0.0, 0.0,
+                                         timeout_s=cmd.timeout_s, retries=3,
+                                         what="MISSION_START")
                 require_accepted(ack, "MISSION_START")
             except LinkTimeoutError:
                 pass  # a late or lost COMMAND_ACK: the mode says whether it took effect

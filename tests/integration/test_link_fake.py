@@ -233,3 +233,36 @@ async def test_udpin_answers_the_vehicle_not_a_stray_sender() -> None:
             beat_now = link.latest(m.Heartbeat)
             assert beat_now is not None and beat_now.src_component == 1
             assert isinstance(beat_now.message, m.Heartbeat) and beat_now.message.custom_mode == 10
+
+
+async def test_a_mode_shown_by_one_heartbeat_only_is_seen(fake) -> None:  # type: ignore[no-untyped-def]
+    """The fly shell's wait for a mode looks at every HEARTBEAT, not the latest one at a
+    poll: real ArduCopter beside CPU hogs showed GUIDED (the companion's hold) for 46 ms
+    before the next mode, the poll missed it, and the hold was taken as not accepted 45 s
+    of flight later."""
+    from companion.config import load_world
+    from companion.frames import LocalFrame
+    from companion.replan import Flight, FlyOptions
+    from companion.sensor import SimulatedSensor
+    from mission.vehicle import VehicleProfile
+    from pymavlink.dialects.v20 import ardupilotmega as mav
+
+    fv = await fake(flavour="ardupilot")
+    world = load_world(Path(__file__).resolve().parents[2] / "configs" / "worlds"
+                       / "real_plane_popup.yaml")
+    async with await Link.open(LinkConfig(url=f"udpout:127.0.0.1:{fv.port}")) as link:
+        await link.wait_vehicle(3.0)
+        vehicle = VehicleProfile()
+        flight = Flight(link, world, vehicle, SimulatedSensor(world, vehicle.sensor_range_m),
+                        LocalFrame(-35.36, 149.16), FlyOptions(), None)
+        since_s = link.now_s()
+        waiting = asyncio.create_task(flight._wait_mode(lambda mode: mode.hold, 1.5,
+                                                        since_s=since_s))
+        await asyncio.sleep(0.05)
+        # ArduPlane GUIDED (15), then AUTO (10) at once: the latest is never the hold
+        fv.send(mav.MAVLink_heartbeat_message(1, 3, 217, 15, 4, 3))
+        fv.send(mav.MAVLink_heartbeat_message(1, 3, 217, 10, 4, 3))
+        assert await waiting
+        late = asyncio.create_task(flight._wait_mode(lambda mode: mode.hold, 0.4,
+                                                     since_s=link.now_s()))
+        assert not await late  # the heartbeats before it say nothing

@@ -84,6 +84,8 @@ HOLD_ATTEMPTS = 8
 HOLD_WAIT_S = 4.5
 #: companion.replan._MODE_WAIT_S: the mission mode awaited after MISSION_START
 MODE_WAIT_S = 3.0
+#: how long ``MissionClient.set_current`` waits for MISSION_CURRENT after the ACK, at least
+_CONFIRM_WAIT_S = 2.5
 
 
 class Airframe(Enum):
@@ -237,8 +239,9 @@ class _Shell:
         self.latest_delivered_t = -math.inf
         self.watch: tuple[int, int, float] | None = None  # (op_id, seq, deadline) set-current
         self.watch_acked = False  # its COMMAND_ACK has arrived
-        self.mode_watchers: list[Callable[[CompanionMode, float], None]] = []
+        self.mode_watchers: list[Callable[[CompanionMode, VehicleSample], None]] = []
         self.holds = 0
+        self.hold_cancels: list[Callable[[], None]] = []
         self.uploads = 0
         self.upload_failures = 0
         self.upload_unknown = 0
@@ -317,50 +320,62 @@ class _Shell:
             message=tl.outcome.value)))
 
     def _set_current(self, c: fe.SetCurrent) -> None:
+        """As ``companion.replan.Flight._set_current`` (``MissionClient.set_current``, one
+        attempt): DO_SET_MISSION_CURRENT with its COMMAND_ACK within ``c.timeout_s``; on
+        PX4's UNSUPPORTED the MISSION_SET_CURRENT message instead; then MISSION_CURRENT
+        showing ``seq`` within max(timeout, 2.5 s) of the ACK. A lost command never shows."""
         self.set_current_attempts += 1
         t0 = self.clock.now_s()
+        s = self.sc.speedup
         tl = command_timeline(self.cmd_rng, self.faults, t0, ack_rng=self.rng)
         result: list[int] = []
         if tl.executed_at_s is not None:
             self.q.at(tl.executed_at_s, lambda: result.append(
                 self.v.command(_CMD_DO_SET_MISSION_CURRENT, float(c.seq))))
-        deadline = t0 + c.timeout_s * self.sc.speedup
-        self.watch = (c.op_id, c.seq, deadline)
+        ack_deadline = t0 + c.timeout_s * s
+        self.watch = (c.op_id, c.seq, ack_deadline)
         # as the companion's client: MISSION_CURRENT confirms only after the COMMAND_ACK
-        # (companion.upload.MissionClient.set_current); a lost command never "shows"
         self.watch_acked = False
-        if tl.acked_at_s is not None and tl.acked_at_s < deadline:
-            def on_ack() -> None:
-                if self.watch is not None and self.watch[0] == c.op_id and result \
-                        and result[0] in (0, _MAV_RESULT_UNSUPPORTED):
-                    self.watch_acked = True
-                if result and result[0] == _MAV_RESULT_UNSUPPORTED:
-                    # real PX4: the companion's client sends MISSION_SET_CURRENT instead
-                    # (companion.upload.MissionClient.set_current) and waits for it to show
-                    leg = telemetry_delay_s(self.cmd_rng, self.faults)
-                    if leg is not None:
-                        def take() -> None:
-                            self.v.set_current(c.seq)
+        self._t_watch0 = t0
 
-                        self.q.after(leg, take)
-                    return
-                if result and result[0] != 0 and self.watch is not None \
-                        and self.watch[0] == c.op_id:
-                    self.watch = None
-                    self.deliver(fe.SetCurrentDone(
-                        time_s=self.wall(), op_id=c.op_id, seq=c.seq, confirmed=False,
-                        elapsed_s=self.wall(self.clock.now_s() - t0), refused=True,
-                        message=f"MAV_RESULT {result[0]}"))
-            self.q.at(tl.acked_at_s, on_ack)
-
-        def on_deadline() -> None:
+        def expire() -> None:
             if self.watch is not None and self.watch[0] == c.op_id:
                 self.watch = None
                 self.deliver(fe.SetCurrentDone(
                     time_s=self.wall(), op_id=c.op_id, seq=c.seq, confirmed=False,
                     elapsed_s=self.wall(self.clock.now_s() - t0), message="not confirmed"))
-        self.q.at(deadline, on_deadline)
-        self._t_watch0 = t0
+
+        def on_ack() -> None:
+            if self.watch is None or self.watch[0] != c.op_id or not result:
+                return
+            if result[0] not in (0, _MAV_RESULT_UNSUPPORTED):
+                self.watch = None
+                self.deliver(fe.SetCurrentDone(
+                    time_s=self.wall(), op_id=c.op_id, seq=c.seq, confirmed=False,
+                    elapsed_s=self.wall(self.clock.now_s() - t0), refused=True,
+                    message=f"MAV_RESULT {result[0]}"))
+                return
+            self.watch_acked = True
+            if result[0] == _MAV_RESULT_UNSUPPORTED:
+                self._send_set_current_message(c.seq)
+            confirm_by = self.clock.now_s() + max(c.timeout_s, _CONFIRM_WAIT_S) * s
+            self.watch = (c.op_id, c.seq, confirm_by)
+            self.q.at(confirm_by, expire)
+
+        if tl.acked_at_s is not None and tl.acked_at_s < ack_deadline:
+            self.q.at(tl.acked_at_s, on_ack)
+        else:
+            self.q.at(ack_deadline, expire)
+
+    def _send_set_current_message(self, seq: int) -> None:
+        """Real PX4 answers DO_SET_MISSION_CURRENT with UNSUPPORTED: the companion's client
+        sends MISSION_SET_CURRENT instead (``companion.upload.MissionClient.set_current``),
+        which arrives one leg later, or is lost."""
+        leg = telemetry_delay_s(self.cmd_rng, self.faults)
+        if leg is not None:
+            def arrive() -> None:
+                self.v.set_current(seq)
+            self.q.after(leg, arrive)
 
     def _launch(self, c: fe.Launch) -> None:
         # arming, take-off and MISSION_START: the vehicle is put in the air on its mission
@@ -406,11 +421,16 @@ class _Shell:
         ``done(False)`` at ``deadline_s`` (vehicle time). Only states the vehicle sent after
         the command went out count, as in the shell (``companion.replan.Flight._wait_mode``):
         a late, reordered one from before says nothing about it."""
+        self._watch(lambda mode, _sample: want(mode), deadline_s, done)
+
+    def _watch(self, want: Callable[[CompanionMode, VehicleSample], bool], deadline_s: float,
+               done: Callable[[bool], None]) -> None:
+        """:meth:`_watch_mode` for any test of the delivered mode and sample."""
         fired = {"v": False}
         sent_s = self.clock.now_s()
 
-        def check(mode: CompanionMode, sample_t_s: float) -> None:
-            if not fired["v"] and sample_t_s > sent_s and want(mode):
+        def check(mode: CompanionMode, sample: VehicleSample) -> None:
+            if not fired["v"] and sample.t_s > sent_s and want(mode, sample):
                 fired["v"] = True
                 self.mode_watchers.remove(check)
                 done(True)
@@ -438,9 +458,19 @@ class _Shell:
 
         stop = self._attempts(t0, run, attempts=HOLD_ATTEMPTS, period_s=HOLD_RETRY_S * s,
                               on_ack=lambda result: None)
+        cancelled = {"v": False}
+
+        def cancel() -> None:  # a resume: the shell cancels the hold's task
+            cancelled["v"] = True
+            stop()
+        self.hold_cancels.append(cancel)
 
         def done(ok: bool) -> None:
             stop()
+            if cancel in self.hold_cancels:
+                self.hold_cancels.remove(cancel)
+            if cancelled["v"]:
+                return
             if ok:
                 self.holds += 1
             self.deliver(fe.HoldDone(time_s=self.wall(), op_id=c.op_id, accepted=ok,
@@ -448,45 +478,79 @@ class _Shell:
         self._watch_mode(lambda m: m.hold, t0 + HOLD_WAIT_S * s, done)
 
     def _resume(self, c: fe.Resume) -> None:
-        """As ``companion.replan.Flight._resume``: set-current unless ``c.set_current`` is
-        False (3 attempts of 0.5 s, confirmed by MISSION_CURRENT), then MISSION_START (4
-        attempts of 0.5 s; a late or lost ACK is not an error: the mode decides), accepted
-        once the mission mode shows (within 3 s)."""
+        """As ``companion.replan.Flight._resume``: unless ``c.set_current`` is False,
+        ``MissionClient.set_current`` (DO_SET_MISSION_CURRENT, 3 attempts of ``c.timeout_s``
+        for its ACK; on PX4's UNSUPPORTED the MISSION_SET_CURRENT message; then
+        MISSION_CURRENT showing ``seq`` within max(timeout, 2.5 s); a refusal ends the
+        resume), then MISSION_START (4 attempts of ``c.timeout_s``; a late or lost ACK is
+        not an error: the mode decides), accepted once the mission mode shows (within 3 s)."""
+        for cancel in self.hold_cancels:  # the shell cancels the holds before a resume
+            cancel()
+        self.hold_cancels.clear()
         t0 = self.clock.now_s()
         s = self.sc.speedup
-        stop1: Callable[[], None] = lambda: None  # noqa: E731
-        t1 = t0
-        if c.set_current:
-            stop1 = self._attempts(t0, lambda: self.v.command(_CMD_DO_SET_MISSION_CURRENT,
-                                                             float(c.seq)),
-                                   attempts=3, period_s=0.5 * s, on_ack=lambda r: None)
-            t1 = t0 + 1.5 * s
+        per_s = c.timeout_s * s
+        step = {"over": False, "acked": False}  # the set-current step ended / was ACKed
+
+        def finish(accepted: bool, message: str = "") -> None:
+            seen = self.latest_delivered
+            confirmed = seen is not None and seen.current_seq == c.seq
+            self.deliver(fe.ResumeDone(
+                time_s=self.wall(), op_id=c.op_id, seq=c.seq, accepted=accepted,
+                confirmed=accepted and confirmed,
+                elapsed_s=self.wall(self.clock.now_s() - t0), message=message))
 
         def start_mission() -> None:
-            stop1()
+            if step["over"]:
+                return
+            step["over"] = True
+            stop_set()
             acked: list[int] = []
-            self._attempts(self.clock.now_s(), lambda: self.v.command(_CMD_MISSION_START),
-                           attempts=4, period_s=0.5 * s, on_ack=acked.append)
+            started_s = self.clock.now_s()
+            after = {"done": False}
 
             def after_start() -> None:
-                if acked and acked[0] != 0:
-                    self.deliver(fe.ResumeDone(
-                        time_s=self.wall(), op_id=c.op_id, seq=c.seq, accepted=False,
-                        confirmed=False, elapsed_s=self.wall(self.clock.now_s() - t0),
-                        message=f"MISSION_START refused: MAV_RESULT {acked[0]}"))
+                if after["done"]:
                     return
-
-                def done(ok: bool) -> None:
-                    seen = self.latest_delivered
-                    confirmed = seen is not None and seen.current_seq == c.seq
-                    self.deliver(fe.ResumeDone(
-                        time_s=self.wall(), op_id=c.op_id, seq=c.seq, accepted=ok,
-                        confirmed=ok and confirmed,
-                        elapsed_s=self.wall(self.clock.now_s() - t0)))
+                after["done"] = True
+                if acked and acked[0] != 0:
+                    finish(False, f"MISSION_START refused: MAV_RESULT {acked[0]}")
+                    return
                 self._watch_mode(lambda m: m.mission, self.clock.now_s() + MODE_WAIT_S * s,
-                                 done)
-            self.q.after(2.0 * s, after_start)
-        self.q.at(t1, start_mission)
+                                 finish)
+
+            def on_start_ack(result: int) -> None:
+                acked.append(result)
+                after_start()
+            self._attempts(started_s, lambda: self.v.command(_CMD_MISSION_START),
+                           attempts=4, period_s=per_s, on_ack=on_start_ack)
+            self.q.at(started_s + 4 * per_s, after_start)
+
+        stop_set: Callable[[], None] = lambda: None  # noqa: E731
+        if not c.set_current:
+            self.q.at(t0, start_mission)
+            return
+
+        def on_set_ack(result: int) -> None:
+            step["acked"] = True
+            if result not in (0, _MAV_RESULT_UNSUPPORTED):
+                step["over"] = True
+                finish(False, f"vehicle refused DO_SET_MISSION_CURRENT({c.seq}): "
+                              f"MAV_RESULT {result}")
+                return
+            if result == _MAV_RESULT_UNSUPPORTED:
+                self._send_set_current_message(c.seq)
+            self._watch(lambda _m, sample: sample.current_seq == c.seq,
+                        self.clock.now_s() + max(c.timeout_s, _CONFIRM_WAIT_S) * s,
+                        lambda _shown: start_mission())
+
+        def no_ack() -> None:
+            if not step["acked"]:
+                start_mission()
+        stop_set = self._attempts(t0, lambda: self.v.command(_CMD_DO_SET_MISSION_CURRENT,
+                                                             float(c.seq)),
+                                  attempts=3, period_s=per_s, on_ack=on_set_ack)
+        self.q.at(t0 + 3 * per_s, no_ack)
 
     def _verify(self, c: fe.VerifyMission) -> None:
         """The download: what the vehicle holds a round trip later, compared item by item
@@ -518,7 +582,7 @@ class _Shell:
         def arrive() -> None:
             self.latest_delivered = s
             for check in list(self.mode_watchers):
-                check(mode, s.t_s)
+                check(mode, s)
             w = self.watch
             if w is not None and self.watch_acked and s.current_seq == w[1] \
                     and s.t_s >= self._t_watch0:

@@ -51,6 +51,9 @@ from mission.vehicle import VehicleProfile, VehicleType
 from mission.world import World, world_from_mapping
 
 SHORT = VehicleProfile(sensor_range_m=1500.0, leg_limit_m=500.0)
+COPTER = VehicleProfile(type=VehicleType.MULTIROTOR, cruise_speed_mps=10.0,
+                        min_turn_radius_m=0.0, acceptance_radius_m=5.0,
+                        sensor_range_m=1500.0, leg_limit_m=500.0)
 POPUP = {"center": [5000, 3000], "a": 400, "b": 300}
 MISSION = FlightMode(mission=True, rtl=False, custom_mode=10)
 RTL = FlightMode(mission=False, rtl=True, custom_mode=11)
@@ -421,6 +424,48 @@ def test_from_the_hold_a_clear_route_is_uploaded_and_the_mission_resumed() -> No
     assert sim.ctrl.state is FlightState.FLYING and not sim.ctrl.holding
     assert any(isinstance(c, Notify) and "back in AUTO" in c.text for c in out)
     assert sim.ctrl.report.holds[0].accepted
+
+
+def test_a_resume_ends_a_hold_whose_answer_is_late() -> None:
+    """Real ArduCopter beside four CPU hogs: a hold commanded while a replan's upload was
+    on its way showed GUIDED at once (taken as in effect), the upload landed and was
+    resumed, and the hold's own answer came 4.5 s later — 45 s of flight in which the
+    controller, waiting for it, acted on no conflict, and the copter flew into an obstacle
+    it had sensed. The resume ends the hold: the next conflict is acted on at once, and
+    the late answer changes nothing."""
+    sim = Sim(_world(), flavour=Flavour.ARDUPILOT, vehicle=COPTER, scale=10.0)
+    sim.launch()
+    sim.warm_clock((3000.0, 3000.0))
+    up = only(sim.state((3200.0, 3000.0), v=(10.0, 0.0)), UploadMission)
+    for x in range(3300, 4600, 20):  # the upload unanswered, the pop-up closer
+        out = sim.state((float(x), 3000.0), v=(10.0, 0.0))
+        if "HoldAt" in kinds(out):
+            break
+    hold = only(out, HoldAt)
+    sim.state((float(x) + 5.0, 3000.0), v=(1.0, 0.0), mode=GUIDED)  # no answer yet
+    assert sim.ctrl.state is FlightState.HOLDING
+    sc = only(sim.ctrl.handle(UploadDone(time_s=sim.t + 0.1, op_id=up.op_id,
+                                         outcome=UploadOutcome.ACCEPTED, elapsed_s=0.3)),
+              SetCurrent)
+    resume = only(sim.ctrl.handle(SetCurrentDone(time_s=sim.t + 0.2, op_id=sc.op_id,
+                                                 seq=sc.seq, confirmed=True, elapsed_s=0.2)),
+                  Resume)
+    sim.ctrl.handle(ResumeDone(time_s=sim.t + 0.3, op_id=resume.op_id, seq=resume.seq,
+                               accepted=True, confirmed=True, elapsed_s=0.1))
+    assert sim.ctrl.state is FlightState.FLYING and not sim.ctrl.holding
+    assert [h.accepted for h in sim.ctrl.report.holds] == [True]  # it took effect
+    mission = sim.ctrl.mission
+    assert mission is not None
+    here = (float(x) + 10.0, 3000.0)
+    ahead = _along([here, *mission.route[mission.target_index(resume.seq):]], 150.0)
+    late = SensedObstacle("late", Ellipse(*ahead, 20.0, 20.0), Ellipse(*ahead, 70.0, 70.0))
+    sim.ctrl.handle(ObstaclesSensed(time_s=sim.t + 0.35, obstacles=[late]))
+    sim.t += 0.3
+    out = sim.state(here, v=(10.0, 0.0), seq=resume.seq, sense=False)
+    assert {"UploadMission", "HoldAt"} & set(kinds(out)), out
+    out = sim.ctrl.handle(HoldDone(time_s=sim.t + 4.5, op_id=hold.op_id, accepted=False,
+                                   elapsed_s=4.5))
+    assert out == [] and len(sim.ctrl.report.holds) == 1
 
 
 def test_a_resumed_item_is_flown_on_the_leg_from_where_the_vehicle_took_it() -> None:
