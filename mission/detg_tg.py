@@ -101,7 +101,14 @@ from enum import Enum
 
 import numpy as np
 
-from mission.geometry import Ellipse, EllipseArray, FloatArray, Point, path_length_m
+from mission.geometry import (
+    Ellipse,
+    EllipseArray,
+    FloatArray,
+    Point,
+    path_length_m,
+    wrap_angle_rad,
+)
 from mission.result import PlanResult
 from mission.setg_tg import (
     MAX_ITER_BASE,
@@ -404,7 +411,7 @@ def turn_arc_points(start: Point, heading_rad: float, target: Point, radius_m: f
 
 def _turn_angle(heading_rad: float, p: Point, q: Point) -> float:
     ang = math.atan2(q[1] - p[1], q[0] - p[0]) - heading_rad
-    return abs((ang + math.pi) % (2.0 * math.pi) - math.pi)
+    return abs(wrap_angle_rad(ang))
 
 
 def departure_turn(

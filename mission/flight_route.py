@@ -28,7 +28,7 @@ from mission.detg_tg import (
     replan,
     turn_arc_points,
 )
-from mission.geometry import Ellipse, EllipseArray, FloatArray, Point
+from mission.geometry import Ellipse, EllipseArray, FloatArray, Point, wrap_angle_rad
 from mission.loiter import Loiter, tangent_loiter
 from mission.orbit_capture import Orbit, orbit_capture_m
 from mission.planner import plan_route
@@ -465,17 +465,13 @@ class RouteKeeper:
                 orbit_capture_m(position_m, heading_rad, orbit, radius), obstacles)
             return d
         start, first = path_m[0], path_m[1]
-        aim = first
-        leg = math.dist(start, first)
-        if math.dist(start, position_m) > 1.0 and leg > radius:
-            # the path starts at the vehicle's projection on its leg: the autopilot's track
-            # controller steers back onto that line ahead of it (about a turn radius: the
-            # L1 distance), not straight for the waypoint
-            t = radius / leg
-            aim = (start[0] + t * (first[0] - start[0]), start[1] + t * (first[1] - start[1]))
-        flown = flown_turn_m(position_m, heading_rad, aim, radius)
-        if aim != first:
-            flown.append((float(first[0]), float(first[1])))
+        if math.dist(start, position_m) > 1.0 and math.dist(start, first) > radius:
+            # the path starts at the vehicle's projection on its leg (or at the waypoint it
+            # has just reached): the autopilot's track controller turns onto that line, not
+            # straight for the waypoint
+            flown = line_join_m(position_m, heading_rad, start, first, radius)
+        else:
+            flown = flown_turn_m(position_m, heading_rad, first, radius)
         for k in range(1, len(path_m) - 1):
             a, b, c = path_m[k - 1] if k > 1 else flown[-2], path_m[k], path_m[k + 1]
             turn = self._waypoint_turn(a, b, c, radius)
@@ -498,7 +494,7 @@ class RouteKeeper:
             return hit
         h_in = math.atan2(b[1] - a[1], b[0] - a[0])
         h_out = math.atan2(c[1] - b[1], c[0] - b[0])
-        if abs((h_out - h_in + math.pi) % (2.0 * math.pi) - math.pi) < math.radians(10.0):
+        if abs(wrap_angle_rad(h_out - h_in)) < math.radians(10.0):
             pts: list[Point] = []
         else:
             pts = flown_turn_m(b, h_in, c, radius_m)[1:-1]
@@ -881,6 +877,53 @@ def flown_turn_m(position_m: Point, heading_rad: float, target_m: Point,
                for i in range(1, 25)]
     return [(float(position_m[0]), float(position_m[1])), *arc,
             (float(target_m[0]), float(target_m[1]))]
+
+
+#: step of :func:`line_join_m` (metres flown)
+_JOIN_STEP_M = 10.0
+#: :func:`line_join_m` is on the line within this cross-track error and course error
+_JOINED_M, _JOINED_RAD = 1.0, math.radians(2.0)
+
+
+def line_join_m(position_m: Point, heading_rad: float, line_from_m: Point, line_to_m: Point,
+                radius_m: float) -> list[Point]:
+    """The way a fixed wing at ``position_m`` on course ``heading_rad`` flies onto the line
+    ``line_from_m -> line_to_m`` and along it: the track controller (ArduPlane's L1, PX4's
+    NPFG) steers for a point a look-ahead (here the turn radius) down the line from the
+    vehicle's own projection, a point that moves on with it, turning at most at
+    ``radius_m``; once on the line, straight along it. Starts at ``position_m``, ends at
+    ``line_to_m``. (Aiming at a fixed point a turn radius down the line instead put that
+    point inside the turning circle whenever the course was some 70 degrees off the line,
+    and predicted a whole orbit: on real PX4 beside a pop-up, 20 replans in 1.5 s, each
+    route "in conflict" as soon as it was held.)
+
+    >>> path = line_join_m((0.0, 0.0), 0.0, (0.0, 0.0), (0.0, 1000.0), 100.0)
+    >>> max(x for x, _y in path) < 110.0, path[-1]
+    (True, (0.0, 1000.0))
+    """
+    ax, ay = line_from_m
+    length = math.dist(line_from_m, line_to_m)
+    end = (float(line_to_m[0]), float(line_to_m[1]))
+    if length < 1e-9:
+        return [(float(position_m[0]), float(position_m[1])), end]
+    ux, uy = (line_to_m[0] - ax) / length, (line_to_m[1] - ay) / length
+    bearing = math.atan2(uy, ux)
+    x, y, psi = float(position_m[0]), float(position_m[1]), heading_rad
+    pts = [(x, y)]
+    max_turn = _JOIN_STEP_M / radius_m
+    for _ in range(int((length + 4.0 * math.pi * radius_m) / _JOIN_STEP_M) + 1):
+        along = (x - ax) * ux + (y - ay) * uy
+        cross = (y - ay) * ux - (x - ax) * uy
+        if along >= length - radius_m or (abs(cross) <= _JOINED_M and abs(
+                wrap_angle_rad(bearing - psi)) <= _JOINED_RAD):
+            break
+        aim_x, aim_y = ax + (along + radius_m) * ux, ay + (along + radius_m) * uy
+        turn = wrap_angle_rad(math.atan2(aim_y - y, aim_x - x) - psi)
+        psi += max(-max_turn, min(max_turn, turn))
+        x, y = x + _JOIN_STEP_M * math.cos(psi), y + _JOIN_STEP_M * math.sin(psi)
+        pts.append((x, y))
+    pts.append(end)
+    return pts
 
 
 def conflict_distance_m(path_m: Sequence[Point], obstacles: Sequence[Ellipse] | EllipseArray

@@ -31,6 +31,7 @@ __all__ = [
     "FloatArray",
     "Point",
     "path_length_m",
+    "wrap_angle_rad",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -399,3 +400,12 @@ def path_length_m(points: FloatArray) -> float:
     if len(pts) < 2:
         return 0.0
     return float(np.hypot(*np.diff(pts, axis=0).T).sum())
+
+
+def wrap_angle_rad(angle_rad: float) -> float:
+    """``angle_rad`` wrapped into [-pi, pi).
+
+    >>> round(wrap_angle_rad(3.0 * math.pi / 2.0), 6)
+    -1.570796
+    """
+    return (angle_rad + math.pi) % (2.0 * math.pi) - math.pi

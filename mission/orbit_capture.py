@@ -21,7 +21,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from mission.geometry import Point
+from mission.geometry import Point, wrap_angle_rad
 
 __all__ = ["Orbit", "orbit_capture_m"]
 
@@ -38,10 +38,6 @@ class Orbit:
     center_m: Point
     radius_m: float
     clockwise: bool
-
-
-def _wrap(angle_rad: float) -> float:
-    return (angle_rad + math.pi) % (2.0 * math.pi) - math.pi
 
 
 def orbit_capture_m(position_m: Point, course_rad: float, orbit: Orbit, turn_radius_m: float,
@@ -69,8 +65,8 @@ def orbit_capture_m(position_m: Point, course_rad: float, orbit: Orbit, turn_rad
         err = d - r
         theta = math.atan2(ry, rx)
         tangent = theta + sign * math.pi / 2.0
-        heading_err = _wrap(theta + sign * (math.pi / 2.0 + math.atan(err / width)) - psi)
-        if abs(err) <= _SETTLED_RADIAL * r + 2.0 and abs(_wrap(tangent - psi)) \
+        heading_err = wrap_angle_rad(theta + sign * (math.pi / 2.0 + math.atan(err / width)) - psi)
+        if abs(err) <= _SETTLED_RADIAL * r + 2.0 and abs(wrap_angle_rad(tangent - psi)) \
                 <= _SETTLED_COURSE_RAD:
             break
         feed_forward = sign / r if abs(err) < width else 0.0

@@ -37,7 +37,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from mission.detg_tg import turn_arc_points
-from mission.geometry import Ellipse, EllipseArray, FloatArray, Point
+from mission.geometry import Ellipse, EllipseArray, FloatArray, Point, wrap_angle_rad
 from mission.setg_tg import Bounds, verify_route
 
 __all__ = [
@@ -99,7 +99,7 @@ def _course(a: Point, b: Point) -> float:
 
 
 def _turn_rad(heading_rad: float, a: Point, b: Point) -> float:
-    return abs((_course(a, b) - heading_rad + math.pi) % (2.0 * math.pi) - math.pi)
+    return abs(wrap_angle_rad(_course(a, b) - heading_rad))
 
 
 def _left_of(heading_rad: float, w: Point, nxt: Point) -> bool:

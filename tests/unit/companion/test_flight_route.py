@@ -349,6 +349,25 @@ def test_the_turn_onto_an_item_behind_the_vehicle_is_checked_as_flown() -> None:
     assert k.turn_conflict_m((5000.0, 3000.0), np.pi, path) == np.inf
 
 
+def test_a_plane_on_its_leg_turns_onto_the_line_not_round_a_circle() -> None:
+    """The path starts just ahead of the vehicle (its projection, or the waypoint it has
+    just reached) and its leg runs 70 degrees left of the vehicle's course. The track
+    controller turns 70 degrees onto the line and flies along it — clear of the obstacle
+    north of the vehicle. (Aimed at a point a turn radius down the line, the check found
+    that point inside the turning circle and predicted a whole orbit up to y = 3400: on
+    real PX4 every route was "in conflict" as soon as it was held, 20 replans in 1.5 s.)
+    Reversing onto a line behind it, it still swings round into the obstacle."""
+    k = RouteKeeper(_turn_world(), SHORT, strategy=Strategy.POPUP, start_m=(500.0, 3000.0))
+    ahead = (5010.0, 3000.0)
+    bearing = np.radians(70.0)
+    leg = [ahead, (ahead[0] + 1000.0 * np.cos(bearing), ahead[1] + 1000.0 * np.sin(bearing))]
+    assert not k.half_margin_array.segments_hit_any(np.array(leg[:1]),
+                                                    np.array(leg[1:])).any()
+    assert k.turn_conflict_m((5000.0, 3000.0), 0.0, leg) == np.inf
+    back = [ahead, (3000.0, 3010.0)]  # a touch north: it turns left
+    assert np.isfinite(k.turn_conflict_m((5000.0, 3000.0), 0.0, back))
+
+
 def test_a_sharp_turn_at_a_waypoint_is_checked_as_flown() -> None:
     """A reversal at (5000, 3000) from the leg flown east: the autopilot's turn overshoots
     to the left round the obstacle's side; the straight legs never come near it."""
