@@ -601,6 +601,7 @@ class FlightController:
         tail = self.mission.tail_m(self.setup.frame, st.seq)
         orbit = self.mission.end_orbit(self.setup.frame)
         d, _k = conflict_distance_m(self._onto_loiter([*path, *tail], orbit), legs)
+        parts = {"legs": d}
         heading = self._course(st)
         taking_off = st.seq is not None and st.seq == self.mission.in_takeoff_seq
         if heading is not None and (len(path) + len(tail) > 1 or orbit is not None) \
@@ -611,24 +612,32 @@ class FlightController:
             # Not while it climbs on its take-off item: it turns onto the route at the top,
             # from a course the climb does not tell (checked from the climb-out course,
             # `make demo` held at once)
-            d = min(d, self.keeper.turn_conflict_m(
-                st.position_m, heading, [*path, *tail], turns,
-                orbit=orbit))
+            parts["turns"] = self.keeper.turn_conflict_m(st.position_m, heading,
+                                                         [*path, *tail], turns, orbit=orbit)
+            d = min(d, parts["turns"])
         shown = self._resume_may_fly(st)
         if shown is not None:
             # a resume not confirmed yet: its set-current may be lost and the mode change
             # not, and the vehicle flies the item it shows (seen in a simulated flight:
             # PX4 turned back for the item made current in the hold, behind it, 62 m
             # into an obstacle while the controller judged the item it resumed at)
-            d = min(d, self._flown_conflict_m(st.position_m, heading, shown, legs, turns,
-                                              orbit=orbit))
+            parts["shown"] = self._flown_conflict_m(st.position_m, heading, shown, legs,
+                                                    turns, orbit=orbit)
+            d = min(d, parts["shown"])
         if self._pending is not None and isinstance(self._op, UploadMission):
             p = self._pending
-            d = min(d, self._landing_conflict_m(st, p.decision.route_m, p.items, p.fillers,
-                                                legs, turns))
+            parts["landing"] = self._landing_conflict_m(st, p.decision.route_m, p.items,
+                                                        p.fillers, legs, turns)
+            d = min(d, parts["landing"])
         late = self.keeper.learnt_since_route
         if late and EllipseArray(list(late)).containing(*path[0]).any():
             d = 0.0  # already in an obstacle the route never knew: not a margin to leave
+        if math.isfinite(d) and log.isEnabledFor(logging.DEBUG):
+            log.debug("conflict %.0f m from (%.0f, %.0f) course %s seq %s: %s; path %s",
+                      d, *st.position_m, "-" if heading is None else
+                      f"{math.degrees(heading):.0f} deg", st.seq,
+                      {k: round(v) for k, v in parts.items() if math.isfinite(v)},
+                      [(round(x), round(y)) for x, y in [*path, *tail]])
         return d
 
     def _resume_may_fly(self, st: VehicleState) -> list[Point] | None:
@@ -655,21 +664,21 @@ class FlightController:
         return leg[1]
 
     def _landing_path(self, st: VehicleState, route: Sequence[Point],
-                      items: Sequence[MissionItem], fillers: int) -> list[Point]:
+                      items: Sequence[MissionItem], fillers: int
+                      ) -> tuple[list[Point], Orbit | None]:
         """What the vehicle flies if the mission being uploaded lands now, before we hear of
         it (the vehicle takes it with its last item; the MISSION_ACK can be seconds late):
         PX4 from where it is to the item flagged current; ArduPilot to its cached item,
-        then the new mission's next seq (INTEROP §7)."""
+        then the new mission's next seq (INTEROP §7) — and the loiter it ends on."""
+        new = HeldMission(tuple(route), False, self.home_shift, tuple(items), fillers)
+        orbit = new.end_orbit(self.setup.frame)
         if not self.flavour.has_home_at_seq0 or self.mission is None or st.seq is None:
-            return [st.position_m, *route[1:]]
+            return [st.position_m, *route[1:]], orbit
         held = self.mission.route
         cached = self._waypoint_m(self.mission.items, st.seq) or held[
             min(self.mission.target_index(st.seq), len(held) - 1)]
-        new = HeldMission(tuple(route), False, self.home_shift, tuple(items), fillers)
-        nxt = new.target_index(st.seq + 1)
         # past the new route's last item: onto its loiter from the cached item
-        return self._onto_loiter([st.position_m, cached, *route[nxt:]],
-                                 new.end_orbit(self.setup.frame))
+        return [st.position_m, cached, *route[new.target_index(st.seq + 1):]], orbit
 
     def _landing_conflict_m(self, st: VehicleState, route: Sequence[Point],
                             items: Sequence[MissionItem], fillers: int,
@@ -678,11 +687,9 @@ class FlightController:
         """Distance along :meth:`_landing_path` to its first known obstacle (its legs, and
         a fixed wing's turns on them; the conflict and half-margin outlines unless
         ``legs`` / ``turns`` say otherwise)."""
-        orbit = HeldMission(tuple(route), False, self.home_shift, tuple(items),
-                            fillers).end_orbit(self.setup.frame)
-        return self._flown_conflict_m(st.position_m, self._course(st),
-                                      self._landing_path(st, route, items, fillers), legs,
-                                      turns, orbit=orbit)
+        path, orbit = self._landing_path(st, route, items, fillers)
+        return self._flown_conflict_m(st.position_m, self._course(st), path, legs, turns,
+                                      orbit=orbit)
 
     def _flown_conflict_m(self, position_m: Point, heading_rad: float | None,
                           path: Sequence[Point], legs: EllipseArray | None = None,

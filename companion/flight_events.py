@@ -22,6 +22,7 @@ Every type here is a frozen dataclass built with keywords; reasons and outcomes 
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from enum import Enum
@@ -33,6 +34,7 @@ from mission.geometry import Point
 from mission.sensing import SensedObstacle
 
 __all__ = [
+    "RESUME_RESEND_S",
     "Command",
     "Event",
     "Finish",
@@ -60,6 +62,7 @@ __all__ = [
     "VerifyDone",
     "VerifyMission",
     "operations",
+    "resume_attempts",
 ]
 
 
@@ -287,13 +290,22 @@ class HoldAt:
     final: bool = False
 
 
+#: a :class:`Resume`'s commands are resent this often (wall s) until their ACK comes
+RESUME_RESEND_S = 0.5
+
+
+def resume_attempts(timeout_s: float, *, at_least: int) -> int:
+    """How many times a :class:`Resume`'s command is sent to wait ``timeout_s`` in all."""
+    return max(at_least, math.ceil(timeout_s / RESUME_RESEND_S - 1e-9))
+
+
 @dataclass(frozen=True, slots=True, kw_only=True)
 class Resume:
     """Leave the companion's hold (or ArduPlane's mission-end RTL): make ``seq`` current
     (unless ``set_current`` is False: it was made current already) and start the mission
-    mode again (MAV_CMD_MISSION_START). ``timeout_s``: how long one attempt of each
-    command waits for its COMMAND_ACK (wall s; the controller sizes it from the latency
-    it measured, as for :class:`SetCurrent`)."""
+    mode again (MAV_CMD_MISSION_START). ``timeout_s``: how long, in all, each command
+    waits for its COMMAND_ACK (wall s; resent every :data:`RESUME_RESEND_S`; the
+    controller sizes it from the latency it measured, as for :class:`SetCurrent`)."""
 
     op_id: int
     seq: int

@@ -104,6 +104,7 @@ from companion.errors import (
 )
 from companion.flight_controller import ControllerOptions, ControllerSetup, FlightController
 from companion.flight_events import (
+    RESUME_RESEND_S,
     Command,
     Event,
     Finish,
@@ -129,6 +130,7 @@ from companion.flight_events import (
     VehicleState,
     VerifyDone,
     VerifyMission,
+    resume_attempts,
 )
 from companion.flight_record import FlightReport, HoldRecord, ReplanRecord, TrackPoint
 from companion.frames import LocalFrame, deg_to_e7, e7_to_deg
@@ -532,15 +534,20 @@ class Flight:
         try:
             if cmd.set_current:
                 try:
-                    await self.client.set_current(cmd.seq, timeout_s=cmd.timeout_s,
-                                                  retries=2, confirm=True)
+                    # resent often (a lost ACK costs one resend, not a whole wait), waited
+                    # for as long as a command takes here (PX4's UNSUPPORTED, and so its
+                    # MISSION_SET_CURRENT fallback, comes a round trip later)
+                    await self.client.set_current(
+                        cmd.seq, timeout_s=RESUME_RESEND_S,
+                        retries=resume_attempts(cmd.timeout_s, at_least=3) - 1, confirm=True)
                     confirmed = True
                 except LinkTimeoutError:
                     confirmed = False
             try:
-                ack = await command_long(link, CMD_MISSION_START, 0.0, 0.0,
-                                         timeout_s=cmd.timeout_s, retries=3,
-                                         what="MISSION_START")
+                ack = await command_long(
+                    link, CMD_MISSION_START, 0.0, 0.0, timeout_s=RESUME_RESEND_S,
+                    retries=resume_attempts(cmd.timeout_s, at_least=4) - 1,
+                    what="MISSION_START")
                 require_accepted(ack, "MISSION_START")
             except LinkTimeoutError:
                 pass  # a late or lost COMMAND_ACK: the mode says whether it took effect

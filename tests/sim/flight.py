@@ -479,17 +479,20 @@ class _Shell:
 
     def _resume(self, c: fe.Resume) -> None:
         """As ``companion.replan.Flight._resume``: unless ``c.set_current`` is False,
-        ``MissionClient.set_current`` (DO_SET_MISSION_CURRENT, 3 attempts of ``c.timeout_s``
-        for its ACK; on PX4's UNSUPPORTED the MISSION_SET_CURRENT message; then
-        MISSION_CURRENT showing ``seq`` within max(timeout, 2.5 s); a refusal ends the
-        resume), then MISSION_START (4 attempts of ``c.timeout_s``; a late or lost ACK is
-        not an error: the mode decides), accepted once the mission mode shows (within 3 s)."""
+        ``MissionClient.set_current`` (DO_SET_MISSION_CURRENT resent every 0.5 s until its
+        ACK, for ``c.timeout_s`` in all, at least 3 times; on PX4's UNSUPPORTED the
+        MISSION_SET_CURRENT message; then MISSION_CURRENT showing ``seq`` within 2.5 s; a
+        refusal ends the resume), then MISSION_START (likewise, at least 4 times; a late or
+        lost ACK is not an error: the mode decides), accepted once the mission mode shows
+        (within 3 s)."""
         for cancel in self.hold_cancels:  # the shell cancels the holds before a resume
             cancel()
         self.hold_cancels.clear()
         t0 = self.clock.now_s()
         s = self.sc.speedup
-        per_s = c.timeout_s * s
+        per_s = fe.RESUME_RESEND_S * s
+        set_attempts = fe.resume_attempts(c.timeout_s, at_least=3)
+        start_attempts = fe.resume_attempts(c.timeout_s, at_least=4)
         step = {"over": False, "acked": False}  # the set-current step ended / was ACKed
 
         def finish(accepted: bool, message: str = "") -> None:
@@ -523,8 +526,8 @@ class _Shell:
                 acked.append(result)
                 after_start()
             self._attempts(started_s, lambda: self.v.command(_CMD_MISSION_START),
-                           attempts=4, period_s=per_s, on_ack=on_start_ack)
-            self.q.at(started_s + 4 * per_s, after_start)
+                           attempts=start_attempts, period_s=per_s, on_ack=on_start_ack)
+            self.q.at(started_s + start_attempts * per_s, after_start)
 
         stop_set: Callable[[], None] = lambda: None  # noqa: E731
         if not c.set_current:
@@ -541,7 +544,7 @@ class _Shell:
             if result == _MAV_RESULT_UNSUPPORTED:
                 self._send_set_current_message(c.seq)
             self._watch(lambda _m, sample: sample.current_seq == c.seq,
-                        self.clock.now_s() + max(c.timeout_s, _CONFIRM_WAIT_S) * s,
+                        self.clock.now_s() + max(fe.RESUME_RESEND_S, _CONFIRM_WAIT_S) * s,
                         lambda _shown: start_mission())
 
         def no_ack() -> None:
@@ -549,8 +552,8 @@ class _Shell:
                 start_mission()
         stop_set = self._attempts(t0, lambda: self.v.command(_CMD_DO_SET_MISSION_CURRENT,
                                                              float(c.seq)),
-                                  attempts=3, period_s=per_s, on_ack=on_set_ack)
-        self.q.at(t0 + 3 * per_s, no_ack)
+                                  attempts=set_attempts, period_s=per_s, on_ack=on_set_ack)
+        self.q.at(t0 + set_attempts * per_s, no_ack)
 
     def _verify(self, c: fe.VerifyMission) -> None:
         """The download: what the vehicle holds a round trip later, compared item by item
