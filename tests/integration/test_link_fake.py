@@ -9,12 +9,18 @@ import time
 from pathlib import Path
 
 import pytest
+from pymavlink.dialects.v20 import ardupilotmega as mav
 
 from companion import telemetry
+from companion.config import load_world
 from companion.errors import LinkTimeoutError
+from companion.frames import LocalFrame
 from companion.link import Link, LinkConfig
 from companion.messages import Flavour
+from companion.replan import Flight, FlyOptions
+from companion.sensor import SimulatedSensor
 from companion.upload import MissionClient
+from mission.vehicle import VehicleProfile
 
 pytestmark = [pytest.mark.sitl, pytest.mark.timeout(30)]
 
@@ -240,13 +246,6 @@ async def test_a_mode_shown_by_one_heartbeat_only_is_seen(fake) -> None:  # type
     poll: real ArduCopter beside CPU hogs showed GUIDED (the companion's hold) for 46 ms
     before the next mode, the poll missed it, and the hold was taken as not accepted 45 s
     of flight later."""
-    from companion.config import load_world
-    from companion.frames import LocalFrame
-    from companion.replan import Flight, FlyOptions
-    from companion.sensor import SimulatedSensor
-    from mission.vehicle import VehicleProfile
-    from pymavlink.dialects.v20 import ardupilotmega as mav
-
     fv = await fake(flavour="ardupilot")
     world = load_world(Path(__file__).resolve().parents[2] / "configs" / "worlds"
                        / "real_plane_popup.yaml")

@@ -93,13 +93,14 @@ def _fly(px4: StartPx4, tmp_path: Path, model: Px4Model, world: str, vehicle: st
         argv = [sys.executable, "-m", "companion", "fly", str(world_path), "--connect",
                 sitl.url, "--sysid", str(sitl.sysid), "--vehicle", str(VEHICLES / vehicle),
                 "--track", str(track), "--tlog", str(tmp_path / "fly.tlog"), "--timeout",
-                f"{FLY_TIMEOUT_S:g}", "--quiet"]
+                f"{FLY_TIMEOUT_S:g}", "--quiet", "-v"]
         t0 = time.monotonic()
         proc = subprocess.run(argv, cwd=REPO, capture_output=True, text=True,
                               timeout=FLY_TIMEOUT_S + 90.0,
                               env={**os.environ, "PYTHONPATH": str(REPO)})
         wall = time.monotonic() - t0
         text = proc.stdout + proc.stderr
+        (tmp_path / "fly.out").write_text(text)  # what the companion said, for a post-mortem
         assert proc.returncode == 0, f"companion fly exited {proc.returncode}:\n{text}"
         if model is Px4Model.QUADX:
             # the landing is confirmed by the companion; PX4 disarms a little later
