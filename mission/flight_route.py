@@ -465,11 +465,21 @@ class RouteKeeper:
                 orbit_capture_m(position_m, heading_rad, orbit, radius), obstacles)
             return d
         start, first = path_m[0], path_m[1]
-        if math.dist(start, position_m) > 1.0 and math.dist(start, first) > radius:
+        leg = math.dist(start, first)
+        if math.dist(start, position_m) > 1.0 and leg > radius:
             # the path starts at the vehicle's projection on its leg (or at the waypoint it
-            # has just reached): the autopilot's track controller turns onto that line, not
-            # straight for the waypoint
-            flown = line_join_m(position_m, heading_rad, start, first, radius)
+            # has just reached): the autopilot's track controller steers back onto that
+            # line ahead of it (about a turn radius: the L1 distance), not straight for the
+            # waypoint. When that point lies inside the turning circle (the course far off
+            # the leg), the controller does not orbit it: the point moves on down the line
+            # as the vehicle turns (line_join_m)
+            t = radius / leg
+            aim = (start[0] + t * (first[0] - start[0]), start[1] + t * (first[1] - start[1]))
+            if _inside_turn(position_m, heading_rad, aim, radius):
+                flown = line_join_m(position_m, heading_rad, start, first, radius)
+            else:
+                flown = [*flown_turn_m(position_m, heading_rad, aim, radius),
+                         (float(first[0]), float(first[1]))]
         else:
             flown = flown_turn_m(position_m, heading_rad, first, radius)
         for k in range(1, len(path_m) - 1):
@@ -877,6 +887,17 @@ def flown_turn_m(position_m: Point, heading_rad: float, target_m: Point,
                for i in range(1, 25)]
     return [(float(position_m[0]), float(position_m[1])), *arc,
             (float(target_m[0]), float(target_m[1]))]
+
+
+def _inside_turn(position_m: Point, heading_rad: float, target_m: Point,
+                 radius_m: float) -> bool:
+    """Whether ``target_m`` lies inside the turning circle on its side (where
+    :func:`flown_turn_m` predicts a whole orbit)."""
+    hx, hy = math.cos(heading_rad), math.sin(heading_rad)
+    dx, dy = target_m[0] - position_m[0], target_m[1] - position_m[1]
+    sgn = 1.0 if hx * dy - hy * dx >= 0.0 else -1.0
+    cx, cy = position_m[0] - sgn * hy * radius_m, position_m[1] + sgn * hx * radius_m
+    return math.dist((cx, cy), target_m) <= radius_m * (1.0 + 1e-9)
 
 
 #: step of :func:`line_join_m` (metres flown)
