@@ -912,11 +912,12 @@ def line_join_m(position_m: Point, heading_rad: float, line_from_m: Point, line_
     ``line_from_m -> line_to_m`` and along it: the track controller (ArduPlane's L1, PX4's
     NPFG) steers for a point a look-ahead (here the turn radius) down the line from the
     vehicle's own projection, a point that moves on with it, turning at most at
-    ``radius_m``; once on the line, straight along it. Starts at ``position_m``, ends at
-    ``line_to_m``. (Aiming at a fixed point a turn radius down the line instead put that
-    point inside the turning circle whenever the course was some 70 degrees off the line,
-    and predicted a whole orbit: on real PX4 beside a pop-up, 20 replans in 1.5 s, each
-    route "in conflict" as soon as it was held.)
+    ``radius_m``; once on the line, or a turn radius short of its end, it turns for the end
+    itself (:func:`flown_turn_m`). Starts at ``position_m``, ends at ``line_to_m``.
+    (Aiming at a fixed point a turn radius down the line instead put that point inside the
+    turning circle whenever the course was some 70 degrees off the line, and predicted a
+    whole orbit: on real PX4 beside a pop-up, 20 replans in 1.5 s, each route "in
+    conflict" as soon as it was held.)
 
     >>> path = line_join_m((0.0, 0.0), 0.0, (0.0, 0.0), (0.0, 1000.0), 100.0)
     >>> max(x for x, _y in path) < 110.0, path[-1]
@@ -943,7 +944,9 @@ def line_join_m(position_m: Point, heading_rad: float, line_from_m: Point, line_
         psi += max(-max_turn, min(max_turn, turn))
         x, y = x + _JOIN_STEP_M * math.cos(psi), y + _JOIN_STEP_M * math.sin(psi)
         pts.append((x, y))
-    pts.append(end)
+    # on the line, or within a turn radius of its end: on for the end itself (a whole
+    # orbit when it lies inside the turning circle: a leg of one to two turn radii)
+    pts.extend(flown_turn_m((x, y), psi, end, radius_m)[1:])
     return pts
 
 

@@ -366,6 +366,10 @@ def test_a_plane_on_its_leg_turns_onto_the_line_not_round_a_circle() -> None:
     assert k.turn_conflict_m((5000.0, 3000.0), 0.0, leg) == np.inf
     back = [ahead, (3000.0, 3010.0)]  # a touch north: it turns left
     assert np.isfinite(k.turn_conflict_m((5000.0, 3000.0), 0.0, back))
+    # a leg of 1.5 turn radii: its end lies inside the turning circle, and the plane
+    # orbits past it before it can face it — up to y = 3400, into the obstacle
+    short = [ahead, (ahead[0] + 300.0 * np.cos(bearing), ahead[1] + 300.0 * np.sin(bearing))]
+    assert np.isfinite(k.turn_conflict_m((5000.0, 3000.0), 0.0, short))
 
 
 def test_a_sharp_turn_at_a_waypoint_is_checked_as_flown() -> None:
