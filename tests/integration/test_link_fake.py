@@ -78,7 +78,9 @@ async def test_tlog_is_read_back_by_pymavlink(fake, tmp_path: Path) -> None:  # 
         await link.wait_vehicle(3.0)
         await telemetry.request_streams(link)
         await MissionClient(link).download()
-        stats = link.stats()
+    # the counters once the link is closed: a heartbeat that arrived between a snapshot
+    # taken inside and the close was in the tlog and not in the snapshot (a loaded CI run)
+    stats = link.stats()
     from pymavlink import mavutil
 
     log = mavutil.mavlink_connection(str(tlog))
