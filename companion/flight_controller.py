@@ -1772,6 +1772,14 @@ class FlightController:
             return []
         self._op = None
         kind, self._resume_kind = self._resume_kind, ""
+        hold = self._hold_op
+        if hold is not None and hold.op_id < ev.op_id:
+            # a hold commanded before this resume (taken as in effect from the mode while
+            # its own answer was late): the shell stopped it when the resume started, so
+            # its answer never comes, accepted resume or not. (Real ArduCopter beside CPU
+            # hogs: the answer came 45 s of flight later, and until then no conflict was
+            # acted on — the copter flew on at a sensed obstacle and entered it.)
+            self._close_hold_op(hold, accepted=self._holding is hold, ack_ms=math.nan)
         if not ev.accepted:
             self._resume_kind = kind
             out: list[Command] = [Notify(text=f"could not resume the mission: {ev.message}; "
@@ -1791,14 +1799,6 @@ class FlightController:
             out.append(self._record(c.pending, c.ack_s, (ev.time_s - c.pending.started_s)
                                     if ev.confirmed else math.nan, ev.seq, c.resends,
                                     ev.time_s))
-        hold = self._hold_op
-        if hold is not None and hold.op_id < ev.op_id:
-            # a hold commanded before this resume (taken as in effect from the mode while
-            # its own answer was late): the resume ends it, and the shell stops it; its
-            # answer is not waited for. (Real ArduCopter beside CPU hogs: the answer came
-            # 45 s of flight later, and until then no conflict was acted on — the copter
-            # flew on at a sensed obstacle and entered it.)
-            self._close_hold_op(hold, accepted=self._holding is hold, ack_ms=math.nan)
         self._holding = None
         if self._hold_op is None:  # a hold commanded meanwhile is still ours
             self._last_hold = None

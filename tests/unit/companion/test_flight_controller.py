@@ -450,6 +450,13 @@ def test_a_resume_ends_a_hold_whose_answer_is_late() -> None:
     resume = only(sim.ctrl.handle(SetCurrentDone(time_s=sim.t + 0.2, op_id=sc.op_id,
                                                  seq=sc.seq, confirmed=True, elapsed_s=0.2)),
                   Resume)
+    # the shell stopped the hold when the resume started: its answer never comes, whether
+    # or not this resume is accepted
+    resume = only(sim.ctrl.handle(ResumeDone(time_s=sim.t + 0.25, op_id=resume.op_id,
+                                             seq=resume.seq, accepted=False,
+                                             confirmed=False, elapsed_s=0.1,
+                                             message="no mission mode")), Resume)
+    assert sim.ctrl._hold_op is None and not resume.set_current
     sim.ctrl.handle(ResumeDone(time_s=sim.t + 0.3, op_id=resume.op_id, seq=resume.seq,
                                accepted=True, confirmed=True, elapsed_s=0.1))
     assert sim.ctrl.state is FlightState.FLYING and not sim.ctrl.holding
