@@ -212,6 +212,12 @@ class HeldMission:
         """:meth:`tail_items` in local metres."""
         return [frame.to_local(it.x / 1e7, it.y / 1e7) for it in self.tail_items(vehicle_seq)]
 
+    def path_from_m(self, frame: LocalFrame, position_m: Point, index: int,
+                    vehicle_seq: int | None) -> list[Point]:
+        """From ``position_m`` straight to ``route[index]``, on along the route and the
+        mission's straight legs past it (:meth:`tail_m`)."""
+        return [position_m, *self.route[index:], *self.tail_m(frame, vehicle_seq)]
+
     def end_orbit(self, frame: LocalFrame) -> Orbit | None:
         """The loiter the mission ends on past the route, if any (param3: the radius,
         negative counter-clockwise, on both autopilots)."""
@@ -648,9 +654,8 @@ class FlightController:
         if self._resumed is None or st.seq is None or self.mission is None \
                 or st.seq >= self._resumed[0]:
             return None
-        r = self.mission.target_index(st.seq)
-        route = self.mission.route
-        return [st.position_m, *route[r:], *self.mission.tail_m(self.setup.frame, st.seq)]
+        return self.mission.path_from_m(self.setup.frame, st.position_m,
+                                        self.mission.target_index(st.seq), st.seq)
 
     def _resumed_leg_from(self, st: VehicleState) -> Point | None:
         """Where the leg the vehicle flies starts, when it took its item on a resume: the
@@ -1124,8 +1129,7 @@ class FlightController:
         held = self.mission
         frame = self.setup.frame
         return self._flown_conflict_m(position_m, heading_rad,
-                                      [position_m, *held.route[index:],
-                                       *held.tail_m(frame, None)],
+                                      held.path_from_m(frame, position_m, index, None),
                                       orbit=held.end_orbit(frame))
 
     def _shortened(self, decision: Decision) -> Decision:
@@ -1358,11 +1362,11 @@ class FlightController:
         return self._set_current(ev.time_s)
 
     def _command_timeout_s(self) -> float:
-        """How long one attempt of a set-current or resume command waits for its
-        COMMAND_ACK: as long as a command took here (the first measure is the launch's),
-        at least _SET_CURRENT_TIMEOUT_S. (A resume's fixed 0.5 s x 3 ran out at 1.5 s
-        one-way latency before PX4's MISSION_SET_CURRENT fallback could show: five resumes
-        in a row unconfirmed, simulated flight 981, 5.7 m into an obstacle.)"""
+        """How long a command waits for its COMMAND_ACK (a SetCurrent's one attempt, a
+        Resume's resends in all): 1.5 x what a command took here (the first measure is the
+        launch's), at least _SET_CURRENT_TIMEOUT_S. (A resume's fixed 0.5 s x 3 ran out at
+        1.5 s one-way latency before PX4's MISSION_SET_CURRENT fallback could show:
+        simulated flight 981, 72 m into an obstacle.)"""
         return max(_SET_CURRENT_TIMEOUT_S, 1.5 * self._hold_lat.estimate_s)
 
     def _waypoint_m(self, items: Sequence[MissionItem], seq: int | None) -> Point | None:

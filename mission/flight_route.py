@@ -874,13 +874,10 @@ def flown_turn_m(position_m: Point, heading_rad: float, target_m: Point,
     ...     (0.0, 0.0), 0.0, (0.0, 5.0), 1.0)][-2:]
     [(0.968246, 1.25), (0.0, 5.0)]
     """
-    hx, hy = math.cos(heading_rad), math.sin(heading_rad)
-    cross = hx * (target_m[1] - position_m[1]) - hy * (target_m[0] - position_m[0])
-    left = cross >= 0.0
+    left, (cx, cy) = _turn_circle(position_m, heading_rad, target_m, radius_m)
     arc = turn_arc_points(position_m, heading_rad, target_m, radius_m, left)
     if arc is None:
         sgn = 1.0 if left else -1.0
-        cx, cy = position_m[0] - sgn * hy * radius_m, position_m[1] + sgn * hx * radius_m
         phi0 = math.atan2(position_m[1] - cy, position_m[0] - cx)
         arc = [(cx + radius_m * math.cos(phi0 + sgn * 2.0 * math.pi * i / 24),
                 cy + radius_m * math.sin(phi0 + sgn * 2.0 * math.pi * i / 24))
@@ -889,15 +886,22 @@ def flown_turn_m(position_m: Point, heading_rad: float, target_m: Point,
             (float(target_m[0]), float(target_m[1]))]
 
 
+def _turn_circle(position_m: Point, heading_rad: float, target_m: Point,
+                 radius_m: float) -> tuple[bool, Point]:
+    """The side of the shorter turn onto ``target_m`` (True: left) and the centre of that
+    turning circle."""
+    hx, hy = math.cos(heading_rad), math.sin(heading_rad)
+    left = hx * (target_m[1] - position_m[1]) - hy * (target_m[0] - position_m[0]) >= 0.0
+    sgn = 1.0 if left else -1.0
+    return left, (position_m[0] - sgn * hy * radius_m, position_m[1] + sgn * hx * radius_m)
+
+
 def _inside_turn(position_m: Point, heading_rad: float, target_m: Point,
                  radius_m: float) -> bool:
     """Whether ``target_m`` lies inside the turning circle on its side (where
-    :func:`flown_turn_m` predicts a whole orbit)."""
-    hx, hy = math.cos(heading_rad), math.sin(heading_rad)
-    dx, dy = target_m[0] - position_m[0], target_m[1] - position_m[1]
-    sgn = 1.0 if hx * dy - hy * dx >= 0.0 else -1.0
-    cx, cy = position_m[0] - sgn * hy * radius_m, position_m[1] + sgn * hx * radius_m
-    return math.dist((cx, cy), target_m) <= radius_m * (1.0 + 1e-9)
+    :func:`flown_turn_m` predicts a whole orbit; :func:`turn_arc_points` gives None)."""
+    _left, centre = _turn_circle(position_m, heading_rad, target_m, radius_m)
+    return math.dist(centre, target_m) <= radius_m * (1.0 + 1e-9)
 
 
 #: step of :func:`line_join_m` (metres flown)
