@@ -446,9 +446,11 @@ class FlightController:
         r.verdict = self._clearance.verdict()
 
     # -- the mission ----------------------------------------------------------------------
-    def _items(self, route: Sequence[Point], *, takeoff: bool
+    def _items(self, route: Sequence[Point], *, takeoff: bool,
+               sensed_from_m: Point | None = None
                ) -> tuple[tuple[MissionItem, ...], Loiter | None, list[str]]:
-        """The mission for ``route`` (``route[0]`` where it was planned from), ending in the
+        """The mission for ``route`` (``route[0]`` where it was planned from; the unknown
+        world's sensed disc round ``sensed_from_m``, None: ``route[0]``), ending in the
         finish item — a loiter where its circle is clear — and the fixed wing's finish orbit
         when it has one; warnings to say."""
         finish = self.finish_item
@@ -459,7 +461,7 @@ class FlightController:
         loiter = None
         notes: list[str] = []
         if finish is FinishItem.LOITER:
-            loiter = self.keeper.loiter_for(route)
+            loiter = self.keeper.loiter_for(route, sensed_from_m=sensed_from_m)
             if loiter is not None:
                 if math.dist(loiter.entry_m, route[-1]) > 1e-6:
                     pts.append(loiter.entry_m)
@@ -1139,7 +1141,7 @@ class FlightController:
         if len(decision.route_m) <= keep + 1:
             return decision
         if self.vehicle.type is VehicleType.FIXED_WING and self.keeper.loiter_for(
-                decision.route_m[:keep + 1]) is None:
+                decision.route_m[:keep + 1], sensed_from_m=decision.sensed_from_m) is None:
             return decision
         note = "; ".join(x for x in (decision.note, f"shortened to {_SHORT_LEGS} legs") if x)
         return replace(decision, route_m=decision.route_m[:keep + 1],
@@ -1224,7 +1226,8 @@ class FlightController:
         # it (made current again in the new mission, it sent the plane to the finish item)
         self._resumed = None
         checkpoint = self.keeper.checkpoint()
-        items, loiter, notes = self._items(decision.route_m, takeoff=takeoff)
+        items, loiter, notes = self._items(decision.route_m, takeoff=takeoff,
+                                           sensed_from_m=decision.sensed_from_m)
         seq = self._last.seq if self._last is not None else None
         aligned = 0 if takeoff else self._aligned_fillers(decision, items, seq)
         pad = aligned or (0 if takeoff else self._landing_fillers(decision, items, seq))

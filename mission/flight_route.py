@@ -28,7 +28,14 @@ from mission.detg_tg import (
     replan,
     turn_arc_points,
 )
-from mission.geometry import Ellipse, EllipseArray, FloatArray, Point, wrap_angle_rad
+from mission.geometry import (
+    Ellipse,
+    EllipseArray,
+    FloatArray,
+    Point,
+    path_length_m,
+    wrap_angle_rad,
+)
 from mission.loiter import Loiter, tangent_loiter
 from mission.orbit_capture import Orbit, orbit_capture_m
 from mission.planner import plan_route
@@ -96,6 +103,9 @@ class Decision:
     note: str = ""
     lead: bool = False
     is_pa: tuple[bool, ...] = ()
+    #: where the vehicle was when it was planned (the unknown world's sensed disc is
+    #: round it); None: ``route_m[0]``
+    sensed_from_m: Point | None = None
 
 
 @dataclass(frozen=True, slots=True)
@@ -340,24 +350,60 @@ class RouteKeeper:
             self._planner.rollback(planner)
 
     # -- holding --------------------------------------------------------------------------
-    def loiter_for(self, route: Sequence[Point]) -> Loiter | None:
+    @property
+    def sensed_radius_m(self) -> float:
+        """How far from the vehicle everything is known in the unknown world: the sensor's
+        range less ``r_safe`` (sensing measures to the real outline, the planner keeps
+        clear of the inflated one)."""
+        return self.sensor_range_m - self.world.r_safe_m
+
+    def loiter_for(self, route: Sequence[Point], *, sensed_from_m: Point | None = None
+                   ) -> Loiter | None:
         """The fixed wing's finish orbit for ``route`` (:func:`mission.loiter.tangent_loiter`
         through its end, tangent to the last leg, or up to two loiter radii further on),
         clear of every known obstacle; in the unknown world also inside what the sensor
-        has seen from ``route[0]`` (its range less ``r_safe``, as sensing measures to the
-        real outline). None for a multirotor or when no side is clear."""
+        has seen from ``sensed_from_m`` (the vehicle when the route was planned; None:
+        ``route[0]``), :attr:`sensed_radius_m`. None for a multirotor or when no side is
+        clear."""
         radius = self.vehicle.loiter_radius_m
         if self.vehicle.type is not VehicleType.FIXED_WING or radius <= 0.0:
             return None
         unknown = self.strategy is Strategy.UNKNOWN
+        centre = route[0] if sensed_from_m is None else sensed_from_m
         return tangent_loiter(route, self._known, radius_m=radius, bounds_m=self.world.bounds_m,
-                              sensed_from_m=route[0] if unknown else None,
-                              sensed_radius_m=self.sensor_range_m - self.world.r_safe_m,
+                              sensed_from_m=centre if unknown else None,
+                              sensed_radius_m=self.sensed_radius_m,
                               max_extension_m=2.0 * radius)
 
-    def _holdable(self, route: list[Point], flags: list[bool]
-                  ) -> tuple[list[Point], list[bool], str]:
-        """The unknown world's new route, cut back so that a fixed wing can hold at its end.
+    def _within_sensed(self, route: list[Point], flags: list[bool], centre_m: Point
+                       ) -> tuple[list[Point], list[bool], str]:
+        """The unknown world's new route cut where it leaves what the sensor has seen from
+        ``centre_m`` (:attr:`sensed_radius_m`): the vehicle flies its last accepted mission
+        on its own when the link is lost, and beyond that disc nothing is known. (In a
+        10 s link cut at a SITL speed-up of 20 the stub's plane flew a route that reached
+        1.9 km from where it was planned, and its end loiter into an obstacle nobody had
+        sensed.) The planner forgets the points cut off and goes on from the cut."""
+        assert self._planner is not None
+        radius = self.sensed_radius_m
+        out = next((i for i in range(1, len(route))
+                    if math.dist(route[i], centre_m) > radius), None)
+        if out is None or math.dist(route[out - 1], centre_m) > radius:
+            return route, flags, ""
+        a, b = route[out - 1], route[out]
+        t = _disc_exit(a, b, centre_m, radius)
+        p = (a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1]))
+        self._planner.discard_unflown(sum(flags[out:]))
+        cut = path_length_m(np.array([p, *route[out:]]))
+        note = f"cut {cut:.0f} m short at the edge of what the sensor has seen"
+        if math.dist(p, a) < 1.0 and out > 1:
+            return route[:out], flags[:out], note
+        return [*route[:out], p], [*flags[:out], False], note
+
+    def _holdable(self, route: list[Point], flags: list[bool],
+                  sensed_from_m: Point | None = None) -> tuple[list[Point], list[bool], str]:
+        """The unknown world's new route, within what the sensor has seen from
+        ``sensed_from_m`` (the vehicle; None: ``route[0]``, :meth:`_within_sensed`) and cut
+        back so that a fixed wing can hold at its end.
 
         If the next legs are late (a slow link) the vehicle flies to the end of what it has
         and orbits there, so that orbit must be clear. When no tangent orbit at the route's
@@ -365,10 +411,21 @@ class RouteKeeper:
         radius) where one is; the planner forgets the points cut off and goes on from the
         cut. Unchanged when the end is the goal, or nothing better is found.
         """
-        if (self._planner is None or len(route) < 2 or self.vehicle.type is not
-                VehicleType.FIXED_WING or math.dist(route[-1], self.world.goal_m) <= 1e-6
-                or self.loiter_for(route) is not None):
+        if self._planner is None or len(route) < 2:
             return route, flags, ""
+        centre = route[0] if sensed_from_m is None else sensed_from_m
+        route, flags, edge = self._within_sensed(route, flags, centre)
+        route, flags, cut = self._holding_orbit(route, flags, centre)
+        return route, flags, "; ".join(x for x in (edge, cut) if x)
+
+    def _holding_orbit(self, route: list[Point], flags: list[bool], centre: Point
+                       ) -> tuple[list[Point], list[bool], str]:
+        """:meth:`_holdable`'s cut back to a clear holding orbit."""
+        if (self.vehicle.type is not VehicleType.FIXED_WING
+                or math.dist(route[-1], self.world.goal_m) <= 1e-6
+                or self.loiter_for(route, sensed_from_m=centre) is not None):
+            return route, flags, ""
+        assert self._planner is not None
         step = max(self.vehicle.loiter_radius_m / 4.0, 1.0)
         for i in range(len(route) - 1, 0, -1):
             a, b = route[i - 1], route[i]
@@ -376,7 +433,7 @@ class RouteKeeper:
             for k in range(1, n):
                 t = 1.0 - k / n
                 p = (a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1]))
-                if self.loiter_for([route[0], *route[1:i], p]) is None:
+                if self.loiter_for([route[0], *route[1:i], p], sensed_from_m=centre) is None:
                     continue
                 self._planner.discard_unflown(sum(flags[i:]))
                 cut = math.dist(p, route[-1])
@@ -613,15 +670,21 @@ class RouteKeeper:
         return None
 
     def _origin(self, pos: Point, r: int) -> Point:
-        """Where to plan from: the vehicle, or its projection on the planned leg when it has
-        drifted into an obstacle's safety margin (it is never inside the real one there)."""
+        """Where to plan from: the vehicle, or, when it has drifted into an obstacle's
+        safety margin (it is never inside the real one there), the nearer clear point of
+        its projection on the planned leg and the way straight out of the margin
+        (:meth:`_outside`), within ``4 r_safe`` of it. (The projection alone was clamped to
+        the leg's end for a vehicle whose leg lay far off — a hold, a route's end passed:
+        routes were planned from 500-1200 m ahead of the vehicle, past what it had sensed,
+        and in a 10 s link cut the stub's plane flew their end loiter into an obstacle
+        sensed only later.)"""
         exact = EllipseArray(self._known)
-        if len(exact) and exact.containing(*pos).any():
-            proj = self.on_route(pos, r)
-            if not exact.containing(*proj).any():
-                return proj
-            return self._outside(exact, pos)
-        return pos
+        if not (len(exact) and exact.containing(*pos).any()):
+            return pos
+        reach_m = 4.0 * self.world.r_safe_m
+        clear = [q for q in (self.on_route(pos, r), self._outside(exact, pos))
+                 if math.dist(q, pos) <= reach_m and not exact.containing(*q).any()]
+        return min(clear, key=lambda q: math.dist(q, pos)) if clear else pos
 
     def _outside(self, exact: EllipseArray, pos: Point) -> Point:
         """The nearest point outside every inflated obstacle, straight away from the centre
@@ -701,7 +764,7 @@ class RouteKeeper:
                 built = self._reanchored(pos, heading_rad, anchor)  # as it was
         if isinstance(built, str):
             return ReplanFailure(reason=reason, message=built, trigger=trigger)
-        route, flags, cut = self._holdable(built.route, built.flags)
+        route, flags, cut = self._holdable(built.route, built.flags, vehicle_pos)
         # a turn arc or a lead point can leave a leg onto the planner's legs longer than l
         # (real PX4 SITL: 671 m against l = 500 m); same line, same clearance
         route, flags = _split_long_legs(route, flags, self.vehicle.leg_limit_m)
@@ -709,7 +772,7 @@ class RouteKeeper:
         ms = (time.perf_counter() - t0) * 1e3
         return Decision(reason=reason, route_m=tuple(route), trigger=trigger, plan_ms=ms,
                         planner=built.planner, note=note, lead=anchor is not None,
-                        is_pa=tuple(flags))
+                        is_pa=tuple(flags), sensed_from_m=vehicle_pos)
 
     def _reanchored(self, pos: Point, heading_rad: float | None, anchor: Point | None
                     ) -> _Legs | str:
@@ -851,6 +914,24 @@ def first_not_passed(route: Sequence[Point], position_m: Point, start: int,
             break
         i += 1
     return i
+
+
+def _disc_exit(a: Point, b: Point, centre_m: Point, radius_m: float) -> float:
+    """The fraction ``t`` of the segment ``a -> b`` where it leaves the disc of
+    ``radius_m`` round ``centre_m`` (``a`` inside), a micrometre inside.
+
+    >>> round(_disc_exit((0.0, 0.0), (10.0, 0.0), (0.0, 0.0), 4.0), 6)
+    0.4
+    """
+    dx, dy = b[0] - a[0], b[1] - a[1]
+    fx, fy = a[0] - centre_m[0], a[1] - centre_m[1]
+    qa = dx * dx + dy * dy
+    if qa <= 0.0:
+        return 0.0
+    qb = 2.0 * (fx * dx + fy * dy)
+    qc = fx * fx + fy * fy - radius_m * radius_m
+    root = (-qb + math.sqrt(max(0.0, qb * qb - 4.0 * qa * qc))) / (2.0 * qa)
+    return max(0.0, min(1.0, root - 1e-6 / math.sqrt(qa)))
 
 
 def _on_segment(p: Point, a: Point, b: Point) -> Point:

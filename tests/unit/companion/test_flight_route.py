@@ -98,17 +98,20 @@ def test_a_popup_off_the_route_triggers_nothing() -> None:
     assert k.decide((3000.0, 3000.0), 0.0, 1) is None
 
 
-def test_replan_origin_falls_back_to_the_leg_when_inside_a_margin() -> None:
+def test_replan_origin_is_the_nearest_clear_point_when_inside_a_margin() -> None:
     w = _world([{"center": [3000, 3400], "a": 300, "b": 300}], [POPUP])
     k = _keeper(w, strategy=Strategy.POPUP)
     assert k.route == [(500.0, 3000.0), (9500.0, 3000.0)]
     k.learn(SimulatedSensor(w, 5000.0).sense((1000.0, 3000.0)))
-    # The vehicle drifted 60 m off its leg, into the known obstacle's 50 m margin.
+    known = EllipseArray(list(k.known))
+    # The vehicle drifted 60 m off its leg, 10 m into the known obstacle's 50 m margin.
     pos = (3000.0, 3060.0)
-    assert EllipseArray(list(k.known)).containing(*pos).any()
+    assert known.containing(*pos).any()
     d = k.decide(pos, 0.0, 1)
     assert isinstance(d, Decision)
-    assert d.route_m[0] == (3000.0, 3000.0)  # its projection on the planned leg
+    # straight out of the margin (10 m), not its projection on the leg (60 m)
+    assert not known.containing(*d.route_m[0]).any()
+    assert d.route_m[0][0] == pytest.approx(3000.0) and 3049.0 <= d.route_m[0][1] <= 3051.0
 
 
 def test_unreachable_goal_is_a_failure_not_a_route() -> None:
@@ -177,6 +180,59 @@ def test_unknown_world_conflict_reanchors_at_the_vehicle() -> None:
     legs = np.hypot(*np.diff(np.array(d.route_m[1:]), axis=0).T)
     assert legs.max() <= SHORT.leg_limit_m + 1e-6
     assert EllipseArray(list(k.known)).polyline_min_value(np.array(d.route_m)) >= 1.0
+
+
+def test_a_hold_in_a_margin_far_off_its_leg_is_planned_from_the_vehicle() -> None:
+    """A vehicle holding in an obstacle's margin, its route's end far ahead and passed by
+    its target index: the new route starts at the nearest clear point to the vehicle and
+    stays inside what the sensor has seen from it. (The projection on the route's last leg
+    was clamped to its end, 830 m ahead here; routes planned from such points reached
+    1.9 km from the vehicle, and flown blind through a link cut their end loiter entered
+    an obstacle sensed only later.)"""
+    import math
+
+    w = _world([], [{"center": [700, 3500], "a": 200, "b": 200}])
+    k = _keeper(w, FIXED_WING)
+    k.learn(SimulatedSensor(w, 1500.0).sense((500.0, 3000.0)))
+    d = k.decide((1050.0, 3000.0), 0.0, 2)  # on the last planned leg: one more
+    assert isinstance(d, Decision) and d.reason is RouteReason.EXTEND
+    k.accept(d)
+    assert math.dist(k.route[-1], (2000.0, 3000.0)) < 1e-6
+    pos = (700.0, 3260.0)  # 10 m into the margin, orbiting a hold
+    known = EllipseArray(list(k.known))
+    assert known.containing(*pos).any()
+    h = k.rebase(pos, None, len(k.route), reason=RouteReason.HOLD)
+    assert isinstance(h, Decision)
+    assert math.dist(h.route_m[0], pos) <= 4 * w.r_safe_m
+    assert not known.containing(*h.route_m[0]).any()
+    assert h.sensed_from_m == pos
+    assert max(math.dist(p, pos) for p in h.route_m) <= k.sensed_radius_m
+    assert k.loiter_for(h.route_m, sensed_from_m=pos) is not None
+    assert known.polyline_min_value(np.array(h.route_m)) >= 1.0
+
+
+def test_an_unknown_world_route_ends_inside_what_was_sensed() -> None:
+    """A late route's lead point 1 km ahead and two legs of 500 m from it: the route is cut
+    where it leaves the disc sensed from the vehicle (the sensor range less r_safe), and a
+    fixed wing's finish orbit lies inside it too; the planner goes on from the cut."""
+    import math
+
+    for vehicle in (SHORT, FIXED_WING):
+        k = _keeper(_world([], [POPUP]), vehicle)
+        pos = (600.0, 3000.0)
+        d = k.rebase(pos, 0.0, 1, lead_m=1000.0)
+        assert isinstance(d, Decision) and d.lead
+        assert max(math.dist(p, pos) for p in d.route_m) <= k.sensed_radius_m
+        assert "at the edge of what the sensor has seen" in d.note
+        assert d.is_pa[-1] is False
+        if vehicle is FIXED_WING:
+            lo = k.loiter_for(d.route_m, sensed_from_m=pos)
+            assert lo is not None
+            assert math.dist(lo.center_m, pos) + lo.radius_m <= k.sensed_radius_m + 1e-6
+        k.accept(d)
+        on = k.decide(d.route_m[-1], 0.0, len(d.route_m) - 1)
+        assert isinstance(on, Decision) and on.reason is RouteReason.EXTEND
+        assert math.dist(on.route_m[-1], pos) > math.dist(d.route_m[-1], pos)
 
 
 # -- mission mapping, clock, report --------------------------------------------------------------
