@@ -132,6 +132,9 @@ _SHORT_UPLOAD_ATTEMPT = 3
 _SHORT_LEGS = 2
 #: a multirotor's braking deceleration for the hold budget (m/s^2)
 _BRAKE_MPS2 = 2.5
+#: a fixed wing's hold with no orbit that has room to settle waits while the conflict is
+#: further than this many times the hold's own cost (``_budget_m``)
+_HOLD_DEFER_FACTOR = 2.0
 #: wall seconds between a failed upload and the next attempt (stray answers drain): as long
 #: as the failed attempt took, at least this, at most _MAX_SETTLE_S
 _UPLOAD_SETTLE_S = 0.5
@@ -364,6 +367,7 @@ class FlightController:
         self._cached_from: tuple[tuple[MissionItem, ...], float, int | None] | None = None
         self._cached_stay: tuple[int, float] | None = None  # (seq, since boot_s) round it
         self._hold_declined_at: Point | None = None  # where a hold worse than flying on was
+        self._hold_deferred = False  # a hold waits for an orbit with room (said once)
         self._t_start: float | None = None
         self._lost_since: float | None = None
         self._state_before_loss = FlightState.FLYING
@@ -925,6 +929,7 @@ class FlightController:
         if (self.state is FlightState.RESOLVING and not conflict and self._op is None
                 and self._confirming is None and self._pending is None):
             self.state = FlightState.FLYING
+            self._hold_deferred = False
             out.append(Notify(text="the vehicle holds a clear mission"))
         if self.state is FlightState.RESOLVING and not self.holding:
             attempt_m, hold_m = self._budget_m(st)
@@ -1691,6 +1696,23 @@ class FlightController:
                                 f"mission is; flying on while the conflict is resolved",
                            warning=True)]
         self._hold_declined_at = None
+        if (instead_of_flying_on and not place.settled
+                and self.vehicle.type is VehicleType.FIXED_WING
+                and d > _HOLD_DEFER_FACTOR * budget[1]):
+            # An orbit without room to settle is captured with an overshoot that can reach
+            # past it (simulated flights 673 and 1399: holds commanded 1.6 km before the
+            # conflict, 61 and 20 m into an obstacle on their capture); with the conflict
+            # that far the vehicle flies on, the upload on its way may still land, and the
+            # hold is placed again at every position until one has room or the conflict is
+            # near.
+            if self._hold_deferred:
+                return []
+            self._hold_deferred = True
+            return [Notify(text=f"not holding yet: {reason} ({d:.0f} m to the conflict), but "
+                                f"the best orbit here has no room to settle ({place.note}); "
+                                f"flying on while that is more than {_HOLD_DEFER_FACTOR:g} x "
+                                f"the hold's {budget[1]:.0f} m", warning=True)]
+        self._hold_deferred = False
         # the hold replaces what the resume set going (not before: whether flying on is
         # clear is judged on the item the vehicle may fly after a resume not confirmed)
         self._resumed = None

@@ -49,6 +49,9 @@ class HoldPlace:
     clockwise: bool
     note: str
     clear: bool
+    #: the best grade: a clear stop, or an orbit clear with room to settle (the capture's
+    #: overshoot); the caller may wait for such a place while the conflict is far
+    settled: bool = False
 
 
 def _shrunk(known: tuple[Ellipse, ...], shrink_m: float) -> list[Ellipse]:
@@ -98,7 +101,8 @@ def hold_place(known: tuple[Ellipse, ...], vehicle: VehicleProfile, *, position_
         for p in (brake, pos):
             if not len(grown) or (not grown.containing(*p).any()
                                   and grown.first_hit(pos, p) < 0):
-                return HoldPlace(p, hold_radius_m(vehicle), True, "clear stop", True)
+                return HoldPlace(p, hold_radius_m(vehicle), True, "clear stop", True,
+                                 settled=True)
         # it brakes along its course all the same: clear of the real outlines unless that
         # braking path enters one (stopping beats flying on into a conflict)
         real = EllipseArray(_shrunk(known, r_safe_m))
@@ -131,19 +135,20 @@ def hold_place(known: tuple[Ellipse, ...], vehicle: VehicleProfile, *, position_
     # SITL stub flies a 200 m request at its 250 m loiter radius; an orbit chosen at the
     # minimum turn radius as "clear of half the margin" took the plane 23 m into the
     # obstacle on every lap of a simulated flight)
-    for shrink, note, clear in grades:
+    for grade, (shrink, note, clear) in enumerate(grades):
         obstacles = list(known) if shrink == 0.0 else _shrunk(known, shrink)
         for p, (ux, uy) in places:
             back = (p[0] - ux * loiter_r, p[1] - uy * loiter_r)
             loiter = tangent_loiter([back, p], obstacles, radius_m=loiter_r,
                                     bounds_m=bounds_m, max_extension_m=0.0)
             if loiter is not None:
-                return HoldPlace(loiter.center_m, loiter_r, loiter.clockwise, note, clear)
+                return HoldPlace(loiter.center_m, loiter_r, loiter.clockwise, note, clear,
+                                 settled=grade == 0)
     # nothing at all: the side away from the nearest obstacle, said as such
     left = (pos[0] - hy * loiter_r, pos[1] + hx * loiter_r)
     right = (pos[0] + hy * loiter_r, pos[1] - hx * loiter_r)
     if not len(exact):
-        return HoldPlace(left, loiter_r, False, "orbit on the left", True)
+        return HoldPlace(left, loiter_r, False, "orbit on the left", True, settled=True)
     vals = [float(exact.values(np.array([c])).min()) for c in (left, right)]
     if vals[0] >= vals[1]:
         return HoldPlace(left, loiter_r, False, "NO clear orbit found: orbiting on the left",

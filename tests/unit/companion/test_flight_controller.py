@@ -323,6 +323,31 @@ def test_the_least_bad_orbit_when_the_held_mission_enters_the_obstacle() -> None
     assert any(isinstance(c, Notify) and "NO clear orbit" in c.text for c in out)
 
 
+def test_a_hold_without_room_to_settle_waits_while_the_conflict_is_far() -> None:
+    """Walls 520 m either side of the route (inflated outlines): a 250 m orbit tangent at
+    the vehicle is clear of them, but not with room to settle (its capture overshoots;
+    simulated flights 673 and 1399 entered obstacles so, from holds commanded 1.6 km
+    before the conflict). At 40x the pop-up is sensed 1105 m ahead, over twice the hold's
+    530 m: the controller flies on and uploads; 50 m later it holds."""
+    walls = [{"center": [5000, s * 850], "a": 3000, "b": 300} for s in (1, -1)]
+    w = world_from_mapping({"bounds": [0, -3000, 10000, 3000], "r_safe": 50,
+                            "start": [500, 0], "goal": [9500, 0], "obstacles": walls,
+                            "unknown_obstacles": [{"center": [5000, 0], "a": 50, "b": 50}]})
+    sim = Sim(w, scale=40.0)
+    sim.launch()
+    sim.warm_clock((3750.0, 0.0), n=10)
+    out = sim.state((3800.0, 0.0))
+    assert kinds(out) == ["UploadMission"] and not sim.ctrl.holding
+    assert any(isinstance(c, Notify) and c.text.startswith("not holding yet") and
+               "no room to settle (clear orbit)" in c.text for c in out)
+    assert kinds(sim.state((3820.0, 0.0))) == []  # said once; the upload is on its way
+    out = sim.state((3850.0, 0.0))
+    hold = only(out, HoldAt)
+    assert sim.ctrl.holding and sim.ctrl.conflict_m <= 2 * 530.0
+    assert not circle_enters(EllipseArray(list(sim.ctrl.keeper.known)), hold.center_m,
+                             hold.radius_m)
+
+
 @pytest.mark.parametrize(("dip_m", "conflict"), [(3.0, False), (8.0, True)])
 def test_a_graze_of_a_margin_is_not_a_conflict(dip_m: float, conflict: bool) -> None:
     """The pop-up's margin (50 m) crosses the route ``dip_m`` deep: under a tenth of r_safe
