@@ -543,15 +543,29 @@ class Flight:
                     confirmed = True
                 except LinkTimeoutError:
                     confirmed = False
+            attempts = resume_attempts(cmd.timeout_s, at_least=4)
+            starting = asyncio.create_task(command_long(
+                link, CMD_MISSION_START, 0.0, 0.0, timeout_s=RESUME_RESEND_S,
+                retries=attempts - 1, what="MISSION_START"))
+            # done when the mission mode shows, ACK or not: until the answer the controller
+            # counts the vehicle as holding and measures no conflict, while it already flies
+            # its mission (simulated flights 489 and 2372: the ACK 2-7 s of flight after
+            # the mode, then a hold from a turn nobody had judged, into an obstacle)
+            seen = asyncio.create_task(self._wait_mode(
+                lambda mode: mode.mission, attempts * RESUME_RESEND_S + _MODE_WAIT_S,
+                since_s=t0))
             try:
-                ack = await command_long(
-                    link, CMD_MISSION_START, 0.0, 0.0, timeout_s=RESUME_RESEND_S,
-                    retries=resume_attempts(cmd.timeout_s, at_least=4) - 1,
-                    what="MISSION_START")
-                require_accepted(ack, "MISSION_START")
-            except LinkTimeoutError:
-                pass  # a late or lost COMMAND_ACK: the mode says whether it took effect
-            accepted = await self._wait_mode(lambda mode: mode.mission, _MODE_WAIT_S, since_s=t0)
+                await asyncio.wait({starting, seen}, return_when=asyncio.FIRST_COMPLETED)
+                if not (seen.done() and seen.result()):
+                    # a late or lost COMMAND_ACK: the mode says whether it took effect
+                    with contextlib.suppress(LinkTimeoutError):
+                        require_accepted(await starting, "MISSION_START")
+                accepted = await seen
+            finally:
+                for task in (starting, seen):
+                    if not task.done():
+                        task.cancel()
+                await asyncio.gather(starting, seen, return_exceptions=True)
             if not accepted:
                 message = f"the vehicle did not return to its mission mode within " \
                           f"{_MODE_WAIT_S:g} s of MISSION_START"

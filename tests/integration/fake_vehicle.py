@@ -16,7 +16,9 @@ non-atomic writes, INVALID_SEQUENCE on duplicates). Faults are injected by field
 - ``refuse_count``: ``{mission_type: MAV_MISSION_RESULT}`` — answer that type's MISSION_COUNT
   with an error ACK (e.g. NO_SPACE for a fence larger than the vehicle stores);
 - ``stall_at_item``: when that item of an upload arrives, drop it and ask for it again
-  every 0.1 s (a vehicle that keeps the transfer open, so it can be interrupted).
+  every 0.1 s (a vehicle that keeps the transfer open, so it can be interrupted);
+- ``unanswered_commands``: COMMAND_LONG ids never ACKed (a lost answer); every COMMAND_LONG
+  is counted in ``commands`` all the same.
 
 A MISSION_ACK from the uploader during an upload (a cancel) ends the upload and is kept in
 ``cancels`` (its MAV_MISSION_RESULT).
@@ -70,6 +72,8 @@ class FakeVehicle(asyncio.DatagramProtocol):
     readback_z: dict[int, float] = field(default_factory=dict)
     stall_at_item: int | None = None
     refuse_count: dict[int, int] = field(default_factory=dict)
+    unanswered_commands: set[int] = field(default_factory=set)
+    commands: dict[int, int] = field(default_factory=dict)
     cancels: list[int] = field(default_factory=list)
     ready: bool = True
     heartbeat_period_s: float = 0.2
@@ -204,6 +208,9 @@ class FakeVehicle(asyncio.DatagramProtocol):
                 result = self.refuse_intervals.get(int(msg.param1), 0)
             if msg.command == 224:
                 self.current_seq = int(msg.param1)
+            self.commands[msg.command] = self.commands.get(msg.command, 0) + 1
+            if msg.command in self.unanswered_commands:
+                return
             self.send(mav.MAVLink_command_ack_message(msg.command, result, 0, 0, src[0], src[1]))
         elif kind == "MISSION_COUNT":
             if msg.mission_type in self.refuse_count:

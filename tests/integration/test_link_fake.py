@@ -14,6 +14,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mav
 from companion import telemetry
 from companion.config import load_world
 from companion.errors import LinkTimeoutError
+from companion.flight_events import Resume, ResumeDone
 from companion.frames import LocalFrame
 from companion.link import Link, LinkConfig
 from companion.messages import Flavour
@@ -267,3 +268,32 @@ async def test_a_mode_shown_by_one_heartbeat_only_is_seen(fake) -> None:  # type
         late = asyncio.create_task(flight._wait_mode(lambda mode: mode.hold, 0.4,
                                                      since_s=link.now_s()))
         assert not await late  # the heartbeats before it say nothing
+
+
+async def test_a_resume_is_done_when_the_mission_mode_shows_though_its_ack_is_lost(
+        fake) -> None:  # type: ignore[no-untyped-def]
+    """The fly shell's resume ends when HEARTBEAT shows the mission mode, not when
+    MISSION_START's ACK comes (or its resends run out): until the answer the controller
+    counts the vehicle as holding and measures no conflict (simulated flights 489 and 2372:
+    the ACK 2-7 s of flight after the mode, then a hold from a turn nobody judged)."""
+    fv = await fake(flavour="ardupilot", unanswered_commands={300})  # MISSION_START
+    world = load_world(Path(__file__).resolve().parents[2] / "configs" / "worlds"
+                       / "real_plane_popup.yaml")
+    async with await Link.open(LinkConfig(url=f"udpout:127.0.0.1:{fv.port}")) as link:
+        await link.wait_vehicle(3.0)
+        vehicle = VehicleProfile()
+        flight = Flight(link, world, vehicle, SimulatedSensor(world, vehicle.sensor_range_m),
+                        LocalFrame(-35.36, 149.16), FlyOptions(), None)
+        t0 = time.monotonic()
+        resuming = asyncio.create_task(flight._resume(Resume(op_id=7, seq=3,
+                                                             set_current=False, timeout_s=3.0)))
+        await asyncio.sleep(0.3)
+        assert not resuming.done() and fv.commands.get(300, 0) >= 1
+        fv.send(mav.MAVLink_heartbeat_message(1, 3, 217, 10, 4, 3))  # ArduPlane AUTO
+        await asyncio.wait_for(resuming, 2.0)
+        done = flight._events.get_nowait()
+        assert isinstance(done, ResumeDone) and done.op_id == 7 and done.accepted, done
+        assert time.monotonic() - t0 < 1.5  # six resends (3 s) were not waited out
+        sent = fv.commands[300]
+        await asyncio.sleep(0.8)
+        assert fv.commands[300] == sent  # and no MISSION_START went out after it

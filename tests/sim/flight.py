@@ -484,7 +484,7 @@ class _Shell:
         MISSION_SET_CURRENT message; then MISSION_CURRENT showing ``seq`` within 2.5 s; a
         refusal ends the resume), then MISSION_START (likewise, at least 4 times; a late or
         lost ACK is not an error: the mode decides), accepted once the mission mode shows
-        (within 3 s)."""
+        (within 3 s) — as soon as it shows, ACK or not, the resends stopping there."""
         for cancel in self.hold_cancels:  # the shell cancels the holds before a resume
             cancel()
         self.hold_cancels.clear()
@@ -508,26 +508,27 @@ class _Shell:
                 return
             step["over"] = True
             stop_set()
-            acked: list[int] = []
             started_s = self.clock.now_s()
-            after = {"done": False}
+            ended = {"v": False}
+            stop_start: Callable[[], None] = lambda: None  # noqa: E731
 
-            def after_start() -> None:
-                if after["done"]:
+            def end(accepted: bool, message: str = "") -> None:
+                # the first of: the mission mode seen (the resends stop, ACK or not), a
+                # refusal, the deadline
+                if ended["v"]:
                     return
-                after["done"] = True
-                if acked and acked[0] != 0:
-                    finish(False, f"MISSION_START refused: MAV_RESULT {acked[0]}")
-                    return
-                self._watch_mode(lambda m: m.mission, self.clock.now_s() + MODE_WAIT_S * s,
-                                 finish)
+                ended["v"] = True
+                stop_start()
+                finish(accepted, message)
 
             def on_start_ack(result: int) -> None:
-                acked.append(result)
-                after_start()
-            self._attempts(started_s, lambda: self.v.command(_CMD_MISSION_START),
-                           attempts=start_attempts, period_s=per_s, on_ack=on_start_ack)
-            self.q.at(started_s + start_attempts * per_s, after_start)
+                if result != 0:
+                    end(False, f"MISSION_START refused: MAV_RESULT {result}")
+            stop_start = self._attempts(started_s, lambda: self.v.command(_CMD_MISSION_START),
+                                        attempts=start_attempts, period_s=per_s,
+                                        on_ack=on_start_ack)
+            self._watch_mode(lambda m: m.mission,
+                             started_s + start_attempts * per_s + MODE_WAIT_S * s, end)
 
         stop_set: Callable[[], None] = lambda: None  # noqa: E731
         if not c.set_current:
