@@ -244,19 +244,24 @@ async def test_udpin_answers_the_vehicle_not_a_stray_sender() -> None:
             assert isinstance(beat_now.message, m.Heartbeat) and beat_now.message.custom_mode == 10
 
 
+async def _shell(link: Link) -> Flight:
+    """The fly shell on ``link``, for its operations alone (no controller running)."""
+    await link.wait_vehicle(3.0)
+    world = load_world(Path(__file__).resolve().parents[2] / "configs" / "worlds"
+                       / "real_plane_popup.yaml")
+    vehicle = VehicleProfile()
+    return Flight(link, world, vehicle, SimulatedSensor(world, vehicle.sensor_range_m),
+                  LocalFrame(-35.36, 149.16), FlyOptions(), None)
+
+
 async def test_a_mode_shown_by_one_heartbeat_only_is_seen(fake) -> None:  # type: ignore[no-untyped-def]
     """The fly shell's wait for a mode looks at every HEARTBEAT, not the latest one at a
     poll: real ArduCopter beside CPU hogs showed GUIDED (the companion's hold) for 46 ms
     before the next mode, the poll missed it, and the hold was taken as not accepted 45 s
     of flight later."""
     fv = await fake(flavour="ardupilot")
-    world = load_world(Path(__file__).resolve().parents[2] / "configs" / "worlds"
-                       / "real_plane_popup.yaml")
     async with await Link.open(LinkConfig(url=f"udpout:127.0.0.1:{fv.port}")) as link:
-        await link.wait_vehicle(3.0)
-        vehicle = VehicleProfile()
-        flight = Flight(link, world, vehicle, SimulatedSensor(world, vehicle.sensor_range_m),
-                        LocalFrame(-35.36, 149.16), FlyOptions(), None)
+        flight = await _shell(link)
         since_s = link.now_s()
         waiting = asyncio.create_task(flight._wait_mode(lambda mode: mode.hold, 1.5,
                                                         since_s=since_s))
@@ -277,13 +282,8 @@ async def test_a_resume_is_done_when_the_mission_mode_shows_though_its_ack_is_lo
     counts the vehicle as holding and measures no conflict (simulated flights 489 and 2372:
     the ACK 2-7 s of flight after the mode, then a hold from a turn nobody judged)."""
     fv = await fake(flavour="ardupilot", unanswered_commands={300})  # MISSION_START
-    world = load_world(Path(__file__).resolve().parents[2] / "configs" / "worlds"
-                       / "real_plane_popup.yaml")
     async with await Link.open(LinkConfig(url=f"udpout:127.0.0.1:{fv.port}")) as link:
-        await link.wait_vehicle(3.0)
-        vehicle = VehicleProfile()
-        flight = Flight(link, world, vehicle, SimulatedSensor(world, vehicle.sensor_range_m),
-                        LocalFrame(-35.36, 149.16), FlyOptions(), None)
+        flight = await _shell(link)
         t0 = time.monotonic()
         resuming = asyncio.create_task(flight._resume(Resume(op_id=7, seq=3,
                                                              set_current=False, timeout_s=3.0)))
