@@ -378,8 +378,9 @@ class RouteKeeper:
     def _within_sensed(self, route: list[Point], flags: list[bool], centre_m: Point
                        ) -> tuple[list[Point], list[bool], str]:
         """The unknown world's new route cut where it leaves what the sensor has seen from
-        ``centre_m`` (:attr:`sensed_radius_m`): the vehicle flies its last accepted mission
-        on its own when the link is lost, and beyond that disc nothing is known. (In a
+        ``centre_m`` (:attr:`sensed_radius_m`), for a fixed wing: the vehicle flies its last
+        accepted mission on its own when the link is lost, and beyond that disc nothing is
+        known. (In a
         10 s link cut at a SITL speed-up of 20 the stub's plane flew a route that reached
         1.9 km from where it was planned, and its end loiter into an obstacle nobody had
         sensed.) The planner forgets the points cut off and goes on from the cut."""
@@ -401,9 +402,9 @@ class RouteKeeper:
 
     def _holdable(self, route: list[Point], flags: list[bool],
                   sensed_from_m: Point | None = None) -> tuple[list[Point], list[bool], str]:
-        """The unknown world's new route, within what the sensor has seen from
-        ``sensed_from_m`` (the vehicle; None: ``route[0]``, :meth:`_within_sensed`) and cut
-        back so that a fixed wing can hold at its end.
+        """The unknown world's new route, for a fixed wing within what the sensor has seen
+        from ``sensed_from_m`` (the vehicle; None: ``route[0]``, :meth:`_within_sensed`) and
+        cut back so that it can hold at its end.
 
         If the next legs are late (a slow link) the vehicle flies to the end of what it has
         and orbits there, so that orbit must be clear. When no tangent orbit at the route's
@@ -414,7 +415,13 @@ class RouteKeeper:
         if self._planner is None or len(route) < 2:
             return route, flags, ""
         centre = route[0] if sensed_from_m is None else sensed_from_m
-        route, flags, edge = self._within_sensed(route, flags, centre)
+        edge = ""
+        if self.vehicle.type is VehicleType.FIXED_WING:
+            # Not for a multirotor (yet): its profile's R = 300 m < 2 l cut every route
+            # short of the goal, and on real ArduCopter a partial route's end loiter then
+            # stalled the flight (MISSION_CURRENT showed the new mission's item 1 while
+            # the copter hovered at the old mission's cached loiter for 130 s: CI, 24 Dec)
+            route, flags, edge = self._within_sensed(route, flags, centre)
         route, flags, cut = self._holding_orbit(route, flags, centre)
         return route, flags, "; ".join(x for x in (edge, cut) if x)
 

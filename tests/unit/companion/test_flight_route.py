@@ -212,27 +212,33 @@ def test_a_hold_in_a_margin_far_off_its_leg_is_planned_from_the_vehicle() -> Non
 
 
 def test_an_unknown_world_route_ends_inside_what_was_sensed() -> None:
-    """A late route's lead point 1 km ahead and two legs of 500 m from it: the route is cut
-    where it leaves the disc sensed from the vehicle (the sensor range less r_safe), and a
-    fixed wing's finish orbit lies inside it too; the planner goes on from the cut."""
+    """A late route's lead point 1 km ahead and two legs of 500 m from it: a fixed wing's
+    route is cut where it leaves the disc sensed from the vehicle (the sensor range less
+    r_safe), its finish orbit lies inside it too, and the planner goes on from the cut. A
+    multirotor's is not cut (yet: RouteKeeper._holdable)."""
     import math
 
+    pos = (600.0, 3000.0)
     for vehicle in (SHORT, FIXED_WING):
         k = _keeper(_world([], [POPUP]), vehicle)
-        pos = (600.0, 3000.0)
         d = k.rebase(pos, 0.0, 1, lead_m=1000.0)
         assert isinstance(d, Decision) and d.lead
         assert max(math.dist(p, pos) for p in d.route_m) <= k.sensed_radius_m
         assert "at the edge of what the sensor has seen" in d.note
         assert d.is_pa[-1] is False
-        if vehicle is FIXED_WING:
-            lo = k.loiter_for(d.route_m, sensed_from_m=pos)
-            assert lo is not None
-            assert math.dist(lo.center_m, pos) + lo.radius_m <= k.sensed_radius_m + 1e-6
+        lo = k.loiter_for(d.route_m, sensed_from_m=pos)
+        assert lo is not None
+        assert math.dist(lo.center_m, pos) + lo.radius_m <= k.sensed_radius_m + 1e-6
         k.accept(d)
         on = k.decide(d.route_m[-1], 0.0, len(d.route_m) - 1)
         assert isinstance(on, Decision) and on.reason is RouteReason.EXTEND
         assert math.dist(on.route_m[-1], pos) > math.dist(d.route_m[-1], pos)
+    copter = VehicleProfile(type=VehicleType.MULTIROTOR, min_turn_radius_m=0.0,
+                            sensor_range_m=1500.0, leg_limit_m=500.0)
+    k = _keeper(_world([], [POPUP]), copter)
+    d = k.rebase(pos, 0.0, 1, lead_m=1000.0)
+    assert isinstance(d, Decision) and "edge of what the sensor" not in d.note
+    assert max(math.dist(p, pos) for p in d.route_m) > k.sensed_radius_m
 
 
 # -- mission mapping, clock, report --------------------------------------------------------------
