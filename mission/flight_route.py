@@ -380,10 +380,10 @@ class RouteKeeper:
         """The unknown world's new route cut where it leaves what the sensor has seen from
         ``centre_m`` (:attr:`sensed_radius_m`), for a fixed wing: the vehicle flies its last
         accepted mission on its own when the link is lost, and beyond that disc nothing is
-        known. (In a
-        10 s link cut at a SITL speed-up of 20 the stub's plane flew a route that reached
-        1.9 km from where it was planned, and its end loiter into an obstacle nobody had
-        sensed.) The planner forgets the points cut off and goes on from the cut."""
+        known. (In a 10 s link cut at a SITL speed-up of 20 the stub's plane flew a route
+        that reached 1.9 km from where it was planned, and its end loiter into an obstacle
+        nobody had sensed.) The planner forgets the points cut off and goes on from the
+        cut."""
         assert self._planner is not None
         radius = self.sensed_radius_m
         out = next((i for i in range(1, len(route))
@@ -412,24 +412,22 @@ class RouteKeeper:
         radius) where one is; the planner forgets the points cut off and goes on from the
         cut. Unchanged when the end is the goal, or nothing better is found.
         """
-        if self._planner is None or len(route) < 2:
+        # Not for a multirotor (yet): its profile's R = 300 m < 2 l cut every route short
+        # of the goal, and on real ArduCopter a partial route's end loiter then stalled the
+        # flight (MISSION_CURRENT showed the new mission's item 1 while the copter hovered
+        # at the old mission's cached loiter for 130 s: CI, 24 Dec)
+        if (self._planner is None or len(route) < 2
+                or self.vehicle.type is not VehicleType.FIXED_WING):
             return route, flags, ""
         centre = route[0] if sensed_from_m is None else sensed_from_m
-        edge = ""
-        if self.vehicle.type is VehicleType.FIXED_WING:
-            # Not for a multirotor (yet): its profile's R = 300 m < 2 l cut every route
-            # short of the goal, and on real ArduCopter a partial route's end loiter then
-            # stalled the flight (MISSION_CURRENT showed the new mission's item 1 while
-            # the copter hovered at the old mission's cached loiter for 130 s: CI, 24 Dec)
-            route, flags, edge = self._within_sensed(route, flags, centre)
+        route, flags, edge = self._within_sensed(route, flags, centre)
         route, flags, cut = self._holding_orbit(route, flags, centre)
         return route, flags, "; ".join(x for x in (edge, cut) if x)
 
     def _holding_orbit(self, route: list[Point], flags: list[bool], centre: Point
                        ) -> tuple[list[Point], list[bool], str]:
-        """:meth:`_holdable`'s cut back to a clear holding orbit."""
-        if (self.vehicle.type is not VehicleType.FIXED_WING
-                or math.dist(route[-1], self.world.goal_m) <= 1e-6
+        """:meth:`_holdable`'s cut back to a clear holding orbit (a fixed wing's)."""
+        if (math.dist(route[-1], self.world.goal_m) <= 1e-6
                 or self.loiter_for(route, sensed_from_m=centre) is not None):
             return route, flags, ""
         assert self._planner is not None
