@@ -338,10 +338,19 @@ class EllipseArray:
         return (float(self.cx[k]) + uu * c - vv * s, float(self.cy[k]) + uu * s + vv * c)
 
 
+# A chord whose squared length in an ellipse's unit frame is below this is a point: its
+# ``aa`` is subnormal (a chord some 1e-160 long), ``aa * cc`` underflows to zero, and the
+# quadratic would call a point outside the disc a hit. Such a chord is 1e-154 of a
+# semi-axis long, far below what a double resolves at the outline.
+_POINT_CHORD_AA = float(np.finfo(np.float64).tiny)
+
+
 def _chord_roots(u0: FloatArray, v0: FloatArray, du: FloatArray, dv: FloatArray
                  ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
-    """``(aa, cc, disc, t_in, t_out)`` of ``|(u0, v0) + t (du, dv)|^2 = 1``."""
+    """``(aa, cc, disc, t_in, t_out)`` of ``|(u0, v0) + t (du, dv)|^2 = 1``; ``aa`` is 0
+    for a point chord (see ``_POINT_CHORD_AA``)."""
     aa = du * du + dv * dv
+    aa = np.where(aa < _POINT_CHORD_AA, 0.0, aa)
     bb = u0 * du + v0 * dv
     cc = u0 * u0 + v0 * v0 - 1.0
     disc = bb * bb - aa * cc
@@ -356,7 +365,8 @@ def _hits(aa: FloatArray, cc: FloatArray, disc: FloatArray, t_in: FloatArray,
           t_out: FloatArray) -> NDArray[np.bool_]:
     with np.errstate(invalid="ignore"):  # a point chord's inf - inf: decided by aa and cc
         hit = (disc > 0.0) & (t_in < 1.0) & (t_out > 0.0) & (t_out - t_in > 1e-12)
-    return np.asarray(hit | ((aa <= 0.0) & (cc < 0.0)))
+    point = aa <= 0.0
+    return np.asarray(np.where(point, cc < 0.0, hit))
 
 
 def _chord_hits(u0: FloatArray, v0: FloatArray, du: FloatArray, dv: FloatArray
@@ -383,7 +393,7 @@ def _closest_value(u0: FloatArray, v0: FloatArray, du: FloatArray, dv: FloatArra
     """Smallest ``|(u0, v0) + t (du, dv)|^2`` over ``t`` in [0, 1]."""
     aa = du * du + dv * dv
     with np.errstate(divide="ignore", invalid="ignore"):
-        t = np.where(aa > 0.0, -(u0 * du + v0 * dv) / aa, 0.0)
+        t = np.where(aa >= _POINT_CHORD_AA, -(u0 * du + v0 * dv) / aa, 0.0)
     t = np.clip(t, 0.0, 1.0)
     u = u0 + t * du
     v = v0 + t * dv

@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from mission.errors import InvalidGeometryError
@@ -52,6 +52,9 @@ def test_invalid_ellipse_messages(kwargs: dict[str, float], message: str) -> Non
 
 @settings(max_examples=200, deadline=None)
 @given(ellipses(), coord, coord, coord, coord)
+# a chord 8.2e-161 long, 1 m outside: its squared length in the ellipse's unit frame is
+# subnormal, and the plain quadratic called it a hit (found by a random run)
+@example(Ellipse(0.0, 40.0, 1.0, 39.0, 0.0), 0.0, 0.0, 0.0, 8.2e-161)
 def test_segment_hits_agree_with_dense_sampling(e: Ellipse, x0: float, y0: float,
                                                 x1: float, y1: float) -> None:
     arr = EllipseArray([e])
