@@ -11,10 +11,16 @@ it flies before the hold command lands. The in-flight controller
   orbit a plane holds with margin to correct, 1.25 minimum turn radii), on the side that is
   clear. Grades, best
   first: clear of the obstacles grown by room to settle (``max(r_safe, R_min / 4)``: the
-  orbit is captured with an overshoot); clear of the inflated outlines; of half the
-  margin; of the real outlines. Failing all of them, the orbit that enters the real
-  outlines least (in steps of 25, 50, 100, 200 m), with ``clear`` False: the caller
-  decides whether that is better than flying on.
+  orbit is captured with an overshoot); clear of the inflated outlines; then an orbit
+  *not* tangent to the course, near where the command lands, whose circle and whole
+  capture (:func:`mission.orbit_capture.orbit_capture_m`, from the pose where the command
+  lands and from the vehicle's pose now) stay clear of the inflated outlines; then
+  tangent orbits clear of half the margin, of the real outlines. Failing all of them, the
+  orbit that enters the real outlines least (in steps of 25, 50, 100, 200 m), with
+  ``clear`` False: the caller decides whether that is better than flying on. (The checked
+  capture: in a pocket of an enclosed world, a thorough property run's counterexample,
+  no tangent orbit was clear, the least-bad one took the plane 63 m into an obstacle, and
+  orbits clear of the inflated outlines had their centres 50 m from the plane.)
 * **Multirotor:** a stop point: where it stops braking at ``brake_mps2``, or where it is,
   clear of the obstacles grown by twice the acceptance radius; failing that, where it is
   (``clear`` while its braking path stays out of the real outlines).
@@ -30,6 +36,7 @@ import numpy as np
 from mission.geometry import Ellipse, EllipseArray, Point
 from mission.loiter import tangent_loiter
 from mission.motion import predicted_poses
+from mission.orbit_capture import Orbit, orbit_capture_m
 from mission.setg_tg import Bounds
 from mission.vehicle import VehicleProfile, VehicleType
 
@@ -37,6 +44,10 @@ __all__ = ["HoldPlace", "hold_place", "hold_radius_m"]
 
 #: how deep (m) into the real outlines the least-bad orbit may go, tried in this order
 _INTRUSION_STEPS_M = (25.0, 50.0, 100.0, 200.0)
+#: where an orbit off the course's tangent may be centred: rings round the landing point
+#: (in loiter radii) and directions on each
+_OFF_TANGENT_RINGS = (0.0, 0.5, 1.0, 1.5, 2.0)
+_OFF_TANGENT_DIRECTIONS = 8
 
 
 @dataclass(frozen=True, slots=True)
@@ -59,6 +70,50 @@ def _shrunk(known: tuple[Ellipse, ...], shrink_m: float) -> list[Ellipse]:
     of each)."""
     return [Ellipse(e.cx_m, e.cy_m, max(e.a_m - shrink_m, 1.0), max(e.b_m - shrink_m, 1.0),
                     e.theta_rad) for e in known]
+
+
+def _captured_orbit(exact: EllipseArray, poses: list[tuple[Point, Point]], radius_m: float,
+                    turn_radius_m: float, bounds_m: Bounds | None) -> HoldPlace | None:
+    """An orbit of ``radius_m`` near the last of ``poses`` (position, unit course), in
+    either direction, whose circle and capture from every pose stay out of ``exact`` (the
+    inflated outlines), nearest first; None when there is none (module notes)."""
+    (ax, ay), _h = poses[-1]
+    angles = np.linspace(0.0, 2.0 * math.pi, 73)[:-1]
+    ring = np.column_stack((np.cos(angles), np.sin(angles))) * radius_m
+    tried: list[Point] = []
+    for k in _OFF_TANGENT_RINGS:
+        steps = 1 if k == 0.0 else _OFF_TANGENT_DIRECTIONS
+        for j in range(steps):
+            a = 2.0 * math.pi * j / steps
+            c = (ax + k * radius_m * math.cos(a), ay + k * radius_m * math.sin(a))
+            tried.append(c)
+    for c in tried:
+        circle = ring + np.asarray(c)
+        if bounds_m is not None and not _within(circle, bounds_m):
+            continue
+        if float(exact.values(circle).min()) < 1.0:
+            continue
+        for clockwise in (True, False):
+            orbit = Orbit(c, radius_m, clockwise)
+            if all(_capture_clear(exact, p, h, orbit, turn_radius_m) for p, h in poses):
+                return HoldPlace(c, radius_m, clockwise, "clear orbit off the course's "
+                                 "tangent, its capture checked", True, settled=True)
+    return None
+
+
+def _capture_clear(exact: EllipseArray, position_m: Point, heading: Point, orbit: Orbit,
+                   turn_radius_m: float) -> bool:
+    """Whether the way onto ``orbit`` from ``position_m`` on course ``heading`` stays out
+    of ``exact``."""
+    path = orbit_capture_m(position_m, math.atan2(heading[1], heading[0]), orbit,
+                           max(turn_radius_m, 1.0), step_m=20.0)
+    return len(path) < 2 or float(exact.values(np.asarray(path)).min()) >= 1.0
+
+
+def _within(points: np.ndarray, bounds_m: Bounds) -> bool:
+    x0, y0, x1, y1 = bounds_m
+    return bool((points[:, 0] >= x0).all() and (points[:, 0] <= x1).all()
+                and (points[:, 1] >= y0).all() and (points[:, 1] <= y1).all())
 
 
 def hold_radius_m(vehicle: VehicleProfile) -> float:
@@ -136,6 +191,11 @@ def hold_place(known: tuple[Ellipse, ...], vehicle: VehicleProfile, *, position_
     # minimum turn radius as "clear of half the margin" took the plane 23 m into the
     # obstacle on every lap of a simulated flight)
     for grade, (shrink, note, clear) in enumerate(grades):
+        if grade == 2 and len(exact):
+            off = _captured_orbit(exact, [(pos, (hx, hy)), (ahead, ahead_h)], loiter_r,
+                                  vehicle.min_turn_radius_m, bounds_m)
+            if off is not None:
+                return off
         obstacles = list(known) if shrink == 0.0 else _shrunk(known, shrink)
         for p, (ux, uy) in places:
             back = (p[0] - ux * loiter_r, p[1] - uy * loiter_r)

@@ -123,6 +123,14 @@ def scenarios(draw: st.DrawFn) -> Scenario:
                      flavour=Flavour.ARDUPILOT, speedup=5.0,
                      faults=LinkFaults(loss=0.0627, base_latency_s=1.3245, ack_loss=0.0238,
                                        max_burst=3)))
+# found by the thorough profile on 33555c1 (the same on c6da862): an enclosed goal, x1,
+# 1.2 s latency. In a pocket no orbit tangent to the plane's course was clear; the least-bad
+# one took it 63 m into unknown_obstacles[10], while orbits clear of the inflated outlines
+# were centred 50 m from it. mission.hold_place now tries orbits off the course's tangent
+# whose capture (mission.orbit_capture) is checked from the plane's poses
+@example(sc=Scenario(seed=0, kind=WorldKind.ENCLOSED, airframe=Airframe.FIXED_WING,
+                     flavour=Flavour.ARDUPILOT, speedup=1.0,
+                     faults=LinkFaults(base_latency_s=1.1796875, reject=0.1, max_burst=0)))
 def test_no_obstacle_entered_when_the_sensor_leaves_room(sc: Scenario) -> None:
     vehicle = sc.vehicle()
     r = room(vehicle, sc.faults, r_safe_m=scale_for(vehicle).r_safe_m, speedup=sc.speedup,
