@@ -93,7 +93,7 @@ from mission.flight_route import (
     first_not_passed,
     hold_radius_m,
 )
-from mission.geometry import EllipseArray, Point, path_length_m
+from mission.geometry import EllipseArray, Point, path_length_m, point_polyline_distance_m
 from mission.hold_place import HoldPlace, hold_place
 from mission.loiter import Loiter
 from mission.motion import Pose, predicted_poses
@@ -174,22 +174,6 @@ class ControllerSetup:
     start_m: Point
     sensor_range_m: float
     options: ControllerOptions = ControllerOptions()
-
-
-def _polyline_distance_m(point_m: Point, path_m: Sequence[Point]) -> float:
-    """The distance from ``point_m`` to the polyline ``path_m`` (inf when it is empty)."""
-    if not path_m:
-        return math.inf
-    pts = np.asarray(path_m, dtype=float)
-    p = np.asarray(point_m, dtype=float)
-    if len(pts) == 1:
-        return float(np.hypot(*(pts[0] - p)))
-    a, b = pts[:-1], pts[1:]
-    ab = b - a
-    den = np.maximum((ab * ab).sum(axis=1), 1e-12)
-    t = np.clip(((p - a) * ab).sum(axis=1) / den, 0.0, 1.0)
-    near = a + t[:, None] * ab
-    return float(np.hypot(near[:, 0] - p[0], near[:, 1] - p[1]).min())
 
 
 @dataclass(frozen=True, slots=True)
@@ -1164,7 +1148,7 @@ class FlightController:
         if now - self._cached_sent_s < max(1.0, 1.5 * self._current_lat.estimate_s):
             return []
         held = self.mission
-        off_m = _polyline_distance_m(centre, held.route)
+        off_m = point_polyline_distance_m(centre, held.route)
         if off_m > 2.0 * stay_m:
             # the held route was planned elsewhere (uploads that landed while the vehicle
             # went on to the loiter) and passes nowhere near: none of its items is the way
