@@ -80,7 +80,6 @@ from companion.mission_items import (
     with_current,
     with_fillers,
 )
-from companion.nav_item import NavItemTracker
 from companion.vehicle_motion import TurnRate
 from mission.detg_tg import FLIGHT_DETOUR_LIMIT, hold_return
 from mission.flight_route import (
@@ -93,7 +92,7 @@ from mission.flight_route import (
     first_not_passed,
     hold_radius_m,
 )
-from mission.geometry import EllipseArray, Point, path_length_m, point_polyline_distance_m
+from mission.geometry import EllipseArray, Point, path_length_m
 from mission.hold_place import HoldPlace, hold_place
 from mission.loiter import Loiter
 from mission.motion import Pose, predicted_poses
@@ -363,10 +362,9 @@ class FlightController:
         self._last_time_s: float | None = None
         self._older_since_s: float | None = None
         self._resumed: tuple[int, float] | None = None  # an unconfirmed resume's (seq, since)
-        #: which mission ArduPilot's nav item came from (a cached loiter of an earlier
-        #: one never completes: :meth:`_check_cached_loiter`)
-        self._nav = NavItemTracker()
-        self._cached_sent_s = -math.inf  # when a cached loiter's reload was last sent
+        #: ArduPilot after an upload: the old mission's items (its cached item may be a
+        #: loiter that never completes) and when a set-current was last sent for it
+        self._cached_from: tuple[tuple[MissionItem, ...], float, int | None] | None = None
         self._cached_stay: tuple[int, float] | None = None  # (seq, since boot_s) round it
         self._hold_declined_at: Point | None = None  # where a hold worse than flying on was
         self._hold_deferred = False  # a hold waits for an orbit with room (said once)
@@ -643,13 +641,6 @@ class FlightController:
             parts["landing"] = self._landing_conflict_m(st, p.decision.route_m, p.items,
                                                         p.fillers, legs, turns)
             d = min(d, parts["landing"])
-        cached = self._cached_loiter(st)
-        if cached is not None:
-            # ArduPilot flies an earlier mission's end loiter (its cached item) whatever the
-            # held mission says: the way onto that orbit from here
-            parts["cached"] = self._flown_conflict_m(st.position_m, heading, [st.position_m],
-                                                     legs, turns, orbit=cached)
-            d = min(d, parts["cached"])
         late = self.keeper.learnt_since_route
         if late and EllipseArray(list(late)).containing(*path[0]).any():
             d = 0.0  # already in an obstacle the route never knew: not a margin to leave
@@ -660,28 +651,6 @@ class FlightController:
                       {k: round(v) for k, v in parts.items() if math.isfinite(v)},
                       [(round(x), round(y)) for x, y in [*path, *tail]])
         return d
-
-    def _cached_loiter(self, st: VehicleState) -> Orbit | None:
-        """The orbit of an earlier mission's loiter the vehicle may fly as its cached item
-        (:meth:`_cached_loiter_items`), whatever the held mission says. (Simulated flight
-        3341: a plane flew 1.3 km on to such a loiter while the companion judged the item
-        of the same seq in the mission uploaded since, 2 km the other way.)"""
-        items = self._cached_loiter_items(st)
-        if items is None or st.seq is None:
-            return None
-        it = items[st.seq]
-        radius = (abs(it.param3) if math.isfinite(it.param3) and it.param3 != 0.0
-                  else hold_radius_m(self.vehicle))
-        return Orbit(self.setup.frame.to_local(it.x / 1e7, it.y / 1e7), radius,
-                     clockwise=not it.param3 < 0.0)
-
-    def _flown_items(self, held: HeldMission | None) -> tuple[MissionItem, ...]:
-        """The mission whose item the vehicle flies now, ``held`` being the one it holds
-        (on ArduPilot maybe an earlier one: :class:`companion.nav_item.NavItemTracker`)."""
-        items = held.items if held is not None else ()
-        if self._last is None or not self.flavour.has_home_at_seq0:
-            return items
-        return self._nav.flown(self._last.seq, items)
 
     def _resume_may_fly(self, st: VehicleState) -> list[Point] | None:
         """While a resume is not confirmed and the vehicle shows an earlier item than the
@@ -892,8 +861,6 @@ class FlightController:
             if self.state is FlightState.STARTING:
                 return out
             self._clearance.add_point(st.position_m)
-            if st.seq is not None and self.mission is not None:
-                self._nav.seen(st.seq, self.mission.items)
             seq = st.seq if st.seq is not None else 0
             record_position(self.report.track, TrackPoint(
                 t_s=self._t(now), boot_s=st.boot_s, x_m=st.position_m[0],
@@ -979,7 +946,6 @@ class FlightController:
             # seq before: its cached item of the old mission (seen in simulated flights: a
             # multirotor loitered on at the old route's end, the new item never loaded)
             self._current_lat.add(now - self._op_started_s)
-            self._reloaded(st.seq)
             return out + self._confirmed(st.seq, now)
         if self._op is not None or self._hold_op is not None:
             return out
@@ -1006,7 +972,7 @@ class FlightController:
             out += self._check_resumed(st, now)
             if self._op is not None:
                 return out
-        if self._confirming is None and self._cached_loiter_items(st) is not None:
+        if self._cached_from is not None and self._confirming is None:
             out += self._check_cached_loiter(st, now)
             if self._op is not None:
                 return out
@@ -1100,24 +1066,13 @@ class FlightController:
         if now - since_s < max(1.0, 1.5 * self._current_lat.estimate_s):
             return []
         self._resumed = (seq, now)
+        self._cached_from = None
         self.report.set_current_retries += 1
         self._sent_current_seq = seq
         return [Notify(text=f"the vehicle flies item {st.seq}, not item {seq} it resumed "
                             f"at; making item {seq} current again", warning=True),
                 *self._issue(SetCurrent(op_id=self._op_id(), seq=seq,
                                         timeout_s=self._command_timeout_s()), now)]
-
-    def _cached_loiter_items(self, st: VehicleState) -> tuple[MissionItem, ...] | None:
-        """On ArduPilot, the earlier mission whose end loiter the vehicle may fly as its
-        cached item (:class:`companion.nav_item.NavItemTracker`)."""
-        if not self.flavour.has_home_at_seq0 or self.mission is None:
-            return None
-        return self._nav.cached_loiter(st.seq, self.mission.items)
-
-    def _reloaded(self, seq: int) -> None:
-        """Item ``seq`` of the held mission was loaded (made current, resumed)."""
-        if self.mission is not None:
-            self._nav.reloaded(seq, self.mission.items)
 
     def _check_cached_loiter(self, st: VehicleState, now: float) -> list[Command]:
         """ArduPilot flies its cached item of the old mission after an upload, then the new
@@ -1131,9 +1086,21 @@ class FlightController:
         there to the end, flying to no goal. Without the stay, a plane that had gone on to
         the new item was made to restart it from where it was, off its leg, and flew 32 m
         into an obstacle on the stub.)"""
-        old = self._cached_loiter_items(st)
-        assert old is not None and self.mission is not None and st.seq is not None
+        assert self._cached_from is not None and self.mission is not None
+        old, sent_s, at_accept = self._cached_from
         seq, new = st.seq, self.mission.items
+        if seq is None:
+            return []
+        if at_accept is not None and seq > at_accept + 1:
+            self._cached_from = None  # it went on: no cached item of that mission is left
+            return []
+        if not 0 < seq < len(old) or old[seq].command != MavCmd.NAV_LOITER_UNLIM or (
+                at_accept is not None and seq < at_accept):
+            self._cached_stay = None
+            return []  # not a loiter it can have been flying when the upload landed
+        if seq < len(new) and (new[seq].command, new[seq].x, new[seq].y) == (
+                old[seq].command, old[seq].x, old[seq].y):
+            return []  # the same loiter in the new mission: nothing to reload
         v = self.vehicle
         stay_m = self._loiter_stay_m()
         centre = self.setup.frame.to_local(old[seq].x / 1e7, old[seq].y / 1e7)
@@ -1145,24 +1112,13 @@ class FlightController:
         stay_s = 2.0 * stay_m / max(v.cruise_speed_mps, 0.1) + 2.0
         if st.boot_s - self._cached_stay[1] < stay_s:
             return []
-        if now - self._cached_sent_s < max(1.0, 1.5 * self._current_lat.estimate_s):
+        if now - sent_s < max(1.0, 1.5 * self._current_lat.estimate_s):
             return []
-        held = self.mission
-        off_m = point_polyline_distance_m(centre, held.route)
-        if off_m > 2.0 * stay_m:
-            # the held route was planned elsewhere (uploads that landed while the vehicle
-            # went on to the loiter) and passes nowhere near: none of its items is the way
-            # on from here (flight 3341 waited two orbits for the moment to fly 2 km back)
-            self._rebase_due = True
-            self._cached_stay = None
-            return [Notify(text=f"the vehicle loiters on item {seq} of an earlier mission (its "
-                                f"cached item), {off_m:.0f} m off the held route; replanning "
-                                f"from there", warning=True)]
         target = min(seq, len(new) - 1)
         if not self._clear_onto(st, target, now):
             return self._wait_for_the_moment(st, target, now)
         self._current_wait_since = None
-        self._cached_sent_s = now
+        self._cached_from = (old, now, at_accept)
         self.report.set_current_retries += 1
         self._sent_current_seq = target
         return [Notify(text=f"the vehicle loiters on item {seq} of the old mission (its cached "
@@ -1357,9 +1313,14 @@ class FlightController:
             return out
         # accepted
         old = self.mission
-        flown = self._flown_items(old)
-        if old is not None:
-            self._nav.accepted(old.items)
+        # (a vehicle still on the cached loiter of an earlier mission keeps it through
+        # later uploads: that earlier mission is the one to compare with)
+        if (self._cached_from is None and self.flavour.has_home_at_seq0 and old is not None
+                and old.items and old.items[-1].command == MavCmd.NAV_LOITER_UNLIM):
+            self._cached_from = (old.items, -math.inf,
+                                 self._last.seq if self._last is not None else None)
+        flown = (self._cached_from[0] if self._cached_from is not None
+                 else old.items if old is not None else ())
         self.mission = HeldMission(d.route_m, False, self.home_shift, p.items, p.fillers)
         self._mission_since_s, self._mission_ended_seen = p.started_s, False
         self._mission_unknown = False
@@ -1461,6 +1422,7 @@ class FlightController:
         self._current_wait_since = None
         timeout_s = self._command_timeout_s()
         self._sent_current_seq = target
+        self._cached_from = None  # a set-current reloads the nav item from the new mission
         return self._issue(SetCurrent(op_id=self._op_id(), seq=target, timeout_s=timeout_s),
                            now)
 
@@ -1561,6 +1523,7 @@ class FlightController:
         why = "in two orbits the way onto it was never clear"
         if self._confirming is None:  # the reload of a cached loiter (_check_cached_loiter)
             self._rebase_due = True
+            self._cached_from = None
             return [Notify(text=f"item {seq} not made current: {why}; replanning from there")]
         return self._not_made_current(st, seq, now, why=why)
 
@@ -1570,7 +1533,7 @@ class FlightController:
         self._op = None
         c = self._confirming
         if ev.confirmed:
-            self._reloaded(ev.seq)  # the new item reloaded from storage
+            self._cached_from = None  # the new item reloaded from storage
         if c is None:
             return []
         if ev.confirmed:
@@ -1873,9 +1836,7 @@ class FlightController:
         self.state = FlightState.FLYING
         self._resumed = None if ev.confirmed else (ev.seq, ev.time_s)
         self._resumed_leg = None if self._last is None else (ev.seq, self._last.position_m)
-        # MISSION_START reloaded the item from the held mission
-        self._reloaded(ev.seq if ev.confirmed or self._last is None or self._last.seq is None
-                       else self._last.seq)
+        self._cached_from = None  # MISSION_START reloaded the item from the new mission
         out.append(Notify(text=f"back in AUTO (the mission mode), flying item {ev.seq}"
                                + ("" if ev.confirmed else " (not confirmed)")))
         if self._last is not None:

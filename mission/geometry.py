@@ -31,7 +31,6 @@ __all__ = [
     "FloatArray",
     "Point",
     "path_length_m",
-    "point_polyline_distance_m",
     "wrap_angle_rad",
 ]
 
@@ -411,27 +410,6 @@ def path_length_m(points: FloatArray) -> float:
     if len(pts) < 2:
         return 0.0
     return float(np.hypot(*np.diff(pts, axis=0).T).sum())
-
-
-def point_polyline_distance_m(point_m: Point, path_m: Sequence[Point]) -> float:
-    """The distance from ``point_m`` to the polyline ``path_m`` (inf when it is empty).
-
-    >>> point_polyline_distance_m((5.0, 3.0), [(0.0, 0.0), (10.0, 0.0), (10.0, 10.0)])
-    3.0
-    >>> point_polyline_distance_m((13.0, 14.0), [(0.0, 0.0), (10.0, 0.0), (10.0, 10.0)])
-    5.0
-    """
-    if not path_m:
-        return math.inf
-    pts = np.asarray(path_m, dtype=float).reshape(-1, 2)
-    p = np.asarray(point_m, dtype=float)
-    if len(pts) == 1:
-        return float(np.hypot(*(pts[0] - p)))
-    a, ab = pts[:-1], np.diff(pts, axis=0)
-    den = np.maximum((ab * ab).sum(axis=1), 1e-12)
-    t = np.clip(((p - a) * ab).sum(axis=1) / den, 0.0, 1.0)
-    near = a + t[:, None] * ab
-    return float(np.hypot(near[:, 0] - p[0], near[:, 1] - p[1]).min())
 
 
 def wrap_angle_rad(angle_rad: float) -> float:
