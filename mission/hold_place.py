@@ -34,7 +34,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from mission.geometry import Ellipse, EllipseArray, Point
-from mission.loiter import tangent_loiter
+from mission.loiter import circle_enters, tangent_loiter
 from mission.motion import predicted_poses
 from mission.orbit_capture import Orbit, orbit_capture_m
 from mission.setg_tg import Bounds
@@ -78,42 +78,32 @@ def _captured_orbit(exact: EllipseArray, poses: list[tuple[Point, Point]], radiu
     either direction, whose circle and capture from every pose stay out of ``exact`` (the
     inflated outlines), nearest first; None when there is none (module notes)."""
     (ax, ay), _h = poses[-1]
-    angles = np.linspace(0.0, 2.0 * math.pi, 73)[:-1]
-    ring = np.column_stack((np.cos(angles), np.sin(angles))) * radius_m
-    tried: list[Point] = []
     for k in _OFF_TANGENT_RINGS:
         steps = 1 if k == 0.0 else _OFF_TANGENT_DIRECTIONS
         for j in range(steps):
             a = 2.0 * math.pi * j / steps
             c = (ax + k * radius_m * math.cos(a), ay + k * radius_m * math.sin(a))
-            tried.append(c)
-    for c in tried:
-        circle = ring + np.asarray(c)
-        if bounds_m is not None and not _within(circle, bounds_m):
-            continue
-        if float(exact.values(circle).min()) < 1.0:
-            continue
-        for clockwise in (True, False):
-            orbit = Orbit(c, radius_m, clockwise)
-            if all(_capture_clear(exact, p, h, orbit, turn_radius_m) for p, h in poses):
-                return HoldPlace(c, radius_m, clockwise, "clear orbit off the course's "
-                                 "tangent, its capture checked", True, settled=True)
+            if bounds_m is not None and not (
+                    bounds_m[0] <= c[0] - radius_m and c[0] + radius_m <= bounds_m[2]
+                    and bounds_m[1] <= c[1] - radius_m and c[1] + radius_m <= bounds_m[3]):
+                continue
+            if circle_enters(exact, c, radius_m):
+                continue
+            for clockwise in (True, False):
+                orbit = Orbit(c, radius_m, clockwise)
+                if all(_capture_clear(exact, p, h, orbit, turn_radius_m) for p, h in poses):
+                    return HoldPlace(c, radius_m, clockwise, "clear orbit off the course's "
+                                     "tangent, its capture checked", True, settled=True)
     return None
 
 
 def _capture_clear(exact: EllipseArray, position_m: Point, heading: Point, orbit: Orbit,
                    turn_radius_m: float) -> bool:
     """Whether the way onto ``orbit`` from ``position_m`` on course ``heading`` stays out
-    of ``exact``."""
+    of ``exact`` (checked along its chords)."""
     path = orbit_capture_m(position_m, math.atan2(heading[1], heading[0]), orbit,
                            max(turn_radius_m, 1.0), step_m=20.0)
-    return len(path) < 2 or float(exact.values(np.asarray(path)).min()) >= 1.0
-
-
-def _within(points: np.ndarray, bounds_m: Bounds) -> bool:
-    x0, y0, x1, y1 = bounds_m
-    return bool((points[:, 0] >= x0).all() and (points[:, 0] <= x1).all()
-                and (points[:, 1] >= y0).all() and (points[:, 1] <= y1).all())
+    return len(path) < 2 or exact.polyline_min_value(np.asarray(path)) >= 1.0
 
 
 def hold_radius_m(vehicle: VehicleProfile) -> float:
