@@ -377,7 +377,8 @@ class FlightController:
         self._seen_mission_mode = False
         #: vehicle time (boot_s) of the first state out of the mission mode, not ours
         self._left_mode_since: float | None = None
-        self._mission_ended_seen = False
+        #: when (our clock) the autopilot said the mission it held ran out; None if not
+        self._mission_ended_s: float | None = None
         self._mission_since_s = -math.inf
         self._rebase_due = False
         self._mission_unknown = False  # the vehicle may hold a part of some mission
@@ -754,7 +755,7 @@ class FlightController:
         if isinstance(event, MissionEndReported):
             if self.mission is not None and event.time_s >= self._mission_since_s and (
                     event.seq is None or event.seq >= len(self.mission.items) - 1):
-                self._mission_ended_seen = True
+                self._mission_ended_s = event.time_s
             return []
         if isinstance(event, UploadDone):
             return self._on_upload(event)
@@ -901,7 +902,7 @@ class FlightController:
             if not ours and not (mode.rtl and rtl_item):
                 if self._left_mode_since is None or st.boot_s < self._left_mode_since:
                     self._left_mode_since = st.boot_s
-                if self._mission_ended_seen \
+                if self._mission_ended_s is not None \
                         or st.boot_s - self._left_mode_since >= _MODE_GRACE_S:
                     return out + self._left_mission_mode(st, now)
                 return out
@@ -1201,7 +1202,7 @@ class FlightController:
         any other mode change is the pilot's or a failsafe's: the flight ends."""
         mode = st.mode
         assert mode is not None and self.mission is not None
-        if mode.rtl and self._mission_ended_seen and self.flavour is Flavour.ARDUPILOT \
+        if mode.rtl and self._mission_ended_s is not None and self.flavour is Flavour.ARDUPILOT \
                 and self._op is None:
             seq = self.mission.vehicle_seq(1) + self._passed_items(self.mission.route)
             self._resume_kind = "rtl"
@@ -1210,7 +1211,7 @@ class FlightController:
                                 f"back into AUTO"), *self._issue(Resume(
                                     op_id=self._op_id(), seq=seq,
                                     timeout_s=self._command_timeout_s()), now)]
-        if mode.rtl and self._mission_ended_seen and self.flavour is Flavour.ARDUPILOT:
+        if mode.rtl and self._mission_ended_s is not None and self.flavour is Flavour.ARDUPILOT:
             return []  # after the outstanding operation
         return self._finish(
             FinishReason.PILOT_TOOK_OVER,
@@ -1276,7 +1277,7 @@ class FlightController:
                                     f"{ev.message}; trying again", warning=True)]
             self._attempt = 0
             self.mission = HeldMission(d.route_m, True, self.home_shift, p.items)
-            self._mission_since_s, self._mission_ended_seen = ev.time_s, False
+            self._mission_since_s, self._mission_ended_s = ev.time_s, None
             self.keeper.accept(d, hold=p.loiter)
             self.report.initial_route_m = list(d.route_m)
             self.report.routes_m.append(list(d.route_m))
@@ -1322,7 +1323,11 @@ class FlightController:
         flown = (self._cached_from[0] if self._cached_from is not None
                  else old.items if old is not None else ())
         self.mission = HeldMission(d.route_m, False, self.home_shift, p.items, p.fillers)
-        self._mission_since_s, self._mission_ended_seen = p.started_s, False
+        # a mission that ran out while this one was on its way still sends ArduPlane to RTL
+        # (the upload does not change the mode): that RTL is still the mission's to undo
+        if self._mission_ended_s is not None and self._mission_ended_s < p.started_s:
+            self._mission_ended_s = None
+        self._mission_since_s = p.started_s
         self._mission_unknown = False
         self.keeper.accept(d, hold=p.loiter)
         self.report.routes_m.append(list(d.route_m))
@@ -1819,7 +1824,7 @@ class FlightController:
                                             set_current=False,
                                             timeout_s=self._command_timeout_s()), ev.time_s)
         if kind == "rtl":
-            self._mission_ended_seen = False
+            self._mission_ended_s = None
             self.report.mode_recoveries += 1
         out = []
         if self._confirming is not None:

@@ -689,6 +689,34 @@ def test_arduplane_mission_end_rtl_is_resumed() -> None:
     assert sim.ctrl.report.mode_recoveries == 1
 
 
+def test_a_mission_end_rtl_during_an_upload_is_resumed_after_it() -> None:
+    """ArduPlane's mission ran out while a replan was on its way: "Mission complete", RTL,
+    then the upload's ACK. The new mission does not change the mode, so that RTL is still
+    the mission's. The controller once forgot the report when the upload was accepted and
+    took the RTL for the pilot's (exit 7; stub test ``..._out_of_its_mission_end_rtl``)."""
+    sim = Sim(_world([]), flavour=Flavour.ARDUPILOT, scale=20.0)
+    sim.launch()
+    sim.warm_clock((5000.0, 3000.0))
+    newer = sim.ctrl.keeper.rebase((5000.0, 3000.0), 0.0, 1)
+    assert not isinstance(newer, ReplanFailure)
+    up = only(sim.ctrl._upload(newer, (5000.0, 3000.0), sim.t, sim.t, takeoff=False),
+              UploadMission)
+    sim.ctrl.handle(MissionEndReported(time_s=sim.t + 0.05, seq=None))
+    assert kinds(sim.state((5010.0, 3000.0), seq=2, mode=RTL)) == []  # after the upload
+    out = sim.ctrl.handle(UploadDone(time_s=sim.t + 0.1, op_id=up.op_id,
+                                     outcome=UploadOutcome.ACCEPTED, elapsed_s=0.1))
+    resumes: list[Resume] = []
+    for k in range(40):  # 8 vehicle s in RTL, every operation answered at once
+        for c in list(out):
+            if isinstance(c, SetCurrent):
+                out += sim.ctrl.handle(SetCurrentDone(time_s=sim.t, op_id=c.op_id, seq=c.seq,
+                                                      confirmed=True, elapsed_s=0.1))
+        resumes += [c for c in out if isinstance(c, Resume)]
+        assert not any(isinstance(c, Finish) for c in out), out
+        out = sim.state((5020.0 + 20.0 * k, 3000.0), seq=2, mode=RTL)
+    assert resumes and resumes[0].seq == up.first_seq
+
+
 def test_a_hold_commanded_while_a_resume_runs_outlives_the_resume_answer() -> None:
     """Seen on real ArduPlane: a hold commanded during the mission-end RTL's resume, the
     vehicle in GUIDED, then the resume's answer — the controller asserted and ``fly`` died."""
