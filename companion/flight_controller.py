@@ -122,6 +122,10 @@ _MAX_FILLERS = 16
 #: only covers the two streams' ordering. Vehicle time, not wall: at a speed-up of 20 a
 #: 1.5 s wall grace was 30 s of the pilot's RTL turn counted as the companion's flight.
 _MODE_GRACE_S = 1.5
+#: how far apart (our clock) ArduPlane's "Mission complete" and the first state showing
+#: its RTL may come and still be one event: both are sent in the same autopilot tick, the
+#: mode only with the next HEARTBEAT (1 Hz), which a lossy link may drop once or twice
+_MISSION_END_MATCH_S = 4.0
 #: a position older (vehicle time) than the last one arrived out of order and is dropped:
 #: its mode and seq are stale too (a late pre-hold state read as a pilot's mode change).
 #: Only older positions for this long (our clock) means the vehicle's clock restarted.
@@ -377,6 +381,7 @@ class FlightController:
         self._seen_mission_mode = False
         #: vehicle time (boot_s) of the first state out of the mission mode, not ours
         self._left_mode_since: float | None = None
+        self._left_mode_at_s: float | None = None  # ... and when it came (our clock)
         #: when (our clock) the autopilot said the mission it held ran out; None if not
         self._mission_ended_s: float | None = None
         self._mission_since_s = -math.inf
@@ -901,12 +906,12 @@ class FlightController:
                 self.mission.items[-1].command == MavCmd.NAV_RETURN_TO_LAUNCH
             if not ours and not (mode.rtl and rtl_item):
                 if self._left_mode_since is None or st.boot_s < self._left_mode_since:
-                    self._left_mode_since = st.boot_s
-                if self._mission_ended_s is not None \
+                    self._left_mode_since, self._left_mode_at_s = st.boot_s, now
+                if self._rtl_is_missions() \
                         or st.boot_s - self._left_mode_since >= _MODE_GRACE_S:
                     return out + self._left_mission_mode(st, now)
                 return out
-        self._left_mode_since = None
+        self._left_mode_since = self._left_mode_at_s = None
         if (fresh and self.state is FlightState.HOLDING and self._holding is not None
                 and mode is not None and mode.mission and not mode.hold
                 and not isinstance(self._op, Resume) and self._hold_seen_s is not None
@@ -1197,12 +1202,21 @@ class FlightController:
         return (self.report.closest_goal_m <= radius + self.vehicle.acceptance_radius_m
                 and st.boot_s - self._finish_item_since_s >= orbit_s)
 
+    def _rtl_is_missions(self) -> bool:
+        """Whether the mode change is ArduPlane's RTL at the end of a mission: the autopilot
+        said a mission ran out within _MISSION_END_MATCH_S (our clock) of the first state out
+        of the mission mode, in either order. An upload does not clear the report: it does
+        not change the mode, so a mission that ran out while a replan was on its way still
+        explains the RTL (the controller once stood down there, exit 7)."""
+        return (self._mission_ended_s is not None and self._left_mode_at_s is not None
+                and abs(self._left_mode_at_s - self._mission_ended_s) <= _MISSION_END_MATCH_S)
+
     def _left_mission_mode(self, st: VehicleState, now: float) -> list[Command]:
         """ArduPlane's RTL at the end of a mission that ran out is ours to undo (Resume);
         any other mode change is the pilot's or a failsafe's: the flight ends."""
         mode = st.mode
         assert mode is not None and self.mission is not None
-        if mode.rtl and self._mission_ended_s is not None and self.flavour is Flavour.ARDUPILOT \
+        if mode.rtl and self._rtl_is_missions() and self.flavour is Flavour.ARDUPILOT \
                 and self._op is None:
             seq = self.mission.vehicle_seq(1) + self._passed_items(self.mission.route)
             self._resume_kind = "rtl"
@@ -1211,7 +1225,7 @@ class FlightController:
                                 f"back into AUTO"), *self._issue(Resume(
                                     op_id=self._op_id(), seq=seq,
                                     timeout_s=self._command_timeout_s()), now)]
-        if mode.rtl and self._mission_ended_s is not None and self.flavour is Flavour.ARDUPILOT:
+        if mode.rtl and self._rtl_is_missions() and self.flavour is Flavour.ARDUPILOT:
             return []  # after the outstanding operation
         return self._finish(
             FinishReason.PILOT_TOOK_OVER,
@@ -1323,10 +1337,6 @@ class FlightController:
         flown = (self._cached_from[0] if self._cached_from is not None
                  else old.items if old is not None else ())
         self.mission = HeldMission(d.route_m, False, self.home_shift, p.items, p.fillers)
-        # a mission that ran out while this one was on its way still sends ArduPlane to RTL
-        # (the upload does not change the mode): that RTL is still the mission's to undo
-        if self._mission_ended_s is not None and self._mission_ended_s < p.started_s:
-            self._mission_ended_s = None
         self._mission_since_s = p.started_s
         self._mission_unknown = False
         self.keeper.accept(d, hold=p.loiter)

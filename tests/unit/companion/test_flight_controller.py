@@ -689,19 +689,25 @@ def test_arduplane_mission_end_rtl_is_resumed() -> None:
     assert sim.ctrl.report.mode_recoveries == 1
 
 
-def test_a_mission_end_rtl_during_an_upload_is_resumed_after_it() -> None:
-    """ArduPlane's mission ran out while a replan was on its way: "Mission complete", RTL,
-    then the upload's ACK. The new mission does not change the mode, so that RTL is still
-    the mission's. The controller once forgot the report when the upload was accepted and
+@pytest.mark.parametrize("report_first", [False, True])
+def test_a_mission_end_rtl_with_an_upload_on_its_way_is_resumed_after_it(
+        report_first: bool) -> None:
+    """ArduPlane's mission ran out with a replan on its way ("Mission complete" during the
+    transfer, or just before it started, the RTL's HEARTBEAT still to come), then the RTL,
+    then the upload's ACK. The new mission does not change the mode: the RTL is still the
+    mission's. The controller once forgot the report when the upload was accepted and
     took the RTL for the pilot's (exit 7; stub test ``..._out_of_its_mission_end_rtl``)."""
     sim = Sim(_world([]), flavour=Flavour.ARDUPILOT, scale=20.0)
     sim.launch()
     sim.warm_clock((5000.0, 3000.0))
+    if report_first:
+        sim.ctrl.handle(MissionEndReported(time_s=sim.t + 0.01, seq=None))
     newer = sim.ctrl.keeper.rebase((5000.0, 3000.0), 0.0, 1)
     assert not isinstance(newer, ReplanFailure)
-    up = only(sim.ctrl._upload(newer, (5000.0, 3000.0), sim.t, sim.t, takeoff=False),
+    up = only(sim.ctrl._upload(newer, (5000.0, 3000.0), sim.t, sim.t + 0.02, takeoff=False),
               UploadMission)
-    sim.ctrl.handle(MissionEndReported(time_s=sim.t + 0.05, seq=None))
+    if not report_first:
+        sim.ctrl.handle(MissionEndReported(time_s=sim.t + 0.05, seq=None))
     assert kinds(sim.state((5010.0, 3000.0), seq=2, mode=RTL)) == []  # after the upload
     out = sim.ctrl.handle(UploadDone(time_s=sim.t + 0.1, op_id=up.op_id,
                                      outcome=UploadOutcome.ACCEPTED, elapsed_s=0.1))
@@ -715,6 +721,21 @@ def test_a_mission_end_rtl_during_an_upload_is_resumed_after_it() -> None:
         assert not any(isinstance(c, Finish) for c in out), out
         out = sim.state((5020.0 + 20.0 * k, 3000.0), seq=2, mode=RTL)
     assert resumes and resumes[0].seq == up.first_seq
+
+
+def test_an_old_mission_end_report_does_not_excuse_a_later_rtl() -> None:
+    """A "Mission complete" long before the RTL (our clock) is not its cause: the pilot's."""
+    sim = Sim(_world([]), flavour=Flavour.ARDUPILOT)
+    sim.launch()
+    sim.state((1000.0, 3000.0), seq=2)
+    sim.ctrl.handle(MissionEndReported(time_s=sim.t, seq=None))
+    for k in range(50):  # 5 s of our clock in the mission mode
+        sim.state((1000.0 + 2.0 * k, 3000.0), seq=2)
+    fin: list[Command] = []
+    for k in range(30):
+        fin += sim.state((1100.0 + 2.0 * k, 3000.0), seq=2, mode=RTL)
+    assert not any(isinstance(c, Resume) for c in fin)
+    assert only(fin, Finish).reason is FinishReason.PILOT_TOOK_OVER
 
 
 def test_a_hold_commanded_while_a_resume_runs_outlives_the_resume_answer() -> None:
