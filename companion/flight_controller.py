@@ -988,6 +988,9 @@ class FlightController:
         heading = self._course(st)
         r = self._target_index(st)
         lead_m = self._lead_m(math.hypot(*st.velocity_mps))
+        # before the decision: a failed upload rolls the planner back to here (taken after
+        # it, the rollback kept the legs the vehicle never held)
+        checkpoint = self.keeper.checkpoint()
         decision: Decision | ReplanFailure | None
         if self.state is FlightState.HOLDING:
             # no heading: the vehicle orbits, its course now is not the one it leaves on
@@ -1024,7 +1027,8 @@ class FlightController:
             self._attempt += 1
             if self._attempt >= _SHORT_UPLOAD_ATTEMPT:
                 decision = self._shortened(decision)
-        return out + self._upload(decision, st.position_m, st.boot_s, now, takeoff=False)
+        return out + self._upload(decision, st.position_m, st.boot_s, now, takeoff=False,
+                                  checkpoint=checkpoint)
 
     def _resume_when_clear(self, st: VehicleState, now: float) -> list[Command]:
         """In the hold with a clear route uploaded: Resume when the way from here onto it is
@@ -1241,11 +1245,14 @@ class FlightController:
 
     # -- uploads ----------------------------------------------------------------------------
     def _upload(self, decision: Decision, pos: Point, boot_s: float, now: float, *,
-                takeoff: bool) -> list[Command]:
+                takeoff: bool, checkpoint: object = None) -> list[Command]:
+        """Upload ``decision``; ``checkpoint`` is the planning state before it was made
+        (None: now), restored if the upload fails."""
         # a new mission renumbers the items: a resume's seq to follow up means nothing in
         # it (made current again in the new mission, it sent the plane to the finish item)
         self._resumed = None
-        checkpoint = self.keeper.checkpoint()
+        if checkpoint is None:
+            checkpoint = self.keeper.checkpoint()
         items, loiter, notes = self._items(decision.route_m, takeoff=takeoff,
                                            sensed_from_m=decision.sensed_from_m)
         seq = self._last.seq if self._last is not None else None

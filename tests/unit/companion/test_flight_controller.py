@@ -1019,6 +1019,24 @@ def _cached_loiter_scene() -> tuple[Sim, tuple[float, float]]:
     return sim, centre
 
 
+def test_a_failed_extension_leaves_the_planner_as_before_it() -> None:
+    """An extension whose upload failed is rolled back: the unknown-world planner does not
+    keep legs the vehicle never held (the checkpoint was once taken after the decision, so
+    the rollback undid nothing)."""
+    sim = Sim(_unknown_world(), flavour=Flavour.ARDUPILOT)
+    sim.launch()
+    planner = sim.ctrl.keeper._planner
+    assert planner is not None
+    before = planner.route_m.tolist()
+    sim.warm_clock((600.0, 3000.0))
+    up = only(sim.state((1100.0, 3000.0), seq=3), UploadMission)
+    assert up.reason is RouteReason.EXTEND and len(planner.route_m) > len(before)
+    sim.ctrl.handle(UploadDone(time_s=sim.t + 0.2, op_id=up.op_id,
+                               outcome=UploadOutcome.OLD_KEPT, elapsed_s=0.2,
+                               message="timed out"))
+    assert planner.route_m.tolist() == before
+
+
 def test_arduplanes_cached_loiter_of_the_old_mission_is_replaced_by_the_new_item() -> None:
     """A cached loiter at the end of a partial route never ends, and MISSION_CURRENT shows
     the same seq: a plane that stays round the old loiter has item 4 of the new mission made
