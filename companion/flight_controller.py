@@ -80,6 +80,7 @@ from companion.mission_items import (
     with_current,
     with_fillers,
 )
+from companion.stay_watch import StayWatch
 from companion.vehicle_motion import TurnRate
 from mission.detg_tg import FLIGHT_DETOUR_LIMIT, hold_return
 from mission.flight_route import (
@@ -116,6 +117,9 @@ _SET_CURRENT_ATTEMPTS = 12
 _FLAGGED_CURRENT_WAIT_S = 1.0
 #: most filler items put in front of an extension to keep its numbering
 _MAX_FILLERS = 16
+#: how many times the cached loiter's stay (two crossings of its circle's time) a vehicle
+#: stays round one place far from the waypoint it reports before that is made current again
+_STAY_WINDOWS = 2.0
 #: how long (vehicle time) a mode change waits for the autopilot's word that its mission
 #: ended. ArduPlane sends "Mission complete" (and the last MISSION_ITEM_REACHED) before it
 #: switches to RTL, so the word is normally in before the first HEARTBEAT showing RTL; this
@@ -370,6 +374,10 @@ class FlightController:
         #: loiter that never completes) and when a set-current was last sent for it
         self._cached_from: tuple[tuple[MissionItem, ...], float, int | None] | None = None
         self._cached_stay: tuple[int, float] | None = None  # (seq, since boot_s) round it
+        stay_m = self._loiter_stay_m()
+        #: a vehicle staying round one place while its item is a waypoint far from there
+        self._stay = StayWatch(radius_m=stay_m, window_s=_STAY_WINDOWS * (
+            2.0 * stay_m / max(self.vehicle.cruise_speed_mps, 0.1) + 2.0))
         self._hold_declined_at: Point | None = None  # where a hold worse than flying on was
         self._hold_deferred = False  # a hold waits for an orbit with room (said once)
         self._t_start: float | None = None
@@ -982,6 +990,9 @@ class FlightController:
             out += self._check_cached_loiter(st, now)
             if self._op is not None:
                 return out
+        out += self._check_stayed(st, now)
+        if self._op is not None:
+            return out
         # -- what to upload next -----------------------------------------------------------
         if self.mission.in_takeoff_seq == st.seq and self.state is FlightState.FLYING:
             return out
@@ -1134,6 +1145,43 @@ class FlightController:
         return [Notify(text=f"the vehicle loiters on item {seq} of the old mission (its cached "
                             f"item); making item {target} of the new one current", warning=True),
                 *self._issue(SetCurrent(op_id=self._op_id(), seq=target,
+                                        timeout_s=self._command_timeout_s()), now)]
+
+    def _check_stayed(self, st: VehicleState, now: float) -> list[Command]:
+        """A vehicle in the mission mode whose item is a waypoint, that has stayed round one
+        place far from it for :data:`_STAY_WINDOWS` times the cached loiter's stay: it is not
+        flying that item (ArduPilot's cached loiter of an older mission, which
+        :meth:`_check_cached_loiter` cannot see when MISSION_CURRENT shows another seq, or
+        a command ArduCopter failed to restart: module :mod:`companion.stay_watch`). The
+        item is made current again once the way onto it is clear; the watch then starts
+        again."""
+        assert self.mission is not None
+        items, seq, mode = self.mission.items, st.seq, st.mode
+        if (self.state is not FlightState.FLYING or self._confirming is not None
+                or self._resumed is not None or seq is None or mode is None
+                or not mode.mission or not 0 < seq < len(items)
+                or items[seq].command != MavCmd.NAV_WAYPOINT
+                or seq == self.mission.in_takeoff_seq):
+            self._stay.reset()
+            return []
+        centre = self._stay.add(st.boot_s, st.position_m, key=(self._mission_since_s, seq))
+        if centre is None:
+            return []
+        item = self.setup.frame.to_local(items[seq].x / 1e7, items[seq].y / 1e7)
+        away_m = math.dist(centre, item)
+        if away_m <= self._stay.radius_m + self.vehicle.acceptance_radius_m:
+            return []  # round its own waypoint (one it cannot capture): the autopilot's
+        if not self._clear_onto(st, seq, now):
+            return self._wait_for_the_moment(st, seq, now)
+        self._current_wait_since = None
+        self._stay.reset()
+        self.report.set_current_retries += 1
+        self._sent_current_seq = seq
+        return [Notify(text=f"the vehicle has stayed round ({centre[0]:.0f}, {centre[1]:.0f}) m "
+                            f"for {self._stay.window_s:.0f} s, {away_m:.0f} m from item {seq} "
+                            f"it reports (a cached loiter, or a command not restarted); making "
+                            f"item {seq} current again", warning=True),
+                *self._issue(SetCurrent(op_id=self._op_id(), seq=seq,
                                         timeout_s=self._command_timeout_s()), now)]
 
     def _resumed_conflict_m(self, position_m: Point, heading_rad: float | None,

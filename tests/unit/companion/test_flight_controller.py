@@ -1037,6 +1037,65 @@ def test_a_failed_extension_leaves_the_planner_as_before_it() -> None:
     assert planner.route_m.tolist() == before
 
 
+def _orbit(sim: Sim, centre: tuple[float, float], seq: int, seconds: float,
+           radius_m: float = 250.0) -> list[Command]:
+    """Positions round ``centre`` every 0.5 s for ``seconds`` at 20 m/s, ``seq`` reported."""
+    out: list[Command] = []
+    for k in range(int(seconds / 0.5)):
+        a = k * 0.5 * 20.0 / radius_m
+        out += sim.state((centre[0] + radius_m * math.cos(a), centre[1] + radius_m * math.sin(a)),
+                         v=(-20.0 * math.sin(a), 20.0 * math.cos(a)), seq=seq, dt=0.5,
+                         sense=False)
+    return out
+
+
+def test_a_plane_orbiting_far_from_the_waypoint_it_reports_has_it_made_current() -> None:
+    """Simulated flight 3341: ArduPlane orbited an older mission's cached end loiter while
+    MISSION_CURRENT showed a waypoint of the new one 2 km away (and real ArduCopter hovered
+    at a cached loiter after "failed to restart command"). After twice the cached loiter's
+    stay (76 s for this plane) that waypoint is made current again, and only then."""
+    sim = Sim(_world([]), flavour=Flavour.ARDUPILOT)
+    sim.launch()
+    assert sim.ctrl.mission is not None
+    assert sim.ctrl.mission.items[2].command == MavCmd.NAV_WAYPOINT
+    sim.state((3000.0, 2500.0), seq=2)
+    early = _orbit(sim, (3000.0, 2750.0), 2, 70.0)
+    assert not any(isinstance(c, SetCurrent) for c in early)
+    late = _orbit(sim, (3000.0, 2750.0), 2, 20.0)
+    assert only(late, SetCurrent).seq == 2
+    assert any(isinstance(c, Notify) and "stayed round" in c.text for c in late)
+
+
+def test_a_copter_hovering_short_of_the_waypoint_it_reports_has_it_made_current() -> None:
+    """Real ArduCopter, loaded CI: "Auto mission changed but failed to restart command",
+    hovering at the old mission's cached loiter, MISSION_CURRENT showing the new item 1."""
+    sim = Sim(_world([]), flavour=Flavour.ARDUPILOT, vehicle=COPTER)
+    sim.launch()
+    assert sim.ctrl.mission is not None
+    seq = next(k for k, it in enumerate(sim.ctrl.mission.items)
+               if it.command == MavCmd.NAV_WAYPOINT and k > 1)
+    out: list[Command] = []
+    t0 = sim.t
+    for _ in range(30):  # 15 s in one place, 1 m of drift
+        out += sim.state((3000.0 + 0.5 * (len(out) % 2), 3000.0), v=(0.0, 0.0), seq=seq,
+                         dt=0.5, sense=False)
+        if any(isinstance(c, SetCurrent) for c in out):
+            break
+    assert only(out, SetCurrent).seq == seq
+    # two stays of 2 s + 2 x 10 m / 10 m/s each, then the first judgement (once a second)
+    assert 8.0 <= sim.t - t0 <= 10.0 and sim.ctrl.report.set_current_retries == 1
+
+
+def test_a_plane_flying_its_leg_or_round_its_own_waypoint_is_left_alone() -> None:
+    sim = Sim(_world([]), flavour=Flavour.ARDUPILOT)
+    sim.launch()
+    out: list[Command] = []
+    for k in range(400):  # 200 s along the leg to item 2
+        out += sim.state((1000.0 + 10.0 * k, 3000.0), seq=2, dt=0.5, sense=False)
+    out += _orbit(sim, (9500.0, 3100.0), 2, 200.0)  # round item 2 itself
+    assert not any(isinstance(c, SetCurrent) for c in out)
+
+
 def test_arduplanes_cached_loiter_of_the_old_mission_is_replaced_by_the_new_item() -> None:
     """A cached loiter at the end of a partial route never ends, and MISSION_CURRENT shows
     the same seq: a plane that stays round the old loiter has item 4 of the new mission made
