@@ -1088,10 +1088,16 @@ class FlightController:
             return []
         self._resumed = (seq, now)
         self._cached_from = None
+        return self._make_current_again(
+            seq, f"the vehicle flies item {st.seq}, not item {seq} it resumed at; making "
+                 f"item {seq} current again", now)
+
+    def _make_current_again(self, seq: int, why: str, now: float) -> list[Command]:
+        """Item ``seq`` of the held mission, which the vehicle should be flying and is not,
+        made current again (a retry, counted in the report), with the warning ``why``."""
         self.report.set_current_retries += 1
         self._sent_current_seq = seq
-        return [Notify(text=f"the vehicle flies item {st.seq}, not item {seq} it resumed "
-                            f"at; making item {seq} current again", warning=True),
+        return [Notify(text=why, warning=True),
                 *self._issue(SetCurrent(op_id=self._op_id(), seq=seq,
                                         timeout_s=self._command_timeout_s()), now)]
 
@@ -1140,12 +1146,9 @@ class FlightController:
             return self._wait_for_the_moment(st, target, now)
         self._current_wait_since = None
         self._cached_from = (old, now, at_accept)
-        self.report.set_current_retries += 1
-        self._sent_current_seq = target
-        return [Notify(text=f"the vehicle loiters on item {seq} of the old mission (its cached "
-                            f"item); making item {target} of the new one current", warning=True),
-                *self._issue(SetCurrent(op_id=self._op_id(), seq=target,
-                                        timeout_s=self._command_timeout_s()), now)]
+        return self._make_current_again(
+            target, f"the vehicle loiters on item {seq} of the old mission (its cached item); "
+                    f"making item {target} of the new one current", now)
 
     def _check_stayed(self, st: VehicleState, now: float) -> list[Command]:
         """A vehicle in the mission mode whose item is a waypoint, that has stayed round one
@@ -1175,14 +1178,11 @@ class FlightController:
             return self._wait_for_the_moment(st, seq, now)
         self._current_wait_since = None
         self._stay.reset()
-        self.report.set_current_retries += 1
-        self._sent_current_seq = seq
-        return [Notify(text=f"the vehicle has stayed round ({centre[0]:.0f}, {centre[1]:.0f}) m "
-                            f"for {self._stay.window_s:.0f} s, {away_m:.0f} m from item {seq} "
-                            f"it reports (a cached loiter, or a command not restarted); making "
-                            f"item {seq} current again", warning=True),
-                *self._issue(SetCurrent(op_id=self._op_id(), seq=seq,
-                                        timeout_s=self._command_timeout_s()), now)]
+        return self._make_current_again(
+            seq, f"the vehicle has stayed round ({centre[0]:.0f}, {centre[1]:.0f}) m for "
+                 f"{self._stay.window_s:.0f} s, {away_m:.0f} m from item {seq} it reports (a "
+                 f"cached loiter, or a command not restarted); making item {seq} current "
+                 f"again", now)
 
     def _resumed_conflict_m(self, position_m: Point, heading_rad: float | None,
                             index: int) -> float:
