@@ -117,6 +117,10 @@ _SET_CURRENT_ATTEMPTS = 12
 _FLAGGED_CURRENT_WAIT_S = 1.0
 #: most filler items put in front of an extension to keep its numbering
 _MAX_FILLERS = 16
+#: the mission items a vehicle flies to (their x, y are a place)
+_POSITIONED = frozenset({MavCmd.NAV_WAYPOINT, MavCmd.NAV_LOITER_UNLIM, MavCmd.NAV_LAND})
+#: spacing of the points along a leg from which an ArduCopter restart is checked
+_RESTART_STEP_M = 25.0
 #: how many times the cached loiter's stay (two crossings of its circle's time) a vehicle
 #: stays round one place far from the waypoint it reports before that is made current again
 _STAY_WINDOWS = 2.0
@@ -515,8 +519,9 @@ class FlightController:
         return pad
 
     def _landing_fillers(self, decision: Decision, items: Sequence[MissionItem],
-                         seq: int | None) -> int:
-        """Filler items that make the moment an ArduPilot upload lands safe.
+                         seq: int | None, aligned: int = 0) -> int:
+        """Filler items that make the moment an ArduPilot upload lands safe (``aligned``:
+        the :meth:`_aligned_fillers`, kept when they are safe).
 
         ArduPilot takes a new mission when its last item arrives — seconds before the
         MISSION_ACK reaches us on a slow link — and flies its cached item, then the *new*
@@ -524,15 +529,72 @@ class FlightController:
         goes on clear of the known obstacles from the cached item, copies of the route's
         first item in front of it put that first item at the next seq: the vehicle goes on
         from the cached item to the new route's start whether or not the set-current
-        comes. 0 on PX4 (it takes the upload's current flag) and when the way is clear."""
+        comes. The vehicle flies on while the upload is on its way, so each later item of
+        the held mission it can reach in that time (:meth:`_lead_m`) is such a cached item
+        too. (Simulated flight 9748: the upload was accepted after 20.8 s; the multirotor
+        had gone on from item 5 of the old mission to item 6, then flew the new mission's
+        item 7, the goal, 16 m into an obstacle.) 0 on PX4 (it takes the upload's current
+        flag)."""
         st = self._last
         if (not self.flavour.has_home_at_seq0 or self.mission is None or seq is None
                 or st is None or not self.home_shift <= seq < len(self.mission.items)):
-            return 0
-        if not math.isfinite(self._landing_conflict_m(st, decision.route_m, items, 0)):
-            return 0
-        pad = seq + 1 - self.home_shift
+            return aligned
+        later = self._reachable_seqs(st, seq)
+        hs = self.home_shift
+        # the new route's first item at a seq the vehicle may hold, or at the one after it
+        pads = sorted({p for s in (seq, *later) for p in (s - hs, s + 1 - hs)
+                       if aligned < p <= _MAX_FILLERS})
+        for pad in (aligned, *pads):
+            padded = with_fillers(items, hs, pad) if pad else items
+            held_clear = (bool(aligned) and pad == aligned) or not math.isfinite(
+                self._landing_conflict_m(st, decision.route_m, padded, pad))
+            if held_clear and not any(math.isfinite(self._on_from_cached_m(s, padded))
+                                      for s in later):
+                return pad
+        # no numbering is safe from every item it may hold: the one it holds now
+        if aligned or not math.isfinite(self._landing_conflict_m(st, decision.route_m,
+                                                                 items, 0)):
+            return aligned
+        pad = seq + 1 - hs
         return pad if 0 < pad <= _MAX_FILLERS else 0
+
+    def _reachable_seqs(self, st: VehicleState, seq: int) -> list[int]:
+        """The held mission's waypoints after ``seq`` the vehicle can reach while an upload
+        is on its way (:meth:`_lead_m` along the mission from where it is)."""
+        assert self.mission is not None
+        items = self.mission.items
+        reach_m = self._lead_m(max(math.hypot(*st.velocity_mps), self.vehicle.cruise_speed_mps))
+        out: list[int] = []
+        at = self._waypoint_m(items, seq)
+        if at is None:
+            return out
+        flown_m = math.dist(st.position_m, at)
+        for s in range(seq + 1, len(items)):
+            nxt = self._waypoint_m(items, s)
+            if nxt is None or flown_m > reach_m:
+                break  # a loiter (it stays there) or out of reach
+            out.append(s)
+            flown_m += math.dist(at, nxt)
+            at = nxt
+        return out
+
+    def _on_from_cached_m(self, seq: int, items: Sequence[MissionItem]) -> float:
+        """Distance to the first known obstacle on the way the vehicle flies when ``items``
+        land while it flies waypoint ``seq`` of the held mission, from the waypoint before
+        it (:meth:`_hybrid_paths`)."""
+        assert self.mission is not None
+        held = self.mission.items
+        at = self._waypoint_m(held, seq)
+        before = self._waypoint_m(held, seq - 1)
+        assert at is not None and before is not None
+        heading = (math.atan2(at[1] - before[1], at[0] - before[0])
+                   if math.dist(before, at) > 1e-6 else None)
+        frame = self.setup.frame
+        orbit = next((Orbit(frame.to_local(it.x / 1e7, it.y / 1e7), abs(it.param3),
+                            clockwise=it.param3 >= 0.0)
+                      for it in items[seq:] if it.command == MavCmd.NAV_LOITER_UNLIM), None)
+        return min(self._flown_conflict_m(start, heading, path, orbit=orbit)
+                   for _offset, start, path in self._hybrid_paths(before, seq, items))
 
     def _tail_fillers(self, items: Sequence[MissionItem], seq: int | None) -> int:
         """Copies of the final orbit that keep an ArduPilot mission going past the
@@ -688,33 +750,79 @@ class FlightController:
             return None
         return leg[1]
 
-    def _landing_path(self, st: VehicleState, route: Sequence[Point],
-                      items: Sequence[MissionItem], fillers: int
-                      ) -> tuple[list[Point], Orbit | None]:
+    def _landing_paths(self, st: VehicleState, route: Sequence[Point],
+                       items: Sequence[MissionItem], fillers: int
+                       ) -> tuple[list[tuple[float, Point, list[Point]]], Orbit | None]:
         """What the vehicle flies if the mission being uploaded lands now, before we hear of
         it (the vehicle takes it with its last item; the MISSION_ACK can be seconds late):
-        PX4 from where it is to the item flagged current; ArduPilot to its cached item,
-        then the new mission's next seq (INTEROP §7) — and the loiter it ends on."""
+        PX4 from where it is to the item flagged current; ArduPilot the hybrid of
+        :meth:`_hybrid_paths` — and the loiter it ends on. Each path with how far along
+        the vehicle's way it starts."""
         new = HeldMission(tuple(route), False, self.home_shift, tuple(items), fillers)
         orbit = new.end_orbit(self.setup.frame)
         if not self.flavour.has_home_at_seq0 or self.mission is None or st.seq is None:
-            return [st.position_m, *route[1:]], orbit
-        held = self.mission.route
-        cached = self._waypoint_m(self.mission.items, st.seq) or held[
-            min(self.mission.target_index(st.seq), len(held) - 1)]
-        # past the new route's last item: onto its loiter from the cached item
-        return [st.position_m, cached, *route[new.target_index(st.seq + 1):]], orbit
+            return [(0.0, st.position_m, [st.position_m, *route[1:]])], orbit
+        return self._hybrid_paths(st.position_m, st.seq, items), orbit
+
+    def _hybrid_paths(self, from_m: Point, seq: int, items: Sequence[MissionItem]
+                      ) -> list[tuple[float, Point, list[Point]]]:
+        """The ways ArduPilot may fly when ``items`` land while it flies item ``seq`` of the
+        held mission from ``from_m`` (INTEROP §7): on to its cached item, then the new
+        mission's next seq. ArduCopter instead restarts a waypoint whose item at that index
+        changed, at once, from wherever on the leg it is ("Auto mission changed, restarted
+        command"): that way from points along the leg. Each (distance along the leg, where
+        it starts, the path)."""
+        assert self.mission is not None
+        held = self.mission
+        cached = self._waypoint_m(held.items, seq)
+        if cached is not None and self._restarts(seq, items):
+            on = self._item_points(items, seq)
+            steps = max(1, min(8, math.ceil(math.dist(from_m, cached) / _RESTART_STEP_M)))
+            out: list[tuple[float, Point, list[Point]]] = []
+            for k in range(steps + 1):
+                f = k / steps
+                p = (from_m[0] + f * (cached[0] - from_m[0]),
+                     from_m[1] + f * (cached[1] - from_m[1]))
+                out.append((math.dist(from_m, p), p, [p, *on]))
+            return out
+        if cached is None:
+            cached = held.route[min(held.target_index(seq), len(held.route) - 1)]
+        return [(0.0, from_m, [from_m, cached, *self._item_points(items, seq + 1)])]
+
+    def _restarts(self, seq: int, items: Sequence[MissionItem]) -> bool:
+        """Whether ArduCopter restarts waypoint ``seq`` of the held mission when ``items``
+        land (their item ``seq`` is another one); ArduPlane has no such check."""
+        assert self.mission is not None
+        held = self.mission.items
+        if (self.vehicle.type is not VehicleType.MULTIROTOR or not 0 < seq < len(held)
+                or seq >= len(items) or held[seq].command != MavCmd.NAV_WAYPOINT):
+            return False
+        old, new = held[seq], items[seq]
+        return (old.command, old.x, old.y, old.z) != (new.command, new.x, new.y, new.z)
+
+    def _item_points(self, items: Sequence[MissionItem], first: int) -> list[Point]:
+        """Where the items from ``first`` on send the vehicle (repeats once)."""
+        frame = self.setup.frame
+        out: list[Point] = []
+        for it in items[first:]:
+            if it.command in _POSITIONED and (it.x or it.y):
+                p = frame.to_local(it.x / 1e7, it.y / 1e7)
+                if not out or out[-1] != p:
+                    out.append(p)
+        return out
 
     def _landing_conflict_m(self, st: VehicleState, route: Sequence[Point],
                             items: Sequence[MissionItem], fillers: int,
                             legs: EllipseArray | None = None,
                             turns: EllipseArray | None = None) -> float:
-        """Distance along :meth:`_landing_path` to its first known obstacle (its legs, and
-        a fixed wing's turns on them; the conflict and half-margin outlines unless
+        """Distance along :meth:`_landing_paths` to their first known obstacle (their legs,
+        and a fixed wing's turns on them; the conflict and half-margin outlines unless
         ``legs`` / ``turns`` say otherwise)."""
-        path, orbit = self._landing_path(st, route, items, fillers)
-        return self._flown_conflict_m(st.position_m, self._course(st), path, legs, turns,
-                                      orbit=orbit)
+        paths, orbit = self._landing_paths(st, route, items, fillers)
+        heading = self._course(st)
+        return min(offset + self._flown_conflict_m(start, heading, path, legs, turns,
+                                                   orbit=orbit)
+                   for offset, start, path in paths)
 
     def _flown_conflict_m(self, position_m: Point, heading_rad: float | None,
                           path: Sequence[Point], legs: EllipseArray | None = None,
@@ -1305,7 +1413,8 @@ class FlightController:
                                            sensed_from_m=decision.sensed_from_m)
         seq = self._last.seq if self._last is not None else None
         aligned = 0 if takeoff else self._aligned_fillers(decision, items, seq)
-        pad = aligned or (0 if takeoff else self._landing_fillers(decision, items, seq))
+        pad = 0 if takeoff else self._landing_fillers(decision, items, seq, aligned)
+        aligned = aligned if pad == aligned else 0
         if pad:
             items = with_fillers(items, self.home_shift, pad)
         tail = 0 if takeoff else self._tail_fillers(items, seq)

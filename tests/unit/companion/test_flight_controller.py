@@ -43,7 +43,7 @@ from companion.messages import Flavour, MavCmd
 from companion.mission_items import HomeLocation
 from companion.modes import FlightMode
 from companion.sensor import SimulatedSensor
-from mission.flight_route import ReplanFailure, RouteReason
+from mission.flight_route import Decision, ReplanFailure, RouteReason
 from mission.geometry import Ellipse, EllipseArray
 from mission.loiter import circle_enters
 from mission.sensing import SensedObstacle
@@ -244,6 +244,82 @@ def test_an_ardupilot_upload_is_safe_from_the_moment_it_lands() -> None:
     out = sim.ctrl.handle(UploadDone(time_s=sim.t + 0.2, op_id=up.op_id,
                                      outcome=UploadOutcome.ACCEPTED, elapsed_s=0.2))
     assert only(out, SetCurrent).seq == 3
+
+
+def _extension(route: Sequence[tuple[float, float]]) -> Decision:
+    return Decision(reason=RouteReason.EXTEND, route_m=tuple(route), trigger=(), plan_ms=0.0,
+                    planner="test")
+
+
+@pytest.mark.parametrize(("vehicle", "first_after_k"), [(SHORT, 2), (COPTER, 1)])
+def test_an_ardupilot_upload_is_safe_from_each_item_the_vehicle_may_reach_before_it_lands(
+        vehicle: VehicleProfile, first_after_k: int) -> None:
+    """Simulated flight 9748: an upload took 20.8 s, and the multirotor went on from the
+    item it flew when the extension was planned (item k) to the old mission's next one
+    (k + 1), then to the new mission's item k + 2 — the goal, through an obstacle. Every
+    item of the held mission the vehicle can reach while the upload is on its way is a
+    cached item whose next seq must be safe (the aligned numbering, first item at k, was
+    safe only from item k). ArduPlane flies item k + 1 on, then item k + 2: fillers put
+    the new route's first item there. ArduCopter restarts item k + 1 at once when it
+    changed (simulated flight 4770 flew from the leg straight to the goal): the first item
+    at k + 1 is enough."""
+    world = world_from_mapping({"bounds": [0, 0, 10000, 6000], "r_safe": 50,
+                                "start": [500, 3000], "goal": [9500, 3000],
+                                "obstacles": [{"center": [7000, 3330], "a": 100, "b": 100}],
+                                "unknown_obstacles": []})
+    sim = Sim(world, flavour=Flavour.ARDUPILOT, vehicle=vehicle, initial_latency_s=5.0)
+    sim.launch()
+    sim.warm_clock((4000.0, 3000.0))
+    # the held mission: on to (5000, 3000), north to (5000, 3600), east, south to the goal
+    old = only(sim.ctrl._upload(_extension([(4000.0, 3000.0), (5000.0, 3000.0),
+                                            (5000.0, 3600.0), (9500.0, 3600.0),
+                                            (9500.0, 3000.0)]),
+                                (4000.0, 3000.0), sim.t, sim.t, takeoff=False), UploadMission)
+    _answer(sim, sim.ctrl.handle(UploadDone(time_s=sim.t, op_id=old.op_id,
+                                            outcome=UploadOutcome.ACCEPTED, elapsed_s=5.0)))
+    frame = sim.ctrl.setup.frame
+    k = next(it.seq for it in old.items[old.first_seq:]
+             if math.dist(frame.to_local(it.x / 1e7, it.y / 1e7), (5000.0, 3000.0)) < 1.0)
+    assert kinds(sim.state((4900.0, 3000.0), v=(10.0, 0.0), seq=k, sense=False)) == []
+    # the extension goes straight on from item k: from item k + 1 its item k + 2 (the
+    # aligned numbering's finish at the goal) is a way through the obstacle
+    up = only(sim.ctrl._upload(_extension([(4900.0, 3000.0), (5000.0, 3000.0),
+                                           (9500.0, 3000.0)]),
+                               (4900.0, 3000.0), sim.t, sim.t, takeoff=False), UploadMission)
+    assert up.first_seq == k + first_after_k
+    first = (up.items[up.first_seq].x, up.items[up.first_seq].y)
+    assert [(it.x, it.y) for it in up.items[k:up.first_seq + 1]] == [first] * (
+        first_after_k + 1)
+
+
+def test_arducopter_restarting_its_item_from_where_it_is_is_an_upload_landing_too() -> None:
+    """Simulated flight 4770: ArduCopter flying item k restarts it at once when the new
+    mission's item k is another one, straight from where it is — here the route's second
+    waypoint, through an obstacle (the controller judged the cached item, then item k + 1,
+    which is clear). Fillers put the new route's first item at k."""
+    world = world_from_mapping({"bounds": [0, 0, 10000, 6000], "r_safe": 50,
+                                "start": [500, 3000], "goal": [9500, 3000],
+                                "obstacles": [{"center": [7000, 3250], "a": 100, "b": 100}],
+                                "unknown_obstacles": []})
+    sim = Sim(world, flavour=Flavour.ARDUPILOT, vehicle=COPTER)
+    sim.launch()
+    sim.warm_clock((4000.0, 3000.0))
+    old = only(sim.ctrl._upload(_extension([(4000.0, 3000.0), (5000.0, 3000.0),
+                                            (5000.0, 3600.0), (9500.0, 3600.0),
+                                            (9500.0, 3000.0)]),
+                                (4000.0, 3000.0), sim.t, sim.t, takeoff=False), UploadMission)
+    _answer(sim, sim.ctrl.handle(UploadDone(time_s=sim.t, op_id=old.op_id,
+                                            outcome=UploadOutcome.ACCEPTED, elapsed_s=0.2)))
+    frame = sim.ctrl.setup.frame
+    k = next(it.seq for it in old.items[old.first_seq:]
+             if math.dist(frame.to_local(it.x / 1e7, it.y / 1e7), (5000.0, 3000.0)) < 1.0)
+    assert kinds(sim.state((4900.0, 3000.0), v=(10.0, 0.0), seq=k, sense=False)) == []
+    up = only(sim.ctrl._upload(_extension([(4900.0, 3000.0), (4900.0, 3500.0),
+                                           (9500.0, 3500.0), (9500.0, 3000.0)]),
+                               (4900.0, 3000.0), sim.t, sim.t, takeoff=False), UploadMission)
+    assert up.first_seq == k
+    assert math.dist(frame.to_local(up.items[k].x / 1e7, up.items[k].y / 1e7),
+                     (4900.0, 3500.0)) < 1.0
 
 
 def test_the_mission_being_uploaded_counts_in_the_time_to_conflict() -> None:
