@@ -251,6 +251,33 @@ def _extension(route: Sequence[tuple[float, float]]) -> Decision:
                     planner="test")
 
 
+def _held_around_scene(vehicle: VehicleProfile, obstacle_m: tuple[float, float],
+                       latency_s: float) -> tuple[Sim, int]:
+    """ArduPilot holds a mission on to (5000, 3000) (item k), north to (5000, 3600), east
+    and south to the goal; one known obstacle of 100 m; the vehicle at (4900, 3000) flying
+    item k. Returns the sim and k."""
+    world = world_from_mapping({"bounds": [0, 0, 10000, 6000], "r_safe": 50,
+                                "start": [500, 3000], "goal": [9500, 3000],
+                                "obstacles": [{"center": list(obstacle_m), "a": 100,
+                                               "b": 100}],
+                                "unknown_obstacles": []})
+    sim = Sim(world, flavour=Flavour.ARDUPILOT, vehicle=vehicle, initial_latency_s=latency_s)
+    sim.launch()
+    sim.warm_clock((4000.0, 3000.0))
+    old = only(sim.ctrl._upload(_extension([(4000.0, 3000.0), (5000.0, 3000.0),
+                                            (5000.0, 3600.0), (9500.0, 3600.0),
+                                            (9500.0, 3000.0)]),
+                                (4000.0, 3000.0), sim.t, sim.t, takeoff=False), UploadMission)
+    _answer(sim, sim.ctrl.handle(UploadDone(time_s=sim.t, op_id=old.op_id,
+                                            outcome=UploadOutcome.ACCEPTED,
+                                            elapsed_s=latency_s)))
+    frame = sim.ctrl.setup.frame
+    k = next(it.seq for it in old.items[old.first_seq:]
+             if math.dist(frame.to_local(it.x / 1e7, it.y / 1e7), (5000.0, 3000.0)) < 1.0)
+    assert kinds(sim.state((4900.0, 3000.0), v=(10.0, 0.0), seq=k, sense=False)) == []
+    return sim, k
+
+
 @pytest.mark.parametrize(("vehicle", "first_after_k"), [(SHORT, 2), (COPTER, 1)])
 def test_an_ardupilot_upload_is_safe_from_each_item_the_vehicle_may_reach_before_it_lands(
         vehicle: VehicleProfile, first_after_k: int) -> None:
@@ -263,24 +290,7 @@ def test_an_ardupilot_upload_is_safe_from_each_item_the_vehicle_may_reach_before
     the new route's first item there. ArduCopter restarts item k + 1 at once when it
     changed (simulated flight 4770 flew from the leg straight to the goal): the first item
     at k + 1 is enough."""
-    world = world_from_mapping({"bounds": [0, 0, 10000, 6000], "r_safe": 50,
-                                "start": [500, 3000], "goal": [9500, 3000],
-                                "obstacles": [{"center": [7000, 3330], "a": 100, "b": 100}],
-                                "unknown_obstacles": []})
-    sim = Sim(world, flavour=Flavour.ARDUPILOT, vehicle=vehicle, initial_latency_s=5.0)
-    sim.launch()
-    sim.warm_clock((4000.0, 3000.0))
-    # the held mission: on to (5000, 3000), north to (5000, 3600), east, south to the goal
-    old = only(sim.ctrl._upload(_extension([(4000.0, 3000.0), (5000.0, 3000.0),
-                                            (5000.0, 3600.0), (9500.0, 3600.0),
-                                            (9500.0, 3000.0)]),
-                                (4000.0, 3000.0), sim.t, sim.t, takeoff=False), UploadMission)
-    _answer(sim, sim.ctrl.handle(UploadDone(time_s=sim.t, op_id=old.op_id,
-                                            outcome=UploadOutcome.ACCEPTED, elapsed_s=5.0)))
-    frame = sim.ctrl.setup.frame
-    k = next(it.seq for it in old.items[old.first_seq:]
-             if math.dist(frame.to_local(it.x / 1e7, it.y / 1e7), (5000.0, 3000.0)) < 1.0)
-    assert kinds(sim.state((4900.0, 3000.0), v=(10.0, 0.0), seq=k, sense=False)) == []
+    sim, k = _held_around_scene(vehicle, (7000.0, 3330.0), 5.0)
     # the extension goes straight on from item k: from item k + 1 its item k + 2 (the
     # aligned numbering's finish at the goal) is a way through the obstacle
     up = only(sim.ctrl._upload(_extension([(4900.0, 3000.0), (5000.0, 3000.0),
@@ -297,27 +307,12 @@ def test_arducopter_restarting_its_item_from_where_it_is_is_an_upload_landing_to
     mission's item k is another one, straight from where it is — here the route's second
     waypoint, through an obstacle (the controller judged the cached item, then item k + 1,
     which is clear). Fillers put the new route's first item at k."""
-    world = world_from_mapping({"bounds": [0, 0, 10000, 6000], "r_safe": 50,
-                                "start": [500, 3000], "goal": [9500, 3000],
-                                "obstacles": [{"center": [7000, 3250], "a": 100, "b": 100}],
-                                "unknown_obstacles": []})
-    sim = Sim(world, flavour=Flavour.ARDUPILOT, vehicle=COPTER)
-    sim.launch()
-    sim.warm_clock((4000.0, 3000.0))
-    old = only(sim.ctrl._upload(_extension([(4000.0, 3000.0), (5000.0, 3000.0),
-                                            (5000.0, 3600.0), (9500.0, 3600.0),
-                                            (9500.0, 3000.0)]),
-                                (4000.0, 3000.0), sim.t, sim.t, takeoff=False), UploadMission)
-    _answer(sim, sim.ctrl.handle(UploadDone(time_s=sim.t, op_id=old.op_id,
-                                            outcome=UploadOutcome.ACCEPTED, elapsed_s=0.2)))
-    frame = sim.ctrl.setup.frame
-    k = next(it.seq for it in old.items[old.first_seq:]
-             if math.dist(frame.to_local(it.x / 1e7, it.y / 1e7), (5000.0, 3000.0)) < 1.0)
-    assert kinds(sim.state((4900.0, 3000.0), v=(10.0, 0.0), seq=k, sense=False)) == []
+    sim, k = _held_around_scene(COPTER, (7000.0, 3250.0), 0.25)
     up = only(sim.ctrl._upload(_extension([(4900.0, 3000.0), (4900.0, 3500.0),
                                            (9500.0, 3500.0), (9500.0, 3000.0)]),
                                (4900.0, 3000.0), sim.t, sim.t, takeoff=False), UploadMission)
     assert up.first_seq == k
+    frame = sim.ctrl.setup.frame
     assert math.dist(frame.to_local(up.items[k].x / 1e7, up.items[k].y / 1e7),
                      (4900.0, 3500.0)) < 1.0
 
@@ -388,6 +383,18 @@ def test_no_orbit_into_an_obstacle_when_the_held_mission_only_enters_a_margin() 
     assert sim.ctrl.state is FlightState.RESOLVING and math.isfinite(sim.ctrl.conflict_m)
     assert "HoldAt" not in kinds(out)
     assert any(isinstance(c, Notify) and c.text.startswith("not holding") for c in out)
+    assert not sim.ctrl.holding
+
+
+def test_no_orbit_deeper_into_an_obstacle_than_the_held_mission_goes() -> None:
+    """The route enters the pop-up's real outline 10 m deep; every orbit enters the walls
+    deeper (simulated flight 3120 took a least-bad orbit, 'up to 25 m', and flew 8.7 m into
+    an obstacle): the vehicle flies on while the conflict is resolved."""
+    sim, out = _corridor_scene(40.0)
+    assert sim.ctrl.state is FlightState.RESOLVING and math.isfinite(sim.ctrl.conflict_m)
+    assert "HoldAt" not in kinds(out)
+    assert any(isinstance(c, Notify) and "enters them no deeper (up to 25 m)" in c.text
+               for c in out), out
     assert not sim.ctrl.holding
 
 
