@@ -85,11 +85,15 @@ def test_segment_hits_agree_with_dense_sampling(e: Ellipse, x0: float, y0: float
 
 @settings(max_examples=200, deadline=None)
 @given(ellipses(), coord, coord)
+@example(Ellipse(1.0, 0.0, 1.0, 1.0), 0.0, 5.960464477539063e-08)
 def test_tangents_touch_once_and_never_enter(e: Ellipse, px: float, py: float) -> None:
     arr = EllipseArray([e])
     tps = arr.tangent_points(0, (px, py))
     if e.value(px, py) <= 1.0 + 1e-12:
-        assert tps == ()
+        # inside, or on the outline within rounding: no tangents, or (a point the routine
+        # sees just outside: value 1 + 3.6e-15 was drawn) both touching at the point itself
+        assert tps == () or all(math.dist(t, (px, py)) <= 2e-6 * max(e.a_m, e.b_m, 1.0)
+                                for t in tps)
         return
     assert len(tps) == 2
     left, right = tps
