@@ -28,6 +28,7 @@ the *relative* altitude frame, so only latitude/longitude are taken from the con
 
 from __future__ import annotations
 
+import functools
 import logging
 import math
 from dataclasses import dataclass
@@ -89,9 +90,10 @@ class LocalFrame:
 
     def to_local(self, lat_deg: float, lon_deg: float) -> tuple[float, float]:
         """(east, north) in metres of a latitude/longitude: the exact inverse of
-        :meth:`to_latlon` (the point of the tangent plane with that latitude/longitude)."""
-        out = self.to_local_array(np.array([[lat_deg, lon_deg]]))
-        return float(out[0, 0]), float(out[0, 1])
+        :meth:`to_latlon` (the point of the tangent plane with that latitude/longitude).
+        Remembered for the latest few thousand points: the flight controller reads the
+        same mission items' places at every position report."""
+        return _to_local(self, lat_deg, lon_deg)
 
     def to_latlon_array(self, points_m: FloatArray) -> FloatArray:
         """Rows (east, north) of shape (n, 2) → rows (lat_deg, lon_deg), shape (n, 2)."""
@@ -116,6 +118,12 @@ class LocalFrame:
                                            self.alt0_m)
             h = h - np.asarray(u, dtype=float)
         return np.column_stack((np.asarray(e, dtype=float), np.asarray(n, dtype=float)))
+
+
+@functools.lru_cache(maxsize=4096)
+def _to_local(frame: LocalFrame, lat_deg: float, lon_deg: float) -> tuple[float, float]:
+    out = frame.to_local_array(np.array([[lat_deg, lon_deg]]))
+    return float(out[0, 0]), float(out[0, 1])
 
 
 def frame_for_world(world: World) -> LocalFrame:
