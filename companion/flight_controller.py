@@ -94,7 +94,7 @@ from mission.flight_route import (
     hold_radius_m,
 )
 from mission.geometry import EllipseArray, Point, path_length_m
-from mission.hold_place import INTRUSION_STEPS_M, HoldPlace, hold_place
+from mission.hold_place import HoldPlace, hold_place
 from mission.loiter import Loiter
 from mission.motion import Pose, predicted_poses
 from mission.orbit_capture import Orbit
@@ -382,8 +382,7 @@ class FlightController:
         #: a vehicle staying round one place while its item is a waypoint far from there
         self._stay = StayWatch(radius_m=stay_m, window_s=_STAY_WINDOWS * (
             2.0 * stay_m / max(self.vehicle.cruise_speed_mps, 0.1) + 2.0))
-        #: where a hold worse than flying on was declined, and that hold's depth bound (m)
-        self._hold_declined_at: tuple[Point, float] | None = None
+        self._hold_declined_at: Point | None = None  # where a hold worse than flying on was
         self._hold_deferred = False  # a hold waits for an orbit with room (said once)
         self._t_start: float | None = None
         self._lost_since: float | None = None
@@ -1860,29 +1859,21 @@ class FlightController:
         orbit is clear of the real outlines but the held mission is (an interrupt's hold
         is always commanded)."""
         declined = self._hold_declined_at
-        if instead_of_flying_on and declined is not None and math.dist(
-                declined[0], st.position_m) < 0.5 * max(self.vehicle.min_turn_radius_m,
-                                                        self.vehicle.acceptance_radius_m) \
-                and self._flying_on_depth_m(st) <= declined[1]:
-            return []  # declined here a moment ago, and flying on is still no worse
+        if instead_of_flying_on and declined is not None and math.dist(declined, st.position_m) < \
+                0.5 * max(self.vehicle.min_turn_radius_m, self.vehicle.acceptance_radius_m) \
+                and self._held_clear_of_real(st):
+            return []  # declined here a moment ago, and flying on is still clear
         place = self._hold_place(st)
         d = self._conflict_m
-        on_m = self._flying_on_depth_m(st) if instead_of_flying_on and not place.clear \
-            else math.inf
-        if math.isfinite(on_m) and on_m <= place.depth_m:
+        if instead_of_flying_on and not place.clear and self._held_clear_of_real(st):
             # an orbit into an obstacle is worse than a held mission that only enters a
             # margin (seen on the stub: the orbit took the plane 100 m into the obstacle
-            # whose margin the mission grazed), and no better than one that enters the
-            # obstacle no deeper (simulated flight 3120: the least-bad orbit, 'up to 25 m',
-            # took the plane 8.7 m in while the mission and the upload on its way reached
-            # less): fly on and keep resolving
-            self._hold_declined_at = (st.position_m, place.depth_m)
-            held = ("the held mission is" if on_m == 0.0 else
-                    f"the held mission enters them no deeper (up to {on_m:.0f} m) than the "
-                    f"least-bad orbit (up to {place.depth_m:.0f} m)")
+            # whose margin the mission grazed): fly on and keep resolving
+            self._hold_declined_at = st.position_m
             return [Notify(text=f"not holding: {reason} ({d:.0f} m to the conflict), but no "
-                                f"orbit here is clear of the real outlines and {held}; "
-                                f"flying on while the conflict is resolved", warning=True)]
+                                f"orbit here is clear of the real outlines and the held "
+                                f"mission is; flying on while the conflict is resolved",
+                           warning=True)]
         self._hold_declined_at = None
         if (instead_of_flying_on and not place.settled
                 and self.vehicle.type is VehicleType.FIXED_WING
@@ -1917,19 +1908,13 @@ class FlightController:
                             f"({center[0]:.0f}, {center[1]:.0f}) m, radius "
                             f"{place.radius_m:.0f} m", warning=True), op]
 
-    def _flying_on_depth_m(self, st: VehicleState) -> float:
-        """How deep into the real outlines the path the vehicle flies on the mission it
-        holds (legs and turns, and the mission being uploaded should it land now) reaches
-        at most, in the least-bad hold's steps (0: clear of them; inf: deeper than the
-        last step, or the mission is not known)."""
+    def _held_clear_of_real(self, st: VehicleState) -> bool:
+        """Whether the path the vehicle flies on the mission it holds (legs and turns, and
+        the mission being uploaded should it land now) stays out of every real outline."""
         if self._mission_unknown:
-            return math.inf
-        for depth_m in (0.0, *INTRUSION_STEPS_M):
-            real = (self.keeper.real_array if depth_m == 0.0
-                    else self.keeper.real_array_within(depth_m))
-            if not math.isfinite(self._path_conflict_m(st, real, real)):
-                return depth_m
-        return math.inf
+            return False
+        real = self.keeper.real_array
+        return not math.isfinite(self._path_conflict_m(st, real, real))
 
     def _on_hold(self, ev: HoldDone) -> list[Command]:
         op = self._hold_op

@@ -227,14 +227,6 @@ class RouteKeeper:
             self._arrays[shrink_m] = arr
         return arr
 
-    def real_array_within(self, depth_m: float) -> EllipseArray:
-        """The real outlines with ``depth_m`` more off both semi-axes (at least 1 m left
-        of each): a path clear of them reaches at most ``depth_m`` into a real outline."""
-        shrink = self.world.r_safe_m + depth_m
-        return EllipseArray([Ellipse(e.cx_m, e.cy_m, max(e.a_m - shrink, 1.0),
-                                     max(e.b_m - shrink, 1.0), e.theta_rad)
-                             for e in self._known])
-
     @property
     def half_margin_array(self) -> EllipseArray:
         """The known obstacles shrunk by half of ``r_safe`` (the transition and turn checks:

@@ -40,10 +40,10 @@ from mission.orbit_capture import Orbit, orbit_capture_m
 from mission.setg_tg import Bounds
 from mission.vehicle import VehicleProfile, VehicleType
 
-__all__ = ["INTRUSION_STEPS_M", "HoldPlace", "hold_place", "hold_radius_m"]
+__all__ = ["HoldPlace", "hold_place", "hold_radius_m"]
 
 #: how deep (m) into the real outlines the least-bad orbit may go, tried in this order
-INTRUSION_STEPS_M = (25.0, 50.0, 100.0, 200.0)
+_INTRUSION_STEPS_M = (25.0, 50.0, 100.0, 200.0)
 #: where an orbit off the course's tangent may be centred: rings round the landing point
 #: (in loiter radii) and directions on each
 _OFF_TANGENT_RINGS = (0.0, 0.5, 1.0, 1.5, 2.0)
@@ -63,9 +63,6 @@ class HoldPlace:
     #: the best grade: a clear stop, or an orbit clear with room to settle (the capture's
     #: overshoot); the caller may wait for such a place while the conflict is far
     settled: bool = False
-    #: how deep into the real outlines the orbit may reach at most (0: clear of them;
-    #: inf: not known, the last resort)
-    depth_m: float = 0.0
 
 
 def _shrunk(known: tuple[Ellipse, ...], shrink_m: float) -> list[Ellipse]:
@@ -154,10 +151,9 @@ def hold_place(known: tuple[Ellipse, ...], vehicle: VehicleProfile, *, position_
         # it brakes along its course all the same: clear of the real outlines unless that
         # braking path enters one (stopping beats flying on into a conflict)
         real = EllipseArray(_shrunk(known, r_safe_m))
-        clear = not len(real) or real.first_hit(pos, brake) < 0
         return HoldPlace(pos, hold_radius_m(vehicle), True,
-                         "stop where it is (not clear)", clear,
-                         depth_m=0.0 if clear else stop)  # no deeper than its braking way
+                         "stop where it is (not clear)",
+                         not len(real) or real.first_hit(pos, brake) < 0)
     loiter_r = hold_radius_m(vehicle)
     # first with room to settle: the command lands where the vehicle is a latency later,
     # maybe in a turn, and the orbit is captured with an overshoot (seen on the stub: 65 m
@@ -169,7 +165,7 @@ def hold_place(known: tuple[Ellipse, ...], vehicle: VehicleProfile, *, position_
         (r_safe_m, "orbit clear of the real outlines only", True)]
     grades += [(r_safe_m + d, f"NO clear orbit found: the least bad enters the real "
                               f"outlines by up to {d:.0f} m", False)
-               for d in INTRUSION_STEPS_M]
+               for d in _INTRUSION_STEPS_M]
     # where to orbit from: where the command lands, where the vehicle is, and a little
     # further along its course if the way there is clear (the orbits round the first two
     # may all be blocked in a dense pocket)
@@ -197,7 +193,7 @@ def hold_place(known: tuple[Ellipse, ...], vehicle: VehicleProfile, *, position_
                                     bounds_m=bounds_m, max_extension_m=0.0)
             if loiter is not None:
                 return HoldPlace(loiter.center_m, loiter_r, loiter.clockwise, note, clear,
-                                 settled=grade == 0, depth_m=max(0.0, shrink - r_safe_m))
+                                 settled=grade == 0)
     # nothing at all: the side away from the nearest obstacle, said as such
     left = (pos[0] - hy * loiter_r, pos[1] + hx * loiter_r)
     right = (pos[0] + hy * loiter_r, pos[1] - hx * loiter_r)
@@ -206,6 +202,6 @@ def hold_place(known: tuple[Ellipse, ...], vehicle: VehicleProfile, *, position_
     vals = [float(exact.values(np.array([c])).min()) for c in (left, right)]
     if vals[0] >= vals[1]:
         return HoldPlace(left, loiter_r, False, "NO clear orbit found: orbiting on the left",
-                         False, depth_m=math.inf)
+                         False)
     return HoldPlace(right, loiter_r, True, "NO clear orbit found: orbiting on the right",
-                     False, depth_m=math.inf)
+                     False)

@@ -386,18 +386,6 @@ def test_no_orbit_into_an_obstacle_when_the_held_mission_only_enters_a_margin() 
     assert not sim.ctrl.holding
 
 
-def test_no_orbit_deeper_into_an_obstacle_than_the_held_mission_goes() -> None:
-    """The route enters the pop-up's real outline 10 m deep; every orbit enters the walls
-    deeper (simulated flight 3120 took a least-bad orbit, 'up to 25 m', and flew 8.7 m into
-    an obstacle): the vehicle flies on while the conflict is resolved."""
-    sim, out = _corridor_scene(40.0)
-    assert sim.ctrl.state is FlightState.RESOLVING and math.isfinite(sim.ctrl.conflict_m)
-    assert "HoldAt" not in kinds(out)
-    assert any(isinstance(c, Notify) and "enters them no deeper (up to 25 m)" in c.text
-               for c in out), out
-    assert not sim.ctrl.holding
-
-
 def test_the_least_bad_orbit_when_the_held_mission_enters_the_obstacle() -> None:
     sim, out = _corridor_scene(0.0)  # the route crosses the pop-up itself
     assert sim.ctrl.holding
