@@ -236,11 +236,17 @@ class HeldMission:
     def end_orbit(self, frame: LocalFrame) -> Orbit | None:
         """The loiter the mission ends on past the route, if any (param3: the radius,
         negative counter-clockwise, on both autopilots)."""
-        for it in self.items[self.vehicle_seq(len(self.route) - 1) + 1:]:
-            if it.command == MavCmd.NAV_LOITER_UNLIM:
-                return Orbit(frame.to_local(it.x / 1e7, it.y / 1e7), abs(it.param3),
-                             clockwise=it.param3 >= 0.0)
-        return None
+        return first_loiter(self.items[self.vehicle_seq(len(self.route) - 1) + 1:], frame)
+
+
+def first_loiter(items: Sequence[MissionItem], frame: LocalFrame) -> Orbit | None:
+    """The first NAV_LOITER_UNLIM of ``items`` as an orbit (param3: the radius, negative
+    counter-clockwise, on both autopilots), if any."""
+    for it in items:
+        if it.command == MavCmd.NAV_LOITER_UNLIM:
+            return Orbit(frame.to_local(it.x / 1e7, it.y / 1e7), abs(it.param3),
+                         clockwise=it.param3 >= 0.0)
+    return None
 
 
 class VehicleClock:
@@ -589,10 +595,7 @@ class FlightController:
         assert at is not None and before is not None
         heading = (math.atan2(at[1] - before[1], at[0] - before[0])
                    if math.dist(before, at) > 1e-6 else None)
-        frame = self.setup.frame
-        orbit = next((Orbit(frame.to_local(it.x / 1e7, it.y / 1e7), abs(it.param3),
-                            clockwise=it.param3 >= 0.0)
-                      for it in items[seq:] if it.command == MavCmd.NAV_LOITER_UNLIM), None)
+        orbit = first_loiter(items[seq:], self.setup.frame)
         return min(self._flown_conflict_m(start, heading, path, orbit=orbit)
                    for _offset, start, path in self._hybrid_paths(before, seq, items))
 
