@@ -1755,6 +1755,15 @@ class FlightController:
         current_s = now - c.pending.started_s
         out: list[Command] = [self._record(c.pending, c.ack_s, current_s, seq, c.resends, now)]
         st = self._last
+        if st is not None and st.seq != seq:
+            # MISSION_CURRENT showed the item: the vehicle flies it, though the latest
+            # position report came with the item before. (Simulated flight 7324: the next
+            # extension, planned at once, judged its landing from that stale item — the
+            # held mission's end loiter, after which nothing is reachable — while the
+            # multirotor flew item 1 and then 2; the upload landed on item 2 and
+            # ArduCopter restarted it straight through an obstacle.)
+            st = replace(st, seq=seq)
+            self._last = st
         if (st is not None and self.mission is not None
                 and c.pending.decision.reason is not RouteReason.TRANSITION
                 and not self.keeper.transition_ok(st.position_m, self._course(st),

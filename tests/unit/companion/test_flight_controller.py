@@ -251,11 +251,11 @@ def _extension(route: Sequence[tuple[float, float]]) -> Decision:
                     planner="test")
 
 
-def _held_around_scene(vehicle: VehicleProfile, obstacle_m: tuple[float, float],
-                       latency_s: float) -> tuple[Sim, int]:
-    """ArduPilot holds a mission on to (5000, 3000) (item k), north to (5000, 3600), east
-    and south to the goal; one known obstacle of 100 m; the vehicle at (4900, 3000) flying
-    item k. Returns the sim and k."""
+def _held_uploaded(vehicle: VehicleProfile, obstacle_m: tuple[float, float],
+                   latency_s: float) -> tuple[Sim, UploadMission, list[Command]]:
+    """ArduPilot, one known obstacle of 100 m; a mission on to (5000, 3000), north to
+    (5000, 3600), east and south to the goal uploaded and accepted. Returns the sim, the
+    upload and what the controller answered to its acceptance."""
     world = world_from_mapping({"bounds": [0, 0, 10000, 6000], "r_safe": 50,
                                 "start": [500, 3000], "goal": [9500, 3000],
                                 "obstacles": [{"center": list(obstacle_m), "a": 100,
@@ -268,9 +268,17 @@ def _held_around_scene(vehicle: VehicleProfile, obstacle_m: tuple[float, float],
                                             (5000.0, 3600.0), (9500.0, 3600.0),
                                             (9500.0, 3000.0)]),
                                 (4000.0, 3000.0), sim.t, sim.t, takeoff=False), UploadMission)
-    _answer(sim, sim.ctrl.handle(UploadDone(time_s=sim.t, op_id=old.op_id,
-                                            outcome=UploadOutcome.ACCEPTED,
-                                            elapsed_s=latency_s)))
+    return sim, old, sim.ctrl.handle(UploadDone(time_s=sim.t, op_id=old.op_id,
+                                                outcome=UploadOutcome.ACCEPTED,
+                                                elapsed_s=latency_s))
+
+
+def _held_around_scene(vehicle: VehicleProfile, obstacle_m: tuple[float, float],
+                       latency_s: float) -> tuple[Sim, int]:
+    """The mission of :func:`_held_uploaded` held (item k at (5000, 3000)); the vehicle at
+    (4900, 3000) flying item k. Returns the sim and k."""
+    sim, old, out = _held_uploaded(vehicle, obstacle_m, latency_s)
+    _answer(sim, out)
     frame = sim.ctrl.setup.frame
     k = next(it.seq for it in old.items[old.first_seq:]
              if math.dist(frame.to_local(it.x / 1e7, it.y / 1e7), (5000.0, 3000.0)) < 1.0)
@@ -300,6 +308,31 @@ def test_an_ardupilot_upload_is_safe_from_each_item_the_vehicle_may_reach_before
     first = (up.items[up.first_seq].x, up.items[up.first_seq].y)
     assert [(it.x, it.y) for it in up.items[k:up.first_seq + 1]] == [first] * (
         first_after_k + 1)
+
+
+def test_the_item_made_current_is_the_one_an_upload_lands_on_though_no_position_said_so(
+        ) -> None:
+    """Simulated flight 7324: the set-current of a new mission was confirmed (MISSION_CURRENT
+    showed it) while the latest position report still carried the item before — the
+    previous mission's end, after which nothing is reachable. The next extension, planned
+    at once, judged its landing from there; the multirotor flew the confirmed item and the
+    one after, and the upload landed on that one (ArduCopter restarted it through an
+    obstacle). The landing is judged from the confirmed item: from k + 1 the unpadded
+    numbering's next item is the finish, across the obstacle, so the route's first item
+    is put at k + 1 (as when the report had said k)."""
+    sim, old, out = _held_uploaded(COPTER, (7000.0, 3330.0), 5.0)
+    sc = only(out, SetCurrent)
+    k = sc.seq
+    stale = len(old.items) - 1  # the item the vehicle flew before the upload
+    assert kinds(sim.state((4900.0, 3000.0), v=(10.0, 0.0), seq=stale, sense=False)) == []
+    sim.ctrl.handle(SetCurrentDone(time_s=sim.t + 0.1, op_id=sc.op_id, seq=k, confirmed=True,
+                                   elapsed_s=0.1))
+    up = only(sim.ctrl._upload(_extension([(4900.0, 3000.0), (5000.0, 3000.0),
+                                           (9500.0, 3000.0)]),
+                               (4900.0, 3000.0), sim.t, sim.t, takeoff=False), UploadMission)
+    assert up.first_seq == k + 1
+    first = (up.items[k].x, up.items[k].y)
+    assert [(it.x, it.y) for it in up.items[k:k + 2]] == [first] * 2
 
 
 def test_arducopter_restarting_its_item_from_where_it_is_is_an_upload_landing_too() -> None:
