@@ -1026,7 +1026,11 @@ class FlightController:
             if not ours and not (mode.rtl and rtl_item):
                 if self._left_mode_since is None or st.boot_s < self._left_mode_since:
                     self._left_mode_since, self._left_mode_at_s = st.boot_s, now
-                if self._rtl_is_missions() \
+                # a mission-end report excuses an RTL at once (ArduPlane's own, resumed),
+                # no other mode: that waits for the grace like any change (simulated flight
+                # 5046 stood down on a position report older than the resume's answer, in
+                # the hold mode, 2.7 s after the old mission's end was reported)
+                if (mode.rtl and self._rtl_is_missions()) \
                         or st.boot_s - self._left_mode_since >= _MODE_GRACE_S:
                     return out + self._left_mission_mode(st, now)
                 return out

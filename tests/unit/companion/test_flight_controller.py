@@ -555,6 +555,38 @@ def test_from_the_hold_a_clear_route_is_uploaded_and_the_mission_resumed() -> No
     assert sim.ctrl.report.holds[0].accepted
 
 
+def test_a_resume_answered_before_the_report_in_the_mission_mode_is_no_stand_down() -> None:
+    """Simulated flight 5046 (ArduPilot multirotor, x5): the resume's answer (the mission
+    mode seen in a HEARTBEAT) came before the position report showing it, and the old
+    mission's end had been reported 2.7 s before. The controller judged the older report's
+    hold mode as a departure at once — the mission-end report waived the 1.5 s grace,
+    although the mode was no RTL — and stood down ("the pilot or a failsafe has it")."""
+    sim, resume = _to_resume()
+    sim.ctrl.handle(MissionEndReported(time_s=sim.t, seq=None))
+    out = sim.ctrl.handle(ResumeDone(time_s=sim.t + 0.3, op_id=resume.op_id, seq=resume.seq,
+                                     accepted=True, confirmed=True, elapsed_s=0.3))
+    assert not any(isinstance(c, Finish) for c in out), out
+    assert sim.ctrl.state is FlightState.FLYING
+    out = sim.state((4000.0, 2690.0), seq=resume.seq)
+    assert not any(isinstance(c, Finish) for c in out), out
+    assert sim.ctrl.state is FlightState.FLYING
+
+
+def test_a_hold_mode_after_a_mission_end_is_the_pilots_after_the_grace() -> None:
+    """Only an RTL is excused by a mission-end report (ArduPlane's own RTL, resumed); any
+    other mode change after it is the pilot's once it lasts 1.5 s, as without the report."""
+    sim = Sim(_world([]), flavour=Flavour.ARDUPILOT)
+    sim.launch()
+    sim.state((1000.0, 3000.0), seq=2)
+    sim.ctrl.handle(MissionEndReported(time_s=sim.t, seq=None))
+    fin: list[Command] = []
+    for k in range(14):  # 1.4 s of GUIDED (not the companion's)
+        fin += sim.state((1010.0 + 2.0 * k, 3000.0), seq=2, mode=GUIDED)
+    assert not any(isinstance(c, Finish) for c in fin), fin
+    fin = sim.state((1040.0, 3000.0), seq=2, mode=GUIDED, dt=0.2)
+    assert only(fin, Finish).reason is FinishReason.PILOT_TOOK_OVER
+
+
 def test_a_resume_ends_a_hold_whose_answer_is_late() -> None:
     """Real ArduCopter beside four CPU hogs: a hold commanded while a replan's upload was
     on its way showed GUIDED at once (taken as in effect), the upload landed and was
