@@ -383,6 +383,11 @@ def _no_replan(message: str) -> Replan:
     return Replan(ReplanStatus.NO_PATH, _readonly([]), message=message)
 
 
+#: a target within this angle of dead ahead, past the start of :func:`turn_arc_points`'
+#: sweep by rounding, needs no turn
+_AHEAD_RAD = 1e-9
+
+
 def turn_arc_points(start: Point, heading_rad: float, target: Point, radius_m: float,
                     left: bool, *, step_rad: float = ARC_STEP_RAD) -> list[Point] | None:
     """Waypoints of a turn of ``radius_m`` from ``start`` (course ``heading_rad``) until the
@@ -404,6 +409,11 @@ def turn_arc_points(start: Point, heading_rad: float, target: Point, radius_m: f
     phi_exit = math.atan2(wy, wx) - sgn * beta
     phi0 = math.atan2(start[1] - cy, start[0] - cx)
     sweep = (sgn * (phi_exit - phi0)) % (2.0 * math.pi)
+    if sweep > 2.0 * math.pi - _AHEAD_RAD:
+        # the target dead ahead, its exit angle a rounding error behind the start: no
+        # turn, not a whole circle (a plane flying straight along its leg was predicted
+        # to orbit once, into an obstacle beside the leg, at every other position report)
+        sweep = 0.0
     n = max(1, math.ceil(sweep / step_rad - 1e-9))
     return [(cx + radius_m * math.cos(phi0 + sgn * sweep * i / n),
              cy + radius_m * math.sin(phi0 + sgn * sweep * i / n)) for i in range(1, n + 1)]

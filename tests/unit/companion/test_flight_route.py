@@ -411,6 +411,17 @@ def test_the_turn_onto_an_item_behind_the_vehicle_is_checked_as_flown() -> None:
     assert k.turn_conflict_m((5000.0, 3000.0), np.pi, path) == np.inf
 
 
+def test_a_plane_flying_straight_at_its_item_makes_no_turn() -> None:
+    """Heading east at (x, 3000) for an item due east: no turn. The turn arc's sweep came
+    out a rounding error short of a whole circle at some positions (4470, 4480, ... of
+    these), and the check predicted an orbit up to y = 3400, into the obstacle beside the
+    leg, at every other position report (a corridor scene's held mission "entered a real
+    outline" and the controller took a least-bad orbit)."""
+    k = RouteKeeper(_turn_world(), SHORT, strategy=Strategy.POPUP, start_m=(500.0, 3000.0))
+    for x in np.arange(4400.0, 4560.0, 10.0):
+        assert k.turn_conflict_m((x, 3000.0), 0.0, [(x, 3000.0), (9500.0, 3000.0)]) == np.inf
+
+
 def test_a_plane_on_its_leg_turns_onto_the_line_not_round_a_circle() -> None:
     """The path starts just ahead of the vehicle (its projection, or the waypoint it has
     just reached) and its leg runs 70 degrees left of the vehicle's course. The track

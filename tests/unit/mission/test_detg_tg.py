@@ -23,6 +23,7 @@ from mission.detg_tg import (
     hold_point,
     hold_return,
     replan,
+    turn_arc_points,
 )
 from mission.geometry import Ellipse, EllipseArray
 from mission.result import PlanResult, PlanStatus
@@ -190,6 +191,16 @@ def test_reversal_becomes_a_turn_arc_on_the_target_side() -> None:
     exit_pt, target = arc[-1], route[-1]
     radial = exit_pt - np.array([0.0, 2.0])
     assert float(np.dot(radial, target - exit_pt)) == pytest.approx(0.0, abs=1e-9)
+
+
+@pytest.mark.parametrize("x", [4470.0, 4480.0, 4500.0, 4530.0])
+def test_no_turn_arc_onto_a_target_dead_ahead(x: float) -> None:
+    """The exit angle a rounding error behind the start's gave a sweep of 2 pi: a whole
+    circle for a target straight ahead."""
+    for left in (True, False):
+        arc = turn_arc_points((x, 0.0), 0.0, (9500.0, 0.0), 200.0, left)
+        assert arc is not None and len(arc) == 1
+        assert math.dist(arc[0], (x, 0.0)) < 1e-6
 
 
 def test_small_turns_are_left_to_the_autopilot() -> None:
