@@ -682,9 +682,10 @@ class FlightController:
                                      else None)
 
     def _path_conflict_m(self, st: VehicleState, legs: EllipseArray,
-                         turns: EllipseArray | None) -> float:
+                         turns: EllipseArray | None, *, landing: bool = True) -> float:
         """:meth:`_measure_conflict` against ``legs`` for the straight legs and ``turns``
-        for a fixed wing's turns (None: the keeper's half-margin obstacles)."""
+        for a fixed wing's turns (None: the keeper's half-margin obstacles); ``landing``:
+        with the way the mission being uploaded is flown should it land now."""
         if self.mission is None or not self.keeper.route:
             return math.inf
         path = self._held_path(st)
@@ -715,7 +716,7 @@ class FlightController:
             parts["shown"] = self._flown_conflict_m(st.position_m, heading, shown, legs,
                                                     turns, orbit=orbit)
             d = min(d, parts["shown"])
-        if self._pending is not None and isinstance(self._op, UploadMission):
+        if landing and self._pending is not None and isinstance(self._op, UploadMission):
             p = self._pending
             parts["landing"] = self._landing_conflict_m(st, p.decision.route_m, p.items,
                                                         p.fillers, legs, turns)
@@ -1925,12 +1926,17 @@ class FlightController:
                             f"{place.radius_m:.0f} m", warning=True), op]
 
     def _held_clear_of_real(self, st: VehicleState) -> bool:
-        """Whether the path the vehicle flies on the mission it holds (legs and turns, and
-        the mission being uploaded should it land now) stays out of every real outline."""
+        """Whether the path the vehicle flies on the mission it holds (legs and turns)
+        stays out of every real outline. The mission being uploaded does not count here:
+        that it would turn into a real outline should it land this moment is a chance,
+        judged again at every report, where an orbit that enters one is a certainty
+        (simulated flights 3120 and 9623, PX4 planes in enclosed pockets: least-bad orbits
+        taken because the transition on its way would have turned into an obstacle had it
+        landed at once; they entered 8.7 and 1.3 m, and declining them both are clear)."""
         if self._mission_unknown:
             return False
         real = self.keeper.real_array
-        return not math.isfinite(self._path_conflict_m(st, real, real))
+        return not math.isfinite(self._path_conflict_m(st, real, real, landing=False))
 
     def _on_hold(self, ev: HoldDone) -> list[Command]:
         op = self._hold_op

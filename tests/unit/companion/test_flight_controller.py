@@ -419,6 +419,28 @@ def test_no_orbit_into_an_obstacle_when_the_held_mission_only_enters_a_margin() 
     assert not sim.ctrl.holding
 
 
+def test_an_upload_that_would_land_into_an_obstacle_is_no_reason_for_an_orbit_into_one(
+        ) -> None:
+    """Simulated flights 3120 and 9623 (PX4 planes, enclosed pockets): with no orbit clear
+    of the real outlines and the held mission clear of them, the controller flew on — until
+    a transition's upload was on its way whose way, had it landed at that moment, turned
+    into an obstacle; then it took the least-bad orbit and entered the obstacle (8.7 and
+    1.3 m). The landing is a chance judged again at every report; the orbit a certainty.
+    Here the upload on its way goes straight at the north wall."""
+    sim, out = _corridor_scene(80.0)
+    assert any(isinstance(c, Notify) and c.text.startswith("not holding") for c in out)
+    only(sim.ctrl._upload(_extension([(4400.0, 0.0), (4700.0, 600.0), (9500.0, 600.0)]),
+                          (4400.0, 0.0), sim.t, sim.t, takeoff=False), UploadMission)
+    p, st, real = sim.ctrl._pending, sim.ctrl._last, sim.ctrl.keeper.real_array
+    assert p is not None and st is not None
+    assert math.isfinite(sim.ctrl._landing_conflict_m(st, p.decision.route_m, p.items,
+                                                      p.fillers, real, real))
+    for x in (4420.0, 4440.0, 4460.0):
+        out = sim.state((x, 0.0))
+        assert "HoldAt" not in kinds(out), out
+    assert not sim.ctrl.holding
+
+
 def test_the_least_bad_orbit_when_the_held_mission_enters_the_obstacle() -> None:
     sim, out = _corridor_scene(0.0)  # the route crosses the pop-up itself
     assert sim.ctrl.holding
