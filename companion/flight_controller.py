@@ -388,7 +388,8 @@ class FlightController:
         #: a vehicle staying round one place while its item is a waypoint far from there
         self._stay = StayWatch(radius_m=stay_m, window_s=_STAY_WINDOWS * (
             2.0 * stay_m / max(self.vehicle.cruise_speed_mps, 0.1) + 2.0))
-        self._hold_declined_at: Point | None = None  # where a hold worse than flying on was
+        #: where a hold worse than flying on was declined
+        self._hold_declined_at: Point | None = None
         self._hold_deferred = False  # a hold waits for an orbit with room (said once)
         self._t_start: float | None = None
         self._lost_since: float | None = None
@@ -1876,13 +1877,17 @@ class FlightController:
         orbit is clear of the real outlines but the held mission is (an interrupt's hold
         is always commanded)."""
         declined = self._hold_declined_at
-        if instead_of_flying_on and declined is not None and math.dist(declined, st.position_m) < \
-                0.5 * max(self.vehicle.min_turn_radius_m, self.vehicle.acceptance_radius_m) \
-                and self._held_clear_of_real(st):
+        near = declined is not None and math.dist(declined, st.position_m) < 0.5 * max(
+            self.vehicle.min_turn_radius_m, self.vehicle.acceptance_radius_m)
+        # whether flying on stays clear of the real outlines: judged once, when asked
+        held_clear = self._held_clear_of_real(st) if instead_of_flying_on and near else None
+        if held_clear:
             return []  # declined here a moment ago, and flying on is still clear
         place = self._hold_place(st)
         d = self._conflict_m
-        if instead_of_flying_on and not place.clear and self._held_clear_of_real(st):
+        if instead_of_flying_on and not place.clear and held_clear is None:
+            held_clear = self._held_clear_of_real(st)
+        if instead_of_flying_on and not place.clear and held_clear:
             # an orbit into an obstacle is worse than a held mission that only enters a
             # margin (seen on the stub: the orbit took the plane 100 m into the obstacle
             # whose margin the mission grazed): fly on and keep resolving
