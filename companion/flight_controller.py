@@ -384,6 +384,12 @@ class FlightController:
         #: loiter that never completes) and when a set-current was last sent for it
         self._cached_from: tuple[tuple[MissionItem, ...], float, int | None] | None = None
         self._cached_stay: tuple[int, float] | None = None  # (seq, since boot_s) round it
+        #: ArduPilot: (seq, the missions the vehicle may have loaded that item from) — the
+        #: mission held when it took that seq (it reached the item before, a set-current, a
+        #: resume; also an upload on its way or just accepted, whose landing may have come
+        #: first). Uploads not made current since do not change it.
+        self._loaded: tuple[int, tuple[tuple[MissionItem, ...], ...]] | None = None
+        self._accepted: tuple[float, tuple[MissionItem, ...]] | None = None  # (when, old)
         stay_m = self._loiter_stay_m()
         #: a vehicle staying round one place while its item is a waypoint far from there
         self._stay = StayWatch(radius_m=stay_m, window_s=_STAY_WINDOWS * (
@@ -988,6 +994,9 @@ class FlightController:
             if self.state is FlightState.STARTING:
                 return out
             self._clearance.add_point(st.position_m)
+            if (st.seq is not None and self.mission is not None
+                    and (self._loaded is None or self._loaded[0] != st.seq)):
+                self._loaded = (st.seq, self._loadable(now))  # it went on to another item
             seq = st.seq if st.seq is not None else 0
             record_position(self.report.track, TrackPoint(
                 t_s=self._t(now), boot_s=st.boot_s, x_m=st.position_m[0],
@@ -1501,13 +1510,27 @@ class FlightController:
             return out
         # accepted
         old = self.mission
+        if old is not None:
+            self._accepted = (ev.time_s, old.items)
+        loaded = self._loaded_now()
+        if loaded is not None:
+            # ArduPilot flies the item it loaded, from whichever mission it took it from
+            # (uploads since not made current do not change it; simulated flight 10: three
+            # transitions in a row were judged from the loiter of a mission the plane never
+            # flew, none was made current, and the goal was not reached in time)
+            items, seq = loaded
+            if items[seq].command != MavCmd.NAV_LOITER_UNLIM:
+                self._cached_from = None
+            elif self._cached_from is None or self._cached_from[0] is not items:
+                self._cached_from = (items, -math.inf, seq)
         # (a vehicle still on the cached loiter of an earlier mission keeps it through
         # later uploads: that earlier mission is the one to compare with)
-        if (self._cached_from is None and self.flavour.has_home_at_seq0 and old is not None
+        elif (self._cached_from is None and self.flavour.has_home_at_seq0 and old is not None
                 and old.items and old.items[-1].command == MavCmd.NAV_LOITER_UNLIM):
             self._cached_from = (old.items, -math.inf,
                                  self._last.seq if self._last is not None else None)
-        flown = (self._cached_from[0] if self._cached_from is not None
+        flown = (loaded[0] if loaded is not None
+                 else self._cached_from[0] if self._cached_from is not None
                  else old.items if old is not None else ())
         self.mission = HeldMission(d.route_m, False, self.home_shift, p.items, p.fillers)
         self._mission_since_s = p.started_s
@@ -1556,6 +1579,38 @@ class FlightController:
             # ArduPilot flies its cached item until the new one is current
             self._flying_to_m, self._cached_then = self._cached_target(), None
         return self._set_current(ev.time_s)
+
+    def _loadable(self, now: float) -> tuple[tuple[MissionItem, ...], ...]:
+        """The missions a vehicle that has just taken another seq may have loaded it from:
+        the one held, the one before it when that was replaced within a report's and a
+        command's latency (the upload may have landed after the vehicle went on), and the
+        one on its way (it may have landed already)."""
+        assert self.mission is not None
+        out = [self.mission.items]
+        window_s = 1.0 + 1.5 * self._current_lat.estimate_s
+        if self._accepted is not None and now - self._accepted[0] <= window_s:
+            out.append(self._accepted[1])
+        if self._pending is not None:
+            out.append(self._pending.items)
+        return tuple(out)
+
+    def _loaded_now(self) -> tuple[tuple[MissionItem, ...], int] | None:
+        """ArduPilot: (items, seq) of the mission the vehicle loaded the item it reports
+        from (kept through later uploads), when that is known: the only candidate, or the
+        only one whose item there is a loiter the vehicle circles."""
+        ld, st = self._loaded, self._last
+        if not self.flavour.has_home_at_seq0 or ld is None or st is None or st.seq != ld[0]:
+            return None
+        seq = ld[0]
+        cands = [items for items in ld[1] if 0 < seq < len(items)]
+        if len(cands) > 1:
+            cands = [items for items in cands
+                     if items[seq].command == MavCmd.NAV_LOITER_UNLIM
+                     and math.dist(st.position_m, self.setup.frame.to_local(
+                         items[seq].x / 1e7, items[seq].y / 1e7)) <= self._loiter_stay_m()]
+        if len({(c[seq].command, c[seq].x, c[seq].y) for c in cands}) != 1:
+            return None
+        return cands[0], seq
 
     def _command_timeout_s(self) -> float:
         """How long a command waits for its COMMAND_ACK (a SetCurrent's one attempt, a
@@ -1722,6 +1777,8 @@ class FlightController:
         c = self._confirming
         if ev.confirmed:
             self._cached_from = None  # the new item reloaded from storage
+            if self.mission is not None:
+                self._loaded = (ev.seq, (self.mission.items,))
         if c is None:
             return []
         if ev.confirmed:
@@ -1758,6 +1815,8 @@ class FlightController:
         self._confirming = None
         self._flying_to_m = None
         self._cached_then = None
+        if self.mission is not None:
+            self._loaded = (seq, (self.mission.items,))  # a set-current reloads the item
         current_s = now - c.pending.started_s
         out: list[Command] = [self._record(c.pending, c.ack_s, current_s, seq, c.resends, now)]
         st = self._last
@@ -2043,6 +2102,8 @@ class FlightController:
         self._resumed = None if ev.confirmed else (ev.seq, ev.time_s)
         self._resumed_leg = None if self._last is None else (ev.seq, self._last.position_m)
         self._cached_from = None  # MISSION_START reloaded the item from the new mission
+        if self.mission is not None:
+            self._loaded = (ev.seq, (self.mission.items,))
         out.append(Notify(text=f"back in AUTO (the mission mode), flying item {ev.seq}"
                                + ("" if ev.confirmed else " (not confirmed)")))
         if self._last is not None:
