@@ -1532,6 +1532,15 @@ class FlightController:
         flown = (loaded[0] if loaded is not None
                  else self._cached_from[0] if self._cached_from is not None
                  else old.items if old is not None else ())
+        if loaded is not None and self.vehicle.type is not VehicleType.FIXED_WING:
+            items, seq = loaded
+            now_at = p.items[seq] if seq < len(p.items) else None
+            if items[seq].command == MavCmd.NAV_WAYPOINT and now_at is not None and (
+                    now_at.command, now_at.x, now_at.y, now_at.z) != (
+                    items[seq].command, items[seq].x, items[seq].y, items[seq].z):
+                # ArduCopter restarts a waypoint whose item the upload changed, from the
+                # new mission ("Auto mission changed, restarted command")
+                self._loaded = (seq, (p.items,))
         self.mission = HeldMission(d.route_m, False, self.home_shift, p.items, p.fillers)
         self._mission_since_s = p.started_s
         self._mission_unknown = False

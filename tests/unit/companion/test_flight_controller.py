@@ -1285,6 +1285,34 @@ def test_a_plane_that_went_on_to_the_new_item_is_not_made_to_restart_it() -> Non
         _answer(sim, out)
 
 
+@pytest.mark.parametrize(("vehicle", "restarted"), [(COPTER, True), (SHORT, False)])
+def test_the_item_arducopter_flies_after_an_upload_that_changed_it_is_the_new_missions(
+        vehicle: VehicleProfile, restarted: bool) -> None:
+    """ArduPilot keeps flying the item it loaded through an upload — but ArduCopter restarts
+    a waypoint whose item the upload changed, from the new mission ("Auto mission changed,
+    restarted command"); ArduPlane has no such check. Later uploads are judged from the
+    item each really flies (a plane's from the mission it took it from: flight 10 of the
+    simulated flights; a copter's from the upload that restarted it)."""
+    sim = Sim(_world(), flavour=Flavour.ARDUPILOT, vehicle=vehicle)
+    sim.launch()
+    assert sim.ctrl.mission is not None
+    first = sim.ctrl.mission.items
+    assert first[2].command == MavCmd.NAV_WAYPOINT
+    sim.warm_clock((2000.0, 3000.0))
+    out: list[Command] = []
+    x = 2000.0
+    while not any(isinstance(c, UploadMission) for c in out):  # on to the pop-up
+        x += 20.0
+        out = sim.state((x, 3000.0), seq=2, v=(10.0, 0.0))
+    up = only(out, UploadMission)
+    assert (up.items[2].x, up.items[2].y) != (first[2].x, first[2].y)
+    sim.ctrl.handle(UploadDone(time_s=sim.t, op_id=up.op_id, outcome=UploadOutcome.ACCEPTED,
+                               elapsed_s=0.1))
+    loaded = sim.ctrl._loaded_now()
+    assert loaded is not None and loaded[1] == 2
+    assert loaded[0] is (up.items if restarted else first)
+
+
 def _answer(sim: Sim, out: list[Command]) -> None:
     """Uploads accepted and read-backs equal at once (their set-currents are not)."""
     for c in out:
