@@ -1286,7 +1286,7 @@ def test_a_plane_that_went_on_to_the_new_item_is_not_made_to_restart_it() -> Non
 
 
 @pytest.mark.parametrize(("vehicle", "restarted"), [(COPTER, True), (SHORT, False)])
-def test_the_item_arducopter_flies_after_an_upload_that_changed_it_is_the_new_missions(
+def test_an_upload_lands_through_the_item_arduplane_kept_or_arducopter_restarted(
         vehicle: VehicleProfile, restarted: bool) -> None:
     """ArduPilot keeps flying the item it loaded through an upload — but ArduCopter restarts
     a waypoint whose item the upload changed, from the new mission ("Auto mission changed,
@@ -1311,6 +1311,16 @@ def test_the_item_arducopter_flies_after_an_upload_that_changed_it_is_the_new_mi
     loaded = sim.ctrl._loaded_now()
     assert loaded is not None and loaded[1] == 2
     assert loaded[0] is (up.items if restarted else first)
+    # the next upload's landing is judged through the waypoint the vehicle flies: the
+    # plane's of the first mission (the held one's item 2 is the new route's start)
+    st = sim.ctrl._last
+    assert st is not None
+    frame = sim.ctrl.setup.frame
+    flies = frame.to_local(loaded[0][2].x / 1e7, loaded[0][2].y / 1e7)
+    if not restarted:
+        paths, _orbit = sim.ctrl._landing_paths(st, up.route_m, up.items, 0)
+        assert [tuple(round(c, 3) for c in path[1]) for _d, _p, path in paths] == [
+            tuple(round(c, 3) for c in flies)]
 
 
 def _answer(sim: Sim, out: list[Command]) -> None:
