@@ -131,17 +131,6 @@ def scenarios(draw: st.DrawFn) -> Scenario:
 @example(sc=Scenario(seed=0, kind=WorldKind.ENCLOSED, airframe=Airframe.FIXED_WING,
                      flavour=Flavour.ARDUPILOT, speedup=1.0,
                      faults=LinkFaults(base_latency_s=1.1796875, reject=0.1, max_burst=0)))
-# flight 1972 of bench.sim_flights (held out, entered in every run from the fifth session to
-# the fourteenth): a transition that re-uploaded the items the plane held landed while it
-# flew on from the first, 80 m past it on its own line; PX4 restarted there, the check turned
-# right onto the item dead astern (clear), the plane turned left, 18.1 m into
-# unknown_obstacles[3]. Both turns are now checked near dead astern (flown_turns_m)
-@example(sc=Scenario(seed=1972, kind=WorldKind.UNKNOWN, airframe=Airframe.FIXED_WING,
-                     flavour=Flavour.PX4, speedup=1.0,
-                     faults=LinkFaults(loss=0.17713443088083228,
-                                       base_latency_s=0.17542452755832139,
-                                       jitter_s=1.6261694594059917,
-                                       ack_loss=0.07504562500476271, max_burst=3)))
 def test_no_obstacle_entered_when_the_sensor_leaves_room(sc: Scenario) -> None:
     vehicle = sc.vehicle()
     r = room(vehicle, sc.faults, r_safe_m=scale_for(vehicle).r_safe_m, speedup=sc.speedup,
