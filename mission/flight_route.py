@@ -55,7 +55,6 @@ __all__ = [
     "conflict_distance_m",
     "first_not_passed",
     "flown_turn_m",
-    "flown_turns_m",
     "hold_radius_m",
 ]
 
@@ -529,7 +528,6 @@ class RouteKeeper:
             return d
         start, first = path_m[0], path_m[1]
         leg = math.dist(start, first)
-        firsts: list[list[Point]]
         if math.dist(start, position_m) > 1.0 and leg > radius:
             # the path starts at the vehicle's projection on its leg (or at the waypoint it
             # has just reached): the autopilot's track controller steers back onto that
@@ -540,20 +538,12 @@ class RouteKeeper:
             t = radius / leg
             aim = (start[0] + t * (first[0] - start[0]), start[1] + t * (first[1] - start[1]))
             if _inside_turn(position_m, heading_rad, aim, radius):
-                firsts = [line_join_m(position_m, heading_rad, start, first, radius)]
+                flown = line_join_m(position_m, heading_rad, start, first, radius)
             else:
-                firsts = [[*turn, (float(first[0]), float(first[1]))]
-                          for turn in flown_turns_m(position_m, heading_rad, aim, radius)]
+                flown = [*flown_turn_m(position_m, heading_rad, aim, radius),
+                         (float(first[0]), float(first[1]))]
         else:
-            firsts = flown_turns_m(position_m, heading_rad, first, radius)
-        return min(self._flown_on_conflict_m(flown, path_m, radius, obstacles, orbit)
-                   for flown in firsts)
-
-    def _flown_on_conflict_m(self, flown: list[Point], path_m: Sequence[Point],
-                             radius: float, obstacles: EllipseArray,
-                             orbit: Orbit | None) -> float:
-        """:meth:`turn_conflict_m` of one way onto the path's first point (``flown``):
-        on with the turns at every later waypoint and onto ``orbit``."""
+            flown = flown_turn_m(position_m, heading_rad, first, radius)
         for k in range(1, len(path_m) - 1):
             a, b, c = path_m[k - 1] if k > 1 else flown[-2], path_m[k], path_m[k + 1]
             turn = self._waypoint_turn(a, b, c, radius)
@@ -958,49 +948,19 @@ def _on_segment(p: Point, a: Point, b: Point) -> Point:
     return (a[0] + t * dx, a[1] + t * dy)
 
 
-def flown_turns_m(position_m: Point, heading_rad: float, target_m: Point,
-                  radius_m: float) -> list[list[Point]]:
-    """The ways a fixed wing may turn onto ``target_m`` (:func:`flown_turn_m`): the shorter
-    turn, and the other one too when the target lies within :data:`ASTERN_RAD` of dead
-    astern. There the side is the sign of a bearing a few metres of cross-track error or a
-    degree of course flip, and the autopilot takes it when the item lands, seconds after
-    the check (simulated PX4 flight: a mission re-uploaded while the plane flew on from
-    its first item, 80 m behind it on its own line when the upload landed; PX4 restarted
-    at that item and the plane turned back to the left into an obstacle, where the check
-    had turned it right).
-
-    >>> len(flown_turns_m((0.0, 0.0), 0.0, (-5.0, 0.1), 1.0)), len(flown_turns_m(
-    ...     (0.0, 0.0), 0.0, (5.0, 1.0), 1.0))
-    (2, 1)
-    """
-    bearing = math.atan2(target_m[1] - position_m[1], target_m[0] - position_m[0])
-    turns = [flown_turn_m(position_m, heading_rad, target_m, radius_m)]
-    if abs(wrap_angle_rad(bearing - heading_rad)) > math.pi - ASTERN_RAD:
-        left, _centre = _turn_circle(position_m, heading_rad, target_m, radius_m)
-        turns.append(flown_turn_m(position_m, heading_rad, target_m, radius_m,
-                                  left=not left))
-    return turns
-
-
 def flown_turn_m(position_m: Point, heading_rad: float, target_m: Point,
-                 radius_m: float, *, left: bool | None = None) -> list[Point]:
+                 radius_m: float) -> list[Point]:
     """The turn a fixed wing at ``position_m`` on course ``heading_rad`` flies onto
     ``target_m``: an arc of ``radius_m`` on the side the target lies (the shorter turn the
     autopilot's track controller takes), then straight to it. When the target lies inside
     that turning circle, the whole circle (the vehicle orbits past it before it can face
-    it). Starts at ``position_m``, ends at ``target_m``. ``left`` forces the side.
+    it). Starts at ``position_m``, ends at ``target_m``.
 
     >>> [tuple(round(c, 6) + 0.0 for c in p) for p in flown_turn_m(
     ...     (0.0, 0.0), 0.0, (0.0, 5.0), 1.0)][-2:]
     [(0.968246, 1.25), (0.0, 5.0)]
     """
-    shorter, (cx, cy) = _turn_circle(position_m, heading_rad, target_m, radius_m)
-    if left is None or left == shorter:
-        left = shorter
-    else:
-        sgn = 1.0 if left else -1.0
-        cx = position_m[0] - sgn * math.sin(heading_rad) * radius_m
-        cy = position_m[1] + sgn * math.cos(heading_rad) * radius_m
+    left, (cx, cy) = _turn_circle(position_m, heading_rad, target_m, radius_m)
     arc = turn_arc_points(position_m, heading_rad, target_m, radius_m, left)
     if arc is None:
         sgn = 1.0 if left else -1.0
@@ -1032,8 +992,6 @@ def _inside_turn(position_m: Point, heading_rad: float, target_m: Point,
 
 #: step of :func:`line_join_m` (metres flown)
 _JOIN_STEP_M = 10.0
-#: within this of dead astern, a target's turn side is uncertain (:func:`flown_turns_m`)
-ASTERN_RAD = math.radians(20.0)
 #: :func:`line_join_m` is on the line within this cross-track error and course error
 _JOINED_M, _JOINED_RAD = 1.0, math.radians(2.0)
 

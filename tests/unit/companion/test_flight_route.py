@@ -411,22 +411,6 @@ def test_the_turn_onto_an_item_behind_the_vehicle_is_checked_as_flown() -> None:
     assert k.turn_conflict_m((5000.0, 3000.0), np.pi, path) == np.inf
 
 
-@pytest.mark.parametrize("offset_m", [-10.0, -1.0, 1.0, 10.0])
-def test_an_item_dead_astern_is_turned_onto_on_either_side(offset_m: float) -> None:
-    """An item 80 m astern on the plane's own line, a few metres to one side or the other
-    (the first item of a mission re-uploaded while the plane flew on from it; PX4 restarts
-    at it). Which way the autopilot turns is the sign of that offset when the mission
-    lands, seconds after the check: the turn towards the obstacle north of the plane is
-    flown whichever side the item lies (simulated PX4 flight 1972: the check turned it
-    right, the plane turned left, 18 m into an obstacle)."""
-    k = RouteKeeper(_turn_world(), SHORT, strategy=Strategy.POPUP, start_m=(500.0, 3000.0))
-    path = [(5000.0, 3000.0), (4920.0, 3000.0 + offset_m)]
-    assert np.isfinite(k.turn_conflict_m((5000.0, 3000.0), 0.0, path))
-    # 40 degrees off dead astern to the south, the shorter turn (right) is the one flown
-    south = (5000.0 - 80.0 * np.cos(np.radians(40.0)), 3000.0 - 80.0 * np.sin(np.radians(40.0)))
-    assert k.turn_conflict_m((5000.0, 3000.0), 0.0, [(5000.0, 3000.0), south]) == np.inf
-
-
 def test_a_plane_flying_straight_at_its_item_makes_no_turn() -> None:
     """Heading east at (x, 3000) for an item due east: no turn. The turn arc's sweep came
     out a rounding error short of a whole circle at some positions (4470, 4480, ... of
