@@ -662,7 +662,7 @@ class RouteKeeper:
             # after a link outage): carry on from there.
             if self._planner is not None and not self._planner.done:
                 return self._extend_from_hold(pos, heading_rad, lead_m)
-            return None
+            return self._on_to_goal(pos, heading_rad, r, lead_m)
         if self._fresh:
             fresh = EllipseArray([self._known[k] for k in self._fresh])
             planned = [self.on_route(pos, r), *self.route[r:]]
@@ -672,7 +672,24 @@ class RouteKeeper:
         if (self._planner is not None and not self._planner.done
                 and r >= len(self.route) - 1):
             return self._extend(pos, heading_rad, r)
+        if r >= len(self.route) - 1:
+            return self._on_to_goal(pos, heading_rad, r, lead_m)
         return None
+
+    def _on_to_goal(self, pos: Point, heading_rad: float | None, r: int,
+                    lead_m: float) -> Decision | ReplanFailure | None:
+        """A known or pop-up world's route that stops short of the goal (only its first
+        legs were uploaded, to get a replan through a lossy link), on its last leg or at
+        its end loiter: the route on from there to the goal, its conflicts replanned
+        (:func:`mission.detg_tg.replan`). None for a route that ends at the goal, or in
+        the unknown world (its planner extends the route). (Simulated flight 864, a PX4
+        plane in a pop-up world: it orbited such a route's end loiter for 850 s, with
+        nothing further planned, to the end of the flight; real PX4 did the same, 1 km
+        from the goal, in a CI run on a busy machine.)"""
+        if self._planner is not None or self.at_goal_route:
+            return None
+        return self._replan(pos, heading_rad, r, lead_m, reason=RouteReason.EXTEND,
+                            to_goal=True)
 
     def _origin(self, pos: Point, r: int) -> Point:
         """Where to plan from: the vehicle, or, when it has drifted into an obstacle's
@@ -714,12 +731,14 @@ class RouteKeeper:
         return tuple(s.label for s in self.sensed[-3:]) if self.sensed else ()
 
     def _replan(self, vehicle_pos: Point, heading_rad: float | None, r: int,
-                lead_m: float, *, reason: RouteReason = RouteReason.CONFLICT
-                ) -> Decision | ReplanFailure:
+                lead_m: float, *, reason: RouteReason = RouteReason.CONFLICT,
+                to_goal: bool = False) -> Decision | ReplanFailure:
+        """A new route from the vehicle over the rest of the route (``to_goal``: and on
+        from its end to the goal)."""
         t0 = time.perf_counter()
         self._planned_with = len(self._known)
         exact = EllipseArray(self._known)
-        ahead = self.route[r:]
+        ahead = [*self.route[r:], self.world.goal_m] if to_goal else self.route[r:]
         pos = self._origin(vehicle_pos, r)
         # What triggered it: the new obstacles that the planned remaining route enters.
         pts = np.array([self.on_route(vehicle_pos, r), *ahead])

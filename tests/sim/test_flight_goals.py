@@ -33,3 +33,19 @@ def test_a_plane_circling_the_loiter_it_loaded_is_judged_from_it_through_later_u
     out = fly_scenario(sc, companion_controller, sense_period_s=SENSE_PERIOD_S)
     assert not out.entered, f"entered {out.clearance.label}"
     assert out.reached_goal, f"goal not reached: {out.finish} {out.finish_message!r}"
+
+
+def test_a_popup_route_shortened_for_a_lossy_link_is_flown_on_to_the_goal() -> None:
+    """Flight 864 (PX4 plane, pop-up world, 15 % loss: uploads acknowledged after 4-9 s).
+    After three attempts at a conflict replan the upload kept only its first two legs, which
+    ended in a loiter short of the goal. Nothing planned on from there, and the plane
+    orbited that loiter for 850 s to the end of the flight. (Real PX4 SITL did the same on a
+    busy machine: 1 km from the goal for 90 s, until the test's time ran out.)"""
+    sc = Scenario(seed=864, kind=WorldKind.POPUP, airframe=Airframe.FIXED_WING,
+                  flavour=Flavour.PX4, speedup=1.0,
+                  faults=LinkFaults(loss=0.1536804998435316, base_latency_s=0.29663692954735243,
+                                    jitter_s=0.23868751486831505,
+                                    ack_loss=0.026069474734779143, max_burst=3))
+    out = fly_scenario(sc, companion_controller, sense_period_s=SENSE_PERIOD_S)
+    assert not out.entered, f"entered {out.clearance.label}"
+    assert out.reached_goal, f"goal not reached: {out.finish} {out.finish_message!r}"

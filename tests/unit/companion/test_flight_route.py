@@ -170,6 +170,28 @@ def test_a_route_shortened_short_of_the_goal_is_planned_on_from_its_end() -> Non
     assert on.route_m[0] == (1500.0, 3000.0) and on.route_m[-1] == w.goal_m
 
 
+@pytest.mark.parametrize("seq", [2, 3])  # on the last leg; at the end loiter
+def test_a_popup_route_shortened_short_of_the_goal_is_planned_on_to_the_goal(seq: int) -> None:
+    """A pop-up replan whose upload kept only its first legs (a lossy link): on the last of
+    them, or at their end loiter, the vehicle is given the way on to the goal, clear of every
+    known obstacle (simulated flight 864, a PX4 plane: it orbited such a route's end for
+    850 s with nothing further planned)."""
+    w = _world([{"center": [7000, 3000], "a": 400, "b": 300}], [POPUP])
+    k = _keeper(w, strategy=Strategy.POPUP)
+    k.accept(Decision(reason=RouteReason.CONFLICT, route_m=(
+        (2000.0, 3000.0), (3000.0, 3800.0), (4500.0, 3800.0)), trigger=(), plan_ms=0.0,
+        planner="setg-tg", is_pa=(True, True, True)))
+    assert not k.at_goal_route
+    assert k.decide((2500.0, 3400.0), 0.0, 1) is None  # not yet on the last leg
+    pos = (4000.0, 3800.0) if seq == 2 else (4600.0, 3900.0)
+    d = k.decide(pos, 0.0, seq)
+    assert isinstance(d, Decision) and d.reason is RouteReason.EXTEND
+    assert d.route_m[0] == pos and d.route_m[-1] == w.goal_m
+    assert EllipseArray(list(k.known)).polyline_min_value(np.array(d.route_m)) >= 1.0
+    k.accept(d)
+    assert k.at_goal_route and k.decide(pos, 0.0, 1) is None
+
+
 def test_unknown_world_conflict_reanchors_at_the_vehicle() -> None:
     w = _world([], [{"center": [1300, 3000], "a": 200, "b": 200}])
     k = _keeper(w)
