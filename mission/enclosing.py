@@ -40,8 +40,11 @@ def _hull_vertices(points: FloatArray) -> FloatArray:
     return np.asarray(points[hull.vertices], dtype=float)
 
 
-def enclosing_ellipse(polygon: FloatArray) -> Ellipse:
+def enclosing_ellipse(polygon: FloatArray, *, tol: float = _TOL) -> Ellipse:
     """The minimum-area ellipse containing every vertex of ``polygon`` (shape (n, 2)).
+
+    ``tol`` stops Khachiyan's iteration (a looser one gives a slightly larger ellipse;
+    containment is made exact either way).
 
     >>> square = np.array([[0.0, 0.0], [2.0, 0.0], [2.0, 2.0], [0.0, 2.0]])
     >>> e = enclosing_ellipse(square)
@@ -63,7 +66,7 @@ def enclosing_ellipse(polygon: FloatArray) -> Ellipse:
         step = (m[j] - 3.0) / (3.0 * (m[j] - 1.0))
         new_u = (1.0 - step) * u
         new_u[j] += step
-        done = float(np.linalg.norm(new_u - u)) < _TOL
+        done = float(np.linalg.norm(new_u - u)) < tol
         u = new_u
         if done:
             break
