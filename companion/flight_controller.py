@@ -476,6 +476,7 @@ class FlightController:
         r = self.report
         r.wall_s = self._t(time_s)
         r.sensed = [s.label for s in self.keeper.sensed]
+        r.sensed_real = [(s.label, s.real) for s in self.keeper.sensed]
         r.unsensed = [o.label for o in self.world.unknown_obstacles if o.label not in r.sensed]
         r.time_scale = self.clock.scale
         r.verdict = self._clearance.verdict()

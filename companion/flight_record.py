@@ -14,7 +14,7 @@ import numpy as np
 
 from companion.flight_events import FinishReason
 from mission.flight_route import RouteReason
-from mission.geometry import Point, path_length_m
+from mission.geometry import Ellipse, Point, path_length_m
 from mission.track_check import TrackVerdict
 
 __all__ = ["FlightReport", "HoldRecord", "ReplanRecord", "TrackPoint", "record_position"]
@@ -97,6 +97,8 @@ class FlightReport:
     replans: list[ReplanRecord] = field(default_factory=list)
     holds: list[HoldRecord] = field(default_factory=list)
     sensed: list[str] = field(default_factory=list)
+    #: every sensed obstacle, real outline (for the track file and the plot)
+    sensed_real: list[tuple[str, Ellipse]] = field(default_factory=list)
     unsensed: list[str] = field(default_factory=list)
     wall_s: float = 0.0
     time_scale: float = 1.0

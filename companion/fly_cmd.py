@@ -4,8 +4,11 @@
 
 The world's ``obstacles`` are known from the start; its ``unknown_obstacles`` are revealed by
 the simulated sensor (:mod:`companion.sensor`) when their outline comes within the
-profile's ``sensor_range_m`` of the position the vehicle reports. The flight loop and its
-policies (replan flow per autopilot, heading, link loss) are described in
+profile's ``sensor_range_m`` of the position the vehicle reports. With ``--sensor range``
+the world's ``unknown_obstacles`` are not read: obstacles come from the vehicle's range
+sensor (OBSTACLE_DISTANCE, :mod:`companion.range_sensor`), whose first sweep is checked
+before anything is uploaded (readable, and reaching at least ``sensor_range_m``).
+The flight loop and its policies (replan flow per autopilot, heading, link loss) are described in
 :mod:`companion.replan`. A live progress line shows position, distance to go and replans;
 each replan is logged with its trigger, planning time and the time until the vehicle
 acknowledged the new mission. ``--track`` writes the reported track, the routes and the
@@ -26,14 +29,22 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import dataclasses
 import json
 import math
 import sys
 from pathlib import Path
 from typing import Any
 
+from companion import messages as m
 from companion.config import load_vehicle, load_world
-from companion.errors import CompanionError, FlightNotCompleted, OutputError, VehicleRefused
+from companion.errors import (
+    CompanionError,
+    ConfigError,
+    FlightNotCompleted,
+    OutputError,
+    VehicleRefused,
+)
 from companion.exit_codes import ExitCode
 from companion.flight_events import FinishReason
 from companion.flight_record import FlightReport
@@ -42,11 +53,13 @@ from companion.link import Link
 from companion.link_args import add_link_arguments, link_config, wait_for_vehicle
 from companion.mission_items import Finish
 from companion.outputs import check_output
+from companion.range_sensor import Pose, RangeSensor, check_sensor_range, scan_from_message
 from companion.replan import Flight, FlightEnded, FlyOptions, Strategy
-from companion.sensor import SimulatedSensor
+from companion.sensor import Sensor, SimulatedSensor
 from companion.upload_cmd import DEFAULT_ORIGIN
 from mission.detg_tg import FLIGHT_DETOUR_LIMIT
 from mission.errors import ConstraintViolation, MissionError, NoPathError
+from mission.range_map import RangeMapConfig
 from mission.world import World
 
 __all__ = ["EXIT_INTERRUPTED", "EXIT_OBSTACLE_ENTERED", "HELP", "NAME", "add_arguments",
@@ -92,6 +105,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="replace a replanned SETG-TG sub-path longer than X times the "
                              "complete planner's optimum by the optimum (0: never; default "
                              f"{FLIGHT_DETOUR_LIMIT:g})")
+    parser.add_argument("--sensor", choices=["simulated", "range"], default="simulated",
+                        help="simulated (default): the world's unknown_obstacles, revealed "
+                             "within sensor_range_m; range: the vehicle's OBSTACLE_DISTANCE "
+                             "sweeps (the world's unknown_obstacles are not read)")
+    parser.add_argument("--range-pad-m", type=float, default=5.0, metavar="M",
+                        help="with --sensor range: the radius each return stands for, for "
+                             "range noise (default 5)")
     parser.add_argument("--no-verify-replans", action="store_true",
                         help="skip the read-back of each replanned mission")
     parser.add_argument("--quiet", action="store_true", help="no progress line")
@@ -150,6 +170,10 @@ def report_json(world: World, report: FlightReport) -> dict[str, Any]:
         "mode_recoveries": report.mode_recoveries,
         "set_current_retries": report.set_current_retries,
         "sensed": report.sensed,
+        "sensed_ellipses": [
+            {"label": label, "center_m": [num(e.cx_m), num(e.cy_m)], "a_m": num(e.a_m),
+             "b_m": num(e.b_m), "theta_deg": num(math.degrees(e.theta_rad))}
+            for label, e in report.sensed_real],
         "never_sensed": report.unsensed,
         "entered": list(report.entered),
         "clearance": [] if verdict is None else [
@@ -262,7 +286,16 @@ async def _fly(args: argparse.Namespace) -> int:
     world = load_world(args.world)
     vehicle = load_vehicle(args.vehicle)
     frame = LocalFrame.from_origin(world.origin or DEFAULT_ORIGIN)
-    sensor = SimulatedSensor(world, vehicle.sensor_range_m)
+    sensor: Sensor
+    if args.sensor == "range":
+        if not (math.isfinite(args.range_pad_m) and args.range_pad_m > 0):
+            raise ConfigError(f"--range-pad-m: expected a number of metres > 0, "
+                              f"got {args.range_pad_m}")
+        world = dataclasses.replace(world, unknown_obstacles=())
+        sensor = RangeSensor(frame, range_m=vehicle.sensor_range_m, config=RangeMapConfig(
+            r_safe_m=world.r_safe_m, pad_m=args.range_pad_m))
+    else:
+        sensor = SimulatedSensor(world, vehicle.sensor_range_m)
     options = FlyOptions(strategy=Strategy(args.strategy),
                          finish=Finish(args.finish) if args.finish else None,
                          ready_timeout_s=args.ready_timeout, link_loss_s=args.link_loss,
@@ -276,6 +309,8 @@ async def _fly(args: argparse.Namespace) -> int:
     try:
         async with await Link.open(config) as link:
             info = await wait_for_vehicle(link, args)
+            if isinstance(sensor, RangeSensor):
+                await _check_range_sensor(link, vehicle.sensor_range_m, args.ready_timeout)
             sys.stdout.write(f"vehicle {info.system_id}/{info.component_id}: "
                              f"{info.flavour.value} on {link.url}; world {world.name}, "
                              f"{len(world.obstacles)} known and {len(world.unknown_obstacles)} "
@@ -315,6 +350,17 @@ async def _fly(args: argparse.Namespace) -> int:
     if report is not None and report.reached_goal:
         return ExitCode.OK
     return ExitCode.NOT_REACHED
+
+
+async def _check_range_sensor(link: Link, sensor_range_m: float, timeout_s: float) -> None:
+    """The first OBSTACLE_DISTANCE: readable, and reaching as far as the planner assumes."""
+    packet = await link.recv(m.ObstacleDistance, timeout_s=timeout_s,
+                             what="OBSTACLE_DISTANCE from the range sensor (--sensor range)",
+                             source=(link.vehicle_source()[0], None))
+    msg = packet.message
+    assert isinstance(msg, m.ObstacleDistance)
+    scan_from_message(msg, Pose(0.0, (0.0, 0.0), 0.0))
+    check_sensor_range(msg, sensor_range_m)
 
 
 def run(args: argparse.Namespace) -> int:

@@ -22,7 +22,8 @@ def plot_flight(world: World, report: FlightReport, path: Path | str, *,
     """Save a PNG of the flight over the world; returns the path.
 
     Known obstacles are gold, sensed pop-ups red, never-sensed ones grey (hatched), each with
-    its inflated outline dashed; the initial route is black dashed, later uploaded routes
+    its inflated outline dashed; obstacles fitted to a range sensor's returns are dark red
+    outlines (each version); the initial route is black dashed, later uploaded routes
     thin green, the reported track blue, replans numbered red crosses, the companion's
     holds orange circles. The title gives the companion's own verdict: the goal, and
     "OBSTACLE ENTERED: <labels>" when the track entered a known or sensed obstacle, else
@@ -64,6 +65,14 @@ def plot_flight(world: World, report: FlightReport, path: Path | str, *,
     for o in world.unknown_obstacles:
         draw(o.ellipse.boundary(120), o.ellipse.inflated(world.r_safe_m).boundary(120),
              "sensed" if o.label in sensed else "unseen")
+    in_world = {o.label for o in world.unknown_obstacles}
+    for label, e in report.sensed_real:  # a range sensor's fits: every version, outlined
+        if label not in in_world:
+            pts = e.boundary(120)
+            ax.plot(np.append(pts[:, 0], pts[0, 0]) / unit, np.append(pts[:, 1], pts[0, 1])
+                    / unit, "-", color="darkred", lw=0.7,
+                    label="fitted to range returns" if "fitted" not in drawn else None)
+            drawn.add("fitted")
     if report.initial_route_m:
         r0 = np.array(report.initial_route_m)
         ax.plot(r0[:, 0] / unit, r0[:, 1] / unit, "k--", lw=1.2, label="initial route")

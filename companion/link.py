@@ -322,6 +322,7 @@ _WIRE_NAME: dict[type[Any], str] = {
     m.HomePosition: "HOME_POSITION",
     m.ExtendedSysState: "EXTENDED_SYS_STATE",
     m.EkfStatusReport: "EKF_STATUS_REPORT",
+    m.ObstacleDistance: "OBSTACLE_DISTANCE",
     m.StatusText: "STATUSTEXT",
 }
 _FROM_WIRE: dict[str, type[Any]] = {name: cls for cls, name in _WIRE_NAME.items()}
@@ -352,6 +353,8 @@ def _decode(wire: Any) -> m.Message | None:
     kwargs = {name: getattr(wire, name) for name in _FIELDS[cls]}
     if cls is m.StatusText and isinstance(kwargs["text"], bytes | bytearray):
         kwargs["text"] = bytes(kwargs["text"]).decode("utf-8", errors="replace")
+    if cls is m.ObstacleDistance:
+        kwargs["distances"] = tuple(int(d) for d in kwargs["distances"])
     msg: m.Message = cls(**kwargs)
     return msg
 

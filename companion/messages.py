@@ -47,6 +47,7 @@ __all__ = [
     "MissionResult",
     "MissionSetCurrent",
     "MissionType",
+    "ObstacleDistance",
     "Packet",
     "StatusText",
     "SysStatus",
@@ -482,6 +483,27 @@ class EkfStatusReport:
 
 
 @dataclass(frozen=True, slots=True)
+class ObstacleDistance:
+    """OBSTACLE_DISTANCE (330): a range sensor's sectors.
+
+    ``distances`` in cm per sector (``max_distance + 1``: nothing there; UINT16_MAX: unknown
+    or not used), sector ``i`` at ``angle_offset + i * increment`` degrees clockwise from
+    north (``frame`` 0 GLOBAL or 1 LOCAL_NED) or from the vehicle's nose (12 BODY_FRD);
+    ``increment_f`` (deg) overrides the integer ``increment`` when > 0.
+    """
+
+    time_usec: int
+    sensor_type: int
+    distances: tuple[int, ...]
+    increment: int
+    min_distance: int
+    max_distance: int
+    increment_f: float = 0.0
+    angle_offset: float = 0.0
+    frame: int = 0
+
+
+@dataclass(frozen=True, slots=True)
 class StatusText:
     """STATUSTEXT (253): severity (MAV_SEVERITY) and text."""
 
@@ -493,7 +515,7 @@ Message = (
     Heartbeat | MissionCount | MissionRequest | MissionRequestInt | MissionItemInt | MissionAck
     | MissionRequestList | MissionSetCurrent | MissionCurrent | MissionItemReached | CommandLong
     | CommandInt | CommandAck | GlobalPositionInt | GpsRawInt | SysStatus | HomePosition
-    | ExtendedSysState | EkfStatusReport | StatusText
+    | ExtendedSysState | EkfStatusReport | ObstacleDistance | StatusText
 )
 
 

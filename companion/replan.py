@@ -140,7 +140,7 @@ from companion.messages import Flavour
 from companion.mission_items import Finish as FinishItem
 from companion.mission_items import HomeLocation, item_mismatches
 from companion.modes import FlightMode, flight_mode
-from companion.sensor import Sensor
+from companion.sensor import SensedObstacle, Sensor
 from companion.upload import MissionClient, replace_mission
 from mission.detg_tg import FLIGHT_DETOUR_LIMIT
 from mission.flight_route import RouteKeeper, RouteReason, Strategy, first_not_passed
@@ -291,6 +291,8 @@ class Flight:
         self._events: asyncio.Queue[Event | None] = asyncio.Queue()
         self._position: m.Packet | None = None
         self._sensed_at: tuple[float, float] | None = None
+        #: obstacles a message-reading sensor found before the controller was made
+        self._early: list[SensedObstacle] = []
         self._state_posted_s = -math.inf
         self._ops: set[asyncio.Task[None]] = set()
         self._moving: set[asyncio.Task[None]] = set()
@@ -355,6 +357,21 @@ class Flight:
             if sensed:
                 out.append(ObstaclesSensed(time_s=packet.time_s, obstacles=sensed))
         return out
+
+    async def _sensor_feed(self) -> None:
+        """The vehicle's messages a sensor reads (``Sensor.messages``, e.g. OBSTACLE_DISTANCE
+        and the positions to place its sweeps at): what they reveal is posted as it comes."""
+        link = self.link
+        with link.subscribe(*self.sensor.messages, source=(link.vehicle_source()[0], None)) as sub:
+            while True:
+                packet = await sub.get(None)
+                new = self.sensor.hear(packet.message)
+                if not new:
+                    continue
+                if self.controller is None:
+                    self._early.extend(new)
+                else:
+                    self._post(ObstaclesSensed(time_s=packet.time_s, obstacles=new))
 
     async def _mission_ends(self) -> None:
         link = self.link
@@ -597,6 +614,15 @@ class Flight:
         Raises :class:`FlightEnded` (a :class:`~companion.errors.CompanionError`) when the
         flight ended without reaching the goal, except on an interrupt: then the report
         says ``finish_reason`` INTERRUPTED."""
+        sensing = [asyncio.create_task(self._sensor_feed())] if self.sensor.messages else []
+        try:
+            return await self._run(sensing)
+        finally:
+            for t in sensing:
+                t.cancel()
+            await asyncio.gather(*sensing, return_exceptions=True)
+
+    async def _run(self, sensing: list[asyncio.Task[None]]) -> FlightReport:
         link, opts = self.link, self.options
         await telemetry.request_streams(link)
         state = await telemetry.wait_ready(link, timeout_s=opts.ready_timeout_s)
@@ -608,7 +634,8 @@ class Flight:
             sensor_range_m=self.sensor.range_m, options=opts.for_controller()))
         self.controller = ctrl
         self.report = ctrl.report
-        ctrl.sense_at_start(self.sensor.sense(start))
+        ctrl.sense_at_start(self.sensor.sense(start) + tuple(self._early))
+        self._early.clear()
         loop = asyncio.get_running_loop()
         interrupt = False
         with contextlib.suppress(NotImplementedError, RuntimeError):
@@ -626,7 +653,7 @@ class Flight:
                     if len(feeders) == 1 and ctrl.state is not FlightState.STARTING:
                         feeders += [asyncio.create_task(self._positions()),
                                     asyncio.create_task(self._mission_ends())]
-                    done = [t for t in feeders if t.done()]
+                    done = [t for t in feeders + sensing if t.done()]
                     if done:
                         done[0].result()  # a feeder's error (the link failed) ends the flight
                     item = await self._events.get()

@@ -3,7 +3,9 @@
 A :class:`Sensor` is asked, for every position the vehicle *reports* over MAVLink
 (GLOBAL_POSITION_INT converted to the world's local frame — never the planner's idea of
 where the vehicle should be), which obstacles it newly senses. Each obstacle is reported
-once. A real sensor (radar, camera pipeline) would implement the same protocol.
+once. A sensor that reads the vehicle's messages instead
+(:class:`companion.range_sensor.RangeSensor`, OBSTACLE_DISTANCE) names their types in
+``messages`` and is fed them by :meth:`Sensor.hear`.
 
 :class:`SimulatedSensor` reveals a world file's ``unknown_obstacles`` by the sensing rule of
 :mod:`mission.sensing`: an obstacle is sensed when its real (not inflated) outline is within
@@ -16,6 +18,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Protocol
 
+from companion import messages as m
 from mission.geometry import EllipseArray, Point
 from mission.sensing import SensedObstacle, sensed_mask
 from mission.world import Obstacle, World
@@ -31,8 +34,15 @@ class Sensor(Protocol):
         """The sensing range ``R``."""
         ...
 
+    #: the vehicle's message types the sensor reads (empty: none, :meth:`sense` only)
+    messages: tuple[type[m.Message], ...]
+
     def sense(self, position_m: Point) -> tuple[SensedObstacle, ...]:
         """Obstacles sensed from ``position_m`` (local metres) that were not reported before."""
+        ...
+
+    def hear(self, msg: m.Message) -> tuple[SensedObstacle, ...]:
+        """Obstacles a message of one of the ``messages`` types made new (or grew)."""
         ...
 
 
@@ -46,6 +56,8 @@ class SimulatedSensor:
     >>> s.sense((0.0, 0.0)), [o.label for o in s.sense((20.0, 0.0))], s.sense((21.0, 0.0))
     ((), ['unknown_obstacles[0]'], ())
     """
+
+    messages: tuple[type[m.Message], ...] = ()
 
     def __init__(self, world: World, range_m: float, *,
                  obstacles: Sequence[Obstacle] | None = None) -> None:
@@ -72,6 +84,10 @@ class SimulatedSensor:
         """Labels of the obstacles never sensed so far."""
         return tuple(o.label for o, r in zip(self._obstacles, self._reported, strict=True)
                      if not r)
+
+    def hear(self, msg: m.Message) -> tuple[SensedObstacle, ...]:
+        """Nothing: this sensor reads no message."""
+        return ()
 
     def sense(self, position_m: Point) -> tuple[SensedObstacle, ...]:
         """Obstacles newly within range of ``position_m``."""
