@@ -19,6 +19,7 @@ from sitl_stub.endpoint import parse_url
 from sitl_stub.errors import ConfigError, LinkError
 from sitl_stub.flavour import Flavour
 from sitl_stub.profile import load_profile
+from sitl_stub.range_sensor import MAX_RANGE_M, RangeSensorConfig
 from sitl_stub.sim import SimConfig, Simulation
 from sitl_stub.world import load_world
 
@@ -103,6 +104,42 @@ def build_parser() -> argparse.ArgumentParser:
         "wrongly signed input (counted and logged at exit)",
     )
     p.add_argument(
+        "--range-sensor-m",
+        type=float,
+        default=None,
+        metavar="M",
+        help=f"simulate a scanning range sensor of this range (at most {MAX_RANGE_M} m) and "
+        "publish OBSTACLE_DISTANCE (default: no range sensor)",
+    )
+    p.add_argument(
+        "--range-sensor-hz",
+        type=float,
+        default=5.0,
+        help="range sensor sweeps per simulated second (default 5)",
+    )
+    p.add_argument(
+        "--range-sensor-fov-deg",
+        type=float,
+        default=360.0,
+        help="range sensor field of view, centred on the nose (default 360)",
+    )
+    p.add_argument(
+        "--range-noise-m",
+        type=float,
+        default=1.0,
+        help="standard deviation of the range sensor's noise (default 1 m)",
+    )
+    p.add_argument(
+        "--range-seed", type=int, default=0, help="seed of the range noise (default 0)"
+    )
+    p.add_argument(
+        "--range-frame",
+        choices=["north", "body"],
+        default="north",
+        help="OBSTACLE_DISTANCE sectors from north (MAV_FRAME_GLOBAL, default) or from the "
+        "nose (MAV_FRAME_BODY_FRD)",
+    )
+    p.add_argument(
         "--log-level",
         default="INFO",
         choices=["DEBUG", "INFO", "WARNING", "ERROR"],
@@ -129,6 +166,32 @@ def _config(args: argparse.Namespace) -> SimConfig:
     if not args.report_period_s >= 0:
         raise ConfigError(f"--report-period-s: expected a number >= 0, got {args.report_period_s}")
     links = tuple(parse_url(u) for u in (args.connect or [DEFAULT_URL]))
+    range_sensor = None
+    if args.range_sensor_m is not None:
+        if not 0 < args.range_sensor_m <= MAX_RANGE_M:
+            raise ConfigError(
+                f"--range-sensor-m: expected a range in (0, {MAX_RANGE_M}] m (OBSTACLE_DISTANCE "
+                f"carries uint16 cm), got {args.range_sensor_m}"
+            )
+        if not 0 < args.range_sensor_hz <= 100:
+            raise ConfigError(
+                f"--range-sensor-hz: expected a rate in (0, 100] Hz, got {args.range_sensor_hz}"
+            )
+        if not 0 < args.range_sensor_fov_deg <= 360:
+            raise ConfigError(
+                f"--range-sensor-fov-deg: expected (0, 360] degrees, "
+                f"got {args.range_sensor_fov_deg}"
+            )
+        if not args.range_noise_m >= 0:
+            raise ConfigError(f"--range-noise-m: expected a number >= 0, got {args.range_noise_m}")
+        range_sensor = RangeSensorConfig(
+            range_m=args.range_sensor_m,
+            rate_hz=args.range_sensor_hz,
+            fov_deg=args.range_sensor_fov_deg,
+            noise_m=args.range_noise_m,
+            seed=args.range_seed,
+            body_frame=args.range_frame == "body",
+        )
     return SimConfig(
         world=load_world(args.world),
         profile=load_profile(args.vehicle),
@@ -143,6 +206,7 @@ def _config(args: argparse.Namespace) -> SimConfig:
         track_path=args.track,
         report_path=args.report,
         report_period_s=args.report_period_s,
+        range_sensor=range_sensor,
     )
 
 

@@ -49,6 +49,7 @@ from sitl_stub.mission_protocol import MissionProtocol
 from sitl_stub.mission_store import MissionStore
 from sitl_stub.modes import param_int
 from sitl_stub.profile import VehicleProfile
+from sitl_stub.range_sensor import RangeSensorConfig, RangeSensorSim
 from sitl_stub.recorder import Recorder, write_json_atomic
 from sitl_stub.telemetry import (
     MSG_AUTOPILOT_VERSION,
@@ -112,6 +113,8 @@ class SimConfig:
     track_path: Path | None = None
     report_path: Path | None = None
     report_period_s: float = 1.0
+    #: a simulated range sensor publishing OBSTACLE_DISTANCE (None: none)
+    range_sensor: RangeSensorConfig | None = None
 
 
 class Simulation:
@@ -143,6 +146,8 @@ class Simulation:
             traits, store, self.ap, sysid=cfg.sysid, compid=AUTOPILOT_COMPID, timeout_scale=scale
         )
         self.telemetry = TelemetryBuilder(self.ap, sysid=cfg.sysid)
+        self.range_sensor = (None if cfg.range_sensor is None else RangeSensorSim(
+            cfg.range_sensor, world.obstacles + world.unknown_obstacles))
         self.recorder = Recorder(world, frame, acceptance_radius_m=cfg.profile.acceptance_radius_m)
         self.endpoints = Endpoints(list(cfg.links), sysid=cfg.sysid)
         self._streams: dict[int, Streams] = {}
@@ -248,6 +253,7 @@ class Simulation:
         self._send(self.protocol.tick(t))
         self.recorder.record(t, self.ap)
         self._broadcast_changes()
+        self._sweep()
         for channel in self.endpoints.channels():
             if not channel.has_peer:
                 continue
@@ -256,6 +262,15 @@ class Simulation:
                 msg = self.telemetry.build(msg_id)
                 if msg is not None:
                     channel.send(msg)
+
+    def _sweep(self) -> None:
+        """The range sensor's OBSTACLE_DISTANCE when a sweep is due (to every link with a
+        peer, whatever its streams: the sensor is not an autopilot stream)."""
+        sensor, ap = self.range_sensor, self.ap
+        if sensor is None or not ap.position_ok or not sensor.due(ap.now_s):
+            return
+        v = ap.vehicle
+        self._send([Outgoing(sensor.message(ap.now_s, v.x_m, v.y_m, v.heading_rad))])
 
     def _streams_for(self, channel: Channel) -> Streams:
         streams = self._streams.get(channel.id)
