@@ -17,6 +17,11 @@ Flight ``i`` draws its scenario from ``random.Random(i)`` (the same ``i``, the s
 * speed-up: x1 in 80 % of the flights, x5 in 20 % (the companion's own timeouts are wall
   clock, so x5 makes them 5 times longer in vehicle time).
 
+``--sensor range`` replaces the oracle sensor by a 72-sector range sensor swept at the true
+position, whose returns the companion's :mod:`mission.range_map` turns into obstacles (the
+controller is not told the world's unknown obstacles); ``--airframe multirotor`` (or
+``fixed_wing``) flies that airframe only, the rest of each flight's draw unchanged.
+
 Printed and written (``--out``: ``sim_flights.json`` with every flight, ``sim_flights.md``
 with the summary): real-outline intrusions (count, depth), r_safe-margin intrusions, holds,
 goal reached, detour ratio (flown / full-knowledge optimum), time spent resolving a conflict
@@ -27,6 +32,7 @@ a hold), upload outcomes, CPU per flight, and the wall time of the whole run.
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import math
 import multiprocessing
@@ -49,8 +55,11 @@ SENSE_PERIOD_S = 0.2
 MAX_BURST = 3
 
 
-def scenario(i: int) -> Scenario:
-    """The scenario of flight ``i`` (module notes)."""
+def scenario(i: int, *, range_sensing: bool = False,
+             airframe_only: Airframe | None = None) -> Scenario:
+    """The scenario of flight ``i`` (module notes); ``range_sensing``: obstacles from a
+    range sensor's sweeps (``--sensor range``); ``airframe_only``: that airframe for every
+    flight (the rest of the draw unchanged)."""
     rng = random.Random(i)
     u = rng.random()
     kind = WorldKind.POPUP if u < 0.45 else WorldKind.UNKNOWN if u < 0.9 else WorldKind.ENCLOSED
@@ -61,15 +70,16 @@ def scenario(i: int) -> Scenario:
                         jitter_s=rng.uniform(0.0, 3.0 - base), ack_loss=rng.uniform(0.0, 0.2),
                         reject=0.1 if rng.random() < 0.25 else 0.0, max_burst=MAX_BURST)
     speedup = 5.0 if rng.random() < 0.2 else 1.0
-    return Scenario(seed=i, kind=kind, airframe=airframe, flavour=flavour, faults=faults,
-                    speedup=speedup)
+    return Scenario(seed=i, kind=kind, airframe=airframe_only or airframe, flavour=flavour,
+                    faults=faults, speedup=speedup, range_sensing=range_sensing)
 
 
-def fly_one(i: int) -> dict[str, Any]:
+def fly_one(i: int, *, range_sensing: bool = False,
+            airframe_only: Airframe | None = None) -> dict[str, Any]:
     """Fly flight ``i``; a compact row (an exception is a row too, never dropped)."""
     from tests.sim.controller import companion_controller
 
-    sc = scenario(i)
+    sc = scenario(i, range_sensing=range_sensing, airframe_only=airframe_only)
     vehicle = sc.vehicle()
     r = room(vehicle, sc.faults, r_safe_m=scale_for(vehicle).r_safe_m, speedup=sc.speedup,
              sense_period_s=SENSE_PERIOD_S)
@@ -225,12 +235,20 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", type=Path, default=Path("out/sim_flights"))
     ap.add_argument("--write-every", type=int, default=50,
                     help="write the figures so far every this many flights")
+    ap.add_argument("--sensor", choices=["simulated", "range"], default="simulated",
+                    help="simulated (default): the oracle sensor; range: obstacles fitted to "
+                         "a 72-sector range sensor's sweeps (mission.range_map)")
+    ap.add_argument("--airframe", choices=["any", *(a.value for a in Airframe)],
+                    default="any", help="fly only this airframe (default: half each)")
     args = ap.parse_args(argv)
     if args.flights < 1 or args.jobs < 1 or args.write_every < 1:
         ap.error("--flights, --jobs and --write-every must be >= 1")
     idx = range(args.first, args.first + args.flights)
     command = (f"python -m bench.sim_flights --flights {args.flights} --first {args.first} "
-               f"--jobs {args.jobs}")
+               f"--jobs {args.jobs} --sensor {args.sensor} --airframe {args.airframe}")
+    run = functools.partial(fly_one, range_sensing=args.sensor == "range",
+                            airframe_only=None if args.airframe == "any"
+                            else Airframe(args.airframe))
     stop = {"now": False}
 
     def on_term(signum: int, frame: object) -> None:
@@ -240,7 +258,7 @@ def main(argv: list[str] | None = None) -> int:
     t0 = time.monotonic()
     rows: list[dict[str, Any]] = []
     with multiprocessing.get_context("fork").Pool(args.jobs, initializer=_worker_init) as pool:
-        results = pool.imap_unordered(fly_one, idx, chunksize=1)
+        results = pool.imap_unordered(run, idx, chunksize=1)
         while len(rows) < args.flights and not stop["now"]:
             try:
                 row = results.next(timeout=1.0)

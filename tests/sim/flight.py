@@ -22,7 +22,8 @@ What is simulated where:
 * sensor: onboard, wired to the companion (not through the autopilot's link): every
   ``sense_period_s`` the world's unknown obstacles whose real outline is within ``R`` of
   the vehicle's *true* position are reported at once (:class:`companion.sensor.
-  SimulatedSensor`);
+  SimulatedSensor`), or with ``Scenario.range_sensing`` a range sensor's sweep at that
+  position goes through the companion's fits (:class:`_RangeSensorModel`);
 * operations: one at a time, as the shell runs them: ``UploadMission`` by the channel's
   upload timeline (applied to the vehicle when its last item arrives), ``SetCurrent`` /
   ``HoldAt`` / ``Resume`` as COMMAND_LONG attempts with their ACK, confirmed by the
@@ -47,12 +48,14 @@ from companion.mission_items import HomeLocation
 from companion.modes import FlightMode as CompanionMode
 from companion.modes import flight_mode
 from companion.sensor import SensedObstacle, SimulatedSensor
+from mission.range_map import RangeMapConfig, RangeObstacleMap, RangeScan
 from mission.vehicle import VehicleProfile, VehicleType
 from mission.world import World
 from sitl_stub.autopilot import Reached, Text
 from sitl_stub.flavour import Flavour
 from sitl_stub.mission_store import MissionType
 from sitl_stub.modes import encode_custom_mode
+from tests.range_rays import ray_ranges
 from tests.sim.channel import (
     LinkFaults,
     LinkRandom,
@@ -114,6 +117,9 @@ class Scenario:
     speedup: float = 1.0
     #: override of the profile's sensor range R (metres)
     sensor_range_m: float | None = None
+    #: obstacles from a range sensor's sweeps (:class:`_RangeSensorModel`), the world's
+    #: unknown obstacles kept from the controller; else the simulated sensor's oracle rule
+    range_sensing: bool = False
 
     def vehicle(self) -> VehicleProfile:
         """The flown profile (with the sensor range override)."""
@@ -229,7 +235,9 @@ class _Shell:
             item_retry_s=min(f.item_retry_s * s, traits.item_retry_s),
             ack_timeout_s=f.ack_timeout_s * s, max_retries=f.max_retries,
             transfer_timeout_s=traits.transfer_timeout_s, max_burst=f.max_burst)
-        self.sensor = _Sensor(world, vehicle.sensor_range_m)
+        self.sensor: _Sensor | _RangeSensorModel = (
+            _RangeSensorModel(world, vehicle.sensor_range_m, seed=sc.seed) if sc.range_sensing
+            else _Sensor(world, vehicle.sensor_range_m))
         self.telemetry_period_s = telemetry_period_s
         self.sense_period_s = sense_period_s
         self.finished: fe.Finish | None = None
@@ -650,6 +658,27 @@ class _Sensor:
         return found
 
 
+class _RangeSensorModel:
+    """A 360-degree range sensor of 72 sectors (north-aligned, reaching 4/3 R) swept at the
+    vehicle's true position against every real outline (ellipses, :mod:`tests.range_rays`),
+    with 1 m of seeded range noise; its returns go through the companion's own
+    :class:`mission.range_map.RangeObstacleMap`, as ``companion fly --sensor range`` does."""
+
+    SECTOR = math.radians(5.0)
+
+    def __init__(self, world: World, range_m: float, *, seed: int) -> None:
+        self._truth = [o.ellipse for o in world.obstacles + world.unknown_obstacles]
+        self._reach_m = range_m * 4.0 / 3.0
+        self._bearings = np.radians(90.0 - 5.0 * np.arange(72))
+        self._rng = np.random.default_rng(seed * 7919 + 53)
+        self.map = RangeObstacleMap(RangeMapConfig(r_safe_m=world.r_safe_m))
+
+    def sense(self, position_m: tuple[float, float]) -> tuple[SensedObstacle, ...]:
+        r = ray_ranges(self._truth, position_m, self._bearings, self._reach_m)
+        r = r + self._rng.normal(0.0, 1.0, len(r))
+        return self.map.add(RangeScan(position_m, self._bearings, r, self.SECTOR))
+
+
 def _goal_reached(world: World, vehicle: VehicleProfile, track: np.ndarray) -> tuple[bool, int]:
     """Did the true track reach the goal (within the acceptance radius, or the finish
     orbit's radius + acceptance for a fixed wing)? Returns (reached, index of arrival)."""
@@ -670,7 +699,9 @@ def fly_world(sc: Scenario, world: World, factory: ControllerFactory, *,
     cpu0 = time.process_time()
     vehicle = sc.vehicle()
     frame = frame_for_world(world)
-    inputs = FlightInputs(world=world, vehicle=vehicle, flavour=companion_flavour(sc.flavour),
+    # a range sensor's controller is not told the unknown obstacles, not even their labels
+    known = replace(world, unknown_obstacles=()) if sc.range_sensing else world
+    inputs = FlightInputs(world=known, vehicle=vehicle, flavour=companion_flavour(sc.flavour),
                           frame=frame, home=HomeLocation(frame.lat0_deg, frame.lon0_deg,
                                                          frame.alt0_m),
                           start_m=world.start_m)
