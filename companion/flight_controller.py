@@ -225,7 +225,7 @@ class HeldMission:
 
     def tail_m(self, frame: LocalFrame, vehicle_seq: int | None) -> list[Point]:
         """:meth:`tail_items` in local metres."""
-        return [frame.to_local(it.x / 1e7, it.y / 1e7) for it in self.tail_items(vehicle_seq)]
+        return [item_m(frame, it) for it in self.tail_items(vehicle_seq)]
 
     def path_from_m(self, frame: LocalFrame, position_m: Point, index: int,
                     vehicle_seq: int | None) -> list[Point]:
@@ -239,12 +239,17 @@ class HeldMission:
         return first_loiter(self.items[self.vehicle_seq(len(self.route) - 1) + 1:], frame)
 
 
+def item_m(frame: LocalFrame, item: MissionItem) -> Point:
+    """Where a positioned item is, in local metres (its x/y are degE7)."""
+    return frame.to_local(item.x / 1e7, item.y / 1e7)
+
+
 def first_loiter(items: Sequence[MissionItem], frame: LocalFrame) -> Orbit | None:
     """The first NAV_LOITER_UNLIM of ``items`` as an orbit (param3: the radius, negative
     counter-clockwise, on both autopilots), if any."""
     for it in items:
         if it.command == MavCmd.NAV_LOITER_UNLIM:
-            return Orbit(frame.to_local(it.x / 1e7, it.y / 1e7), abs(it.param3),
+            return Orbit(item_m(frame, it), abs(it.param3),
                          clockwise=it.param3 >= 0.0)
     return None
 
@@ -817,7 +822,7 @@ class FlightController:
         out: list[Point] = []
         for it in items[first:]:
             if it.command in _POSITIONED and (it.x or it.y):
-                p = frame.to_local(it.x / 1e7, it.y / 1e7)
+                p = item_m(frame, it)
                 if not out or out[-1] != p:
                     out.append(p)
         return out
@@ -1256,7 +1261,7 @@ class FlightController:
             return []  # the same loiter in the new mission: nothing to reload
         v = self.vehicle
         stay_m = self._loiter_stay_m()
-        centre = self.setup.frame.to_local(old[seq].x / 1e7, old[seq].y / 1e7)
+        centre = item_m(self.setup.frame, old[seq])
         if math.dist(st.position_m, centre) > stay_m:
             self._cached_stay = None
             return []
@@ -1296,7 +1301,7 @@ class FlightController:
         centre = self._stay.add(st.boot_s, st.position_m, key=(self._mission_since_s, seq))
         if centre is None:
             return []
-        item = self.setup.frame.to_local(items[seq].x / 1e7, items[seq].y / 1e7)
+        item = item_m(self.setup.frame, items[seq])
         away_m = math.dist(centre, item)
         if away_m <= self._stay.radius_m + self.vehicle.acceptance_radius_m:
             return []  # round its own waypoint (one it cannot capture): the autopilot's
@@ -1626,8 +1631,8 @@ class FlightController:
         if len(cands) > 1:
             cands = [items for items in cands
                      if items[seq].command == MavCmd.NAV_LOITER_UNLIM
-                     and math.dist(st.position_m, self.setup.frame.to_local(
-                         items[seq].x / 1e7, items[seq].y / 1e7)) <= self._loiter_stay_m()]
+                     and math.dist(st.position_m, item_m(self.setup.frame, items[seq]))
+                     <= self._loiter_stay_m()]
         if len({(c[seq].command, c[seq].x, c[seq].y) for c in cands}) != 1:
             return None
         return cands[0], seq
@@ -1645,7 +1650,7 @@ class FlightController:
         another matter: :meth:`_check_cached_loiter`)."""
         if seq is None or not 0 < seq < len(items) or items[seq].command != MavCmd.NAV_WAYPOINT:
             return None
-        return self.setup.frame.to_local(items[seq].x / 1e7, items[seq].y / 1e7)
+        return item_m(self.setup.frame, items[seq])
 
     def _onto_loiter(self, path: list[Point], orbit: Orbit | None) -> list[Point]:
         """``path`` with a multirotor's straight way to the centre of the loiter it ends
@@ -1719,7 +1724,7 @@ class FlightController:
         if not 0 <= st.seq < len(items) or items[st.seq].command != MavCmd.NAV_LOITER_UNLIM:
             return False
         it = items[st.seq]
-        centre = self.setup.frame.to_local(it.x / 1e7, it.y / 1e7)
+        centre = item_m(self.setup.frame, it)
         return math.dist(st.position_m, centre) <= self._loiter_stay_m()
 
     def _orbit_s(self) -> float:
