@@ -59,7 +59,7 @@ from companion.sensor import Sensor, SimulatedSensor
 from companion.upload_cmd import DEFAULT_ORIGIN
 from mission.detg_tg import FLIGHT_DETOUR_LIMIT
 from mission.errors import ConstraintViolation, MissionError, NoPathError
-from mission.range_map import RangeMapConfig
+from mission.range_map import DEFAULT_PAD_M, RangeMapConfig
 from mission.world import World
 
 __all__ = ["EXIT_INTERRUPTED", "EXIT_OBSTACLE_ENTERED", "HELP", "NAME", "add_arguments",
@@ -109,9 +109,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="simulated (default): the world's unknown_obstacles, revealed "
                              "within sensor_range_m; range: the vehicle's OBSTACLE_DISTANCE "
                              "sweeps (the world's unknown_obstacles are not read)")
-    parser.add_argument("--range-pad-m", type=float, default=5.0, metavar="M",
-                        help="with --sensor range: the radius each return stands for, for "
-                             "range noise (default 5)")
+    parser.add_argument("--range-pad-m", type=float, default=DEFAULT_PAD_M, metavar="M",
+                        help="with --sensor range: the radius each return stands for (range "
+                             f"noise, room for growth; default {DEFAULT_PAD_M:g})")
     parser.add_argument("--no-verify-replans", action="store_true",
                         help="skip the read-back of each replanned mission")
     parser.add_argument("--quiet", action="store_true", help="no progress line")
@@ -293,7 +293,8 @@ async def _fly(args: argparse.Namespace) -> int:
                               f"got {args.range_pad_m}")
         world = dataclasses.replace(world, unknown_obstacles=())
         sensor = RangeSensor(frame, range_m=vehicle.sensor_range_m, config=RangeMapConfig(
-            r_safe_m=world.r_safe_m, pad_m=args.range_pad_m))
+            r_safe_m=world.r_safe_m, pad_m=args.range_pad_m),
+            known=[o.ellipse for o in world.obstacles])
     else:
         sensor = SimulatedSensor(world, vehicle.sensor_range_m)
     options = FlyOptions(strategy=Strategy(args.strategy),

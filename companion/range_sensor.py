@@ -27,6 +27,7 @@ from __future__ import annotations
 import logging
 import math
 from collections import deque
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -34,7 +35,7 @@ import numpy as np
 from companion import messages as m
 from companion.errors import ConfigError
 from companion.frames import LocalFrame
-from mission.geometry import Point
+from mission.geometry import Ellipse, Point
 from mission.range_map import RangeMapConfig, RangeObstacleMap, RangeScan
 from mission.sensing import SensedObstacle
 
@@ -121,16 +122,18 @@ class RangeSensor:
     first sweep before the flight (:func:`scan_from_message`, :func:`check_sensor_range`); a
     later sweep that cannot be read is ignored and counted, never the end of a flight.
     :meth:`sense` has nothing to add: the returns, not the position, reveal obstacles.
+    ``known``: the real outlines of the world's known obstacles, whose returns are dropped.
     """
 
     messages: tuple[type[m.Message], ...] = (m.GlobalPositionInt, m.ObstacleDistance)
 
-    def __init__(self, frame: LocalFrame, *, range_m: float, config: RangeMapConfig) -> None:
+    def __init__(self, frame: LocalFrame, *, range_m: float, config: RangeMapConfig,
+                 known: Sequence[Ellipse] = ()) -> None:
         import scipy.spatial  # noqa: F401  (the fits' hull: imported now, not mid-flight)
 
         self.frame = frame
         self._range_m = float(range_m)
-        self.map = RangeObstacleMap(config)
+        self.map = RangeObstacleMap(config, known=known)
         self._poses: deque[Pose] = deque(maxlen=_POSES)
         #: sweeps newer than the newest position, waiting for the position after them
         self._waiting: deque[m.ObstacleDistance] = deque(maxlen=_POSES)

@@ -20,9 +20,14 @@ The rules, each chosen to err on the side of an obstacle being *bigger* than it 
   into two fits would show the planner a gap that is not there. A point that links two
   clusters merges them (single linkage). Two obstacles closer than these distances become
   one: that closes a gap a vehicle could have flown through, never opens one.
+- **Known obstacles.** A return within ``pad_m`` of the real outline of an obstacle known
+  from the start (the map is given them) is explained by it and dropped: a known obstacle
+  is known exactly, and a padded fit over it would only be a larger copy that routes
+  planned round the known outline conflict with.
 - **Thinning.** A cluster keeps one point per square cell of ``cell_m``, so memory grows
   with the surface seen, not with the number of scans.
-- **Fit.** Each point stands for a disc of radius ``pad_m`` (range noise and quantisation);
+- **Fit.** Each point stands for a disc of radius ``pad_m`` (range noise and quantisation,
+  and room for what later sweeps reveal);
   the obstacle's real outline is the minimum enclosing ellipse (Khachiyan) of the octagons
   circumscribing those discs, so it is never degenerate (one return, or returns on a straight
   wall, still give an ellipse) and every disc lies inside it. The inflated outline adds
@@ -47,11 +52,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from mission.enclosing import enclosing_ellipse
-from mission.geometry import Ellipse, FloatArray, Point
-from mission.sensing import SensedObstacle
+from mission.geometry import Ellipse, EllipseArray, FloatArray, Point
+from mission.sensing import SensedObstacle, distance_to_ellipses
 
-__all__ = ["RangeMapConfig", "RangeObstacleMap", "RangeScan"]
+__all__ = ["DEFAULT_PAD_M", "RangeMapConfig", "RangeObstacleMap", "RangeScan"]
 
+#: The default radius of the disc each return stands for (:class:`RangeMapConfig`).
+DEFAULT_PAD_M = 15.0
 #: Unit offsets of an octagon circumscribing the unit disc (its apothem is 1).
 _OCTAGON = (np.stack([np.cos(np.arange(8) * math.pi / 4.0),
                       np.sin(np.arange(8) * math.pi / 4.0)], axis=1)
@@ -91,6 +98,13 @@ class RangeScan:
                        axis=1)
         return pts, r
 
+    def without(self, returns: NDArray[np.bool_]) -> RangeScan:
+        """This scan with the returns marked in ``returns`` (a mask over :meth:`points_m`)
+        turned into "no return"."""
+        ranges = self.ranges_m.copy()
+        ranges[np.nonzero(np.isfinite(self.ranges_m))[0][returns]] = np.nan
+        return RangeScan(self.origin_m, self.bearings_rad, ranges, self.sector_rad)
+
     def adjacent_hits(self) -> NDArray[np.intp]:
         """Pairs ``(i, j)`` of returns (indices into :meth:`points_m`) of neighbouring
         sectors, shape (p, 2); the last and first sectors are neighbours when the sweep
@@ -110,8 +124,11 @@ class RangeMapConfig:
     """How returns become obstacles (module notes); lengths in metres."""
 
     r_safe_m: float
-    #: radius of the disc each return stands for (range noise, quantisation)
-    pad_m: float = 5.0
+    #: radius of the disc each return stands for: range noise and quantisation, and room for
+    #: what the next sweeps reveal (each growth past it is a new obstacle the route may
+    #: conflict with: 15 m, against 5 m, took simulated multirotor flights 0-49 from 26 to
+    #: 35 goals of 45 and from 371 to 313 holds; docs/range_sensing.md)
+    pad_m: float = DEFAULT_PAD_M
     #: a cluster keeps one return per square cell of this side
     cell_m: float = 2.0
     #: the smallest link radius of a return
@@ -164,10 +181,15 @@ class RangeObstacleMap:
     True
     """
 
-    def __init__(self, config: RangeMapConfig) -> None:
+    def __init__(self, config: RangeMapConfig, *, known: Sequence[Ellipse] = ()) -> None:
         self.config = config
+        #: real outlines of the obstacles known from the start (their returns are dropped)
+        self.known = tuple(known)
+        self._known = EllipseArray(self.known)
         self._clusters: list[_Cluster] = []
         self._next = 0
+        #: returns dropped as explained by a known obstacle
+        self.explained = 0
 
     @property
     def obstacle_count(self) -> int:
@@ -182,9 +204,14 @@ class RangeObstacleMap:
     def add(self, scan: RangeScan) -> tuple[SensedObstacle, ...]:
         """Add one scan's returns; the obstacles new or grown by it."""
         pts, rng = scan.points_m()
+        cfg = self.config
+        if len(pts) and len(self._known):
+            mine = np.asarray((distance_to_ellipses(self._known, pts) <= cfg.pad_m).any(axis=1))
+            self.explained += int(mine.sum())
+            pts, rng = pts[~mine], rng[~mine]
+            scan = scan.without(mine)
         if len(pts) == 0:
             return ()
-        cfg = self.config
         link = np.maximum(cfg.min_gap_m, cfg.gap_factor * rng * scan.sector_rad)
         groups = self._link(pts, link, self._breakpoints(scan, rng))
         changed: list[_Cluster] = []

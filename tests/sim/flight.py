@@ -671,7 +671,8 @@ class _RangeSensorModel:
         self._reach_m = range_m * 4.0 / 3.0
         self._bearings = np.radians(90.0 - 5.0 * np.arange(72))
         self._rng = np.random.default_rng(seed * 7919 + 53)
-        self.map = RangeObstacleMap(RangeMapConfig(r_safe_m=world.r_safe_m))
+        self.map = RangeObstacleMap(RangeMapConfig(r_safe_m=world.r_safe_m),
+                                    known=[o.ellipse for o in world.obstacles])
 
     def sense(self, position_m: tuple[float, float]) -> tuple[SensedObstacle, ...]:
         r = ray_ranges(self._truth, position_m, self._bearings, self._reach_m)

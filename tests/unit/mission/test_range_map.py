@@ -72,7 +72,7 @@ def test_an_obstacle_seen_all_round_is_covered_whole_by_its_fit() -> None:
     """Flying a circle round an ellipse: one obstacle, and its whole real outline inside the
     last fit (no bulge between rays escapes the pad)."""
     truth = Ellipse(0.0, 0.0, 40.0, 25.0, 0.4)
-    rmap = RangeObstacleMap(RangeMapConfig(r_safe_m=10.0))
+    rmap = RangeObstacleMap(RangeMapConfig(r_safe_m=10.0, pad_m=5.0))
     reported = []
     for phi in np.linspace(0.0, 2 * math.pi, 120, endpoint=False):
         reported += rmap.add(scan([truth], (120.0 * math.cos(phi), 120.0 * math.sin(phi))))
@@ -172,3 +172,20 @@ def test_a_bad_setting_names_its_field(kwargs: dict[str, float], field: str) -> 
 def test_a_scan_of_mismatched_arrays_is_refused() -> None:
     with pytest.raises(ValueError, match="bearings_rad and ranges_m"):
         RangeScan((0.0, 0.0), BEARINGS, np.zeros(3), SECTOR)
+
+
+def test_returns_of_a_known_obstacle_are_explained_by_it_and_build_nothing() -> None:
+    """A pop-up world's known obstacles are known exactly: their returns (noise under the
+    pad) make no fit; an unknown obstacle beside one still does."""
+    known = Ellipse(100.0, 0.0, 30.0, 20.0, 0.3)
+    unknown = Ellipse(100.0, 90.0, 20.0, 20.0)
+    rng = np.random.default_rng(3)
+    rmap = RangeObstacleMap(RangeMapConfig(r_safe_m=10.0, pad_m=5.0), known=[known])
+    got = []
+    for x in np.arange(-100.0, 60.0, 10.0):
+        got += rmap.add(scan([known, unknown], (float(x), -30.0), noise_m=1.0, rng=rng))
+    assert rmap.explained > 0
+    fits = latest(got)
+    assert len(fits) == 1
+    (fit,) = fits.values()
+    assert fit.value(*unknown.center) < 1.0 and fit.value(*known.center) > 1.0
