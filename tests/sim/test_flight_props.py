@@ -25,6 +25,7 @@ long timeout.
 from __future__ import annotations
 
 import os
+from dataclasses import replace
 
 import pytest
 from hypothesis import HealthCheck, event, example, given, note, settings
@@ -149,3 +150,31 @@ def test_no_obstacle_entered_when_the_sensor_leaves_room(sc: Scenario) -> None:
     if sc.kind is WorldKind.ENCLOSED:
         assert not out.reached_goal
         assert out.finish is not FinishReason.GOAL_REACHED
+
+
+RANGE_EXAMPLES = 100 if os.environ.get("HYPOTHESIS_PROFILE") == "thorough" else 3
+
+
+@pytest.mark.timeout(1200)
+@settings(max_examples=RANGE_EXAMPLES, deadline=None,
+          suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
+@given(sc=scenarios())
+def test_range_sensed_flights_never_enter_an_obstacle_they_had_room_for(sc: Scenario) -> None:
+    """The same property with obstacles fitted to a range sensor's sweeps (issue 16.3): the
+    multirotor (the profile OBSTACLE_DISTANCE's 655 m suits), the controller never told the
+    unknown obstacles. Judged against the ground truth, as above."""
+    sc = replace(sc, airframe=Airframe.MULTIROTOR, range_sensing=True)
+    vehicle = sc.vehicle()
+    r = room(vehicle, sc.faults, r_safe_m=scale_for(vehicle).r_safe_m, speedup=sc.speedup,
+             sense_period_s=SENSE_PERIOD_S)
+    event(f"room {'ok' if r.ok else 'short'}")
+    out = fly_scenario(sc, companion_controller, sense_period_s=SENSE_PERIOD_S)
+    note(f"{sc}\nfinish {out.finish} {out.finish_message!r}; clearance {out.clearance}; "
+         f"warnings {out.warnings[:8]}")
+    if out.finish is FinishReason.GOAL_REACHED:
+        assert out.reached_goal, "the controller claimed the goal; the vehicle never got there"
+    if r.ok:
+        assert not out.entered, (
+            f"entered {out.clearance.label} by {out.clearance.intrusion_m:.1f} m")
+    if sc.kind is WorldKind.ENCLOSED:
+        assert not out.reached_goal
