@@ -155,6 +155,8 @@ class RangeSensor:
     def hear(self, msg: m.Message) -> tuple[SensedObstacle, ...]:
         """Take one message; the obstacles new or grown by the sweeps it lets be placed."""
         if isinstance(msg, m.GlobalPositionInt):
+            if msg.lat == 0 and msg.lon == 0:
+                return ()  # no fix yet (ArduPilot's 0/0 during its warm-up): not a place
             lat, lon = msg.lat / 1e7, msg.lon / 1e7
             heading = None if msg.hdg == _UNKNOWN else msg.hdg / 100.0
             pose = Pose(msg.time_boot_ms / 1000.0, self.frame.to_local(lat, lon), heading)

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import asyncio
 import json
+import math
 import signal
 from pathlib import Path
 from typing import Any
@@ -62,7 +63,7 @@ async def test_a_world_unknown_to_the_companion_is_flown_on_range_returns(
     # every real obstacle the track passed within the sensor's range of was fitted: its
     # centre lies inside one of the ellipses fitted to the returns
     fits = [Ellipse(e["center_m"][0], e["center_m"][1], e["a_m"], e["b_m"],
-                    e["theta_deg"] * 3.141592653589793 / 180.0)
+                    math.radians(e["theta_deg"]))
             for e in report["sensed_ellipses"]]
     world_unknown = [(200, 15), (400, -30), (600, 35), (450, 130)]
     for cx, cy in world_unknown:

@@ -133,3 +133,12 @@ def test_obstacles_come_from_the_returns_and_a_bad_sweep_is_only_counted() -> No
     assert got[0].real.value(100.0, 0.0) < 1.0
     assert rs.hear(sweep(time_s=0.0, frame_id=8)) == () and rs.refused == 1
     assert rs.sense((0.0, 0.0)) == ()
+
+
+def test_a_position_without_a_fix_places_no_sweep() -> None:
+    """ArduPilot reports 0/0 until its warm-up has passed: not a place to put returns."""
+    rs = sensor()
+    rs.hear(m.GlobalPositionInt(time_boot_ms=1000, lat=0, lon=0, alt=0, relative_alt=0, vx=0,
+                                vy=0, vz=0, hdg=0))
+    assert rs.hear(sweep(time_s=1.0, distances={0: 5000})) == ()
+    assert rs.used == 0 and rs.dropped == 1
