@@ -26,10 +26,11 @@ FLY_TIMEOUT_S = 80.0
 
 
 async def fly(start: Starter, tmp: Path, flavour: str, *, sensor_m: str | None,
-              extra: tuple[str, ...] = ()) -> tuple[int, str, dict[str, Any], Path]:
+              extra: tuple[str, ...] = (), frame: str = "north"
+              ) -> tuple[int, str, dict[str, Any], Path]:
     port = free_udp_port()
     report = tmp / f"stub-{flavour}.json"
-    stub_args = ["--range-sensor-m", sensor_m] if sensor_m is not None else []
+    stub_args = ["--range-sensor-m", sensor_m, "--range-frame", frame] if sensor_m else []
     stub = await start("-m", "sitl_stub", "--world", str(WORLD), "--vehicle", str(VEHICLE),
                        "--connect", f"udpout:127.0.0.1:{port}", "--flavour", flavour,
                        "--speedup", "20", "--report", str(report), "--report-period-s", "0",
@@ -46,10 +47,13 @@ async def fly(start: Starter, tmp: Path, flavour: str, *, sensor_m: str | None,
     return proc.returncode, out.decode() + err.decode(), json.loads(report.read_text()), track
 
 
-@pytest.mark.parametrize("flavour", ["px4", "ardupilot"])
+@pytest.mark.parametrize(("flavour", "frame"), [("px4", "north"), ("ardupilot", "north"),
+                                               ("ardupilot", "body")])
 async def test_a_world_unknown_to_the_companion_is_flown_on_range_returns(
-        processes: Starter, tmp_path: Path, flavour: str) -> None:  # noqa: F811
-    rc, text, stub, track = await fly(processes, tmp_path, flavour, sensor_m="400")
+        processes: Starter, tmp_path: Path, flavour: str, frame: str) -> None:  # noqa: F811
+    """North-aligned sweeps, and body-frame ones the companion turns by the heading."""
+    rc, text, stub, track = await fly(processes, tmp_path, flavour, sensor_m="400",
+                                      frame=frame)
     assert "0 known and 0 unknown obstacles" in text  # the world's unknown ones were not read
     assert rc == 0, text
     assert stub["internal_errors"] == 0 and stub["goal"]["reached"], text
@@ -68,7 +72,7 @@ async def test_a_world_unknown_to_the_companion_is_flown_on_range_returns(
     world_unknown = [(200, 15), (400, -30), (600, 35), (450, 130)]
     for cx, cy in world_unknown:
         assert any(f.value(cx, cy) < 1.0 for f in fits), (cx, cy)
-    print(f"\n[{flavour}] range sensor: {len(fits)} fits; real clearance "
+    print(f"\n[{flavour}, {frame}] range sensor: {len(fits)} fits; real clearance "
           f"{clr['min_clearance_m']:.1f} m, inflated {clr['min_inflated_clearance_m']:.1f} m")
 
 
