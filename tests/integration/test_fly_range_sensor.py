@@ -15,7 +15,7 @@ from typing import Any
 import pytest
 
 from mission.geometry import Ellipse
-from tests.integration.conftest import REPO, free_udp_port
+from tests.integration.conftest import REPO, free_udp_port, run_companion
 from tests.integration.test_fly_sitl import Starter, processes  # noqa: F401  (the fixture)
 
 pytestmark = [pytest.mark.sitl, pytest.mark.timeout(120)]
@@ -93,3 +93,13 @@ async def test_no_range_sensor_on_the_vehicle_is_a_clear_timeout(
     assert rc == 5, text
     assert "OBSTACLE_DISTANCE from the range sensor (--sensor range)" in text
     assert stub["mission"]["count"] == 0
+
+
+@pytest.mark.parametrize("pad", ["0", "-3", "nan"])
+async def test_a_bad_range_pad_fails_before_connecting(pad: str) -> None:
+    rc, _out, err = await run_companion("fly", str(WORLD), "--sensor", "range",
+                                        "--range-pad-m", pad, "--connect",
+                                        "udpin:127.0.0.1:9", timeout_s=20.0)
+    assert rc == 2, err
+    assert f"--range-pad-m: expected a number of metres > 0, got {float(pad)}" in err
+    assert "Traceback" not in err
