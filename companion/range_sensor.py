@@ -24,6 +24,7 @@ Other frames are refused with an error naming the field.
 
 from __future__ import annotations
 
+import bisect
 import logging
 import math
 from collections import deque
@@ -49,6 +50,9 @@ POSE_MATCH_S = 0.5
 #: A body-frame sweep between two positions whose headings differ by more than this is
 #: dropped: the heading at the sweep is not known well enough to rotate it by.
 MAX_TURN_DEG = 10.0
+#: A position report this much (vehicle seconds) behind the newest is a reboot, not a late
+#: report: the positions kept so far are forgotten.
+REBOOT_BACK_S = 5.0
 _UNKNOWN = 65535
 _NORTH_FRAMES = frozenset({0, 1})
 _BODY_FRD = 12
@@ -134,7 +138,9 @@ class RangeSensor:
         self.frame = frame
         self._range_m = float(range_m)
         self.map = RangeObstacleMap(config, known=known)
-        self._poses: deque[Pose] = deque(maxlen=_POSES)
+        #: the last reported positions, in time order, and their times (for bisect)
+        self._poses: list[Pose] = []
+        self._times: list[float] = []
         #: sweeps newer than the newest position, waiting for the position after them
         self._waiting: deque[m.ObstacleDistance] = deque(maxlen=_POSES)
         #: sweeps used, and dropped for want of a position (or heading) to place them at
@@ -160,16 +166,14 @@ class RangeSensor:
             lat, lon = msg.lat / 1e7, msg.lon / 1e7
             heading = None if msg.hdg == _UNKNOWN else msg.hdg / 100.0
             pose = Pose(msg.time_boot_ms / 1000.0, self.frame.to_local(lat, lon), heading)
-            if self._poses and pose.boot_s < self._poses[-1].boot_s:
-                self._poses.clear()  # the vehicle rebooted: its clock started again
-            self._poses.append(pose)
+            self._add_pose(pose)
             out: tuple[SensedObstacle, ...] = ()
             while self._waiting and self._waiting[0].time_usec / 1e6 <= pose.boot_s:
                 out += self._place(self._waiting.popleft())
             return out
         if not isinstance(msg, m.ObstacleDistance):
             return ()
-        if self._poses and msg.time_usec / 1e6 > self._poses[-1].boot_s:
+        if self._times and msg.time_usec / 1e6 > self._times[-1]:
             if len(self._waiting) == self._waiting.maxlen:
                 self.dropped += 1  # the oldest goes: positions stopped coming
             self._waiting.append(msg)
@@ -191,16 +195,28 @@ class RangeSensor:
         self.used += 1
         return self.map.add(scan)
 
+    def _add_pose(self, pose: Pose) -> None:
+        """Keep the reported positions in time order (a reordered report goes in its
+        place); a clock far behind the newest is a reboot, and starts them again."""
+        times = self._times
+        if times and pose.boot_s < times[-1] - REBOOT_BACK_S:
+            self._poses.clear()
+            times.clear()
+        k = bisect.bisect_right(times, pose.boot_s)
+        times.insert(k, pose.boot_s)
+        self._poses.insert(k, pose)
+        if len(times) > _POSES:
+            del times[0], self._poses[0]
+
     def pose_at(self, boot_s: float) -> Pose | None:
         """Where the vehicle was at ``boot_s``: interpolated between the reported positions
         around it, or the nearest within :data:`POSE_MATCH_S`; None otherwise."""
         poses = self._poses
         if not poses:
             return None
-        before = [p for p in poses if p.boot_s <= boot_s]
-        after = [p for p in poses if p.boot_s > boot_s]
-        lo = max(before, key=lambda p: p.boot_s) if before else None
-        hi = min(after, key=lambda p: p.boot_s) if after else None
+        k = bisect.bisect_right(self._times, boot_s)
+        lo = poses[k - 1] if k > 0 else None
+        hi = poses[k] if k < len(poses) else None
         if lo is not None and hi is not None and hi.boot_s - lo.boot_s <= 2.0 * POSE_MATCH_S:
             f = (boot_s - lo.boot_s) / (hi.boot_s - lo.boot_s)
             x = lo.position_m[0] + f * (hi.position_m[0] - lo.position_m[0])
@@ -211,5 +227,5 @@ class RangeSensor:
                 if abs(turn) <= MAX_TURN_DEG:
                     heading = (lo.heading_deg + f * turn) % 360.0
             return Pose(boot_s, (x, y), heading)
-        near = min(poses, key=lambda p: abs(p.boot_s - boot_s))
+        near = min((p for p in (lo, hi) if p is not None), key=lambda p: abs(p.boot_s - boot_s))
         return near if abs(near.boot_s - boot_s) <= POSE_MATCH_S else None

@@ -142,3 +142,19 @@ def test_a_position_without_a_fix_places_no_sweep() -> None:
                                 vy=0, vz=0, hdg=0))
     assert rs.hear(sweep(time_s=1.0, distances={0: 5000})) == ()
     assert rs.used == 0 and rs.dropped == 1
+
+
+def test_a_reordered_position_goes_in_its_place_and_a_reboot_starts_again() -> None:
+    """A report overtaken on the link (1.1 s after 1.2 s) is kept in time order, not taken
+    for a reboot; a clock 10 s behind is one, and the positions before it are forgotten."""
+    rs, fr = sensor(), frame()
+    rs.hear(position(fr, 1.0, 0.0, 0.0, 90.0))
+    rs.hear(position(fr, 1.2, 20.0, 0.0, 90.0))
+    rs.hear(position(fr, 1.1, 10.0, 0.0, 90.0))
+    pose = rs.pose_at(1.15)
+    assert pose is not None and pose.position_m == pytest.approx((15.0, 0.0), abs=0.05)
+    rs.hear(position(fr, 0.5, 0.0, 50.0, 90.0))  # 0.7 s back: late, not a reboot
+    assert rs.pose_at(1.15) is not None
+    rs.hear(position(fr, 30.0, 0.0, 0.0, 90.0))
+    rs.hear(position(fr, 20.0, 0.0, 0.0, 90.0))  # 10 s back: the vehicle rebooted
+    assert rs.pose_at(1.15) is None and rs.pose_at(20.0) is not None
