@@ -217,7 +217,8 @@ class RangeObstacleMap:
         changed: list[_Cluster] = []
         for new_idx, touched in groups:
             cluster = self._absorb(pts[new_idx], link[new_idx], touched)
-            if cluster.fit is None or _outside(cluster.fit, pts[new_idx]):
+            if cluster.fit is None or (
+                    EllipseArray([cluster.fit]).values(pts[new_idx]) > 1.0).any():
                 changed.append(cluster)
         out = []
         for cluster in changed:
@@ -313,12 +314,3 @@ class RangeObstacleMap:
         """The minimum enclosing ellipse of the octagons round every point (module notes)."""
         samples = (points[:, None, :] + self.config.pad_m * _OCTAGON[None, :, :]).reshape(-1, 2)
         return enclosing_ellipse(samples, tol=_FIT_TOL)
-
-
-def _outside(fit: Ellipse, pts: FloatArray) -> bool:
-    """True when a point lies outside ``fit`` (eq. 2 > 1)."""
-    c, s = math.cos(fit.theta_rad), math.sin(fit.theta_rad)
-    dx, dy = pts[:, 0] - fit.cx_m, pts[:, 1] - fit.cy_m
-    u = (dx * c + dy * s) / fit.a_m
-    v = (dy * c - dx * s) / fit.b_m
-    return bool((u * u + v * v > 1.0).any())

@@ -133,11 +133,16 @@ def scenarios(draw: st.DrawFn) -> Scenario:
                      flavour=Flavour.ARDUPILOT, speedup=1.0,
                      faults=LinkFaults(base_latency_s=1.1796875, reject=0.1, max_burst=0)))
 def test_no_obstacle_entered_when_the_sensor_leaves_room(sc: Scenario) -> None:
+    event(sc.kind.value)
+    fly_and_judge(sc)
+
+
+def fly_and_judge(sc: Scenario) -> None:
+    """Fly ``sc`` and assert the properties of the module notes from the ground truth."""
     vehicle = sc.vehicle()
     r = room(vehicle, sc.faults, r_safe_m=scale_for(vehicle).r_safe_m, speedup=sc.speedup,
              sense_period_s=SENSE_PERIOD_S)
     event(f"room {'ok' if r.ok else 'short'}")
-    event(sc.kind.value)
     out = fly_scenario(sc, companion_controller, sense_period_s=SENSE_PERIOD_S)
     note(f"{sc}\nroom needed {r.needed_m:.0f} m of R = {r.sensor_range_m:.0f} m; "
          f"finish {out.finish} {out.finish_message!r}; clearance {out.clearance}; "
@@ -163,18 +168,4 @@ def test_range_sensed_flights_never_enter_an_obstacle_they_had_room_for(sc: Scen
     """The same property with obstacles fitted to a range sensor's sweeps (issue 16.3): the
     multirotor (the profile OBSTACLE_DISTANCE's 655 m suits), the controller never told the
     unknown obstacles. Judged against the ground truth, as above."""
-    sc = replace(sc, airframe=Airframe.MULTIROTOR, range_sensing=True)
-    vehicle = sc.vehicle()
-    r = room(vehicle, sc.faults, r_safe_m=scale_for(vehicle).r_safe_m, speedup=sc.speedup,
-             sense_period_s=SENSE_PERIOD_S)
-    event(f"room {'ok' if r.ok else 'short'}")
-    out = fly_scenario(sc, companion_controller, sense_period_s=SENSE_PERIOD_S)
-    note(f"{sc}\nfinish {out.finish} {out.finish_message!r}; clearance {out.clearance}; "
-         f"warnings {out.warnings[:8]}")
-    if out.finish is FinishReason.GOAL_REACHED:
-        assert out.reached_goal, "the controller claimed the goal; the vehicle never got there"
-    if r.ok:
-        assert not out.entered, (
-            f"entered {out.clearance.label} by {out.clearance.intrusion_m:.1f} m")
-    if sc.kind is WorldKind.ENCLOSED:
-        assert not out.reached_goal
+    fly_and_judge(replace(sc, airframe=Airframe.MULTIROTOR, range_sensing=True))
