@@ -1,0 +1,620 @@
+"""Moving obstacles (ADS-B traffic): a map of tracks and time-parameterised separation checks.
+
+Pure: the companion turns ADS-B messages into :class:`TrafficReport` values in local metres
+(x east, y north) and seconds on one clock of its choosing; nothing here reads a clock.
+
+* **Tracks.** :class:`TrackMap` keeps the latest report per ICAO address. A report older
+  than (or as old as) the one it has is ignored: ADS-B arrives over more than one path
+  (1090 MHz, UAT, a network feed) and is overtaken on the link. A track not heard from for
+  ``stale_s`` is dropped by :meth:`TrackMap.expire`. Traffic more than ``band_m`` above or
+  below us is left out of :meth:`TrackMap.tracks`; traffic without a valid altitude is
+  kept (it could be at ours).
+* **Prediction.** A track flies straight on at its reported velocity (without one it stays
+  where it was heard). The disc it must be kept out of has the protection radius plus a
+  growth per second since the report: ``speed_sigma_mps`` when the velocity is valid (how
+  wrong it may be), ``max_speed_mps`` when it is not (it could fly anywhere at that speed).
+* **Separation.** The vehicle flies a polyline at a constant speed and then holds at its
+  end, possibly anywhere within ``stay_radius_m`` of it (a fixed wing's orbit). On each
+  piece of that motion (a leg, or the hold, split where a track's report time falls, so that
+  its radius grows linearly there) the relative motion is linear, and separation is lost
+  where ``|D0 + W tau|^2 < (R0 + g tau)^2``: a quadratic inequality in ``tau``, solved
+  exactly (:func:`first_loss`). ``|D0 + W tau| - (R0 + g tau)`` is convex, so its minimum on
+  a piece is found in closed form too (:func:`min_margin_m`).
+* **Stepping aside.** :func:`escape_place` chooses where to go and hold until the traffic
+  has passed: the nearest place round where the vehicle is when the command lands whose
+  way there and hold keep separation from every track over the horizon, stay clear of the
+  known (inflated) obstacles and inside the bounds.
+
+Timings (one core of the development machine, numpy 2): :func:`first_loss` on a 3-leg path
+against 5 tracks about 60 us; :func:`escape_place` (161 candidates) about 0.5 ms for 1
+track and 0.6 ms for 5, with 6 known obstacles (measured with ``timeit``).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from mission.geometry import EPS_M, EllipseArray, FloatArray, Point
+from mission.loiter import circle_enters
+from mission.setg_tg import Bounds
+
+__all__ = [
+    "Encounter",
+    "EscapePlace",
+    "Track",
+    "TrackMap",
+    "TrafficParams",
+    "TrafficReport",
+    "escape_place",
+    "first_loss",
+    "min_margin_m",
+]
+
+#: the rings of candidate hold places round the point the vehicle reaches when the command
+#: lands, in protection radii; the first six are the ones asked for, the rest are tried
+#: only when none of those is clear (they are longer, so they are chosen only then anyway)
+_RINGS = (0.5, 1.0, 1.5, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0)
+#: directions on each ring, the first along the vehicle's course
+_DIRECTIONS = 16
+
+
+def _check_finite(name: str, value: float) -> None:
+    if not math.isfinite(value):
+        raise ValueError(f"{name} must be a finite number, got {value!r}")
+
+
+def _check_point(name: str, value: Point) -> None:
+    if len(value) != 2 or not all(math.isfinite(c) for c in value):
+        raise ValueError(f"{name} must be two finite numbers (x, y), got {value!r}")
+
+
+@dataclass(frozen=True, slots=True)
+class TrafficReport:
+    """One report of one aircraft: where it was at ``time_s``, how fast it flew and how
+    high (above home), as far as those are valid (None: not valid).
+
+    >>> TrafficReport(0xABC123, 10.0, (100.0, 0.0), (-50.0, 0.0), 120.0, "DLH4AB").icao
+    11256099
+    """
+
+    icao: int
+    #: when the position was valid (s, the caller's clock)
+    time_s: float
+    position_m: Point
+    #: (vx east, vy north); None: heading/velocity not valid
+    velocity_mps: Point | None
+    #: above home; None: altitude not valid
+    rel_alt_m: float | None
+    callsign: str = ""
+
+    def __post_init__(self) -> None:
+        _check_finite("time_s", self.time_s)
+        _check_point("position_m", self.position_m)
+        if self.velocity_mps is not None:
+            _check_point("velocity_mps", self.velocity_mps)
+        if self.rel_alt_m is not None:
+            _check_finite("rel_alt_m", self.rel_alt_m)
+
+
+@dataclass(frozen=True, slots=True)
+class TrafficParams:
+    """How traffic is kept apart from: the protection radius, the altitude band, when a
+    track goes stale, how far ahead to look and how fast a prediction's uncertainty grows.
+
+    >>> TrafficParams(150.0, 100.0, 10.0, 60.0, 2.0, 80.0).protection_m
+    150.0
+    >>> TrafficParams(150.0, 100.0, 0.0, 60.0, 2.0, 80.0)
+    Traceback (most recent call last):
+    ...
+    ValueError: stale_s must be a finite number > 0, got 0.0
+    """
+
+    #: horizontal protection radius: predicted separation must not fall below it
+    protection_m: float
+    #: traffic within +-band_m of our altitude is kept (altitude unknown: kept)
+    band_m: float
+    #: a track without a report for this long is dropped
+    stale_s: float
+    #: how far ahead conflicts are predicted
+    horizon_s: float
+    #: growth of the position uncertainty per second of age (velocity valid)
+    speed_sigma_mps: float
+    #: growth when the velocity is not valid (it could fly anywhere at this speed)
+    max_speed_mps: float
+
+    def __post_init__(self) -> None:
+        for name in ("protection_m", "band_m", "stale_s", "horizon_s", "speed_sigma_mps",
+                     "max_speed_mps"):
+            value = getattr(self, name)
+            if name == "band_m":
+                if not (math.isfinite(value) and value >= 0.0):
+                    raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
+            elif not (math.isfinite(value) and value > 0.0):
+                raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
+
+
+@dataclass(frozen=True, slots=True)
+class Track:
+    """What is known of one aircraft: its latest report, when it was first heard and how
+    many reports it has had.
+
+    >>> params = TrafficParams(150.0, 100.0, 10.0, 60.0, 2.0, 80.0)
+    >>> t = Track(TrafficReport(1, 10.0, (100.0, 0.0), (-50.0, 0.0), None), 4.0, 3)
+    >>> t.position_at(12.0), t.radius_at(12.0, params), t.age_s(12.0)
+    ((0.0, 0.0), 154.0, 2.0)
+    """
+
+    #: the latest report
+    report: TrafficReport
+    #: when the track was first heard
+    first_s: float
+    #: how many reports it has had
+    reports: int
+
+    def position_at(self, time_s: float) -> Point:
+        """The straight-line prediction at ``time_s`` (without a valid velocity: where it
+        was heard). Before the report's time this is the line extended backwards."""
+        x, y = self.report.position_m
+        if self.report.velocity_mps is None:
+            return (x, y)
+        dt = time_s - self.report.time_s
+        return (x + self.report.velocity_mps[0] * dt, y + self.report.velocity_mps[1] * dt)
+
+    def growth_mps(self, params: TrafficParams) -> float:
+        """How fast the radius grows with the report's age: ``speed_sigma_mps`` with a
+        valid velocity, ``max_speed_mps`` without one."""
+        return params.speed_sigma_mps if self.report.velocity_mps is not None \
+            else params.max_speed_mps
+
+    def radius_at(self, time_s: float, params: TrafficParams) -> float:
+        """The radius it must be kept out of at ``time_s``: the protection radius, grown by
+        :meth:`growth_mps` for each second since the report (never shrunk before it)."""
+        return params.protection_m + self.growth_mps(params) * max(0.0, time_s
+                                                                   - self.report.time_s)
+
+    def age_s(self, now_s: float) -> float:
+        """Seconds since the latest report at ``now_s``."""
+        return now_s - self.report.time_s
+
+
+class TrackMap:
+    """The tracks of the traffic heard, one per ICAO address (module notes).
+
+    >>> m = TrackMap(TrafficParams(150.0, 100.0, 10.0, 60.0, 2.0, 80.0))
+    >>> m.update(TrafficReport(7, 0.0, (0.0, 0.0), None, 50.0))
+    True
+    >>> m.update(TrafficReport(7, 1.0, (5.0, 0.0), None, 50.0)), len(m)
+    (False, 1)
+    >>> m.tracks(own_rel_alt_m=300.0), m.expire(11.5)
+    ((), (7,))
+    """
+
+    __slots__ = ("_tracks", "params")
+
+    def __init__(self, params: TrafficParams) -> None:
+        self.params = params
+        self._tracks: dict[int, Track] = {}
+
+    def __len__(self) -> int:
+        return len(self._tracks)
+
+    def update(self, report: TrafficReport) -> bool:
+        """Take a report in; True when it started a new track. A report older than (or as
+        old as) the track's latest is ignored (overtaken on the link)."""
+        old = self._tracks.get(report.icao)
+        if old is None:
+            self._tracks[report.icao] = Track(report, report.time_s, 1)
+            return True
+        if report.time_s <= old.report.time_s:
+            return False
+        self._tracks[report.icao] = Track(report, old.first_s, old.reports + 1)
+        return False
+
+    def expire(self, now_s: float) -> tuple[int, ...]:
+        """Drop the tracks whose latest report is more than ``stale_s`` old at ``now_s``;
+        their ICAO addresses, ascending."""
+        gone = sorted(icao for icao, t in self._tracks.items()
+                      if t.age_s(now_s) > self.params.stale_s)
+        for icao in gone:
+            del self._tracks[icao]
+        return tuple(gone)
+
+    def tracks(self, own_rel_alt_m: float | None = None) -> tuple[Track, ...]:
+        """The tracks within ``band_m`` of ``own_rel_alt_m`` (those without a valid
+        altitude too; all with ``own_rel_alt_m`` None), by ICAO address."""
+        out = []
+        for icao in sorted(self._tracks):
+            t = self._tracks[icao]
+            alt = t.report.rel_alt_m
+            if own_rel_alt_m is None or alt is None or abs(alt - own_rel_alt_m) \
+                    <= self.params.band_m:
+                out.append(t)
+        return tuple(out)
+
+
+@dataclass(frozen=True, slots=True)
+class Encounter:
+    """The first loss of separation: when, with which track, where both are then, the
+    separation then and the separation required (the track's radius, plus the hold's
+    radius while holding)."""
+
+    icao: int
+    #: the first moment separation is lost
+    time_s: float
+    #: where we would be then
+    own_m: Point
+    #: where the traffic is predicted then
+    traffic_m: Point
+    separation_m: float
+    required_m: float
+
+
+# -- the motion as pieces -------------------------------------------------------------------
+@dataclass(frozen=True, slots=True, eq=False)
+class _Pieces:
+    """The vehicle's motion as P linear pieces (leading batch axes allowed): piece ``j``
+    runs over ``[t0[j], t1[j]]`` from ``p0[j]`` at ``v[j]``, with ``extra[j]`` added to
+    the required separation (the hold radius); ``valid`` masks pieces that exist."""
+
+    t0: FloatArray       # (..., P)
+    t1: FloatArray       # (..., P)
+    p0: FloatArray       # (..., P, 2)
+    v: FloatArray        # (..., P, 2)
+    extra: FloatArray    # (..., P)
+    valid: NDArray[np.bool_]  # (..., P)
+
+
+def _window(start_s: float, until_s: float | None, params: TrafficParams) -> float:
+    until = start_s + params.horizon_s if until_s is None else until_s
+    _check_finite("start_s", start_s)
+    _check_finite("until_s", until)
+    if until < start_s:
+        raise ValueError(f"until_s must be >= start_s={start_s!r}, got {until!r}")
+    return until
+
+
+def _pieces(path_m: Sequence[Point], speed_mps: float, start_s: float, until_s: float,
+            stay_radius_m: float, leg_durations_s: Sequence[float] | None) -> _Pieces:
+    """The legs of ``path_m`` flown from ``start_s`` and the hold at its end, cut at
+    ``until_s`` (see :func:`first_loss`)."""
+    pts = np.asarray(path_m, dtype=float).reshape(-1, 2)
+    if len(pts) == 0:
+        raise ValueError("path_m must hold at least one point, got none")
+    if not np.isfinite(pts).all():
+        raise ValueError(f"path_m must hold finite points, got {pts.tolist()!r}")
+    if not (math.isfinite(speed_mps) and speed_mps >= 0.0):
+        raise ValueError(f"speed_mps must be a finite number >= 0, got {speed_mps!r}")
+    if not (math.isfinite(stay_radius_m) and stay_radius_m >= 0.0):
+        raise ValueError(f"stay_radius_m must be a finite number >= 0, got {stay_radius_m!r}")
+    deltas = np.diff(pts, axis=0)
+    lengths = np.hypot(deltas[:, 0], deltas[:, 1])
+    if leg_durations_s is not None:
+        durations = np.asarray(leg_durations_s, dtype=float).reshape(-1)
+        if len(durations) != len(lengths):
+            raise ValueError(f"leg_durations_s must hold one duration per leg "
+                             f"({len(lengths)}), got {len(durations)}")
+        bad = ~(np.isfinite(durations) & (durations >= 0.0)) | (
+            (durations <= 0.0) & (lengths > EPS_M))
+        if bad.any():
+            k = int(np.argmax(bad))
+            raise ValueError(f"leg_durations_s[{k}] must be finite, >= 0 and > 0 for a leg "
+                             f"of length {lengths[k]!r} m, got {durations[k]!r}")
+    elif speed_mps > 0.0:
+        durations = lengths / speed_mps
+    else:
+        # never moving: it holds where it is for the whole window
+        pts, deltas, durations = pts[:1], deltas[:0], lengths[:0]
+    ends = start_s + np.concatenate(([0.0], np.cumsum(durations)))
+    t0 = np.append(ends[:-1], ends[-1])
+    t1 = np.append(ends[1:], until_s)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        v = np.where(durations[:, None] > 0.0, deltas / durations[:, None], 0.0)
+    v = np.vstack((v, np.zeros((1, 2))))
+    extra = np.zeros(len(t0))
+    extra[-1] = stay_radius_m
+    valid = t0 <= until_s
+    return _Pieces(t0, np.minimum(t1, until_s), pts.copy(), v, extra, valid)
+
+
+def _track_arrays(tracks: Sequence[Track], params: TrafficParams
+                  ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    """``(report time (K,), position at it (K, 2), velocity (K, 2), growth (K,))``."""
+    k = len(tracks)
+    tr = np.fromiter((t.report.time_s for t in tracks), float, k)
+    tp = np.array([t.report.position_m for t in tracks], dtype=float).reshape(k, 2)
+    tv = np.array([t.report.velocity_mps or (0.0, 0.0) for t in tracks],
+                  dtype=float).reshape(k, 2)
+    g = np.fromiter((t.growth_mps(params) for t in tracks), float, k)
+    return tr, tp, tv, g
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class _Sub:
+    """Each (piece, track) pair split at the track's report time, shape (..., P, K, 2):
+    start ``s0``, length ``span``, relative position ``d0`` (..., 2) and velocity ``w``
+    (..., 2) of us from the track, required separation ``r0`` at ``s0`` and its slope."""
+
+    s0: FloatArray
+    span: FloatArray
+    d0: FloatArray
+    w: FloatArray
+    r0: FloatArray
+    slope: FloatArray
+    valid: NDArray[np.bool_]
+
+
+def _subs(pc: _Pieces, tracks: tuple[FloatArray, FloatArray, FloatArray, FloatArray],
+          protection_m: float) -> _Sub:
+    tr, tp, tv, g = tracks
+    t0, t1 = pc.t0[..., None], pc.t1[..., None]           # (..., P, 1)
+    split = np.clip(tr, t0, t1)                            # (..., P, K)
+    s0 = np.stack(np.broadcast_arrays(t0, split), axis=-1)  # (..., P, K, 2)
+    s1 = np.stack(np.broadcast_arrays(split, t1), axis=-1)
+    trs = tr[:, None]                                      # (K, 1)
+    own = pc.p0[..., None, None, :] + pc.v[..., None, None, :] * (s0 - pc.t0[..., None, None]
+                                                                  )[..., None]
+    traffic = tp[:, None, :] + tv[:, None, :] * (s0 - trs)[..., None]
+    w = np.broadcast_to(pc.v[..., None, None, :] - tv[:, None, :], own.shape)
+    slope = np.where(s0 >= trs, g[:, None], 0.0)
+    r0 = protection_m + g[:, None] * np.maximum(0.0, s0 - trs) + pc.extra[..., None, None]
+    valid = np.broadcast_to(pc.valid[..., None, None], s0.shape)
+    return _Sub(s0, s1 - s0, own - traffic, w, r0, slope, valid)
+
+
+def _loss_tau(sub: _Sub) -> FloatArray:
+    """The first ``tau`` in ``[0, span)`` with ``|d0 + w tau| < r0 + slope tau`` on each
+    sub-piece (``[0, span]`` when it holds at 0), inf where there is none.
+
+    ``f(tau) = a tau^2 + b tau + c`` with ``a = |w|^2 - slope^2``, ``b = 2 (d0.w - r0
+    slope)``, ``c = |d0|^2 - r0^2``; both sides are positive, so the inequality is ``f <
+    0``. With ``c >= 0`` the first entry is the root where ``f`` falls through zero: with
+    ``q = -(b + sgn(b) sqrt(disc)) / 2`` that is ``q / a`` when ``b >= 0`` and ``c / q``
+    when ``b < 0`` (each root's derivative is ``-+ sgn(b) sqrt(disc)``); a touching root
+    (``disc = 0``) is no loss. This also covers ``a = 0`` (a linear ``f``) without a case
+    of its own.
+    """
+    d0, w = sub.d0, sub.w
+    a = (w * w).sum(axis=-1) - sub.slope * sub.slope
+    b = 2.0 * ((d0 * w).sum(axis=-1) - sub.r0 * sub.slope)
+    c = (d0 * d0).sum(axis=-1) - sub.r0 * sub.r0
+    disc = b * b - 4.0 * a * c
+    with np.errstate(divide="ignore", invalid="ignore"):
+        q = -0.5 * (b + np.where(b >= 0.0, 1.0, -1.0) * np.sqrt(np.maximum(disc, 0.0)))
+        root = np.where(b >= 0.0, q / a, c / q)
+        crossing = (disc > 0.0) & (root >= 0.0) & (root < sub.span)
+    tau = np.where(c < 0.0, 0.0, np.where(crossing, root, np.inf))
+    return np.asarray(np.where(sub.valid, tau, np.inf))
+
+
+def _min_margin(sub: _Sub) -> FloatArray:
+    """The minimum of ``h(tau) = |d0 + w tau| - (r0 + slope tau)`` over ``[0, span]`` on
+    each sub-piece (inf where invalid).
+
+    ``h`` is convex. With ``|w| <= slope`` it never rises, so the minimum is at the end;
+    otherwise ``h'(tau) = 0`` where, measured from the closest approach ``tau_c`` with miss
+    distance ``m``, ``|w| (tau - tau_c) = slope m / sqrt(|w|^2 - slope^2)``; clipped to the
+    piece.
+    """
+    d0, w = sub.d0, sub.w
+    w2 = (w * w).sum(axis=-1)
+    slope = sub.slope
+    with np.errstate(divide="ignore", invalid="ignore"):
+        wn = np.sqrt(w2)
+        tau_c = -(d0 * w).sum(axis=-1) / w2
+        miss = np.abs(d0[..., 0] * w[..., 1] - d0[..., 1] * w[..., 0]) / wn
+        tau = tau_c + slope * miss / np.sqrt(w2 - slope * slope) / wn
+    tau = np.where(w2 > slope * slope, tau, sub.span)
+    tau = np.clip(np.nan_to_num(tau, nan=0.0, posinf=np.inf, neginf=0.0), 0.0, sub.span)
+    d = d0 + w * tau[..., None]
+    h = np.hypot(d[..., 0], d[..., 1]) - (sub.r0 + slope * tau)
+    return np.asarray(np.where(sub.valid, h, np.inf))
+
+
+def first_loss(path_m: Sequence[Point], speed_mps: float, start_s: float,
+               tracks: Sequence[Track], params: TrafficParams, *,
+               stay_radius_m: float = 0.0, until_s: float | None = None,
+               leg_durations_s: Sequence[float] | None = None) -> Encounter | None:
+    """The first moment separation from any track is lost, or None.
+
+    The vehicle is at ``path_m[0]`` at ``start_s`` and flies the polyline at ``speed_mps``
+    (or each leg in ``leg_durations_s[i]`` seconds; a leg of length 0 with a duration is a
+    wait there), then holds at ``path_m[-1]``, anywhere within ``stay_radius_m`` of it, so
+    the separation required there grows by ``stay_radius_m``. With ``speed_mps`` 0 (and
+    no durations) it holds at ``path_m[0]`` throughout. The window ends at ``until_s``
+    (default: ``start_s + horizon_s``), and the path is cut there. Separation is lost where
+    ``|own(t) - track.position_at(t)| < track.radius_at(t)`` (+ the hold radius); solved
+    exactly per piece (module notes). Already in conflict at ``start_s``: an encounter
+    then. Of two tracks lost at one moment, the one first in ``tracks``.
+
+    >>> params = TrafficParams(100.0, 100.0, 10.0, 60.0, 1.0, 50.0)
+    >>> head_on = Track(TrafficReport(1, 0.0, (1000.0, 0.0), (-20.0, 0.0), None), 0.0, 1)
+    >>> e = first_loss([(0.0, 0.0), (2000.0, 0.0)], 20.0, 0.0, [head_on], params)
+    >>> round(e.time_s, 6), round(e.separation_m, 6), round(e.required_m, 6)
+    (21.95122, 121.95122, 121.95122)
+    >>> first_loss([(0.0, 500.0), (2000.0, 500.0)], 20.0, 0.0, [head_on], params) is None
+    True
+    """
+    until = _window(start_s, until_s, params)
+    pc = _pieces(path_m, speed_mps, start_s, until, stay_radius_m, leg_durations_s)
+    if not tracks:
+        return None
+    sub = _subs(pc, _track_arrays(tracks, params), params.protection_m)
+    times = sub.s0 + _loss_tau(sub)                        # (P, K, 2)
+    flat = int(np.argmin(times))
+    j, k, _half = np.unravel_index(flat, times.shape)
+    t = float(times.flat[flat])
+    if not math.isfinite(t):
+        return None
+    track = tracks[int(k)]
+    ox = float(pc.p0[j, 0] + pc.v[j, 0] * (t - pc.t0[j]))
+    oy = float(pc.p0[j, 1] + pc.v[j, 1] * (t - pc.t0[j]))
+    tx, ty = track.position_at(t)
+    return Encounter(track.report.icao, t, (ox, oy), (tx, ty), math.hypot(ox - tx, oy - ty),
+                     track.radius_at(t, params) + float(pc.extra[j]))
+
+
+def min_margin_m(path_m: Sequence[Point], speed_mps: float, start_s: float,
+                 tracks: Sequence[Track], params: TrafficParams, *,
+                 stay_radius_m: float = 0.0, until_s: float | None = None,
+                 leg_durations_s: Sequence[float] | None = None) -> float:
+    """The smallest ``separation - required`` (m; positive: clear) over the motion and
+    window of :func:`first_loss` and every track, found exactly on each piece (module
+    notes); inf with no tracks. Ranks options that all lose separation.
+
+    >>> params = TrafficParams(100.0, 100.0, 10.0, 60.0, 1.0, 50.0)
+    >>> still = Track(TrafficReport(1, 0.0, (1000.0, 300.0), (0.0, 0.0), None), 0.0, 1)
+    >>> round(min_margin_m([(0.0, 0.0), (2000.0, 0.0)], 20.0, 0.0, [still], params), 3)
+    149.625
+    """
+    until = _window(start_s, until_s, params)
+    pc = _pieces(path_m, speed_mps, start_s, until, stay_radius_m, leg_durations_s)
+    if not tracks:
+        return math.inf
+    sub = _subs(pc, _track_arrays(tracks, params), params.protection_m)
+    return float(_min_margin(sub).min())
+
+
+@dataclass(frozen=True, slots=True)
+class EscapePlace:
+    """Where to go and hold until the traffic has passed, the way there, whether that is
+    clear and by how much (:func:`escape_place`)."""
+
+    #: where to go and hold
+    center_m: Point
+    #: the predicted path there (from the vehicle's position)
+    path_m: tuple[Point, ...]
+    #: True: first_loss is None for path + hold, and it is clear of the known obstacles and
+    #: inside the bounds
+    clear: bool
+    #: min_margin_m of it
+    margin_m: float
+    #: what it is, for the log
+    note: str
+    #: how long each leg of ``path_m`` takes (the first one flown on at the vehicle's
+    #: velocity): pass as ``leg_durations_s`` to :func:`first_loss` to check it again
+    leg_durations_s: tuple[float, ...] = ()
+
+
+def _inside(bounds_m: Bounds | None, c: FloatArray, margin_m: float) -> NDArray[np.bool_]:
+    """Whether each centre (rows of ``c``) with a disc of ``margin_m`` lies in the bounds
+    ``(x_min, y_min, x_max, y_max)``."""
+    if bounds_m is None:
+        return np.ones(len(c), dtype=bool)
+    return np.asarray((c[:, 0] - margin_m >= bounds_m[0]) & (c[:, 0] + margin_m <= bounds_m[2])
+                      & (c[:, 1] - margin_m >= bounds_m[1])
+                      & (c[:, 1] + margin_m <= bounds_m[3]))
+
+
+def escape_place(position_m: Point, velocity_mps: Point, now_s: float, tracks: Sequence[Track],
+                 params: TrafficParams, *, known: EllipseArray, bounds_m: Bounds | None,
+                 speed_mps: float, lead_s: float, stay_radius_m: float,
+                 goal_m: Point | None = None) -> EscapePlace:
+    """Where to step aside to and hold until the traffic has passed.
+
+    The vehicle flies on at ``velocity_mps`` for ``lead_s`` (the command's latency) to
+    ``ahead``, then straight to the centre at ``speed_mps`` and holds there until
+    ``now_s + horizon_s`` (a multirotor stops: ``stay_radius_m`` 0; a fixed wing orbits
+    at ``stay_radius_m``). Candidates: ``ahead`` and 16 directions (the first along the
+    course) on rings of 0.5, 1, 1.5, 2, 3, 4 and then 5 to 8 protection radii round it.
+    Clear: no loss of separation (:func:`first_loss`) over the horizon, no leg entering
+    ``known`` (the inflated obstacles), the stop point outside them or the orbit's circle
+    out of them (:func:`mission.loiter.circle_enters`), and the stop point or the whole
+    circle inside ``bounds_m``. Of the clear candidates the one with the shortest path,
+    ties broken by nearness to ``goal_m`` (without one: the larger margin). None clear: the
+    largest :func:`min_margin_m` of those whose own leg and hold are clear of ``known`` and
+    in the bounds (the leg flown on meanwhile cannot be chosen), with ``clear`` False;
+    failing that, ``ahead``, said as such. The plane's way onto its orbit is not modelled:
+    holding anywhere within ``stay_radius_m`` of the centre stands for it.
+
+    >>> params = TrafficParams(100.0, 100.0, 10.0, 60.0, 1.0, 50.0)
+    >>> head_on = Track(TrafficReport(1, 0.0, (600.0, 0.0), (-20.0, 0.0), None), 0.0, 1)
+    >>> p = escape_place((0.0, 0.0), (10.0, 0.0), 0.0, [head_on], params,
+    ...                  known=EllipseArray([]), bounds_m=None, speed_mps=10.0, lead_s=2.0,
+    ...                  stay_radius_m=0.0)
+    >>> p.clear, p.note, [round(c, 3) for c in p.center_m]
+    (True, 'clear: 150 m (1.5 x protection) off, 90 deg left of the course', [20.0, 150.0])
+    """
+    _check_point("position_m", position_m)
+    _check_point("velocity_mps", velocity_mps)
+    if not (math.isfinite(speed_mps) and speed_mps > 0.0):
+        raise ValueError(f"speed_mps must be a finite number > 0, got {speed_mps!r}")
+    for name, value in (("lead_s", lead_s), ("stay_radius_m", stay_radius_m)):
+        if not (math.isfinite(value) and value >= 0.0):
+            raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
+    until = _window(now_s, None, params)
+    pos = (float(position_m[0]), float(position_m[1]))
+    vel = (float(velocity_mps[0]), float(velocity_mps[1]))
+    ahead = (pos[0] + vel[0] * lead_s, pos[1] + vel[1] * lead_s)
+    course = math.atan2(vel[1], vel[0]) if math.hypot(*vel) > EPS_M else 0.0
+    # candidates: ahead, then ring by ring
+    rings = np.repeat(np.asarray(_RINGS), _DIRECTIONS)
+    bearings = np.tile(np.arange(_DIRECTIONS) * (2.0 * math.pi / _DIRECTIONS), len(_RINGS))
+    rings = np.concatenate(([0.0], rings))
+    bearings = np.concatenate(([0.0], bearings))
+    dist = rings * params.protection_m
+    ux, uy = np.cos(course + bearings), np.sin(course + bearings)
+    centres = np.column_stack((ahead[0] + dist * ux, ahead[1] + dist * uy))
+    n = len(centres)
+    # the motion of each: on for lead_s, to the centre, hold (N, 3 pieces), cut at until
+    t_ahead = now_s + lead_s
+    t_arrive = t_ahead + dist / speed_mps
+    t0 = np.column_stack((np.full(n, now_s), np.full(n, t_ahead), t_arrive))
+    t1 = np.column_stack((np.full(n, t_ahead), t_arrive, np.full(n, until)))
+    p0 = np.stack((np.broadcast_to(pos, (n, 2)), np.broadcast_to(ahead, (n, 2)), centres),
+                  axis=1)
+    v = np.stack((np.broadcast_to(vel, (n, 2)),
+                  np.column_stack((speed_mps * ux, speed_mps * uy)), np.zeros((n, 2))), axis=1)
+    extra = np.column_stack((np.zeros(n), np.zeros(n), np.full(n, stay_radius_m)))
+    pc = _Pieces(t0, np.minimum(t1, until), p0, v, extra, t0 <= until)
+    if tracks:
+        sub = _subs(pc, _track_arrays(tracks, params), params.protection_m)
+        lost = np.asarray(np.isfinite(_loss_tau(sub)).any(axis=(-3, -2, -1)))
+        margin = np.asarray(_min_margin(sub).min(axis=(-3, -2, -1)))
+    else:
+        lost, margin = np.zeros(n, dtype=bool), np.full(n, np.inf)
+    # the known obstacles and the bounds
+    lead_ok = not len(known) or (known.first_hit(pos, ahead) < 0
+                                 and not known.containing(*pos).any())
+    leg_ok = ~known.segments_hit_any(np.broadcast_to(ahead, (n, 2)), centres)
+    orbit = stay_radius_m > EPS_M
+    if len(known) and not orbit:
+        leg_ok &= known.values(centres).min(axis=1) >= 1.0
+    leg_ok &= _inside(bounds_m, centres, stay_radius_m)
+
+    def hold_ok(i: int) -> bool:
+        # a plane's circle is checked only for the candidates that get this far
+        return not (orbit and circle_enters(known, (float(centres[i, 0]),
+                                                    float(centres[i, 1])), stay_radius_m))
+
+    def place(i: int, clear: bool, note: str) -> EscapePlace:
+        c = (float(centres[i, 0]), float(centres[i, 1]))
+        return EscapePlace(c, (pos, ahead, c), clear, float(margin[i]), note,
+                           (float(lead_s), float(dist[i] / speed_mps)))
+
+    if goal_m is not None:
+        tie = np.hypot(centres[:, 0] - goal_m[0], centres[:, 1] - goal_m[1])
+    else:
+        tie = -margin
+    order = np.lexsort((tie, rings))
+    if lead_ok:
+        for i in order[~lost[order] & leg_ok[order]]:
+            if hold_ok(int(i)):
+                deg = math.degrees(bearings[i])
+                return place(int(i), True, "clear: where it is after the lead"
+                             if rings[i] == 0.0 else
+                             f"clear: {dist[i]:.0f} m ({rings[i]:g} x protection) off, "
+                             f"{deg:.0f} deg left of the course")
+    by_margin = np.argsort(-margin, kind="stable")
+    for i in by_margin[leg_ok[by_margin]]:
+        if hold_ok(int(i)):
+            why = "separation is lost on every way" if lead_ok else \
+                "the leg flown on meanwhile enters a known obstacle"
+            return place(int(i), False, f"NO clear place ({why}): the least bad, margin "
+                                        f"{margin[i]:.0f} m")
+    return place(0, False, "NO clear place, nor one clear of the known obstacles and the "
+                           "bounds: where it is after the lead")
