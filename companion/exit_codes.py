@@ -43,6 +43,9 @@ class ExitCode(IntEnum):
     NOT_REACHED = 7
     #: An obstacle was entered during ``fly``.
     OBSTACLE_ENTERED = 8
+    #: ADS-B traffic came closer than the protection radius during ``fly`` (its reports
+    #: against our own positions).
+    SEPARATION_LOST = 9
     #: Interrupted (Ctrl-C / SIGINT).
     INTERRUPTED = 130
 
@@ -51,7 +54,8 @@ class ExitCode(IntEnum):
 EPILOG = ("exit status: 0 ok, 2 bad input or usage, 3 no path, 4 a check failed, "
           "5 link error (cannot connect, lost, timed out), 6 the vehicle refused (mission "
           "rejected, arming/command denied), 7 flight ended without reaching the goal, "
-          "8 an obstacle was entered (fly), 130 interrupted; 1 is an internal bug")
+          "8 an obstacle was entered (fly), 9 traffic separation lost (fly), 130 "
+          "interrupted; 1 is an internal bug")
 
 
 def exit_code_for(exc: BaseException) -> ExitCode:

@@ -52,6 +52,7 @@ from companion.flight_events import (
     SetCurrent,
     SetCurrentDone,
     Tick,
+    TrafficHeard,
     UploadDone,
     UploadMission,
     UploadOutcome,
@@ -64,6 +65,7 @@ from companion.flight_record import (
     HoldRecord,
     ReplanRecord,
     TrackPoint,
+    TrafficConflict,
     record_position,
 )
 from companion.frames import LocalFrame
@@ -81,6 +83,7 @@ from companion.mission_items import (
     with_fillers,
 )
 from companion.stay_watch import StayWatch
+from companion.traffic_guard import TrafficGuard
 from companion.vehicle_motion import TurnRate
 from mission.detg_tg import FLIGHT_DETOUR_LIMIT, hold_return
 from mission.flight_route import (
@@ -155,6 +158,9 @@ _MAX_SETTLE_S = 3.0
 _INITIAL_ATTEMPTS = 5
 #: latency samples kept per operation kind
 _LATENCY_SAMPLES = 5
+#: vehicle seconds between two holds asked for by the same traffic picture (a step aside
+#: that is not clear of every prediction is not asked for again at every report)
+_TRAFFIC_REHOLD_S = 5.0
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -443,6 +449,9 @@ class FlightController:
         #: boot_s of the last report when the hold was taken as done: later reports show
         #: whether the vehicle is in it
         self._hold_seen_s: float | None = None
+        #: ADS-B traffic (docs/traffic.md) and the vehicle time of the last hold it asked for
+        self.traffic = TrafficGuard(setup.vehicle, bounds_m=setup.world.bounds_m)
+        self._traffic_hold_s = -math.inf
 
     # -- helpers --------------------------------------------------------------------------
     def _op_id(self) -> int:
@@ -485,6 +494,7 @@ class FlightController:
         r.unsensed = [o.label for o in self.world.unknown_obstacles if o.label not in r.sensed]
         r.time_scale = self.clock.scale
         r.verdict = self._clearance.verdict()
+        r.traffic = list(self.traffic.logs.values())
 
     # -- the mission ----------------------------------------------------------------------
     def _items(self, route: Sequence[Point], *, takeoff: bool,
@@ -889,6 +899,8 @@ class FlightController:
             return [] if self._out_of_order(event) else self._on_state(event)
         if isinstance(event, ObstaclesSensed):
             return self._on_sensed(event)
+        if isinstance(event, TrafficHeard):
+            return self._on_traffic(event)
         if isinstance(event, MissionEndReported):
             if self.mission is not None and event.time_s >= self._mission_since_s and (
                     event.seq is None or event.seq >= len(self.mission.items) - 1):
@@ -931,6 +943,57 @@ class FlightController:
         if self._last is not None and self.state is not FlightState.STARTING:
             out += self._on_state(self._last, fresh=False)
         return out
+
+    def _on_traffic(self, ev: TrafficHeard) -> list[Command]:
+        """An ADS-B report: placed in vehicle time by the last position report (none yet:
+        it cannot be placed, and is counted); acted on at the next position report."""
+        st = self._last
+        if st is None:
+            self.traffic.dropped += 1
+            return []
+        text = self.traffic.hear(ev, boot_s=st.boot_s, state_time_s=st.time_s,
+                                 scale=self.clock.scale)
+        return [] if text is None else [Notify(text=text)]
+
+    def _traffic_check(self, st: VehicleState) -> list[Command]:
+        """Whether the vehicle keeps its separation from the traffic on the path it flies
+        (on its mission, or to and round its hold); if not, a hold stepped aside
+        (:meth:`TrafficGuard.escape`). A new hold is asked for at most every
+        :data:`_TRAFFIC_REHOLD_S` of vehicle time while one is not clear."""
+        if len(self.traffic.map) == 0 or self._hold_op is not None:
+            return []
+        hold = self._holding
+        if hold is not None:
+            path = [st.position_m, hold.center_m]
+        else:
+            path = [st.position_m, *self._held_path(st)]
+        enc = self.traffic.conflict(path, st.boot_s, st.rel_alt_m, holding=hold is not None)
+        if enc is None or st.boot_s - self._traffic_hold_s < _TRAFFIC_REHOLD_S:
+            return []
+        self._traffic_hold_s = st.boot_s
+        place = self.traffic.escape(
+            st.position_m, st.velocity_mps, st.boot_s, st.rel_alt_m,
+            known=self.keeper.known_array,
+            lead_s=2.0 * self.clock.peak * self._hold_lat.estimate_s, goal_m=self.world.goal_m)
+        self._resumed = None
+        op = HoldAt(op_id=self._op_id(), method=HoldMethod.REPOSITION, center_m=place.center_m,
+                    radius_m=self.vehicle.loiter_radius_m, clockwise=True,
+                    rel_alt_m=st.rel_alt_m, reason=f"traffic {enc.icao:06X}",
+                    final=self._interrupted)
+        self._hold_op = op
+        self._last_hold = op
+        self._hold_op_started_s = st.time_s
+        self._hold_budget = (0.0, 0.0)
+        self.report.traffic_holds += 1
+        c = place.center_m
+        self.traffic.logs[enc.icao].conflicts.append(TrafficConflict(
+            st.boot_s, enc.time_s, enc.traffic_m, enc.own_m, enc.separation_m, enc.required_m,
+            c))
+        return [Notify(text=f"traffic {enc.icao:06X}: separation {enc.separation_m:.0f} m "
+                            f"< {enc.required_m:.0f} m predicted in "
+                            f"{enc.time_s - st.boot_s:.0f} s; stepping aside to "
+                            f"({c[0]:.0f}, {c[1]:.0f}) m ({place.note})",
+                       warning=True), op]
 
     def _on_tick(self, now: float) -> list[Command]:
         out: list[Command] = []
@@ -1082,6 +1145,7 @@ class FlightController:
                 out += self._hold(st, reason="time to conflict below the cost of another "
                                   "attempt", budget=(attempt_m, hold_m),
                                   instead_of_flying_on=True)
+        out += self._traffic_check(st)
         c = self._confirming
         if (c is not None and isinstance(self._op, SetCurrent) and st.seq is not None
                 and st.seq == self._sent_current_seq and self.state is not FlightState.HOLDING
@@ -1188,6 +1252,11 @@ class FlightController:
             while idx < len(route) - 1 and math.dist(route[idx], hold.center_m) < near:
                 idx += 1
             target = self.mission.vehicle_seq(idx)
+        enc = self.traffic.conflict([st.position_m, *route[idx:]], st.boot_s, st.rel_alt_m)
+        if enc is not None:
+            # the traffic has not passed: wait (not counted as an orbit without a moment)
+            self._resume_wait_since = st.boot_s
+            return []
         if self._way_clear(st, idx, now):
             self._resume_kind = "hold"
             return self._issue(Resume(op_id=self._op_id(), seq=target,

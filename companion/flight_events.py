@@ -55,6 +55,7 @@ __all__ = [
     "SetCurrent",
     "SetCurrentDone",
     "Tick",
+    "TrafficHeard",
     "UploadDone",
     "UploadMission",
     "UploadOutcome",
@@ -146,6 +147,22 @@ class ObstaclesSensed:
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
+class TrafficHeard:
+    """One ADS-B traffic report (ADSB_VEHICLE, decoded by :mod:`companion.adsb`): where the
+    aircraft was ``age_s`` (its ``tslc``) before ``time_s``; ``velocity_mps`` (east, north)
+    None when heading or speed are not valid, ``rel_alt_m`` (above home) None when the
+    altitude is not. The controller places it in vehicle time itself."""
+
+    time_s: float
+    icao: int
+    position_m: Point
+    velocity_mps: Point | None
+    rel_alt_m: float | None
+    age_s: float = 0.0
+    callsign: str = ""
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
 class UploadDone:
     """The result of an :class:`UploadMission`; ``elapsed_s`` from its start to the
     vehicle's MISSION_ACK (or to the failure)."""
@@ -233,8 +250,8 @@ class Interrupted:
     time_s: float
 
 
-Event = (VehicleState | MissionEndReported | ObstaclesSensed | UploadDone | SetCurrentDone
-         | LaunchDone | HoldDone | ResumeDone | VerifyDone | Tick | Interrupted)
+Event = (VehicleState | MissionEndReported | ObstaclesSensed | TrafficHeard | UploadDone
+         | SetCurrentDone | LaunchDone | HoldDone | ResumeDone | VerifyDone | Tick | Interrupted)
 
 
 # -- commands ------------------------------------------------------------------------------

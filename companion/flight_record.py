@@ -7,7 +7,9 @@ Plain values, filled in by :class:`companion.flight_controller.FlightController`
 
 from __future__ import annotations
 
+import bisect
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -82,6 +84,42 @@ class HoldRecord:
     ack_ms: float
 
 
+@dataclass(frozen=True, slots=True)
+class TrafficPoint:
+    """One ADS-B report as placed: vehicle time, position, altitude above home and velocity
+    (None: not valid)."""
+
+    boot_s: float
+    x_m: float
+    y_m: float
+    rel_alt_m: float | None
+    velocity_mps: Point | None
+
+
+@dataclass(frozen=True, slots=True)
+class TrafficConflict:
+    """A predicted loss of separation the companion stepped aside for: when it was seen
+    (vehicle time), when it would have come, where the aircraft and we would have been."""
+
+    boot_s: float
+    at_boot_s: float
+    traffic_m: Point
+    own_m: Point
+    separation_m: float
+    required_m: float
+    hold_center_m: Point
+
+
+@dataclass(slots=True)
+class TrafficLog:
+    """One aircraft as the companion heard it (for the track file and the plot)."""
+
+    icao: int
+    callsign: str = ""
+    points: list[TrafficPoint] = field(default_factory=list)
+    conflicts: list[TrafficConflict] = field(default_factory=list)
+
+
 @dataclass
 class FlightReport:
     """What ``fly`` did (also after the flight ended early)."""
@@ -111,6 +149,10 @@ class FlightReport:
     closest_goal_m: float = math.inf
     #: the companion's own judgement of its track against every obstacle it knows
     verdict: TrackVerdict | None = None
+    #: every ADS-B aircraft heard, its reports as placed in vehicle time
+    traffic: list[TrafficLog] = field(default_factory=list)
+    #: holds the companion stepped aside to for traffic
+    traffic_holds: int = 0
 
     @property
     def flown_m(self) -> float:
@@ -121,6 +163,71 @@ class FlightReport:
     def entered(self) -> tuple[str, ...]:
         """Labels of the known or sensed obstacles whose real outline the track entered."""
         return () if self.verdict is None else self.verdict.entered
+
+
+@dataclass(frozen=True, slots=True)
+class TrafficSeparation:
+    """An aircraft's closest approach to the reported track: horizontal separation, when
+    (vehicle s), and the altitude difference then (None: its altitude was not valid)."""
+
+    icao: int
+    callsign: str
+    min_m: float
+    boot_s: float
+    vertical_m: float | None
+
+
+def _traffic_at(points: Sequence[TrafficPoint], boot_s: float, max_gap_s: float
+                ) -> tuple[Point, float | None] | None:
+    """Where the aircraft was at ``boot_s`` by its reports: between two reports at most
+    ``max_gap_s`` apart, interpolated; within ``max_gap_s`` after the last one (or one
+    before a gap), carried on at its velocity; otherwise unknown (None)."""
+    times = [p.boot_s for p in points]
+    k = bisect.bisect_right(times, boot_s)
+    if k == 0:
+        return None
+    a = points[k - 1]
+    if k < len(points) and points[k].boot_s - a.boot_s <= max_gap_s:
+        b = points[k]
+        f = (boot_s - a.boot_s) / max(b.boot_s - a.boot_s, 1e-9)
+        alt = (None if a.rel_alt_m is None or b.rel_alt_m is None
+               else a.rel_alt_m + f * (b.rel_alt_m - a.rel_alt_m))
+        return (a.x_m + f * (b.x_m - a.x_m), a.y_m + f * (b.y_m - a.y_m)), alt
+    dt = boot_s - a.boot_s
+    if dt > max_gap_s:
+        return None
+    vx, vy = a.velocity_mps if a.velocity_mps is not None else (0.0, 0.0)
+    return (a.x_m + vx * dt, a.y_m + vy * dt), a.rel_alt_m
+
+
+def traffic_separations(track: Sequence[TrackPoint], logs: Sequence[TrafficLog], *,
+                        max_gap_s: float) -> list[TrafficSeparation]:
+    """Each heard aircraft's closest approach to the reported track, judged from the two
+    sets of reports alone (the companion's own verdict; a SITL's ground truth may differ by
+    the reports' noise and age). Track points where an aircraft's position is unknown
+    (:func:`_traffic_at`) are not judged.
+
+    >>> track = [TrackPoint(t_s=t, boot_s=t, x_m=10.0 * t, y_m=0.0, rel_alt_m=40.0, seq=1)
+    ...          for t in range(11)]
+    >>> log = TrafficLog(0xA1, points=[TrafficPoint(0.0, 50.0, 500.0, 40.0, (0.0, -100.0))])
+    >>> s = traffic_separations(track, [log], max_gap_s=10.0)[0]
+    >>> round(s.min_m), s.boot_s, s.vertical_m
+    (0, 5, 0.0)
+    """
+    out: list[TrafficSeparation] = []
+    for log in logs:
+        best: tuple[float, float, float | None] | None = None
+        for p in track:
+            at = _traffic_at(log.points, p.boot_s, max_gap_s)
+            if at is None:
+                continue
+            (x, y), alt = at
+            d = math.hypot(p.x_m - x, p.y_m - y)
+            if best is None or d < best[0]:
+                best = (d, p.boot_s, None if alt is None else alt - p.rel_alt_m)
+        if best is not None:
+            out.append(TrafficSeparation(log.icao, log.callsign, *best))
+    return out
 
 
 def record_position(track: list[TrackPoint], point: TrackPoint) -> None:

@@ -14,15 +14,21 @@ each replan is logged with its trigger, planning time and the time until the veh
 acknowledged the new mission. ``--track`` writes the reported track, the routes and the
 replans as JSON; ``--plot`` draws them over the world.
 
+ADS-B traffic the vehicle forwards (ADSB_VEHICLE) is always listened to: every aircraft
+within the profile's ``traffic_band_m`` of our altitude is kept
+``traffic_protection_m`` from, over ``traffic_horizon_s`` of prediction, by stepping aside
+and holding until it has passed (:mod:`companion.traffic_guard`, docs/traffic.md).
+
 The summary ends with the companion's own verdict: its reported track judged against every
 obstacle it knows (the world's known ones and every sensed one), real outline and inflated
 (:mod:`mission.track_check`), naming the closest. Exit code 0 when the goal was reached
-clear of every obstacle; **8 when the track entered any obstacle** (whatever else
-happened); 130 when interrupted (the companion commands a clear hold first and says what
-the vehicle is doing); otherwise the :class:`companion.exit_codes.ExitCode` of why the
-flight ended (:func:`_ended`): 7 the goal not reached (the pilot's or a failsafe's mode
-change, ``--timeout``), 5 the link gone, 6 the vehicle refused the mission, arming or the
-start, 3 no route.
+clear of every obstacle; **8 when the track entered any obstacle** (whatever else happened);
+**9 when an aircraft came closer than the protection radius** (its reports against ours,
+:mod:`companion.traffic_report`); 130 when interrupted (the companion commands a clear hold
+first and says what the vehicle is doing); otherwise the
+:class:`companion.exit_codes.ExitCode` of why the flight ended (:func:`_ended`): 7 the goal
+not reached (the pilot's or a failsafe's mode change, ``--timeout``), 5 the link gone, 6 the
+vehicle refused the mission, arming or the start, 3 no route.
 """
 
 from __future__ import annotations
@@ -56,10 +62,12 @@ from companion.outputs import check_output
 from companion.range_sensor import Pose, RangeSensor, check_sensor_range, scan_from_message
 from companion.replan import Flight, FlightEnded, FlyOptions, Strategy
 from companion.sensor import Sensor, SimulatedSensor
+from companion.traffic_report import separation_lost, traffic_json, traffic_lines
 from companion.upload_cmd import DEFAULT_ORIGIN
 from mission.detg_tg import FLIGHT_DETOUR_LIMIT
 from mission.errors import ConstraintViolation, MissionError, NoPathError
 from mission.range_map import DEFAULT_PAD_M, RangeMapConfig
+from mission.vehicle import DEFAULT_VEHICLE, VehicleProfile
 from mission.world import World
 
 __all__ = ["EXIT_INTERRUPTED", "EXIT_OBSTACLE_ENTERED", "HELP", "NAME", "add_arguments",
@@ -148,8 +156,10 @@ class _Progress:
         sys.stdout.flush()
 
 
-def report_json(world: World, report: FlightReport) -> dict[str, Any]:
-    """The ``--track`` file's content (local metres; times in seconds)."""
+def report_json(world: World, report: FlightReport,
+                vehicle: VehicleProfile | None = None) -> dict[str, Any]:
+    """The ``--track`` file's content (local metres; times in seconds; ADS-B traffic judged
+    by ``vehicle``'s protection radius, the default profile's when None)."""
 
     def num(x: float) -> float | None:
         return None if not math.isfinite(x) else round(x, 3)
@@ -205,6 +215,7 @@ def report_json(world: World, report: FlightReport) -> dict[str, Any]:
         "track": [[num(p.t_s), num(p.boot_s), round(p.x_m, 2), round(p.y_m, 2),
                    round(p.rel_alt_m, 2), p.seq] for p in report.track],
         "track_columns": ["t_s", "vehicle_time_s", "x_m", "y_m", "rel_alt_m", "seq"],
+        "traffic": traffic_json(report, vehicle or DEFAULT_VEHICLE),
     }
 
 
@@ -326,11 +337,12 @@ async def _fly(args: argparse.Namespace) -> int:
                 report = flight.report
     finally:
         if report is not None:
-            for line in _summary(report):
+            for line in _summary(report) + traffic_lines(report, vehicle):
                 sys.stdout.write(line + "\n")
             if args.track is not None:
                 try:
-                    args.track.write_text(json.dumps(report_json(world, report), indent=1))
+                    args.track.write_text(json.dumps(report_json(world, report, vehicle),
+                                                     indent=1))
                 except OSError as exc:
                     raise OutputError(f"--track {args.track}: cannot write "
                                       f"({exc.strerror or exc})") from exc
@@ -338,12 +350,17 @@ async def _fly(args: argparse.Namespace) -> int:
             if args.plot is not None:
                 from companion.fly_plot import plot_flight
 
-                sys.stdout.write(f"plot: {plot_flight(world, report, args.plot)}\n")
+                drawn = plot_flight(world, report, args.plot, vehicle=vehicle)
+                sys.stdout.write(f"plot: {drawn}\n")
             sys.stdout.flush()
     if report is not None and report.entered:
         if error is not None:
             sys.stderr.write(f"error: {error}\n")
         return EXIT_OBSTACLE_ENTERED
+    if report is not None and separation_lost(report, vehicle):
+        if error is not None:
+            sys.stderr.write(f"error: {error}\n")
+        return ExitCode.SEPARATION_LOST
     if error is not None:
         raise _ended(error) from error
     if report is not None and report.finish_reason is FinishReason.INTERRUPTED:

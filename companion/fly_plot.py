@@ -9,23 +9,29 @@ from typing import Any
 import numpy as np
 
 from companion.errors import OutputError
-from companion.flight_record import FlightReport
+from companion.flight_record import FlightReport, traffic_separations
 from companion.plot import length_text
 from mission.flight_route import RouteReason
+from mission.vehicle import DEFAULT_VEHICLE, VehicleProfile
 from mission.world import World
 
 __all__ = ["plot_flight"]
 
 
 def plot_flight(world: World, report: FlightReport, path: Path | str, *,
-                title: str | None = None) -> Path:
+                title: str | None = None, vehicle: VehicleProfile | None = None) -> Path:
     """Save a PNG of the flight over the world; returns the path.
 
     Known obstacles are gold, sensed pop-ups red, never-sensed ones grey (hatched), each with
     its inflated outline dashed; obstacles fitted to a range sensor's returns are dark red
     outlines (each version); the initial route is black dashed, later uploaded routes
     thin green, the reported track blue, replans numbered red crosses, the companion's
-    holds orange circles. The title gives the companion's own verdict: the goal, and
+    holds orange circles. ADS-B traffic (judged by ``vehicle``'s protection radius, the
+    default profile's when None): each aircraft's reports as a thin line with its
+    callsign, every predicted loss of separation the companion stepped aside for as the
+    aircraft's and our predicted places joined by a dotted line, and below the map the
+    separation over vehicle time against the protection radius. The title gives the
+    companion's own verdict: the goal, and
     "OBSTACLE ENTERED: <labels>" when the track entered a known or sensed obstacle, else
     the minimum clearance and its obstacle.
     """
@@ -37,9 +43,14 @@ def plot_flight(world: World, report: FlightReport, path: Path | str, *,
 
     out = Path(path)  # its folder exists: checked by the command (companion.outputs)
     unit = world.unit_m
-    fig, ax = plt.subplots(figsize=(9, 9 * (world.bounds_m[3] - world.bounds_m[1])
-                                    / max(world.bounds_m[2] - world.bounds_m[0], 1e-9) * 0.9
-                                    + 0.6))
+    height = (9 * (world.bounds_m[3] - world.bounds_m[1])
+              / max(world.bounds_m[2] - world.bounds_m[0], 1e-9) * 0.9 + 0.6)
+    sep_ax = None
+    if report.traffic:
+        fig, (ax, sep_ax) = plt.subplots(2, 1, figsize=(9, height + 2.6),
+                                         gridspec_kw={"height_ratios": [height, 2.2]})
+    else:
+        fig, ax = plt.subplots(figsize=(9, height))
     sensed = set(report.sensed)
     drawn: set[str] = set()
 
@@ -103,6 +114,8 @@ def plot_flight(world: World, report: FlightReport, path: Path | str, *,
                             fill=False, color="darkorange", lw=1.2,
                             label="companion's hold" if i == 0 else None)
         ax.add_patch(circle)
+    if report.traffic:
+        _draw_traffic(ax, sep_ax, report, vehicle or DEFAULT_VEHICLE, unit)
     ax.plot(world.start_m[0] / unit, world.start_m[1] / unit, "^", color="tab:green", ms=12,
             label="start")
     ax.plot(world.goal_m[0] / unit, world.goal_m[1] / unit, "*", color="tab:purple", ms=16,
@@ -130,6 +143,9 @@ def plot_flight(world: World, report: FlightReport, path: Path | str, *,
                  color="red" if report.entered else "black")
     ax.legend(loc="best", fontsize=8)
     ax.grid(True, lw=0.3)
+    if sep_ax is not None:
+        sep_ax.legend(loc="best", fontsize=7)
+        sep_ax.grid(True, lw=0.3)
     fig.tight_layout()
     try:
         fig.savefig(out, dpi=110)
@@ -138,3 +154,36 @@ def plot_flight(world: World, report: FlightReport, path: Path | str, *,
     finally:
         plt.close(fig)
     return out
+
+
+def _draw_traffic(ax: Any, sep_ax: Any, report: FlightReport, vehicle: VehicleProfile,
+                  unit: float) -> None:
+    """The traffic's reports and predicted conflicts on the map; separation below."""
+    track_t = np.array([p.boot_s for p in report.track])
+    for k, log in enumerate(report.traffic):
+        color = f"C{(k + 4) % 10}"
+        name = f"{log.icao:06X}" + (f" {log.callsign}" if log.callsign else "")
+        if log.points:
+            pts = np.array([(p.x_m, p.y_m) for p in log.points])
+            ax.plot(pts[:, 0] / unit, pts[:, 1] / unit, "-", color=color, lw=0.9,
+                    label=f"traffic {name} (reports)")
+            ax.plot(pts[-1, 0] / unit, pts[-1, 1] / unit, ">", color=color, ms=6)
+        for c in log.conflicts:
+            ax.plot([c.traffic_m[0] / unit, c.own_m[0] / unit],
+                    [c.traffic_m[1] / unit, c.own_m[1] / unit], ":", color=color, lw=1.0)
+            ax.plot(c.traffic_m[0] / unit, c.traffic_m[1] / unit, "x", color=color, ms=7)
+        if len(track_t) == 0:
+            continue
+        seps = [traffic_separations([p], [log], max_gap_s=vehicle.traffic_stale_s)
+                for p in report.track]
+        t = [p.boot_s for p, s in zip(report.track, seps, strict=True) if s]
+        d = [s[0].min_m for s in seps if s]
+        if t:
+            sep_ax.plot(t, d, "-", color=color, lw=1.0, label=name)
+    if report.traffic and any(log.conflicts for log in report.traffic):
+        ax.plot([], [], "x:", color="grey", label="predicted loss of separation (traffic, us)")
+    sep_ax.axhline(vehicle.traffic_protection_m, color="red", lw=1.0, ls="--",
+                   label=f"protection {vehicle.traffic_protection_m:.0f} m")
+    sep_ax.set_xlabel("vehicle time [s]")
+    sep_ax.set_ylabel("separation [m]")
+    sep_ax.set_yscale("log")

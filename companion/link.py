@@ -323,6 +323,7 @@ _WIRE_NAME: dict[type[Any], str] = {
     m.ExtendedSysState: "EXTENDED_SYS_STATE",
     m.EkfStatusReport: "EKF_STATUS_REPORT",
     m.ObstacleDistance: "OBSTACLE_DISTANCE",
+    m.AdsbVehicle: "ADSB_VEHICLE",
     m.StatusText: "STATUSTEXT",
 }
 _FROM_WIRE: dict[str, type[Any]] = {name: cls for cls, name in _WIRE_NAME.items()}
@@ -343,6 +344,8 @@ def _encode(msg: m.Message) -> Any:
     kwargs = {name: getattr(msg, name) for name in _FIELDS[cls]}
     if cls is m.StatusText:
         kwargs["text"] = msg.text.encode("utf-8")[:50]  # type: ignore[union-attr]
+    elif cls is m.AdsbVehicle:
+        kwargs["callsign"] = msg.callsign.encode("ascii", errors="replace")[:9]  # type: ignore[union-attr]
     return wire_cls(**kwargs)
 
 
@@ -353,6 +356,8 @@ def _decode(wire: Any) -> m.Message | None:
     kwargs = {name: getattr(wire, name) for name in _FIELDS[cls]}
     if cls is m.StatusText and isinstance(kwargs["text"], bytes | bytearray):
         kwargs["text"] = bytes(kwargs["text"]).decode("utf-8", errors="replace")
+    if cls is m.AdsbVehicle and isinstance(kwargs["callsign"], bytes | bytearray):
+        kwargs["callsign"] = bytes(kwargs["callsign"]).decode("ascii", errors="replace")
     if cls is m.ObstacleDistance:
         kwargs["distances"] = tuple(int(d) for d in kwargs["distances"])
     msg: m.Message = cls(**kwargs)

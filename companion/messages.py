@@ -21,6 +21,7 @@ from enum import Enum, IntEnum
 
 __all__ = [
     "GLOBAL_FRAMES",
+    "AdsbVehicle",
     "CommandAck",
     "CommandInt",
     "CommandLong",
@@ -504,6 +505,31 @@ class ObstacleDistance:
 
 
 @dataclass(frozen=True, slots=True)
+class AdsbVehicle:
+    """ADSB_VEHICLE (246): one traffic report the autopilot's ADS-B receiver heard.
+
+    ``lat``/``lon`` degE7; ``altitude`` mm (AMSL; ``altitude_type`` 0 pressure/QNH, 1
+    geometric); ``heading`` cdeg of course over ground; ``hor_velocity`` cm/s;
+    ``ver_velocity`` cm/s up; ``tslc`` whole seconds since the receiver last heard the
+    aircraft; ``flags`` ADSB_FLAGS (which fields are valid: :mod:`companion.adsb`).
+    """
+
+    ICAO_address: int
+    lat: int
+    lon: int
+    altitude_type: int
+    altitude: int
+    heading: int
+    hor_velocity: int
+    ver_velocity: int
+    callsign: str
+    emitter_type: int
+    tslc: int
+    flags: int
+    squawk: int = 0
+
+
+@dataclass(frozen=True, slots=True)
 class StatusText:
     """STATUSTEXT (253): severity (MAV_SEVERITY) and text."""
 
@@ -515,7 +541,7 @@ Message = (
     Heartbeat | MissionCount | MissionRequest | MissionRequestInt | MissionItemInt | MissionAck
     | MissionRequestList | MissionSetCurrent | MissionCurrent | MissionItemReached | CommandLong
     | CommandInt | CommandAck | GlobalPositionInt | GpsRawInt | SysStatus | HomePosition
-    | ExtendedSysState | EkfStatusReport | ObstacleDistance | StatusText
+    | ExtendedSysState | EkfStatusReport | ObstacleDistance | AdsbVehicle | StatusText
 )
 
 

@@ -94,6 +94,7 @@ from typing import Any
 
 from companion import messages as m
 from companion import telemetry
+from companion.adsb import AdsbDropped, traffic_from_message
 from companion.commands import command_int, command_long, require_accepted
 from companion.errors import (
     CompanionError,
@@ -298,6 +299,8 @@ class Flight:
         self._moving: set[asyncio.Task[None]] = set()
         self._holding: set[asyncio.Task[None]] = set()
         self._finish: Finish | None = None
+        self._home_alt_m = 0.0  # home's altitude (AMSL), known once the vehicle is ready
+        self.adsb_dropped = 0  # ADS-B reports not used (flags: companion.adsb)
 
     def say(self, text: str) -> None:
         log.info("%s", text.lstrip("\r\n"))
@@ -372,6 +375,26 @@ class Flight:
                     self._early.extend(new)
                 else:
                     self._post(ObstaclesSensed(time_s=packet.time_s, obstacles=new))
+
+    async def _traffic_feed(self) -> None:
+        """ADSB_VEHICLE from the vehicle (its ADS-B receiver), as :class:`TrafficHeard`;
+        reports whose flags make them unusable are dropped and counted
+        (:mod:`companion.adsb`)."""
+        link = self.link
+        with link.subscribe(m.AdsbVehicle, source=(link.vehicle_source()[0], None)) as sub:
+            while True:
+                packet = await sub.get(None)
+                if not isinstance(packet.message, m.AdsbVehicle):
+                    continue
+                heard = traffic_from_message(packet.message, time_s=packet.time_s,
+                                             frame=self.frame, home_alt_amsl_m=self._home_alt_m)
+                if isinstance(heard, AdsbDropped):
+                    self.adsb_dropped += 1
+                    if self.adsb_dropped == 1:
+                        self.say(f"\nwarning: ADS-B report of {heard.icao:06X} not used: "
+                                 f"{heard.why} (further ones are counted)")
+                    continue
+                self._post(heard)
 
     async def _mission_ends(self) -> None:
         link = self.link
@@ -628,9 +651,11 @@ class Flight:
         state = await telemetry.wait_ready(link, timeout_s=opts.ready_timeout_s)
         assert state.position is not None
         start = self.frame.to_local(state.position.lat_deg, state.position.lon_deg)
+        home = _home(link, self.frame, start)
+        self._home_alt_m = home.alt_amsl_m
         ctrl = FlightController(ControllerSetup(
             world=self.world, vehicle=self.vehicle, flavour=self.flavour, frame=self.frame,
-            home=_home(link, self.frame, start), start_m=start,
+            home=home, start_m=start,
             sensor_range_m=self.sensor.range_m, options=opts.for_controller()))
         self.controller = ctrl
         self.report = ctrl.report
@@ -652,7 +677,8 @@ class Flight:
                 while self._finish is None:
                     if len(feeders) == 1 and ctrl.state is not FlightState.STARTING:
                         feeders += [asyncio.create_task(self._positions()),
-                                    asyncio.create_task(self._mission_ends())]
+                                    asyncio.create_task(self._mission_ends()),
+                                    asyncio.create_task(self._traffic_feed())]
                     done = [t for t in feeders + sensing if t.done()]
                     if done:
                         done[0].result()  # a feeder's error (the link failed) ends the flight

@@ -33,6 +33,15 @@ class VehicleProfile:
     acceptance_radius_m: float = 50.0
     sensor_range_m: float = 10_000.0
     leg_limit_m: float = 3_000.0
+    #: ADS-B traffic (docs/traffic.md): the horizontal separation kept from every aircraft
+    #: in the band, the band (+- our altitude), how long a silent track is kept, and how
+    #: far ahead conflicts are predicted. Policy, not airframe limits: optional, these
+    #: defaults (about 1000 ft and 330 ft; a receiver drops a silent aircraft within
+    #: seconds)
+    traffic_protection_m: float = 300.0
+    traffic_band_m: float = 100.0
+    traffic_stale_s: float = 10.0
+    traffic_horizon_s: float = 60.0
 
     @property
     def loiter_radius_m(self) -> float:
@@ -45,12 +54,14 @@ class VehicleProfile:
 DEFAULT_VEHICLE = VehicleProfile()
 
 _POSITIVE = {"cruise_speed_mps", "max_range_m", "altitude_m", "acceptance_radius_m",
-             "sensor_range_m", "leg_limit_m"}
+             "sensor_range_m", "leg_limit_m", "traffic_protection_m", "traffic_stale_s",
+             "traffic_horizon_s"}
 
 
 #: Keys every profile must give; a fixed wing also its turning radius. Only ``min_leg_m``
 #: (0: no minimum) and a multirotor's ``min_turn_radius_m`` (0: it stops at waypoints) may
-#: be left out — nothing is silently filled with another airframe's figures.
+#: be left out — nothing is silently filled with another airframe's figures — besides the
+#: ``traffic_*`` policy keys (their defaults are in :class:`VehicleProfile`).
 _REQUIRED = ("type", "cruise_speed_mps", "max_range_m", "altitude_m", "acceptance_radius_m",
              "sensor_range_m", "leg_limit_m")
 _REQUIRED_BY_TYPE = {VehicleType.FIXED_WING: ("min_turn_radius_m",),
@@ -72,7 +83,8 @@ def vehicle_from_mapping(data: Any) -> VehicleProfile:
     ...
     mission.errors.InvalidWorldError: vehicle: unknown key 'turn_radius' (allowed: \
 acceptance_radius_m, altitude_m, cruise_speed_mps, leg_limit_m, max_range_m, min_leg_m, \
-min_turn_radius_m, sensor_range_m, type)
+min_turn_radius_m, sensor_range_m, traffic_band_m, traffic_horizon_s, traffic_protection_m, \
+traffic_stale_s, type)
     """
     if not isinstance(data, Mapping):
         raise InvalidWorldError("vehicle", f"expected a mapping at the top level, got {data!r}")

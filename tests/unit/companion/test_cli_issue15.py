@@ -80,7 +80,8 @@ def test_exit_code_by_exception_type(exc: BaseException, code: int) -> None:
 def test_exit_codes_are_the_documented_ones() -> None:
     assert {c.name: int(c) for c in ExitCode} == {
         "OK": 0, "INTERNAL": 1, "BAD_INPUT": 2, "NO_PATH": 3, "CHECK_FAILED": 4, "LINK": 5,
-        "REFUSED": 6, "NOT_REACHED": 7, "OBSTACLE_ENTERED": 8, "INTERRUPTED": 130}
+        "REFUSED": 6, "NOT_REACHED": 7, "OBSTACLE_ENTERED": 8, "SEPARATION_LOST": 9,
+        "INTERRUPTED": 130}
     for code in ExitCode:
         if code is not ExitCode.OK:
             assert f"{int(code)} " in EPILOG
