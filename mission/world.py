@@ -39,7 +39,7 @@ __all__ = ["UNITS_M", "GeoOrigin", "Obstacle", "World", "world_from_mapping"]
 UNITS_M: dict[str, float] = {"m": 1.0, "km": 1000.0}
 
 _TOP_KEYS = {"name", "units", "bounds", "r_safe", "start", "goal", "origin", "obstacles",
-             "unknown_obstacles"}
+             "unknown_obstacles", "traffic"}
 _REQUIRED = ("bounds", "start", "goal")
 _ELLIPSE_KEYS = {"center", "a", "b", "theta_deg"}
 _ORIGIN_KEYS = {"lat_deg", "lon_deg", "alt_m"}

@@ -14,6 +14,18 @@ import ``mission``), so that a parsing bug cannot cancel out between planner and
       - {center: [x, y], a: 300, b: 120, theta_deg: 30}
       - {polygon: [[x, y], [x, y], [x, y]]}
     unknown_obstacles: [...]  # optional, same forms
+    traffic:                  # optional: ADS-B traffic the stub simulates (sitl_stub.traffic)
+      - icao: 0xA1B2C3        # 24-bit ICAO address, unique in the list
+        callsign: "N123AB"    # optional, at most 8 ASCII characters
+        start: [x, y]         # position at traffic time 0 (file units)
+        heading_deg: 90       # course over ground at t = 0, clockwise from north
+        speed_mps: 50         # ground speed, (0, 350]
+        turn_rate_dps: 0      # optional, + = clockwise, |.| <= 10
+        alt_m: 40             # above home (the flat ground at the origin's altitude)
+        climb_mps: 0          # optional, + up
+        appear_s: 0           # optional: transmits from this traffic time on
+        silent_after_s: null  # optional, > appear_s: stops transmitting after it
+        valid: [coords, altitude, heading, velocity, callsign, vertical_velocity]
 
 Every length is converted to metres on reading. Unknown keys are rejected (a typo such as
 ``obstacle:`` would otherwise silently remove the obstacles the report judges against).
@@ -21,6 +33,7 @@ Every length is converted to metres on reading. Unknown keys are rejected (a typ
 
 from __future__ import annotations
 
+import enum
 import logging
 import math
 from collections.abc import Mapping, Sequence
@@ -34,11 +47,16 @@ from sitl_stub.errors import ConfigError
 
 __all__ = [
     "DEFAULT_ORIGIN",
+    "MAX_TRAFFIC_CLIMB_MPS",
+    "MAX_TRAFFIC_SPEED_MPS",
+    "MAX_TRAFFIC_TURN_RATE_DPS",
     "UNITS_M",
+    "AdsbValid",
     "EllipseObstacle",
     "Obstacle",
     "Origin",
     "PolygonObstacle",
+    "TrafficSpec",
     "World",
     "load_world",
     "world_from_mapping",
@@ -60,11 +78,36 @@ _TOP_KEYS = frozenset(
         "origin",
         "obstacles",
         "unknown_obstacles",
+        "traffic",
     }
 )
 _REQUIRED = ("bounds", "start", "goal")
 _ELLIPSE_KEYS = frozenset({"center", "a", "b", "theta_deg"})
 _ORIGIN_KEYS = frozenset({"lat_deg", "lon_deg", "alt_m"})
+_TRAFFIC_KEYS = frozenset(
+    {
+        "icao",
+        "callsign",
+        "start",
+        "heading_deg",
+        "speed_mps",
+        "turn_rate_dps",
+        "alt_m",
+        "climb_mps",
+        "appear_s",
+        "silent_after_s",
+        "valid",
+    }
+)
+_TRAFFIC_REQUIRED = ("icao", "start", "heading_deg", "speed_mps", "alt_m")
+#: Fastest traffic ground speed accepted (m/s).
+MAX_TRAFFIC_SPEED_MPS = 350.0
+#: Fastest traffic turn accepted (deg/s, either way).
+MAX_TRAFFIC_TURN_RATE_DPS = 10.0
+#: Fastest traffic climb or descent accepted (m/s): ADSB_VEHICLE.ver_velocity is int16 cm/s.
+MAX_TRAFFIC_CLIMB_MPS = 327.0
+_ICAO_LIMIT = 2**24
+_CALLSIGN_MAX = 8
 
 
 @dataclass(frozen=True, slots=True)
@@ -107,6 +150,51 @@ class PolygonObstacle:
 Obstacle = EllipseObstacle | PolygonObstacle
 
 
+class AdsbValid(enum.IntFlag):
+    """The ADSB_FLAGS a traffic entry's ``valid`` list may set (their MAVLink values).
+
+    The world file names them in lower case: ``coords``, ``altitude``, ``heading``,
+    ``velocity``, ``callsign``, ``vertical_velocity``.
+    """
+
+    COORDS = 1  # ADSB_FLAGS_VALID_COORDS
+    ALTITUDE = 2  # ADSB_FLAGS_VALID_ALTITUDE
+    HEADING = 4  # ADSB_FLAGS_VALID_HEADING
+    VELOCITY = 8  # ADSB_FLAGS_VALID_VELOCITY
+    CALLSIGN = 16  # ADSB_FLAGS_VALID_CALLSIGN
+    VERTICAL_VELOCITY = 128  # ADSB_FLAGS_VERTICAL_VELOCITY_VALID
+
+
+_VALID_NAMES: dict[str, AdsbValid] = {f.name.lower(): f for f in AdsbValid if f.name}
+_ALL_VALID = AdsbValid(sum(_VALID_NAMES.values()))
+
+
+@dataclass(frozen=True, slots=True)
+class TrafficSpec:
+    """One simulated aircraft of the world file, in metres, seconds and degrees.
+
+    Its motion starts when the vehicle first arms (traffic time 0): from ``start_x_m``,
+    ``start_y_m`` (local east/north) on course ``heading_deg`` (clockwise from north) at
+    ``speed_mps``, turning at ``turn_rate_dps`` (+ clockwise; 0 = straight), at ``alt_m``
+    above home changing by ``climb_mps`` (+ up). ADSB_VEHICLE is sent for traffic times in
+    [``appear_s``, ``silent_after_s``] (None: no end), with the flags of ``valid``.
+    """
+
+    label: str
+    icao: int
+    callsign: str
+    start_x_m: float
+    start_y_m: float
+    heading_deg: float
+    speed_mps: float
+    turn_rate_dps: float
+    alt_m: float
+    climb_mps: float
+    appear_s: float
+    silent_after_s: float | None
+    valid: AdsbValid
+
+
 @dataclass(frozen=True, slots=True)
 class World:
     """A validated world; every length in metres (``unit_m`` converts back to file units)."""
@@ -120,6 +208,7 @@ class World:
     origin: Origin
     obstacles: tuple[Obstacle, ...]
     unknown_obstacles: tuple[Obstacle, ...]
+    traffic: tuple[TrafficSpec, ...] = ()
 
     @property
     def unit_m(self) -> float:
@@ -188,6 +277,7 @@ def world_from_mapping(data: Any, *, default_name: str = "world") -> World:
     origin = _origin(data.get("origin"))
     obstacles = _obstacles("obstacles", data.get("obstacles", []), scale)
     unknown = _obstacles("unknown_obstacles", data.get("unknown_obstacles", []), scale)
+    traffic = _traffic("traffic", data.get("traffic", []), scale)
     return World(
         name=name,
         units=units,
@@ -198,6 +288,7 @@ def world_from_mapping(data: Any, *, default_name: str = "world") -> World:
         origin=origin,
         obstacles=obstacles,
         unknown_obstacles=unknown,
+        traffic=traffic,
     )
 
 
@@ -307,3 +398,106 @@ def _polygon_area(pts: Sequence[tuple[float, float]]) -> float:
     for (x0, y0), (x1, y1) in zip(pts, (*pts[1:], pts[0]), strict=True):
         s += x0 * y1 - x1 * y0
     return abs(s) / 2.0
+
+
+def _traffic(field: str, raw: Any, scale: float) -> tuple[TrafficSpec, ...]:
+    if raw is None:
+        return ()
+    if not isinstance(raw, Sequence) or isinstance(raw, str):
+        raise ConfigError(f"{field}: expected a list of aircraft, got {_show(raw)}")
+    out = tuple(_aircraft(f"{field}[{i}]", item, scale) for i, item in enumerate(raw))
+    seen: dict[int, str] = {}
+    for spec in out:
+        if spec.icao in seen:
+            raise ConfigError(
+                f"{spec.label}.icao: expected an address unique in the list, got "
+                f"0x{spec.icao:06X} (also {seen[spec.icao]}.icao)"
+            )
+        seen[spec.icao] = spec.label
+    return out
+
+
+def _aircraft(field: str, raw: Any, scale: float) -> TrafficSpec:
+    if not isinstance(raw, Mapping):
+        raise ConfigError(f"{field}: expected a mapping (one aircraft), got {_show(raw)}")
+    _check_keys(field, raw, _TRAFFIC_KEYS, _TRAFFIC_REQUIRED)
+    icao = raw["icao"]
+    if isinstance(icao, bool) or not isinstance(icao, int) or not 0 < icao < _ICAO_LIMIT:
+        raise ConfigError(
+            f"{field}.icao: expected a 24-bit ICAO address, an integer in (0, 0xFFFFFF] "
+            f"(e.g. 0xA1B2C3), got {_show(icao)}"
+        )
+    callsign = raw.get("callsign", "")
+    if (
+        not isinstance(callsign, str)
+        or len(callsign) > _CALLSIGN_MAX
+        or not (callsign.isascii() and callsign.isprintable())
+    ):
+        raise ConfigError(
+            f"{field}.callsign: expected a string of at most {_CALLSIGN_MAX} printable ASCII "
+            f"characters, got {_show(callsign)}"
+        )
+    sx, sy = _point(f"{field}.start", raw["start"], scale)
+    heading = _number(f"{field}.heading_deg", raw["heading_deg"])
+    if not -360.0 <= heading <= 360.0:
+        raise ConfigError(
+            f"{field}.heading_deg: expected a course in [-360, 360] degrees, got {heading!r}"
+        )
+    speed = _number(f"{field}.speed_mps", raw["speed_mps"])
+    if not 0.0 < speed <= MAX_TRAFFIC_SPEED_MPS:
+        raise ConfigError(
+            f"{field}.speed_mps: expected a ground speed in (0, {MAX_TRAFFIC_SPEED_MPS:g}] m/s, "
+            f"got {speed!r}"
+        )
+    turn = _number(f"{field}.turn_rate_dps", raw.get("turn_rate_dps", 0.0))
+    if abs(turn) > MAX_TRAFFIC_TURN_RATE_DPS:
+        raise ConfigError(
+            f"{field}.turn_rate_dps: expected a turn rate in [-{MAX_TRAFFIC_TURN_RATE_DPS:g}, "
+            f"{MAX_TRAFFIC_TURN_RATE_DPS:g}] deg/s, got {turn!r}"
+        )
+    alt = _number(f"{field}.alt_m", raw["alt_m"])
+    climb = _number(f"{field}.climb_mps", raw.get("climb_mps", 0.0))
+    if abs(climb) > MAX_TRAFFIC_CLIMB_MPS:
+        raise ConfigError(
+            f"{field}.climb_mps: expected a vertical speed in [-{MAX_TRAFFIC_CLIMB_MPS:g}, "
+            f"{MAX_TRAFFIC_CLIMB_MPS:g}] m/s (ADSB_VEHICLE carries int16 cm/s), got {climb!r}"
+        )
+    appear = _number(f"{field}.appear_s", raw.get("appear_s", 0.0))
+    if appear < 0.0:
+        raise ConfigError(f"{field}.appear_s: expected a traffic time >= 0 s, got {appear!r}")
+    silent_raw = raw.get("silent_after_s")
+    silent = None if silent_raw is None else _number(f"{field}.silent_after_s", silent_raw)
+    if silent is not None and not silent > appear:
+        raise ConfigError(
+            f"{field}.silent_after_s: expected a traffic time > appear_s ({appear:g} s) or "
+            f"null, got {silent!r}"
+        )
+    return TrafficSpec(
+        label=field,
+        icao=icao,
+        callsign=callsign,
+        start_x_m=sx,
+        start_y_m=sy,
+        heading_deg=heading % 360.0,
+        speed_mps=speed,
+        turn_rate_dps=turn,
+        alt_m=alt,
+        climb_mps=climb,
+        appear_s=appear,
+        silent_after_s=silent,
+        valid=_valid(f"{field}.valid", raw.get("valid")),
+    )
+
+
+def _valid(field: str, raw: Any) -> AdsbValid:
+    if raw is None:
+        return _ALL_VALID
+    names = ", ".join(_VALID_NAMES)
+    if not isinstance(raw, Sequence) or isinstance(raw, str):
+        raise ConfigError(f"{field}: expected a list of flag names ({names}), got {_show(raw)}")
+    flags = AdsbValid(0)
+    for i, name in enumerate(raw):
+        if not isinstance(name, str) or name not in _VALID_NAMES:
+            raise ConfigError(f"{field}[{i}]: expected one of {names}, got {_show(name)}")
+        flags |= _VALID_NAMES[name]
+    return flags
