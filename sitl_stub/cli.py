@@ -21,6 +21,7 @@ from sitl_stub.flavour import Flavour
 from sitl_stub.profile import load_profile
 from sitl_stub.range_sensor import MAX_RANGE_M, RangeSensorConfig
 from sitl_stub.sim import SimConfig, Simulation
+from sitl_stub.traffic import AdsbConfig
 from sitl_stub.world import load_world
 
 __all__ = ["build_parser", "main"]
@@ -140,6 +141,22 @@ def build_parser() -> argparse.ArgumentParser:
         "nose (MAV_FRAME_BODY_FRD)",
     )
     p.add_argument(
+        "--adsb-rate-hz",
+        type=float,
+        default=2.0,
+        help="ADSB_VEHICLE per traffic aircraft per simulated second, in (0, 10] "
+        "(default 2, the 1090ES position rate); traffic comes from the world file",
+    )
+    p.add_argument(
+        "--adsb-noise-m",
+        type=float,
+        default=3.0,
+        help="standard deviation of the traffic's position noise per axis (default 3 m)",
+    )
+    p.add_argument(
+        "--adsb-seed", type=int, default=0, help="seed of the traffic's position noise (default 0)"
+    )
+    p.add_argument(
         "--log-level",
         default="INFO",
         choices=["DEBUG", "INFO", "WARNING", "ERROR"],
@@ -165,6 +182,10 @@ def _config(args: argparse.Namespace) -> SimConfig:
         )
     if not args.report_period_s >= 0:
         raise ConfigError(f"--report-period-s: expected a number >= 0, got {args.report_period_s}")
+    if not 0 < args.adsb_rate_hz <= 10:
+        raise ConfigError(f"--adsb-rate-hz: expected a rate in (0, 10] Hz, got {args.adsb_rate_hz}")
+    if not args.adsb_noise_m >= 0:
+        raise ConfigError(f"--adsb-noise-m: expected a number >= 0, got {args.adsb_noise_m}")
     links = tuple(parse_url(u) for u in (args.connect or [DEFAULT_URL]))
     range_sensor = None
     if args.range_sensor_m is not None:
@@ -207,6 +228,7 @@ def _config(args: argparse.Namespace) -> SimConfig:
         report_path=args.report,
         report_period_s=args.report_period_s,
         range_sensor=range_sensor,
+        adsb=AdsbConfig(rate_hz=args.adsb_rate_hz, noise_m=args.adsb_noise_m, seed=args.adsb_seed),
     )
 
 
@@ -254,6 +276,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     signal.signal(signal.SIGUSR1, on_flush)
     sim.run(lambda: stop, take_flush)
     log.info("stopped at t=%.1f s; outputs written", sim.t_s)
+    for sep in sim.recorder.traffic_separations():
+        if sep.at_t_s is None:
+            log.info("traffic %06X %s: never met (the vehicle was not armed and airborne)",
+                     sep.icao, sep.callsign or "-")
+        else:
+            log.info("traffic %06X %s: closest %.1f m horizontally at t=%.1f s (traffic %.1f s), "
+                     "%+.1f m vertically", sep.icao, sep.callsign or "-", sep.min_separation_m,
+                     sep.at_t_s, sep.at_traffic_t_s, sep.vertical_m)
     if args.signing_key is not None:
         unsigned, badsig = signing_counts()
         log.warning(

@@ -6,7 +6,10 @@ Track CSV, one row per simulation step, columns::
 
 x/y are local east/north in the world file's unit (``<unit>`` is ``m`` or ``km``), alt is AMSL,
 heading is the compass course (0 = north, clockwise), mode is the stub's mode name
-(MISSION, HOLD, RTL, ...), armed is 0/1 and current_seq the current mission item.
+(MISSION, HOLD, RTL, ...), armed is 0/1 and current_seq the current mission item. When the
+world has traffic, every aircraft's true position follows, three columns each after those:
+``traffic_<ICAO>_x_<unit>, traffic_<ICAO>_y_<unit>, traffic_<ICAO>_alt_m`` (ICAO as six
+upper-case hex digits, alt AMSL; at its start until the vehicle first arms).
 
 The report (schema ``sitl_stub.report/1``) is described in :func:`Recorder.report`. Lengths
 in the report are metres whatever the world unit (``world.unit_m`` converts).
@@ -27,6 +30,7 @@ from sitl_stub.autopilot import Autopilot
 from sitl_stub.clearance import ClearanceMonitor, ObstacleClearance
 from sitl_stub.geo import LocalFrame
 from sitl_stub.mission_store import MissionType
+from sitl_stub.traffic import Separation, SeparationMonitor
 from sitl_stub.world import World
 
 __all__ = ["REPORT_SCHEMA", "Recorder", "write_json_atomic"]
@@ -54,6 +58,8 @@ class Recorder:
         self._acceptance_m = acceptance_radius_m
         self._rows: list[tuple[float, float, float, float, float, str, int, int]] = []
         self._clearance = ClearanceMonitor(world)
+        self._separation = SeparationMonitor(world.traffic, ground_alt_m=world.origin.alt_m)
+        self._traffic_rows: list[tuple[tuple[float, float, float], ...]] = []
         self.distance_m = 0.0
         self.airborne_s = 0.0
         self.max_alt_m = -math.inf
@@ -62,8 +68,8 @@ class Recorder:
         self._last: tuple[float, float] | None = None
         self._last_t_s = 0.0
 
-    def record(self, t_s: float, ap: Autopilot) -> None:
-        """Record the state at the end of one step."""
+    def record(self, t_s: float, ap: Autopilot, *, traffic_t_s: float = 0.0) -> None:
+        """Record the state at the end of one step (``traffic_t_s``: the traffic's clock)."""
         v = ap.vehicle
         heading = (90.0 - math.degrees(v.heading_rad)) % 360.0
         self._rows.append(
@@ -92,6 +98,12 @@ class Recorder:
         if self.goal_reached_t_s is None and d_goal <= self._acceptance_m:
             self.goal_reached_t_s = t_s
         self._clearance.add(t_s, v.x_m, v.y_m)
+        if self._world.traffic:
+            self._traffic_rows.append(
+                self._separation.add(
+                    t_s, traffic_t_s, (v.x_m, v.y_m, v.alt_m), active=ap.armed and not v.on_ground
+                )
+            )
 
     # -- track ---------------------------------------------------------------------------------
     def write_track(self, path: Path) -> None:
@@ -115,9 +127,20 @@ class Recorder:
                     "mode",
                     "armed",
                     "current_seq",
+                    *(
+                        f"traffic_{s.icao:06X}_{col}"
+                        for s in self._world.traffic
+                        for col in (f"x_{unit}", f"y_{unit}", "alt_m")
+                    ),
                 ]
             )
             for i, (t, x, y, alt, hdg, mode, armed, cur) in enumerate(self._rows):
+                extra = [
+                    value
+                    for tx, ty, talt in (self._traffic_rows[i] if self._world.traffic else ())
+                    for value in (_length(tx, unit, scale), _length(ty, unit, scale),
+                                  f"{talt:.2f}")
+                ]
                 w.writerow(
                     [
                         f"{t:.3f}",
@@ -130,6 +153,7 @@ class Recorder:
                         mode,
                         armed,
                         cur,
+                        *extra,
                     ]
                 )
         os.replace(tmp, path)
@@ -165,7 +189,12 @@ class Recorder:
         known: {...}, unknown: {...}} where each obstacle entry is {label, kind,
         min_clearance_m, min_clearance_at {t_s, x_m, y_m}, min_inflated_clearance_m,
         min_inflated_at, entered, entered_inflated}. Clearances are signed (negative = inside);
-        null means "no obstacle" / "no track yet".
+        null means "no obstacle" / "no track yet". ``traffic`` [{icao, callsign,
+        min_separation_m, at_t_s, at_traffic_t_s, vertical_m}] per aircraft of the world: the
+        closest horizontal approach to the vehicle over the steps where it was armed and
+        airborne (exact between steps for linear motion), when (simulated and traffic time)
+        and the aircraft's altitude minus the vehicle's then (null: never armed and
+        airborne); ``min_traffic_separation_m`` the smallest of them (null: no traffic).
         """
         v = ap.vehicle
         lat, lon = self._frame.to_geodetic(v.x_m, v.y_m)
@@ -175,6 +204,7 @@ class Recorder:
         known = [r for r in results if r.known]
         unknown = [r for r in results if not r.known]
         gx, gy = self._world.goal_m
+        separations = self._separation.results()
 
         return {
             "schema": REPORT_SCHEMA,
@@ -247,7 +277,34 @@ class Recorder:
                 "known": _summary(known),
                 "unknown": _summary(unknown),
             },
+            "traffic": [_separation_json(r) for r in separations],
+            "min_traffic_separation_m": _rounded(
+                _finite(min((r.min_separation_m for r in separations), default=math.inf))
+            ),
         }
+
+    def traffic_separations(self) -> list[Separation]:
+        """Every aircraft's closest approach so far (see :meth:`report`)."""
+        return self._separation.results()
+
+
+def _length(value_m: float, unit: str, scale: float) -> str:
+    return f"{value_m * scale:.6g}" if unit != "m" else f"{value_m:.3f}"
+
+
+def _rounded(value: float | None) -> float | None:
+    return None if value is None else round(value, 3)
+
+
+def _separation_json(r: Separation) -> dict[str, Any]:
+    return {
+        "icao": r.icao,
+        "callsign": r.callsign,
+        "min_separation_m": _rounded(_finite(r.min_separation_m)),
+        "at_t_s": _rounded(r.at_t_s),
+        "at_traffic_t_s": _rounded(r.at_traffic_t_s),
+        "vertical_m": _rounded(r.vertical_m),
+    }
 
 
 def _obstacle_json(r: ObstacleClearance) -> dict[str, Any]:

@@ -29,7 +29,7 @@ import logging
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from sitl_stub.autopilot import Autopilot, CommandRequest, HomeChanged, Reached, Text
@@ -58,6 +58,7 @@ from sitl_stub.telemetry import (
     Streams,
     TelemetryBuilder,
 )
+from sitl_stub.traffic import AdsbConfig, TrafficClock, TrafficSim
 from sitl_stub.world import World
 
 __all__ = ["SimConfig", "Simulation"]
@@ -115,6 +116,8 @@ class SimConfig:
     report_period_s: float = 1.0
     #: a simulated range sensor publishing OBSTACLE_DISTANCE (None: none)
     range_sensor: RangeSensorConfig | None = None
+    #: ADSB_VEHICLE of the world's traffic (rate, noise, seed)
+    adsb: AdsbConfig = field(default_factory=AdsbConfig)
 
 
 class Simulation:
@@ -148,6 +151,8 @@ class Simulation:
         self.telemetry = TelemetryBuilder(self.ap, sysid=cfg.sysid)
         self.range_sensor = (None if cfg.range_sensor is None else RangeSensorSim(
             cfg.range_sensor, world.obstacles + world.unknown_obstacles))
+        self.traffic_clock = TrafficClock()
+        self.traffic = TrafficSim(cfg.adsb, world.traffic, frame) if world.traffic else None
         self.recorder = Recorder(world, frame, acceptance_radius_m=cfg.profile.acceptance_radius_m)
         self.endpoints = Endpoints(list(cfg.links), sysid=cfg.sysid)
         self._streams: dict[int, Streams] = {}
@@ -250,10 +255,12 @@ class Simulation:
         self._steps += 1
         t = self.t_s
         self.ap.tick(t, self.cfg.dt_s)
+        self.traffic_clock.observe(t, self.ap.armed)
         self._send(self.protocol.tick(t))
-        self.recorder.record(t, self.ap)
+        self.recorder.record(t, self.ap, traffic_t_s=self.traffic_clock.time_s(t))
         self._broadcast_changes()
         self._sweep()
+        self._adsb()
         for channel in self.endpoints.channels():
             if not channel.has_peer:
                 continue
@@ -271,6 +278,14 @@ class Simulation:
             return
         v = ap.vehicle
         self._send([Outgoing(sensor.message(ap.now_s, v.x_m, v.y_m, v.heading_rad))])
+
+    def _adsb(self) -> None:
+        """The traffic's ADSB_VEHICLE when due, once the vehicle has armed (to every link
+        with a peer, whatever its streams, like the range sensor)."""
+        if self.traffic is None or not self.traffic_clock.started:
+            return
+        t = self.traffic_clock.time_s(self.ap.now_s)
+        self._send([Outgoing(msg) for msg in self.traffic.due(t)])
 
     def _streams_for(self, channel: Channel) -> Streams:
         streams = self._streams.get(channel.id)
@@ -316,6 +331,7 @@ class Simulation:
         except Exception:
             self.internal_errors += 1
             log.exception("internal error while handling %s", msg.get_type())
+        self.traffic_clock.observe(self.t_s, self.ap.armed)
 
     def _dispatch(self, channel: Channel, msg: MavMessage) -> None:
         sysid, compid = int(msg.get_srcSystem()), int(msg.get_srcComponent())
