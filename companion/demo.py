@@ -73,6 +73,14 @@ def _verdict(report: dict[str, Any]) -> list[str]:
         if o["label"].startswith("unknown"):
             lines.append(f"  {o['label']}: {o['min_clearance_m']:.1f} m from the real outline, "
                          f"{o['min_inflated_clearance_m']:.1f} m from the inflated one")
+    for a in report.get("traffic", []):
+        name = f"{a['icao']:06X}" + (f" {a['callsign']}" if a["callsign"] else "")
+        if a["min_separation_m"] is None:
+            lines.append(f"stub: traffic {name}: never met (the vehicle was not airborne)")
+        else:
+            lines.append(f"stub: traffic {name}: closest {a['min_separation_m']:.1f} m "
+                         f"horizontally at t={a['at_t_s']:.1f} s, {a['vertical_m']:+.1f} m "
+                         f"vertically")
     return lines
 
 

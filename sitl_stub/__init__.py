@@ -15,7 +15,8 @@ kinematics), :mod:`~sitl_stub.navigator` (mission execution), :mod:`~sitl_stub.a
 PX4 and ArduPilot), :mod:`~sitl_stub.endpoint` (sockets), :mod:`~sitl_stub.dialect` (the
 pymavlink codec), :mod:`~sitl_stub.range_sensor` and :mod:`~sitl_stub.traffic` (simulated
 OBSTACLE_DISTANCE and ADS-B traffic), :mod:`~sitl_stub.clearance` and
-:mod:`~sitl_stub.recorder` (ground truth), :mod:`~sitl_stub.sim` (the loop) and :mod:`~sitl_stub.cli`.
+:mod:`~sitl_stub.recorder` (ground truth), :mod:`~sitl_stub.sim` (the loop) and
+:mod:`~sitl_stub.cli`.
 
 The package depends on neither ``mission`` nor ``companion``: it reads the world file itself.
 """

@@ -371,3 +371,30 @@ def test_the_stub_sends_the_traffic_once_armed(stub_factory: StubFactory) -> Non
     assert float(row["traffic_A1B2C3_alt_m"]) == pytest.approx(488.0 + 40.0 + 20.0, abs=0.2)
     assert "traffic A1B2C3 N123AB: closest" in s.log()
 
+
+
+def test_the_demo_summary_prints_each_aircraft() -> None:
+    from companion.demo import _verdict
+
+    report: dict[str, Any] = {
+        "flavour": "px4", "goal": {"reached": True, "min_distance_m": 1.0},
+        "distance_flown_m": 5400.0, "sim_time_s": 600.0, "wall_time_s": 30.0,
+        "clearance": {"min_clearance_m": 80.0, "entered_obstacle": False,
+                      "min_inflated_clearance_m": 30.0, "obstacles": [],
+                      "unknown_obstacles": []},
+        "traffic": [
+            {"icao": 0xA1B2C3, "callsign": "N123AB", "min_separation_m": 12.345,
+             "at_t_s": 290.04, "at_traffic_t_s": 270.0, "vertical_m": -1.5},
+            {"icao": 7, "callsign": "", "min_separation_m": None, "at_t_s": None,
+             "at_traffic_t_s": None, "vertical_m": None},
+        ],
+        "min_traffic_separation_m": 12.345,
+    }
+    lines = _verdict(report)
+    assert lines[-2:] == [
+        "stub: traffic A1B2C3 N123AB: closest 12.3 m horizontally at t=290.0 s, -1.5 m "
+        "vertically",
+        "stub: traffic 000007: never met (the vehicle was not airborne)",
+    ]
+    del report["traffic"]  # a report from before the traffic existed
+    assert len(_verdict(report)) == 2
