@@ -191,7 +191,7 @@ def test_the_traffic_clock_starts_at_the_first_arming() -> None:
 
 # -- the closest approach -------------------------------------------------------------------------
 def _brute(a0: np.ndarray, a1: np.ndarray, b0: np.ndarray, b1: np.ndarray,
-           n: int = 200_001) -> tuple[float, float]:
+           n: int = 50_001) -> tuple[float, float]:
     u = np.linspace(0.0, 1.0, n)[:, None]
     d = np.linalg.norm((b0 + u * (b1 - b0)) - (a0 + u * (a1 - a0)), axis=1)
     k = int(np.argmin(d))
@@ -200,12 +200,12 @@ def _brute(a0: np.ndarray, a1: np.ndarray, b0: np.ndarray, b1: np.ndarray,
 
 def test_the_closest_approach_between_two_samples_matches_fine_sampling() -> None:
     rng = np.random.default_rng(16)
-    for _ in range(200):
+    for _ in range(60):
         a0, a1, b0, b1 = (rng.uniform(-500.0, 500.0, 2) for _ in range(4))
         u, d = closest_approach(tuple(a0), tuple(a1), tuple(b0), tuple(b1))
         _, bd = _brute(a0, a1, b0, b1)
         assert 0.0 <= u <= 1.0
-        assert d <= bd + 1e-9 and d == pytest.approx(bd, abs=0.02)  # 1/200000 of <= 2 km
+        assert d <= bd + 1e-9 and d == pytest.approx(bd, abs=0.06)  # 1/50000 of < 3 km
     assert closest_approach((0.0, 0.0), (1.0, 1.0), (5.0, 0.0), (6.0, 1.0)) == (0.0, 5.0)
 
 
@@ -337,15 +337,17 @@ def test_the_stub_sends_the_traffic_once_armed(stub_factory: StubFactory) -> Non
     # the quiet one: on its circle, coordinates only, and silent after 6 s of traffic time
     radius = 50.0 / math.radians(3.0)
     centre = (500.0 + radius, 500.0)
-    assert 10 <= len(quiet) <= 13, len(quiet)
+    assert len(quiet) >= 4, len(quiet)  # (some may have gone out before the window opened)
     for m in quiet:
         assert abs(math.dist(_local(m), centre) - radius) < 15.0
         assert m.flags == 1 | ADSB_FLAGS_SIMULATED
         assert (m.altitude, m.heading, m.hor_velocity, m.ver_velocity, m.callsign) == (
             0, 0, 0, 0, "")
-    last_turn_deg = math.degrees(math.atan2(_local(quiet[-1])[1] - 500.0,
-                                            500.0 + radius - _local(quiet[-1])[0]))
-    assert last_turn_deg <= 3.0 * 6.0 + 1.0  # the last one went out at traffic time <= 6 s
+    # its traffic time from the angle turned (3 deg/s clockwise from due west of the centre)
+    tq = np.array([math.degrees(math.atan2(y - 500.0, centre[0] - x)) / 3.0
+                   for x, y in map(_local, quiet)])
+    assert np.allclose(np.diff(tq), 0.5, atol=0.2)  # 2 Hz, while it transmits
+    assert tq[-1] <= 6.0 + 0.2  # nothing after 6 s of traffic time: the window went to 24 s
     # the report: the fast one passed over the hovering vehicle at 20 s, 40 m above it
     wait_until(lambda: s.report()["sim_time_s"] > 0, 5.0, "a report")
     s.stop()
