@@ -39,7 +39,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from mission.geometry import EPS_M, EllipseArray, FloatArray, Point
+from mission.geometry import EPS_M, EllipseArray, FloatArray, Point, wrap_angle_rad
 from mission.loiter import circle_enters
 from mission.setg_tg import Bounds
 
@@ -510,6 +510,20 @@ def _inside(bounds_m: Bounds | None, c: FloatArray, margin_m: float) -> NDArray[
                       & (c[:, 1] + margin_m <= bounds_m[3]))
 
 
+def _direction(bearing_rad: float) -> str:
+    """Where a bearing from the course points, in words (``"ahead"``, ``"45 deg left"``).
+
+    >>> _direction(0.0), _direction(math.pi / 2.0), _direction(-math.pi / 4.0)
+    ('ahead', '90 deg left', '45 deg right')
+    """
+    deg = round(math.degrees(wrap_angle_rad(bearing_rad)))
+    if deg == 0:
+        return "ahead"
+    if abs(deg) == 180:
+        return "behind"
+    return f"{abs(deg)} deg {'left' if deg > 0 else 'right'}"
+
+
 def escape_place(position_m: Point, velocity_mps: Point, now_s: float, tracks: Sequence[Track],
                  params: TrafficParams, *, known: EllipseArray, bounds_m: Bounds | None,
                  speed_mps: float, lead_s: float, stay_radius_m: float,
@@ -537,7 +551,7 @@ def escape_place(position_m: Point, velocity_mps: Point, now_s: float, tracks: S
     ...                  known=EllipseArray([]), bounds_m=None, speed_mps=10.0, lead_s=2.0,
     ...                  stay_radius_m=0.0)
     >>> p.clear, p.note, [round(c, 3) for c in p.center_m]
-    (True, 'clear: 150 m (1.5 x protection) off, 90 deg left of the course', [20.0, 150.0])
+    (True, 'clear: 150 m (1.5 x protection) 90 deg left', [20.0, 150.0])
     """
     _check_point("position_m", position_m)
     _check_point("velocity_mps", velocity_mps)
@@ -604,17 +618,17 @@ def escape_place(position_m: Point, velocity_mps: Point, now_s: float, tracks: S
     if lead_ok:
         for i in order[~lost[order] & leg_ok[order]]:
             if hold_ok(int(i)):
-                deg = math.degrees(bearings[i])
                 return place(int(i), True, "clear: where it is after the lead"
                              if rings[i] == 0.0 else
-                             f"clear: {dist[i]:.0f} m ({rings[i]:g} x protection) off, "
-                             f"{deg:.0f} deg left of the course")
+                             f"clear: {dist[i]:.0f} m ({rings[i]:g} x protection) "
+                             f"{_direction(float(bearings[i]))}")
     by_margin = np.argsort(-margin, kind="stable")
     for i in by_margin[leg_ok[by_margin]]:
         if hold_ok(int(i)):
-            why = "separation is lost on every way" if lead_ok else \
-                "the leg flown on meanwhile enters a known obstacle"
-            return place(int(i), False, f"NO clear place ({why}): the least bad, margin "
-                                        f"{margin[i]:.0f} m")
+            why = ("separation is lost on every way clear of the known obstacles and the "
+                   "bounds" if lead_ok else "the leg flown on meanwhile enters a known "
+                   "obstacle")
+            by = f"margin {margin[i]:.0f} m" if math.isfinite(margin[i]) else "no traffic"
+            return place(int(i), False, f"NO clear place ({why}): the least bad, {by}")
     return place(0, False, "NO clear place, nor one clear of the known obstacles and the "
                            "bounds: where it is after the lead")
