@@ -1,0 +1,123 @@
+"""The exact separation checks of mission.traffic against brute force: over random paths (1-4
+legs, with the hold at the end), speeds, tracks (valid velocity or none, reported before or
+after the start) and parameters, ``first_loss`` finds the first moment a dense sampling
+(every 0.01 s) sees separation lost, and ``min_margin_m`` is the sampled minimum of
+separation - required (never above it, and within what the sampling step can miss)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from hypothesis import event, given, settings
+from hypothesis import strategies as st
+
+from mission.traffic import Track, TrafficParams, TrafficReport, first_loss, min_margin_m
+
+DT_S = 0.01
+#: how far below the required separation a sample must be to count as a loss (a touching
+#: approach is no loss, and the samples' rounding must not make one)
+TOL_M = 1e-6
+
+coord = st.floats(-800.0, 800.0, allow_nan=False)
+
+
+@st.composite
+def cases(draw: st.DrawFn) -> dict:  # type: ignore[type-arg]
+    params = TrafficParams(protection_m=draw(st.floats(10.0, 200.0)), band_m=100.0,
+                           stale_s=10.0, horizon_s=draw(st.floats(1.0, 40.0)),
+                           speed_sigma_mps=draw(st.floats(0.01, 5.0)),
+                           max_speed_mps=draw(st.floats(1.0, 60.0)))
+    start = draw(st.floats(-100.0, 100.0))
+    path = [(draw(coord), draw(coord)) for _ in range(draw(st.integers(1, 5)))]
+    if draw(st.booleans()) and len(path) > 2:
+        path[2] = path[1]  # a leg of length zero
+    speed = draw(st.one_of(st.just(0.0), st.floats(1.0, 60.0)))
+    tracks = []
+    for icao in range(draw(st.integers(1, 4))):
+        vel = draw(st.one_of(st.none(), st.tuples(st.floats(-60.0, 60.0),
+                                                  st.floats(-60.0, 60.0))))
+        report = TrafficReport(icao, start + draw(st.floats(-20.0, 20.0)),
+                               (draw(coord), draw(coord)), vel, None)
+        tracks.append(Track(report, report.time_s, 1))
+    stay = draw(st.one_of(st.just(0.0), st.floats(0.0, 150.0)))
+    until = draw(st.one_of(st.none(), st.floats(0.0, 40.0).map(lambda d: start + d)))
+    return {"params": params, "start": start, "path": path, "speed": speed,
+            "tracks": tracks, "stay": stay, "until": until}
+
+
+def own_and_extra(path: list[tuple[float, float]], speed: float, start: float, stay: float,
+                  t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Where the vehicle is at each time (shape (n, 2)) and what the hold adds to the
+    required separation there, written again from the docstring (not from the module)."""
+    pts = np.asarray(path, dtype=float)
+    if speed == 0.0 or len(pts) == 1:
+        return np.repeat(pts[:1], len(t), axis=0), np.full(len(t), stay)
+    seg = np.hypot(*np.diff(pts, axis=0).T)
+    cum = np.concatenate(([0.0], np.cumsum(seg)))
+    s = (t - start) * speed  # distance flown
+    x = np.interp(s, cum, pts[:, 0])
+    y = np.interp(s, cum, pts[:, 1])
+    return np.column_stack((x, y)), np.where(s >= cum[-1], stay, 0.0)
+
+
+def gap(case: dict, t: np.ndarray) -> np.ndarray:  # type: ignore[type-arg]
+    """separation - required at each time, for each track, shape (n, K)."""
+    own, extra = own_and_extra(case["path"], case["speed"], case["start"], case["stay"], t)
+    out = []
+    for tr in case["tracks"]:
+        r = tr.report
+        vx, vy = r.velocity_mps or (0.0, 0.0)
+        tx = r.position_m[0] + vx * (t - r.time_s)
+        ty = r.position_m[1] + vy * (t - r.time_s)
+        grow = case["params"].speed_sigma_mps if r.velocity_mps else case["params"].max_speed_mps
+        required = case["params"].protection_m + grow * np.maximum(0.0, t - r.time_s) + extra
+        out.append(np.hypot(own[:, 0] - tx, own[:, 1] - ty) - required)
+    return np.column_stack(out)
+
+
+#: 300 examples (2 s), or the profile's when it asks for more (``thorough``: 3000)
+@settings(max_examples=max(300, settings.default.max_examples), deadline=None)
+@given(cases())
+def test_first_loss_and_min_margin_agree_with_dense_sampling(case: dict) -> None:  # type: ignore[type-arg]
+    start = case["start"]
+    until = start + case["params"].horizon_s if case["until"] is None else case["until"]
+    t = np.append(np.arange(start, until, DT_S), until)
+    g = gap(case, t)
+    kwargs = {"stay_radius_m": case["stay"], "until_s": case["until"]}
+    enc = first_loss(case["path"], case["speed"], start, case["tracks"], case["params"],
+                     **kwargs)
+    lost = np.nonzero((g < -TOL_M).any(axis=1))[0]
+    if len(lost):
+        t_b = float(t[lost[0]])
+        assert enc is not None, f"sampling loses separation at {t_b}"
+        assert enc.time_s <= t_b + DT_S
+    if enc is None:
+        event("clear")
+    else:
+        _own, holding = own_and_extra(case["path"], case["speed"], start, 1.0,
+                                      np.array([enc.time_s]))
+        event("lost at the start" if enc.time_s == start else
+              "lost while holding" if holding[0] else "lost on a leg")
+        report_s = next(tr.report.time_s for tr in case["tracks"] if tr.report.icao == enc.icao)
+        if report_s > start:
+            event("lost to a track reported after the start")
+        assert start <= enc.time_s <= until
+        # nothing lost before it, and lost right after it (a touching dip allowed TOL_M)
+        assert not (g[t < enc.time_s - DT_S] < -TOL_M).any()
+        after = np.linspace(enc.time_s, min(enc.time_s + DT_S, until), 101)[1:]
+        if len(after) and enc.time_s < until:
+            assert gap(case, after).min() < TOL_M
+        else:
+            assert gap(case, np.array([enc.time_s])).min() < TOL_M
+        assert enc.separation_m <= enc.required_m + 1e-6
+        assert math.isclose(enc.separation_m, math.dist(enc.own_m, enc.traffic_m),
+                            abs_tol=1e-6)
+    margin = min_margin_m(case["path"], case["speed"], start, case["tracks"], case["params"],
+                          **kwargs)
+    # exact: never above a sample, and no lower than the samples minus what a step can hide
+    # (relative speed up to 60 + 60 m/s, and the radius growing at up to 60 m/s)
+    sampled = float(g.min())
+    assert margin <= sampled + 1e-6
+    assert margin >= sampled - 180.0 * DT_S - 1e-6
+    assert (margin < 0.0) == (enc is not None) or abs(margin) < 1e-6
