@@ -335,14 +335,17 @@ def _track_arrays(tracks: Sequence[Track], params: TrafficParams
 
 @dataclass(frozen=True, slots=True, eq=False)
 class _Sub:
-    """Each (piece, track) pair split at the track's report time, shape (..., P, K, 2):
-    start ``s0``, length ``span``, relative position ``d0`` (..., 2) and velocity ``w``
-    (..., 2) of us from the track, required separation ``r0`` at ``s0`` and its slope."""
+    """Each (piece, track) pair split at the track's report time, each shape
+    (..., P, K, 2): start ``s0``, length ``span``, the relative position ``(dx, dy)`` and
+    velocity ``(wx, wy)`` of us from the track, the required separation ``r0`` at ``s0``
+    and its slope."""
 
     s0: FloatArray
     span: FloatArray
-    d0: FloatArray
-    w: FloatArray
+    dx: FloatArray
+    dy: FloatArray
+    wx: FloatArray
+    wy: FloatArray
     r0: FloatArray
     slope: FloatArray
     valid: NDArray[np.bool_]
@@ -354,16 +357,21 @@ def _subs(pc: _Pieces, tracks: tuple[FloatArray, FloatArray, FloatArray, FloatAr
     t0, t1 = pc.t0[..., None], pc.t1[..., None]           # (..., P, 1)
     split = np.clip(tr, t0, t1)                            # (..., P, K)
     s0 = np.stack(np.broadcast_arrays(t0, split), axis=-1)  # (..., P, K, 2)
-    s1 = np.stack(np.broadcast_arrays(split, t1), axis=-1)
+    span = np.stack(np.broadcast_arrays(split, t1), axis=-1) - s0
     trs = tr[:, None]                                      # (K, 1)
-    own = pc.p0[..., None, None, :] + pc.v[..., None, None, :] * (s0 - pc.t0[..., None, None]
-                                                                  )[..., None]
-    traffic = tp[:, None, :] + tv[:, None, :] * (s0 - trs)[..., None]
-    w = np.broadcast_to(pc.v[..., None, None, :] - tv[:, None, :], own.shape)
-    slope = np.where(s0 >= trs, g[:, None], 0.0)
-    r0 = protection_m + g[:, None] * np.maximum(0.0, s0 - trs) + pc.extra[..., None, None]
+    own_dt = s0 - pc.t0[..., None, None]
+    traffic_dt = s0 - trs
+    vx, vy = pc.v[..., 0, None, None], pc.v[..., 1, None, None]
+    tvx, tvy = tv[:, 0, None], tv[:, 1, None]
+    dx = pc.p0[..., 0, None, None] + vx * own_dt - (tp[:, 0, None] + tvx * traffic_dt)
+    dy = pc.p0[..., 1, None, None] + vy * own_dt - (tp[:, 1, None] + tvy * traffic_dt)
+    wx = np.broadcast_to(vx - tvx, s0.shape)
+    wy = np.broadcast_to(vy - tvy, s0.shape)
+    gk = g[:, None]
+    slope = np.where(traffic_dt >= 0.0, gk, 0.0)
+    r0 = protection_m + gk * np.maximum(0.0, traffic_dt) + pc.extra[..., None, None]
     valid = np.broadcast_to(pc.valid[..., None, None], s0.shape)
-    return _Sub(s0, s1 - s0, own - traffic, w, r0, slope, valid)
+    return _Sub(s0, span, dx, dy, wx, wy, r0, slope, valid)
 
 
 def _loss_tau(sub: _Sub) -> FloatArray:
@@ -378,13 +386,13 @@ def _loss_tau(sub: _Sub) -> FloatArray:
     (``disc = 0``) is no loss. This also covers ``a = 0`` (a linear ``f``) without a case
     of its own.
     """
-    d0, w = sub.d0, sub.w
-    a = (w * w).sum(axis=-1) - sub.slope * sub.slope
-    b = 2.0 * ((d0 * w).sum(axis=-1) - sub.r0 * sub.slope)
-    c = (d0 * d0).sum(axis=-1) - sub.r0 * sub.r0
+    dx, dy, wx, wy, r0, slope = sub.dx, sub.dy, sub.wx, sub.wy, sub.r0, sub.slope
+    a = wx * wx + wy * wy - slope * slope
+    b = 2.0 * (dx * wx + dy * wy - r0 * slope)
+    c = dx * dx + dy * dy - r0 * r0
     disc = b * b - 4.0 * a * c
     with np.errstate(divide="ignore", invalid="ignore"):
-        q = -0.5 * (b + np.where(b >= 0.0, 1.0, -1.0) * np.sqrt(np.maximum(disc, 0.0)))
+        q = -0.5 * (b + np.copysign(np.sqrt(np.maximum(disc, 0.0)), b + 0.0))
         root = np.where(b >= 0.0, q / a, c / q)
         crossing = (disc > 0.0) & (root >= 0.0) & (root < sub.span)
     tau = np.where(c < 0.0, 0.0, np.where(crossing, root, np.inf))
@@ -400,18 +408,16 @@ def _min_margin(sub: _Sub) -> FloatArray:
     distance ``m``, ``|w| (tau - tau_c) = slope m / sqrt(|w|^2 - slope^2)``; clipped to the
     piece.
     """
-    d0, w = sub.d0, sub.w
-    w2 = (w * w).sum(axis=-1)
-    slope = sub.slope
+    dx, dy, wx, wy, slope = sub.dx, sub.dy, sub.wx, sub.wy, sub.slope
+    w2 = wx * wx + wy * wy
     with np.errstate(divide="ignore", invalid="ignore"):
         wn = np.sqrt(w2)
-        tau_c = -(d0 * w).sum(axis=-1) / w2
-        miss = np.abs(d0[..., 0] * w[..., 1] - d0[..., 1] * w[..., 0]) / wn
-        tau = tau_c + slope * miss / np.sqrt(w2 - slope * slope) / wn
+        tau_c = -(dx * wx + dy * wy) / w2
+        miss = np.abs(dx * wy - dy * wx) / wn
+        tau = tau_c + slope * miss / (np.sqrt(w2 - slope * slope) * wn)
     tau = np.where(w2 > slope * slope, tau, sub.span)
     tau = np.clip(np.nan_to_num(tau, nan=0.0, posinf=np.inf, neginf=0.0), 0.0, sub.span)
-    d = d0 + w * tau[..., None]
-    h = np.hypot(d[..., 0], d[..., 1]) - (sub.r0 + slope * tau)
+    h = np.hypot(dx + wx * tau, dy + wy * tau) - (sub.r0 + slope * tau)
     return np.asarray(np.where(sub.valid, h, np.inf))
 
 
@@ -445,12 +451,12 @@ def first_loss(path_m: Sequence[Point], speed_mps: float, start_s: float,
         return None
     sub = _subs(pc, _track_arrays(tracks, params), params.protection_m)
     times = sub.s0 + _loss_tau(sub)                        # (P, K, 2)
-    flat = int(np.argmin(times))
-    j, k, _half = np.unravel_index(flat, times.shape)
-    t = float(times.flat[flat])
+    k = int(np.argmin(times.min(axis=(0, 2))))             # the first of the earliest
+    t = float(times[:, k].min())
     if not math.isfinite(t):
         return None
-    track = tracks[int(k)]
+    j = int(np.argmin(times[:, k].min(axis=1)))
+    track = tracks[k]
     ox = float(pc.p0[j, 0] + pc.v[j, 0] * (t - pc.t0[j]))
     oy = float(pc.p0[j, 1] + pc.v[j, 1] * (t - pc.t0[j]))
     tx, ty = track.position_at(t)
@@ -600,10 +606,17 @@ def escape_place(position_m: Point, velocity_mps: Point, now_s: float, tracks: S
         leg_ok &= known.values(centres).min(axis=1) >= 1.0
     leg_ok &= _inside(bounds_m, centres, stay_radius_m)
 
+    if orbit and len(known):
+        # only a circle that reaches an obstacle's bounding circle can enter it
+        reach = np.hypot(centres[:, :1] - known.cx, centres[:, 1:] - known.cy)
+        near = (reach < stay_radius_m + known.radius).any(axis=1)
+    else:
+        near = np.zeros(n, dtype=bool)
+
     def hold_ok(i: int) -> bool:
         # a plane's circle is checked only for the candidates that get this far
-        return not (orbit and circle_enters(known, (float(centres[i, 0]),
-                                                    float(centres[i, 1])), stay_radius_m))
+        return not (near[i] and circle_enters(known, (float(centres[i, 0]),
+                                                      float(centres[i, 1])), stay_radius_m))
 
     def place(i: int, clear: bool, note: str) -> EscapePlace:
         c = (float(centres[i, 0]), float(centres[i, 1]))
