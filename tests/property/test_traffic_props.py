@@ -2,17 +2,29 @@
 legs, with the hold at the end), speeds, tracks (valid velocity or none, reported before or
 after the start) and parameters, ``first_loss`` finds the first moment a dense sampling
 (every 0.01 s) sees separation lost, and ``min_margin_m`` is the sampled minimum of
-separation - required (never above it, and within what the sampling step can miss)."""
+separation - required (never above it, and within what the sampling step can miss). And
+over random traffic and obstacles, an escape place said to be clear is clear when checked
+again from scratch."""
 
 from __future__ import annotations
 
 import math
 
 import numpy as np
+import pytest
 from hypothesis import event, given, settings
 from hypothesis import strategies as st
 
-from mission.traffic import Track, TrafficParams, TrafficReport, first_loss, min_margin_m
+from mission.geometry import Ellipse, EllipseArray
+from mission.loiter import circle_enters
+from mission.traffic import (
+    Track,
+    TrafficParams,
+    TrafficReport,
+    escape_place,
+    first_loss,
+    min_margin_m,
+)
 
 DT_S = 0.01
 #: how far below the required separation a sample must be to count as a loss (a touching
@@ -121,3 +133,72 @@ def test_first_loss_and_min_margin_agree_with_dense_sampling(case: dict) -> None
     assert margin <= sampled + 1e-6
     assert margin >= sampled - 180.0 * DT_S - 1e-6
     assert (margin < 0.0) == (enc is not None) or abs(margin) < 1e-6
+
+
+@st.composite
+def escapes(draw: st.DrawFn) -> dict:  # type: ignore[type-arg]
+    params = TrafficParams(protection_m=draw(st.floats(30.0, 200.0)), band_m=100.0,
+                           stale_s=10.0, horizon_s=draw(st.floats(5.0, 60.0)),
+                           speed_sigma_mps=draw(st.floats(0.01, 3.0)),
+                           max_speed_mps=draw(st.floats(5.0, 40.0)))
+    tracks = []
+    for icao in range(draw(st.integers(0, 5))):
+        vel = draw(st.one_of(st.none(), st.tuples(st.floats(-50.0, 50.0),
+                                                  st.floats(-50.0, 50.0))))
+        report = TrafficReport(icao, draw(st.floats(-5.0, 2.0)),
+                               (draw(st.floats(-1500.0, 1500.0)),
+                                draw(st.floats(-1500.0, 1500.0))), vel, None)
+        tracks.append(Track(report, report.time_s, 1))
+    known = [Ellipse(draw(st.floats(-1500.0, 1500.0)), draw(st.floats(-1500.0, 1500.0)),
+                     draw(st.floats(20.0, 400.0)), draw(st.floats(20.0, 400.0)),
+                     draw(st.floats(0.0, math.pi))) for _ in range(draw(st.integers(0, 6)))]
+    plane = draw(st.booleans())
+    speed = draw(st.floats(15.0, 30.0)) if plane else draw(st.floats(1.0, 15.0))
+    heading = draw(st.floats(-math.pi, math.pi))
+    return {"params": params, "tracks": tracks, "known": EllipseArray(known),
+            "stay": draw(st.floats(80.0, 300.0)) if plane else 0.0, "speed": speed,
+            "velocity": (speed * math.cos(heading), speed * math.sin(heading)),
+            "bounds": draw(st.one_of(st.none(), st.just((-1000.0, -1000.0, 1000.0, 1000.0)))),
+            "goal": draw(st.one_of(st.none(), st.tuples(st.floats(-2000.0, 2000.0),
+                                                        st.floats(-2000.0, 2000.0))))}
+
+
+@settings(max_examples=max(200, settings.default.max_examples), deadline=None)
+@given(escapes())
+def test_an_escape_place_said_clear_is_clear_and_otherwise_no_better_one_was_clear(
+        case: dict) -> None:  # type: ignore[type-arg]
+    params, tracks, known, stay = case["params"], case["tracks"], case["known"], case["stay"]
+    place = escape_place((0.0, 0.0), case["velocity"], 0.0, tracks, params, known=known,
+                         bounds_m=case["bounds"], speed_mps=case["speed"], lead_s=2.0,
+                         stay_radius_m=stay, goal_m=case["goal"])
+    kwargs = {"stay_radius_m": stay, "leg_durations_s": place.leg_durations_s}
+    assert place.path_m[0] == (0.0, 0.0) and place.path_m[-1] == place.center_m
+    assert place.margin_m == pytest.approx(min_margin_m(place.path_m, case["speed"], 0.0,
+                                                        tracks, params, **kwargs), abs=1e-6)
+    lost = first_loss(place.path_m, case["speed"], 0.0, tracks, params, **kwargs)
+    legs_clear = all(known.first_hit(p, q) < 0
+                     for p, q in zip(place.path_m, place.path_m[1:], strict=False))
+    x, y = place.center_m
+    if stay:
+        hold_clear = not circle_enters(known, place.center_m, stay)
+    else:
+        hold_clear = not (len(known) and known.containing(x, y).any())
+    b = case["bounds"]
+    inside = b is None or (b[0] <= x - stay and x + stay <= b[2] and b[1] <= y - stay
+                           and y + stay <= b[3])
+    event("clear" if place.clear else "not clear")
+    if place.clear:
+        assert lost is None and legs_clear and hold_clear and inside
+        assert place.margin_m >= -1e-9
+    else:
+        assert place.note.startswith("NO clear place")
+        # the place after the lead is a candidate: had it been clear, it would be chosen
+        ahead = place.path_m[1]
+        stays = first_loss([(0.0, 0.0), ahead, ahead], case["speed"], 0.0, tracks, params,
+                           stay_radius_m=stay, leg_durations_s=[2.0, 0.0])
+        ahead_clear = (known.first_hit((0.0, 0.0), ahead) < 0 and not (
+            circle_enters(known, ahead, stay) if stay else
+            len(known) and known.containing(*ahead).any()))
+        ahead_inside = b is None or (b[0] <= ahead[0] - stay and ahead[0] + stay <= b[2]
+                                     and b[1] <= ahead[1] - stay and ahead[1] + stay <= b[3])
+        assert stays is not None or not ahead_clear or not ahead_inside

@@ -216,6 +216,25 @@ def test_degenerate_paths_speeds_and_windows() -> None:
     assert waited is not None and waited.time_s == pytest.approx((900.0 + 200.0) / 41.0)
 
 
+def test_times_on_a_unix_clock_give_the_same_encounter() -> None:
+    epoch = 1.7e9
+    crossing = track((0.0, -1000.0), (0.0, 20.0))
+    later = track((0.0, -1000.0), (0.0, 20.0), time_s=epoch)
+    path = [(-1000.0, 0.0), (1000.0, 0.0)]
+    e = first_loss(path, 20.0, 0.0, [crossing], PARAMS)
+    e_epoch = first_loss(path, 20.0, epoch, [later], PARAMS)
+    assert e is not None and e_epoch is not None
+    assert e_epoch.time_s - epoch == pytest.approx(e.time_s, abs=1e-5)
+    assert e_epoch.own_m == pytest.approx(e.own_m, abs=1e-3)
+
+
+def test_of_tracks_lost_at_one_moment_the_first_listed_is_named() -> None:
+    left = track((1000.0, 0.0), (-20.0, 0.0), icao=8)
+    right = track((1000.0, 0.0), (-20.0, 0.0), icao=3)
+    e = first_loss(EAST, 20.0, 0.0, [left, right], PARAMS)
+    assert e is not None and e.icao == 8
+
+
 def test_bad_arguments_are_refused_naming_them() -> None:
     with pytest.raises(ValueError, match="path_m must hold at least one point"):
         first_loss([], 20.0, 0.0, [], PARAMS)
