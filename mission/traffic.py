@@ -25,9 +25,10 @@ Pure: the companion turns ADS-B messages into :class:`TrafficReport` values in l
   way there and hold keep separation from every track over the horizon, stay clear of the
   known (inflated) obstacles and inside the bounds.
 
-Timings (one core of the development machine, numpy 2): :func:`first_loss` on a 3-leg path
-against 5 tracks about 60 us; :func:`escape_place` (161 candidates) about 0.5 ms for 1
-track and 0.6 ms for 5, with 6 known obstacles (measured with ``timeit``).
+Timings (``timeit``, best of 15, a shared 2-core machine, numpy 2.4, 6 known obstacles):
+:func:`first_loss` and :func:`min_margin_m` on a 3-leg path against 5 tracks about 0.12 ms
+each; :func:`escape_place` (161 candidates) 0.44 ms for 1 track and 0.74 ms for 5 (a
+multirotor), 0.66 and 0.71 ms (a fixed wing, orbit circles checked near obstacles only).
 """
 
 from __future__ import annotations
@@ -607,9 +608,10 @@ def escape_place(position_m: Point, velocity_mps: Point, now_s: float, tracks: S
     leg_ok &= _inside(bounds_m, centres, stay_radius_m)
 
     if orbit and len(known):
-        # only a circle that reaches an obstacle's bounding circle can enter it
+        # only a circle that reaches an obstacle's bounding circle can enter it (with
+        # room for circle_enters' circumscribed polygon, 6e-5 radii outside the circle)
         reach = np.hypot(centres[:, :1] - known.cx, centres[:, 1:] - known.cy)
-        near = (reach < stay_radius_m + known.radius).any(axis=1)
+        near = (reach < 1.001 * stay_radius_m + known.radius).any(axis=1)
     else:
         near = np.zeros(n, dtype=bool)
 
