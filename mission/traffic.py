@@ -313,7 +313,7 @@ def _pieces(path_m: Sequence[Point], speed_mps: float, start_s: float, until_s: 
     ends = start_s + np.concatenate(([0.0], np.cumsum(durations)))
     t0 = np.append(ends[:-1], ends[-1])
     t1 = np.append(ends[1:], until_s)
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         v = np.where(durations[:, None] > 0.0, deltas / durations[:, None], 0.0)
     v = np.vstack((v, np.zeros((1, 2))))
     extra = np.zeros(len(t0))
@@ -392,7 +392,7 @@ def _loss_tau(sub: _Sub) -> FloatArray:
     b = 2.0 * (dx * wx + dy * wy - r0 * slope)
     c = dx * dx + dy * dy - r0 * r0
     disc = b * b - 4.0 * a * c
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         q = -0.5 * (b + np.copysign(np.sqrt(np.maximum(disc, 0.0)), b + 0.0))
         root = np.where(b >= 0.0, q / a, c / q)
         crossing = (disc > 0.0) & (root >= 0.0) & (root < sub.span)
@@ -411,7 +411,7 @@ def _min_margin(sub: _Sub) -> FloatArray:
     """
     dx, dy, wx, wy, slope = sub.dx, sub.dy, sub.wx, sub.wy, sub.slope
     w2 = wx * wx + wy * wy
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         wn = np.sqrt(w2)
         tau_c = -(dx * wx + dy * wy) / w2
         miss = np.abs(dx * wy - dy * wx) / wn
