@@ -9,8 +9,10 @@ valid, and nothing else in a report is trusted:
 * no ``VALID_HEADING`` or no ``VALID_VELOCITY``: the velocity is unknown, and the track's
   uncertainty grows at the fastest speed traffic is assumed to fly
   (:data:`companion.traffic_guard.TRAFFIC_MAX_SPEED_MPS`);
-* ``tslc`` (whole seconds since the receiver last heard it) ages the position: it was
-  where it is reported ``tslc`` seconds before the message arrived.
+* ``tslc`` (whole seconds since the receiver last heard it, rounded up) ages the position
+  by ``tslc - 1`` seconds: ArduPilot sends 1 for an aircraft heard within the last second
+  (its SITL's positions, placed at their arrival, matched an independent observer's within
+  0.3 s; aged by a whole second they would be 40-120 m behind its simulated aircraft).
 
 The altitude is above mean sea level (geometric, ``altitude_type`` 1, or pressure/QNH, 0:
 the two differ by the weather, tens of metres, which the altitude band must allow for);
@@ -56,7 +58,7 @@ def traffic_from_message(msg: m.AdsbVehicle, *, time_s: float, frame: LocalFrame
     ...                          "N1", 1, 2, flags, 1200)
     >>> t = traffic_from_message(msg(15), time_s=10.0, frame=frame, home_alt_amsl_m=400.0)
     >>> round(t.position_m[0]), [round(v, 6) for v in t.velocity_mps], t.rel_alt_m, t.age_s
-    (76, [40.0, 0.0], 50.0, 2.0)
+    (76, [40.0, 0.0], 50.0, 1.0)
     >>> traffic_from_message(msg(1), time_s=10.0, frame=frame, home_alt_amsl_m=400.0).velocity_mps
     >>> traffic_from_message(msg(14), time_s=10.0, frame=frame, home_alt_amsl_m=400.0).why
     'its position is not valid (flags 0x000e lack VALID_COORDS)'
@@ -80,4 +82,5 @@ def traffic_from_message(msg: m.AdsbVehicle, *, time_s: float, frame: LocalFrame
         rel_alt_m = msg.altitude / 1000.0 - home_alt_amsl_m
     return TrafficHeard(time_s=time_s, icao=icao, position_m=position_m,
                         velocity_mps=velocity_mps, rel_alt_m=rel_alt_m,
-                        age_s=float(msg.tslc), callsign=msg.callsign.strip("\x00 "))
+                        age_s=max(0.0, float(msg.tslc) - 1.0),
+                        callsign=msg.callsign.strip("\x00 "))

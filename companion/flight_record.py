@@ -200,31 +200,69 @@ def _traffic_at(points: Sequence[TrafficPoint], boot_s: float, max_gap_s: float
     return (a.x_m + vx * dt, a.y_m + vy * dt), a.rel_alt_m
 
 
+def _own_at(track: Sequence[TrackPoint], times: Sequence[float], boot_s: float
+            ) -> tuple[Point, float]:
+    """Our reported position and altitude at ``boot_s`` (within the track's span),
+    interpolated between the two track points around it."""
+    k = min(max(bisect.bisect_right(times, boot_s), 1), len(track) - 1)
+    a, b = track[k - 1], track[k]
+    f = 0.0 if b.boot_s <= a.boot_s else min(1.0, max(0.0, (boot_s - a.boot_s)
+                                                        / (b.boot_s - a.boot_s)))
+    return ((a.x_m + f * (b.x_m - a.x_m), a.y_m + f * (b.y_m - a.y_m)),
+            a.rel_alt_m + f * (b.rel_alt_m - a.rel_alt_m))
+
+
 def traffic_separations(track: Sequence[TrackPoint], logs: Sequence[TrafficLog], *,
                         max_gap_s: float) -> list[TrafficSeparation]:
     """Each heard aircraft's closest approach to the reported track, judged from the two
     sets of reports alone (the companion's own verdict; a SITL's ground truth may differ by
-    the reports' noise and age). Track points where an aircraft's position is unknown
-    (:func:`_traffic_at`) are not judged.
+    the reports' noise and age). At every time either side reported, both are placed (our
+    track interpolated; the aircraft by :func:`_traffic_at`, not judged where unknown), and
+    between two such times both move in straight lines, so the closest approach of that
+    piece is exact (a thinned track point every ~13 m missed 65 m of an aircraft closing
+    at 70 m/s).
 
     >>> track = [TrackPoint(t_s=t, boot_s=t, x_m=10.0 * t, y_m=0.0, rel_alt_m=40.0, seq=1)
-    ...          for t in range(11)]
+    ...          for t in (0, 10)]
     >>> log = TrafficLog(0xA1, points=[TrafficPoint(0.0, 50.0, 500.0, 40.0, (0.0, -100.0))])
     >>> s = traffic_separations(track, [log], max_gap_s=10.0)[0]
     >>> round(s.min_m), s.boot_s, s.vertical_m
-    (0, 5, 0.0)
+    (0, 5.0, 0.0)
     """
     out: list[TrafficSeparation] = []
+    if not track:
+        return out
+    own_times = [p.boot_s for p in track]
+    t_first, t_last = own_times[0], own_times[-1]
     for log in logs:
+        times = sorted({*own_times, *(p.boot_s for p in log.points
+                                      if t_first <= p.boot_s <= t_last)})
         best: tuple[float, float, float | None] | None = None
-        for p in track:
-            at = _traffic_at(log.points, p.boot_s, max_gap_s)
+        prev: tuple[float, Point, float, Point, float | None] | None = None
+        for t in times:
+            at = _traffic_at(log.points, t, max_gap_s)
             if at is None:
+                prev = None
                 continue
-            (x, y), alt = at
-            d = math.hypot(p.x_m - x, p.y_m - y)
+            own, own_alt = _own_at(track, own_times, t)
+            cur = (t, own, own_alt, at[0], at[1])
+            f = 1.0
+            if prev is not None:  # the closest approach of the straight piece before t
+                r0 = (prev[3][0] - prev[1][0], prev[3][1] - prev[1][1])
+                dr = (cur[3][0] - cur[1][0] - r0[0], cur[3][1] - cur[1][1] - r0[1])
+                dd = dr[0] * dr[0] + dr[1] * dr[1]
+                f = 1.0 if dd <= 0.0 else min(1.0, max(0.0, -(r0[0] * dr[0] + r0[1] * dr[1])
+                                                       / dd))
+            a = prev if prev is not None else cur
+            x0, y0 = a[3][0] - a[1][0], a[3][1] - a[1][1]
+            x1, y1 = cur[3][0] - cur[1][0], cur[3][1] - cur[1][1]
+            d = math.hypot(x0 + f * (x1 - x0), y0 + f * (y1 - y0))
             if best is None or d < best[0]:
-                best = (d, p.boot_s, None if alt is None else alt - p.rel_alt_m)
+                alt0, alt1 = a[4], cur[4]
+                vertical = (None if alt0 is None or alt1 is None else
+                            alt0 + f * (alt1 - alt0) - (a[2] + f * (cur[2] - a[2])))
+                best = (d, a[0] + f * (t - a[0]), vertical)
+            prev = cur
         if best is not None:
             out.append(TrafficSeparation(log.icao, log.callsign, *best))
     return out

@@ -382,6 +382,17 @@ class Flight:
         (:mod:`companion.adsb`)."""
         link = self.link
         with link.subscribe(m.AdsbVehicle, source=(link.vehicle_source()[0], None)) as sub:
+            # ArduPilot forwards its receiver's list only when asked (PX4 and the stub as
+            # heard); a vehicle without a receiver may refuse: logged (INFO), not waited for
+            try:
+                ack = await command_long(link, m.MavCmd.SET_MESSAGE_INTERVAL,
+                                         float(telemetry.MSG_ADSB_VEHICLE),
+                                         1e6 / telemetry.ADSB_RATE_HZ, timeout_s=1.0,
+                                         retries=2, what="SET_MESSAGE_INTERVAL(ADSB_VEHICLE)")
+                log.info("SET_MESSAGE_INTERVAL(ADSB_VEHICLE): %s",
+                         m.MavResult.describe_code(ack.result))
+            except LinkTimeoutError as exc:
+                log.info("%s", exc)
             while True:
                 packet = await sub.get(None)
                 if not isinstance(packet.message, m.AdsbVehicle):

@@ -29,7 +29,9 @@ from companion.frames import e7_to_deg
 from companion.link import Link
 
 __all__ = [
+    "ADSB_RATE_HZ",
     "DEFAULT_RATES_HZ",
+    "MSG_ADSB_VEHICLE",
     "MissionProgress",
     "Position",
     "Readiness",
@@ -52,6 +54,11 @@ MSG_VFR_HUD = 74
 MSG_EKF_STATUS_REPORT = 193
 MSG_HOME_POSITION = 242
 MSG_EXTENDED_SYS_STATE = 245
+MSG_ADSB_VEHICLE = 246
+#: ADSB_VEHICLE asked for at this rate, in flight only (companion.replan: ArduPilot sends
+#: one aircraft of its list per message: 10 Hz gave about 3 reports a second of each of 5
+#: simulated aircraft; PX4 and the SITL stub forward each report as it is heard)
+ADSB_RATE_HZ = 10.0
 
 #: Message id → rate the companion wants (Hz; 0 switches the stream off on our link).
 #: ATTITUDE and VFR_HUD, which PX4 streams by default and the companion never reads, are
