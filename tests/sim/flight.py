@@ -19,6 +19,12 @@ What is simulated where:
 * telemetry: a :class:`companion.flight_events.VehicleState` sampled every
   ``telemetry_period_s`` of vehicle time, delayed / lost / reordered by the channel;
   MISSION_ITEM_REACHED and ArduPlane's "Mission complete" likewise;
+* traffic: ``Scenario.traffic`` (:mod:`tests.sim.traffic`, on the flight clock: vehicle
+  seconds since the launch): every ``TRAFFIC_PERIOD_S`` of vehicle time each aircraft
+  transmitting then is heard as a :class:`companion.flight_events.TrafficHeard` through the
+  channel's telemetry delay and loss (a stream of its own), its true position then with
+  ``TRAFFIC_NOISE_M`` of seeded Gaussian noise per axis, its true velocity and altitude,
+  ``age_s`` 0; the outcome has each aircraft's true closest approach to the true track;
 * sensor: onboard, wired to the companion (not through the autopilot's link): every
   ``sense_period_s`` the world's unknown obstacles whose real outline is within ``R`` of
   the vehicle's *true* position are reported at once (:class:`companion.sensor.
@@ -66,6 +72,7 @@ from tests.sim.channel import (
 )
 from tests.sim.clock import EventQueue, VirtualClock
 from tests.sim.missions import companion_flavour
+from tests.sim.traffic import Aircraft, Approach, closest_approach
 from tests.sim.truth import Clearance, track_clearance
 from tests.sim.vehicle_model import SimVehicle, VehicleSample
 from tests.sim.worlds import FIXED_WING, MULTIROTOR, WorldKind, draw_world, optimum_m
@@ -89,6 +96,10 @@ HOLD_WAIT_S = 4.5
 MODE_WAIT_S = 3.0
 #: how long ``MissionClient.set_current`` waits for MISSION_CURRENT after the ACK, at least
 _CONFIRM_WAIT_S = 2.5
+#: how often each aircraft transmitting is heard (vehicle s), and the noise on its position
+#: (m, per axis, one standard deviation)
+TRAFFIC_PERIOD_S = 0.5
+TRAFFIC_NOISE_M = 3.0
 
 
 class Airframe(Enum):
@@ -120,6 +131,8 @@ class Scenario:
     #: obstacles from a range sensor's sweeps (:class:`_RangeSensorModel`), the world's
     #: unknown obstacles kept from the controller; else the simulated sensor's oracle rule
     range_sensing: bool = False
+    #: ADS-B traffic, on the flight clock (vehicle seconds since the launch)
+    traffic: tuple[Aircraft, ...] = ()
 
     def vehicle(self) -> VehicleProfile:
         """The flown profile (with the sensor range override)."""
@@ -185,6 +198,20 @@ class FlightOutcome:
     states: tuple[str, ...] = ()
     warnings: tuple[str, ...] = ()
     track_m: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)), repr=False)
+    #: each aircraft's true closest approach to the true track (``Scenario.traffic``'s order)
+    traffic: tuple[Approach, ...] = ()
+    #: holds the companion stepped aside to for traffic (its report's ``traffic_holds``)
+    traffic_holds: int = 0
+    #: per hold asked for traffic: (vehicle s when the companion asked for it, vehicle s when
+    #: it was accepted, nan: it was not), on the flight clock
+    traffic_hold_times_s: tuple[tuple[float, float], ...] = ()
+    #: vehicle time of the launch (harness clock; the flight clock's zero)
+    launch_s: float = math.nan
+
+    @property
+    def min_traffic_m(self) -> float:
+        """The smallest true horizontal separation from any aircraft (inf without any)."""
+        return min((a.min_m for a in self.traffic), default=math.inf)
 
     @property
     def entered(self) -> bool:
@@ -260,6 +287,12 @@ class _Shell:
         self._state = fe.FlightState.STARTING
         self.resolve_s: list[float] = []
         self.hold_s: list[float] = []
+        #: traffic: its own link stream and noise, so that a flight without traffic is the
+        #: same flight as before
+        self.traffic_rng = LinkRandom(sc.seed * 7919 + 67)
+        self.traffic_noise = np.random.default_rng(sc.seed * 7919 + 71)
+        self.launch_s: float | None = None
+        self.traffic_holds_s: list[list[float]] = []
 
     # -- time --------------------------------------------------------------------------------
     def wall(self, t_vehicle_s: float | None = None) -> float:
@@ -389,6 +422,7 @@ class _Shell:
         # arming, take-off and MISSION_START: the vehicle is put in the air on its mission
         self.v.launch()
         self.launched = True
+        self.launch_s = self.clock.now_s()
         self.q.after(2.0 * self.faults.max_latency_s, lambda: self.deliver(
             fe.LaunchDone(time_s=self.wall(), op_id=c.op_id, ok=True)))
 
@@ -457,6 +491,9 @@ class _Shell:
         t0 = self.clock.now_s()
         lat, lon = self.v.frame.to_geodetic(*c.center_m)
         s = self.sc.speedup
+        asked = [t0, math.nan]
+        if c.reason.startswith("traffic"):
+            self.traffic_holds_s.append(asked)
 
         def run() -> int:
             return self.v.command(_CMD_DO_REPOSITION, -1.0, _REPOSITION_CHANGE_MODE,
@@ -481,6 +518,7 @@ class _Shell:
                 return
             if ok:
                 self.holds += 1
+                asked[1] = self.clock.now_s()
             self.deliver(fe.HoldDone(time_s=self.wall(), op_id=c.op_id, accepted=ok,
                                      elapsed_s=self.wall(self.clock.now_s() - t0)))
         self._watch_mode(lambda m: m.hold, t0 + HOLD_WAIT_S * s, done)
@@ -609,6 +647,30 @@ class _Shell:
                                          mode=ev.mode))
         self.q.after(delay, arrive)
 
+    def traffic(self) -> None:
+        """Every aircraft transmitting now is heard a telemetry delay later (or lost)."""
+        assert self.launch_s is not None
+        now = self.clock.now_s()
+        t = now - self.launch_s
+        for a in self.sc.traffic:
+            if not a.transmits(t):
+                continue
+            x, y = a.position_at(t)
+            nx, ny = self.traffic_noise.normal(0.0, TRAFFIC_NOISE_M, 2)
+            delay = telemetry_delay_s(self.traffic_rng, self.faults)
+            if delay is None:
+                continue
+            heard = (a.icao, (x + float(nx), y + float(ny)), a.velocity_at(t), a.rel_alt_m,
+                     a.callsign)
+            self.q.after(delay, self._traffic_heard(*heard))
+
+    def _traffic_heard(self, icao: int, position_m: tuple[float, float],
+                       velocity_mps: tuple[float, float], rel_alt_m: float,
+                       callsign: str) -> Callable[[], None]:
+        return lambda: self.deliver(fe.TrafficHeard(
+            time_s=self.wall(), icao=icao, position_m=position_m, velocity_mps=velocity_mps,
+            rel_alt_m=rel_alt_m, age_s=0.0, callsign=callsign))
+
     def notices(self) -> None:
         for n in self.v.ap.drain():
             seq: int | None
@@ -723,7 +785,7 @@ def fly_world(sc: Scenario, world: World, factory: ControllerFactory, *,
     sh.execute(ctrl.start(time_s=sh.wall()))
     sh._note_state()
     v = sh.v
-    next_tel = next_sense = next_tick = 0.0
+    next_tel = next_sense = next_tick = next_traffic = 0.0
     end_at: float | None = None
     while True:
         t = v.t_s
@@ -742,6 +804,9 @@ def fly_world(sc: Scenario, world: World, factory: ControllerFactory, *,
             if t >= next_sense:
                 next_sense = t + sense_period_s
                 sh.sense()
+            if sc.traffic and t >= next_traffic:
+                next_traffic = t + TRAFFIC_PERIOD_S
+                sh.traffic()
         # before the launch the vehicle sits on the ground, disarmed: time passes all the same
         v.step()
         sh.notices()
@@ -753,6 +818,13 @@ def fly_world(sc: Scenario, world: World, factory: ControllerFactory, *,
     if reached:  # on to the goal point itself from where its acceptance circle was met
         flown += math.dist((float(xy[k, 0]), float(xy[k, 1])), world.goal_m)
     fin = sh.finished
+    launch = math.nan if sh.launch_s is None else sh.launch_s
+    approaches: tuple[Approach, ...] = ()
+    if sc.traffic and len(track) and sh.launch_s is not None:
+        flight = track - np.array([sh.launch_s, 0.0, 0.0])
+        approaches = tuple(closest_approach(a, flight, own_rel_alt_m=vehicle.altitude_m)
+                           for a in sc.traffic)
+    report = getattr(ctrl, "report", None)
     return FlightOutcome(
         scenario=sc, reached_goal=reached, finish=None if fin is None else fin.reason,
         finish_message="" if fin is None else fin.message,
@@ -761,7 +833,10 @@ def fly_world(sc: Scenario, world: World, factory: ControllerFactory, *,
         uploads=sh.uploads, upload_failures=sh.upload_failures,
         upload_unknown=sh.upload_unknown, set_current_attempts=sh.set_current_attempts,
         resolve_s=tuple(sh.resolve_s), hold_s=tuple(sh.hold_s), states=tuple(sh.states),
-        warnings=tuple(sh.warnings), track_m=track)
+        warnings=tuple(sh.warnings), track_m=track, traffic=approaches,
+        traffic_holds=int(getattr(report, "traffic_holds", 0)),
+        traffic_hold_times_s=tuple((a - launch, b - launch) for a, b in sh.traffic_holds_s),
+        launch_s=launch)
 
 
 def fly_scenario(sc: Scenario, factory: ControllerFactory, **kw: Any) -> FlightOutcome:
