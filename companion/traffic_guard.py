@@ -117,8 +117,12 @@ class TrafficGuard:
                own_rel_alt_m: float | None, *, known: EllipseArray, lead_s: float,
                goal_m: Point) -> EscapePlace:
         """Where to step aside to and hold until the traffic has passed
-        (:func:`mission.traffic.escape_place`)."""
+        (:func:`mission.traffic.escape_place`; a fixed wing's way onto the orbit, clockwise
+        as the controller holds, at its minimum turn radius)."""
+        turn = (self.vehicle.min_turn_radius_m
+                if self.vehicle.type is VehicleType.FIXED_WING else 0.0)
         return escape_place(position_m, velocity_mps, boot_s,
                             self.tracks(boot_s, own_rel_alt_m), self.params, known=known,
                             bounds_m=self.bounds_m, speed_mps=self.vehicle.cruise_speed_mps,
-                            lead_s=lead_s, stay_radius_m=self.stay_radius_m, goal_m=goal_m)
+                            lead_s=lead_s, stay_radius_m=self.stay_radius_m, goal_m=goal_m,
+                            turn_radius_m=turn, clockwise=True)

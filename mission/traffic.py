@@ -41,6 +41,7 @@ from numpy.typing import NDArray
 
 from mission.geometry import EPS_M, EllipseArray, FloatArray, Point
 from mission.loiter import circle_enters
+from mission.orbit_capture import Orbit, orbit_capture_m
 from mission.setg_tg import Bounds
 
 __all__ = [
@@ -513,7 +514,8 @@ def _inside(bounds_m: Bounds | None, c: FloatArray, margin_m: float) -> NDArray[
 def escape_place(position_m: Point, velocity_mps: Point, now_s: float, tracks: Sequence[Track],
                  params: TrafficParams, *, known: EllipseArray, bounds_m: Bounds | None,
                  speed_mps: float, lead_s: float, stay_radius_m: float,
-                 goal_m: Point | None = None) -> EscapePlace:
+                 goal_m: Point | None = None, turn_radius_m: float = 0.0,
+                 clockwise: bool = True) -> EscapePlace:
     """Where to step aside to and hold until the traffic has passed.
 
     The vehicle flies on at ``velocity_mps`` for ``lead_s`` (the command's latency) to
@@ -523,7 +525,10 @@ def escape_place(position_m: Point, velocity_mps: Point, now_s: float, tracks: S
     course) on rings of 0.5, 1, 1.5, 2, 3, 4 and then 5 to 8 protection radii round it.
     Clear: no loss of separation (:func:`first_loss`) over the horizon, no leg entering
     ``known`` (the inflated obstacles), the stop point outside them or the orbit's circle
-    out of them (:func:`mission.loiter.circle_enters`), and the stop point or the whole
+    out of them (:func:`mission.loiter.circle_enters`) — with ``turn_radius_m`` > 0 also
+    the plane's way onto that orbit (``clockwise`` or not) from ``ahead`` on its course
+    there (:func:`mission.orbit_capture.orbit_capture_m`: a loiter controller swings out
+    past the circle when it meets it off its tangent) —, and the stop point or the whole
     circle inside ``bounds_m``. Of the clear candidates the one with the shortest path,
     ties broken by nearness to ``goal_m`` (without one: the larger margin). None clear: the
     largest :func:`min_margin_m` of those whose own leg and hold are clear of ``known`` and
@@ -543,7 +548,8 @@ def escape_place(position_m: Point, velocity_mps: Point, now_s: float, tracks: S
     _check_point("velocity_mps", velocity_mps)
     if not (math.isfinite(speed_mps) and speed_mps > 0.0):
         raise ValueError(f"speed_mps must be a finite number > 0, got {speed_mps!r}")
-    for name, value in (("lead_s", lead_s), ("stay_radius_m", stay_radius_m)):
+    for name, value in (("lead_s", lead_s), ("stay_radius_m", stay_radius_m),
+                        ("turn_radius_m", turn_radius_m)):
         if not (math.isfinite(value) and value >= 0.0):
             raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
     until = _window(now_s, None, params)
@@ -587,9 +593,20 @@ def escape_place(position_m: Point, velocity_mps: Point, now_s: float, tracks: S
     leg_ok &= _inside(bounds_m, centres, stay_radius_m)
 
     def hold_ok(i: int) -> bool:
-        # a plane's circle is checked only for the candidates that get this far
-        return not (orbit and circle_enters(known, (float(centres[i, 0]),
-                                                    float(centres[i, 1])), stay_radius_m))
+        # a plane's circle, and its way onto it, are checked only for the candidates that
+        # get this far (simulated traffic flights 134 and 138: orbits clear of the inflated
+        # obstacles, captured from near their centre with a swing 140 m past the circle,
+        # 50 and 110 m into a known obstacle)
+        if not orbit or not len(known):
+            return True
+        c = (float(centres[i, 0]), float(centres[i, 1]))
+        if circle_enters(known, c, stay_radius_m):
+            return False
+        if turn_radius_m <= EPS_M:
+            return True
+        way = orbit_capture_m(ahead, course, Orbit(c, stay_radius_m, clockwise),
+                              turn_radius_m, step_m=20.0)
+        return len(way) < 2 or known.polyline_min_value(np.asarray(way)) >= 1.0
 
     def place(i: int, clear: bool, note: str) -> EscapePlace:
         c = (float(centres[i, 0]), float(centres[i, 1]))
