@@ -18,13 +18,15 @@ flight), flown by :mod:`tests.sim.flight` with the traffic of :mod:`tests.sim.tr
   a third each; each passes through the point a fraction 0.25-0.75 of the way along the
   first route (:func:`tests.sim.traffic.initial_route`) at the moment the vehicle, at
   cruise speed from the launch, would be there; crossing and head-on at 30-90 m/s; within
-  +-30 m of our altitude; heard from 60-120 s before that moment; 20 % of them fall silent
+  +-30 m of our altitude; heard from ``HEARD_M`` (10 km) of flight before that point (an
+  ADS-B receiver's range; timed "60-120 s before" instead, an aircraft could first be heard
+  a few hundred metres from a vehicle its holds had delayed); 20 % of them fall silent
   early, between 20 s before and 20 s after that moment (stale);
 * **held-out family** (``--family heldout``; not tuned on): 1-8 aircraft turning at 1-3
   deg/s (either way) through a point 0.1-0.9 of the way along, on a course at a uniformly
   random bearing to ours there, at 20-120 m/s, passing that point up to 30 s before or
-  after the vehicle, within +-60 m of our altitude, heard from 60-120 s before; 20 % fall
-  silent between 30 s before and 30 s after.
+  after the vehicle, within +-60 m of our altitude, heard from 10 km of flight before; 20 %
+  fall silent between 30 s before and 30 s after.
 
 Every flight is flown twice, with and without its traffic (the traffic has link and noise
 streams of its own, so the two are the same flight otherwise): the flight without traffic
@@ -68,6 +70,8 @@ from tests.sim.worlds import WorldKind, draw_world
 
 FAMILIES = ("encounter", "heldout")
 MAX_BURST = 3
+#: an aircraft is heard from this much flight before the point it meets the route at
+HEARD_M = 10_000.0
 #: ICAO addresses of a flight's aircraft: this one and on
 _ICAO0 = 0xA10000
 
@@ -110,7 +114,7 @@ def _aircraft(rng: random.Random, k: int, world: World, airframe: Airframe, fami
         dalt = rng.uniform(-60.0, 60.0)
         stale = rng.random() < 0.2
         silent = rng.uniform(-30.0, 30.0)
-    heard = rng.uniform(60.0, 120.0)
+    heard = HEARD_M / speed
     p, course, along = route_point(route, frac)
     at = along / v.cruise_speed_mps + offset
     a = Aircraft(_ICAO0 + k, p, at, (course + rel) % 360.0, speed, v.altitude_m + dalt,
