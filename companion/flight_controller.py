@@ -959,8 +959,13 @@ class FlightController:
         """Whether the vehicle keeps its separation from the traffic on the path it flies
         (on its mission, or to and round its hold); if not, a hold stepped aside
         (:meth:`TrafficGuard.escape`). A new hold is asked for at most every
-        :data:`_TRAFFIC_REHOLD_S` of vehicle time while one is not clear."""
-        if len(self.traffic.map) == 0 or self._hold_op is not None:
+        :data:`_TRAFFIC_REHOLD_S` of vehicle time while one is not clear. Not while a
+        resume runs: its answer would take the vehicle for out of the hold it had just
+        entered (simulated traffic flight heldout 150: a hold accepted 0.6 s before the
+        resume's answer, the vehicle in it taken for a pilot's); the check is made again
+        at the first report after the answer."""
+        if len(self.traffic.map) == 0 or self._hold_op is not None \
+                or isinstance(self._op, Resume):
             return []
         hold = self._holding
         if hold is not None:
@@ -1253,8 +1258,12 @@ class FlightController:
                 idx += 1
             target = self.mission.vehicle_seq(idx)
         enc = self.traffic.conflict([st.position_m, *route[idx:]], st.boot_s, st.rel_alt_m)
-        if enc is not None:
-            # the traffic has not passed: wait (not counted as an orbit without a moment)
+        if enc is not None or st.boot_s - self._traffic_hold_s < _TRAFFIC_REHOLD_S:
+            # the traffic has not passed, or a traffic hold was asked for a moment ago (its
+            # DO_REPOSITION resends may land after the resume's MISSION_START: simulated
+            # traffic flight heldout 108 resumed 0.2 s after such a hold was accepted, a
+            # resend put the vehicle back in the hold, taken for a pilot's): wait (not
+            # counted as an orbit without a moment)
             self._resume_wait_since = st.boot_s
             return []
         if self._way_clear(st, idx, now):

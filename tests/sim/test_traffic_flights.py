@@ -15,6 +15,7 @@ from dataclasses import replace
 import pytest
 
 from companion.flight_controller import FlightController
+from companion.flight_events import FinishReason
 from mission.world import World
 from sitl_stub.flavour import Flavour
 from tests.sim.channel import LinkFaults
@@ -199,3 +200,68 @@ def test_traffic_400_m_above_is_outside_the_band_and_causes_no_hold(
     assert out.min_traffic_m < airframe.profile.traffic_protection_m  # it did pass over
     assert out.reached_goal, f"goal not reached: {out.finish} {out.finish_message!r}"
     assert math.isclose(out.detour_ratio, 1.0, abs_tol=0.02), out.detour_ratio
+
+
+def test_a_hold_stepped_aside_to_is_not_resumed_from_while_its_command_may_still_land() -> None:
+    """Held-out traffic flight 108 (ArduCopter, five turning aircraft): a traffic hold was
+    accepted and, the way onto the route being clear 0.2 s later, resumed from at once; a
+    DO_REPOSITION resend still on the link landed after MISSION_START and put the copter
+    back in the hold, which the companion then took for a pilot's and stood down."""
+    w = open_world(Airframe.MULTIROTOR, seed=108)
+    traffic = (
+        Aircraft(10551296, (1478.1784855310111, 1532.9559536256497), 189.23627140723056,
+                 326.5393684020074, 26.042937394323566, 0.5184714930733776,
+                 turn_deg_s=-1.849173023959403, appear_s=-194.74499186530812),
+        Aircraft(10551297, (1393.46777712649, 1434.5098861569652), 183.1523524052554,
+                 269.80829548982877, 93.59904980095064, 74.87333219005656,
+                 turn_deg_s=1.0439073537731434, appear_s=76.3136609733854),
+        Aircraft(10551298, (821.2085072324787, 769.4620338294874), 93.55507201357139,
+                 221.45980184766822, 110.30417474834427, 71.02497838786536,
+                 turn_deg_s=-1.1449861977926477, appear_s=2.8966719773560214),
+        Aircraft(10551299, (1353.707172109845, 1388.302325415383), 134.22818330120606,
+                 272.2747318993455, 45.29678282935653, 83.14887385737701,
+                 turn_deg_s=-1.0094707448417215, appear_s=-86.53804722055781),
+        Aircraft(10551300, (492.2910293439147, 387.2124596054223), 47.77204908420976,
+                 257.118812449124, 45.58218686514526, -11.856779806234002,
+                 turn_deg_s=1.9806975774379463, appear_s=-171.6118964378637),
+    )
+    faults = LinkFaults(loss=0.03408628501602129, base_latency_s=0.09382335832983407,
+                        jitter_s=0.5977673918369374, ack_loss=0.0743238791974196, max_burst=3)
+    sc = Scenario(seed=108, kind=WorldKind.POPUP, airframe=Airframe.MULTIROTOR,
+                  flavour=Flavour.ARDUPILOT, faults=faults, traffic=traffic)
+    out = fly_world(sc, w, companion_controller)
+    assert out.finish is FinishReason.GOAL_REACHED, f"{out.finish} {out.finish_message!r}"
+    assert out.reached_goal and not out.entered
+    assert out.traffic_holds >= 1
+
+
+def test_a_traffic_hold_during_a_resume_is_no_pilot_taking_over() -> None:
+    """Held-out traffic flight 150 (ArduPlane, known obstacles, three turning aircraft): a
+    traffic hold was asked for while a resume ran and accepted 0.6 s before the resume's
+    answer; that answer took the plane for out of every hold, and the plane in the new
+    one was taken for a pilot's (the companion stood down). The wait after a traffic hold
+    alone keeps this flight's resume out of the way too; the rule itself is pinned in
+    tests/unit/companion/test_flight_controller.py."""
+    w = open_world(Airframe.FIXED_WING, seed=150, known=True)
+    traffic = (
+        Aircraft(10551296, (2011.4714980230037, 2311.557385349178), 89.86341150639265,
+                 128.41126282079534, 75.87417480401658, 116.07032349305643,
+                 turn_deg_s=-2.611656015117038, appear_s=-41.933738522982395,
+                 silent_after_s=98.54322333697147),
+        Aircraft(10551297, (5557.23212278952, 6130.703550963044), 368.43221152486973,
+                 132.79914167291173, 71.82825868195911, 40.68645438213027,
+                 turn_deg_s=2.7649892921764927, appear_s=229.2112393963658),
+        Aircraft(10551298, (5030.857343514329, 5597.789257752457), 346.1665168826885,
+                 136.09354855024162, 41.254542172188195, 75.97210892776599,
+                 turn_deg_s=-1.5675412184347488, appear_s=103.76896564428174,
+                 silent_after_s=360.6576977789998),
+    )
+    faults = LinkFaults(loss=0.011059849708275244, base_latency_s=0.15468383767262522,
+                        jitter_s=0.5446959661379825, ack_loss=0.056842365063667695,
+                        max_burst=3)
+    sc = Scenario(seed=150, kind=WorldKind.POPUP, airframe=Airframe.FIXED_WING,
+                  flavour=Flavour.ARDUPILOT, faults=faults, traffic=traffic)
+    out = fly_world(sc, w, companion_controller)
+    assert out.finish is FinishReason.GOAL_REACHED, f"{out.finish} {out.finish_message!r}"
+    assert out.reached_goal and not out.entered
+    assert out.traffic_holds >= 1

@@ -31,6 +31,7 @@ from companion.flight_events import (
     SetCurrent,
     SetCurrentDone,
     Tick,
+    TrafficHeard,
     UploadDone,
     UploadMission,
     UploadOutcome,
@@ -1349,3 +1350,24 @@ def test_a_multirotor_claims_the_goal_only_there() -> None:
         assert not any(isinstance(c, Finish) for c in out), out
     out = sim.state((9498.0, 3000.0), v=(1.0, 0.0), seq=finish_seq, sense=False)
     assert only(out, Finish).reason is FinishReason.GOAL_REACHED
+
+
+def test_no_traffic_hold_is_asked_for_while_a_resume_runs_but_after_its_answer() -> None:
+    """Held-out simulated traffic flight 150: a hold stepped aside to while a resume ran
+    was accepted just before the resume's answer, which took the plane for out of every
+    hold; the plane in the new one was taken for a pilot's. The traffic is acted on at the
+    first report after the answer instead."""
+    sim, resume = _to_resume()
+    pos = (3990.0, 2700.0)
+    sim.state(pos, mode=GUIDED)
+    # an aircraft 1.5 km east flying head-on down the route at 60 m/s, at our altitude
+    heard = TrafficHeard(time_s=sim.t, icao=0xABCDEF, position_m=(pos[0] + 1500.0, pos[1]),
+                         velocity_mps=(-60.0, 0.0), rel_alt_m=100.0)
+    sim.ctrl.handle(heard)
+    out = sim.state(pos, mode=GUIDED)
+    assert not any(isinstance(c, HoldAt) for c in out), out
+    sim.ctrl.handle(ResumeDone(time_s=sim.t + 0.05, op_id=resume.op_id, seq=resume.seq,
+                               accepted=True, confirmed=True, elapsed_s=0.5))
+    sim.ctrl.handle(replace(heard, time_s=sim.t + 0.06, position_m=(pos[0] + 1400.0, pos[1])))
+    hold = only(sim.state(pos, seq=resume.seq), HoldAt)
+    assert hold.reason == "traffic ABCDEF"
