@@ -185,7 +185,8 @@ def fly_one(i: int, *, family: str = "encounter") -> dict[str, Any]:
     for a, m, got in zip(sc.traffic, metas, out.traffic, strict=True):
         unavoided = closest_approach(a, flight, own_rel_alt_m=v.altitude_m).min_m
         encounters.append({**m, "icao": f"{a.icao:06X}", "min_m": round(got.min_m, 1),
-                           "at_s": round(got.t_s, 1), "vertical_m": round(got.vertical_m, 1),
+                           "closest_s": round(got.t_s, 1),
+                           "vertical_m": round(got.vertical_m, 1),
                            "unavoided_m": round(unavoided, 1), "real": unavoided < prot})
     report = built[0].report
     conflicts = sorted(c.boot_s for log in report.traffic for c in log.conflicts)
