@@ -157,15 +157,27 @@ class Track:
     first_s: float
     #: how many reports it has had
     reports: int
+    #: the velocity its positions show, when the reported one contradicts them
+    #: (:meth:`TrackMap.update`); None: the report's own is used
+    observed_mps: Point | None = None
+    #: the report :attr:`observed_mps` was measured from (kept while it is recent)
+    anchor: TrafficReport | None = None
+
+    @property
+    def velocity_mps(self) -> Point | None:
+        """The velocity predicted with: the report's, or the one its positions show when
+        the two disagree; None without a valid one."""
+        return self.observed_mps if self.observed_mps is not None else self.report.velocity_mps
 
     def position_at(self, time_s: float) -> Point:
         """The straight-line prediction at ``time_s`` (without a valid velocity: where it
         was heard). Before the report's time this is the line extended backwards."""
         x, y = self.report.position_m
-        if self.report.velocity_mps is None:
+        v = self.velocity_mps
+        if v is None:
             return (x, y)
         dt = time_s - self.report.time_s
-        return (x + self.report.velocity_mps[0] * dt, y + self.report.velocity_mps[1] * dt)
+        return (x + v[0] * dt, y + v[1] * dt)
 
     def growth_mps(self, params: TrafficParams) -> float:
         """How fast the radius grows with the report's age: ``speed_sigma_mps`` with a
@@ -182,6 +194,33 @@ class Track:
     def age_s(self, now_s: float) -> float:
         """Seconds since the latest report at ``now_s``."""
         return now_s - self.report.time_s
+
+
+#: a velocity is measured from positions this far apart in time at least (vehicle s) ...
+_ANCHOR_MIN_S = 2.0
+#: ... and at most (the anchor moves on)
+_ANCHOR_MAX_S = 6.0
+#: a reported velocity contradicts the positions when it is off the measured one by more
+#: than this (m/s), or this share of the speed
+_CONTRADICTION_MPS = 5.0
+_CONTRADICTION_SHARE = 0.25
+
+
+def _contradicted(anchor: TrafficReport, report: TrafficReport) -> Point | None:
+    """The velocity the two reports' positions show, when ``report``'s valid velocity
+    contradicts it (else None). Real ArduPilot's simulated ADS-B had an aircraft reported
+    at 0 m/s, VALID_VELOCITY set, that drifted 6-7 m/s: predicted where it was, it was
+    never where predicted, and a multirotor stepped aside from it 245 times in 1500 s."""
+    dt = report.time_s - anchor.time_s
+    v = report.velocity_mps
+    if v is None or dt < _ANCHOR_MIN_S:
+        return None
+    seen = ((report.position_m[0] - anchor.position_m[0]) / dt,
+            (report.position_m[1] - anchor.position_m[1]) / dt)
+    off = math.hypot(seen[0] - v[0], seen[1] - v[1])
+    if off <= max(_CONTRADICTION_MPS, _CONTRADICTION_SHARE * math.hypot(*seen)):
+        return None
+    return seen
 
 
 class TrackMap:
@@ -210,11 +249,16 @@ class TrackMap:
         old as) the track's latest is ignored (overtaken on the link)."""
         old = self._tracks.get(report.icao)
         if old is None:
-            self._tracks[report.icao] = Track(report, report.time_s, 1)
+            self._tracks[report.icao] = Track(report, report.time_s, 1, anchor=report)
             return True
         if report.time_s <= old.report.time_s:
             return False
-        self._tracks[report.icao] = Track(report, old.first_s, old.reports + 1)
+        anchor = old.anchor if old.anchor is not None else old.report
+        observed = _contradicted(anchor, report)
+        if report.time_s - anchor.time_s > _ANCHOR_MAX_S:
+            anchor = old.report  # measured over the last few seconds only
+        self._tracks[report.icao] = Track(report, old.first_s, old.reports + 1,
+                                          observed_mps=observed, anchor=anchor)
         return False
 
     def expire(self, now_s: float) -> tuple[int, ...]:
@@ -329,7 +373,7 @@ def _track_arrays(tracks: Sequence[Track], params: TrafficParams
     k = len(tracks)
     tr = np.fromiter((t.report.time_s for t in tracks), float, k)
     tp = np.array([t.report.position_m for t in tracks], dtype=float).reshape(k, 2)
-    tv = np.array([t.report.velocity_mps or (0.0, 0.0) for t in tracks],
+    tv = np.array([t.velocity_mps or (0.0, 0.0) for t in tracks],
                   dtype=float).reshape(k, 2)
     g = np.fromiter((t.growth_mps(params) for t in tracks), float, k)
     return tr, tp, tv, g

@@ -360,3 +360,20 @@ def test_everything_blocked_gives_where_it_is_after_the_lead_not_clear() -> None
     ahead_blocked = EllipseArray([Ellipse(10.0, 0.0, 3.0, 3.0)])
     place = step_aside([], known=ahead_blocked)
     assert not place.clear and "the leg flown on meanwhile" in place.note
+
+
+def test_a_reported_velocity_the_positions_contradict_is_replaced_by_theirs() -> None:
+    """Real ArduPilot's simulated ADS-B: an aircraft reported at 0 m/s (VALID_VELOCITY)
+    that drifted 6-7 m/s. Its positions decide; a velocity they agree with is kept."""
+    params = TrafficParams(300.0, 100.0, 10.0, 60.0, 3.0, 100.0)
+    m = TrackMap(params)
+    for k in range(7):  # 7 m/s east, reported as standing still
+        m.update(TrafficReport(1, float(k), (7.0 * k, 0.0), (0.0, 0.0), 40.0))
+    (t,) = m.tracks()
+    assert t.velocity_mps == pytest.approx((7.0, 0.0))
+    assert t.position_at(16.0) == pytest.approx((112.0, 0.0))
+    m2 = TrackMap(params)
+    for k in range(7):  # 50 m/s, reported as 52: within the tolerance, the report is used
+        m2.update(TrafficReport(2, float(k), (50.0 * k, 0.0), (52.0, 0.0), 40.0))
+    (t2,) = m2.tracks()
+    assert t2.velocity_mps == (52.0, 0.0) and t2.observed_mps is None
