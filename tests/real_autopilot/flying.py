@@ -19,6 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from companion.config import load_world
+from tests.real_autopilot.observer import TrafficSample
 from tests.real_autopilot.sitl import (
     ArduPilotSitl,
     TrackJudgement,
@@ -45,6 +46,9 @@ class FlightResult:
     modes: list[int]
     #: the autopilot's last reported position (None when it reported none)
     last: TrackSample | None
+    #: the positions the observer recorded, and the ADS-B traffic the autopilot forwarded
+    samples: tuple[TrackSample, ...] = ()
+    traffic: tuple[TrafficSample, ...] = ()
 
     def conflicts(self) -> list[dict[str, Any]]:
         """The companion's successful pop-up / conflict replans."""
@@ -69,12 +73,15 @@ class FlightResult:
 
 def fly_and_judge(sitl: ArduPilotSitl, tmp: Path, world: str, vehicle: str, *,
                   timeout_s: float, url: str | None = None,
-                  extra: tuple[str, ...] = ()) -> FlightResult:
-    """``companion fly`` WORLD with VEHICLE on the SITL; judged from its SERIAL1."""
+                  extra: tuple[str, ...] = (), observer_port: int | None = None,
+                  vehicle_path: Path | None = None) -> FlightResult:
+    """``companion fly`` WORLD with VEHICLE (or the profile at ``vehicle_path``) on the
+    SITL; judged from its SERIAL1 (or ``observer_port``)."""
     world_path = WORLDS / f"{world}.yaml"
+    profile = vehicle_path or VEHICLES / f"{vehicle}.yaml"
     track = tmp / f"fly-{world}.json"
     argv = [sys.executable, "-m", "companion", "fly", str(world_path), "--connect",
-            url or sitl.url, "--vehicle", str(VEHICLES / f"{vehicle}.yaml"), "--track",
+            url or sitl.url, "--vehicle", str(profile), "--track",
             str(track), "--tlog", str(tmp / f"fly-{world}.tlog"), "--timeout", str(timeout_s),
             "--ready-timeout", "60", "--quiet", *extra]
     t0 = time.monotonic()
@@ -82,10 +89,11 @@ def fly_and_judge(sitl: ArduPilotSitl, tmp: Path, world: str, vehicle: str, *,
     proc = subprocess.Popen(argv, cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                             env={**os.environ})
     try:
-        with observing(sitl, connect_timeout_s=30.0) as obs:
+        with observing(sitl, port=observer_port, connect_timeout_s=30.0) as obs:
             out, _ = proc.communicate(timeout=timeout_s + 90.0)
             samples = obs.track()
             texts, modes = obs.text_log(), obs.mode_log()
+            traffic = obs.traffic_log()
     finally:
         if proc.poll() is None:
             proc.kill()
@@ -94,7 +102,8 @@ def fly_and_judge(sitl: ArduPilotSitl, tmp: Path, world: str, vehicle: str, *,
     report: dict[str, Any] = json.loads(track.read_text()) if track.exists() else {}
     judgement = judge_track(samples, load_world(world_path), min_alt_m=5.0)
     return FlightResult(proc.returncode, text, report, judgement, time.monotonic() - t0,
-                        texts, modes, samples[-1] if samples else None)
+                        texts, modes, samples[-1] if samples else None, tuple(samples),
+                        tuple(traffic))
 
 
 def assert_landed(result: FlightResult) -> None:

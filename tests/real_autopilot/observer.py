@@ -3,9 +3,9 @@
 :class:`Observer` opens a TCP link to one of the autopilot's serial ports (SERIAL1 for
 ArduPilot SITL), with pymavlink's generated codec over a plain socket (system id 250,
 nothing shared with ``companion.link``, so a bug there cannot hide in the judgement). It
-asks for GLOBAL_POSITION_INT at 10 Hz and MISSION_CURRENT *on its own link* (ArduPilot's
-SET_MESSAGE_INTERVAL is per link) and records the autopilot's positions, its modes,
-STATUSTEXT and the current item.
+asks for GLOBAL_POSITION_INT at 10 Hz, MISSION_CURRENT and ADSB_VEHICLE *on its own link*
+(ArduPilot's SET_MESSAGE_INTERVAL is per link) and records the autopilot's positions, its
+modes, STATUSTEXT, the current item and the ADS-B traffic its receiver forwards.
 """
 
 from __future__ import annotations
@@ -35,6 +35,20 @@ class TrackSample:
     wall_s: float
 
 
+@dataclass(frozen=True, slots=True)
+class TrafficSample:
+    """One ADSB_VEHICLE the autopilot forwarded: ICAO address, degrees, metres AMSL, its
+    ``tslc`` and when it arrived (wall s, on the same link as the positions)."""
+
+    icao: int
+    lat_deg: float
+    lon_deg: float
+    alt_amsl_m: float
+    tslc_s: float
+    flags: int
+    wall_s: float
+
+
 class Observer:
     """An independent MAVLink link (TCP) that records what the autopilot reports.
 
@@ -55,6 +69,7 @@ class Observer:
         self.modes: list[tuple[float, int, int]] = []  # (wall s, custom_mode, base_mode)
         self.texts: list[tuple[float, str]] = []
         self.mission_current: list[tuple[float, int]] = []
+        self.traffic: list[TrafficSample] = []
         self.mav_type: int | None = None
         self._lock = threading.Lock()
         self._stop = threading.Event()
@@ -83,7 +98,8 @@ class Observer:
         mav = self._mod
         interval_us = 1e6 / self.rate_hz
         for msg_id, us in ((mav.MAVLINK_MSG_ID_GLOBAL_POSITION_INT, interval_us),
-                           (mav.MAVLINK_MSG_ID_MISSION_CURRENT, 5e5)):
+                           (mav.MAVLINK_MSG_ID_MISSION_CURRENT, 5e5),
+                           (mav.MAVLINK_MSG_ID_ADSB_VEHICLE, 1e5)):
             self._send(mav.MAVLink_command_long_message(
                 1, 0, mav.MAV_CMD_SET_MESSAGE_INTERVAL, 0, msg_id, us, 0, 0, 0, 0, 0))
         self._send(mav.MAVLink_heartbeat_message(mav.MAV_TYPE_GCS, mav.MAV_AUTOPILOT_INVALID,
@@ -127,6 +143,10 @@ class Observer:
                 self.mav_type = msg.type
                 if not self.modes or self.modes[-1][1] != msg.custom_mode:
                     self.modes.append((wall_s, msg.custom_mode, msg.base_mode))
+            elif kind == "ADSB_VEHICLE":
+                self.traffic.append(TrafficSample(msg.ICAO_address, msg.lat / 1e7,
+                                                  msg.lon / 1e7, msg.altitude / 1000.0,
+                                                  float(msg.tslc), msg.flags, wall_s))
             elif kind == "STATUSTEXT":
                 self.texts.append((wall_s, msg.text))
             elif kind == "MISSION_CURRENT" and (not self.mission_current
@@ -138,6 +158,11 @@ class Observer:
         """The positions recorded so far (never those near 0/0 before the EKF origin)."""
         with self._lock:
             return list(self.samples)
+
+    def traffic_log(self) -> list[TrafficSample]:
+        """The ADSB_VEHICLE reports recorded so far."""
+        with self._lock:
+            return list(self.traffic)
 
     def text_log(self) -> list[str]:
         """STATUSTEXT lines so far."""

@@ -290,15 +290,23 @@ def _wait_listening(port: int, proc: subprocess.Popen[bytes], timeout_s: float) 
 
 def start_ardupilot(kind: ArduPilotKind, workdir: Path, *, speedup: float,
                     home: SitlHome = HOME, serial0: str | None = None,
-                    extra_args: Sequence[str] = ()) -> ArduPilotSitl:
+                    extra_args: Sequence[str] = (),
+                    params: dict[str, float] | None = None) -> ArduPilotSitl:
     """Start ``kind`` in ``workdir`` (created) on a free instance; returns when SERIAL0
     (or, with ``serial0`` given, SERIAL1) listens. The caller must :meth:`~ArduPilotSitl.stop`
-    it (the :func:`ardupilot` fixture does)."""
+    it (the :func:`ardupilot` fixture does). ``params``: parameters set at boot, by a second
+    defaults file after the vehicle's own (so that those read only at boot, such as
+    ``ADSB_TYPE``, take effect without a reboot)."""
     binary, defaults = ardupilot_paths(kind)
     workdir.mkdir(parents=True, exist_ok=True)
     lease = lease_instance()
+    defaults_arg = str(defaults)
+    if params:
+        extra = workdir / "extra.parm"
+        extra.write_text("".join(f"{name} {value:g}\n" for name, value in params.items()))
+        defaults_arg += f",{extra}"
     argv = [str(binary), "--model", kind.model, "--speedup", f"{speedup:g}", "--defaults",
-            str(defaults), f"-I{lease.instance}", "--home", home.arg(), "-w"]
+            defaults_arg, f"-I{lease.instance}", "--home", home.arg(), "-w"]
     if serial0 is not None:
         argv += ["--serial0", serial0]
     argv += list(extra_args)
@@ -317,9 +325,9 @@ def start_ardupilot(kind: ArduPilotKind, workdir: Path, *, speedup: float,
 
 
 @contextlib.contextmanager
-def observing(sitl: ArduPilotSitl, **kw: Any) -> Iterator[Observer]:
-    """An :class:`Observer` on the SITL's SERIAL1, closed afterwards."""
-    obs = Observer(sitl.observer_port, **kw)
+def observing(sitl: ArduPilotSitl, *, port: int | None = None, **kw: Any) -> Iterator[Observer]:
+    """An :class:`Observer` on the SITL's SERIAL1 (or ``port``), closed afterwards."""
+    obs = Observer(sitl.observer_port if port is None else port, **kw)
     try:
         yield obs
     finally:
