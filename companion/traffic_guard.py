@@ -39,9 +39,6 @@ __all__ = ["TRAFFIC_MAX_SPEED_MPS", "TRAFFIC_SPEED_SIGMA_MPS", "TrafficGuard",
 TRAFFIC_SPEED_SIGMA_MPS = 3.0
 #: ... and when it is not: it could be flying anywhere at this speed (about 200 kt)
 TRAFFIC_MAX_SPEED_MPS = 100.0
-#: what stepping aside takes beyond flying the protection radius at cruise speed: the
-#: command's round trips, a multirotor's braking and acceleration, a plane's turn (vehicle s)
-ACT_MARGIN_S = 15.0
 #: a track's positions are kept for the flight record at most this often (vehicle s)
 _LOG_PERIOD_S = 1.0
 
@@ -65,20 +62,6 @@ class TrafficGuard:
         self.bounds_m = bounds_m
         self.logs: dict[int, TrafficLog] = {}
         self.dropped = 0  # reports that could not be placed in vehicle time
-
-    @property
-    def act_window_s(self) -> float:
-        """How far ahead a predicted loss of separation is acted on (a step aside; a resume
-        waited for): the time stepping aside takes — the protection radius and the hold's
-        orbit flown at cruise speed, plus :data:`ACT_MARGIN_S` — at most the horizon.
-        Losses further ahead are judged again at every report, on fresher reports: acted
-        on at once, an uncertainty grown over the whole 60 s horizon kept a multirotor
-        stepping aside round a hovering aircraft 476 m from its goal (real ArduCopter's
-        simulated ADS-B, 263 steps aside in 1500 s) while the loss it feared stayed 58 s
-        away."""
-        escape_s = ((self.params.protection_m + self.stay_radius_m)
-                    / self.vehicle.cruise_speed_mps + ACT_MARGIN_S)
-        return min(self.params.horizon_s, escape_s)
 
     @property
     def stay_radius_m(self) -> float:
@@ -120,15 +103,15 @@ class TrafficGuard:
 
     def conflict(self, path_m: list[Point], boot_s: float, own_rel_alt_m: float | None, *,
                  holding: bool = False) -> Encounter | None:
-        """The first predicted loss of separation within :attr:`act_window_s` on ``path_m``
-        flown from ``boot_s`` at cruise speed (then stayed at its end; ``holding``: the
-        vehicle holds there now, as on its orbit)."""
+        """The first predicted loss of separation over the horizon on ``path_m`` flown from
+        ``boot_s`` at cruise speed (then stayed at its end; ``holding``: the vehicle holds
+        there now, as on its orbit)."""
         tracks = self.tracks(boot_s, own_rel_alt_m)
         if not tracks or not path_m:
             return None
         return first_loss(path_m, self.vehicle.cruise_speed_mps, boot_s, tracks, self.params,
                           stay_radius_m=self.stay_radius_m if holding or len(path_m) == 1
-                          else 0.0, until_s=boot_s + self.act_window_s)
+                          else 0.0)
 
     def escape(self, position_m: Point, velocity_mps: Point, boot_s: float,
                own_rel_alt_m: float | None, *, known: EllipseArray, lead_s: float,
