@@ -48,8 +48,10 @@ class AdsbDropped:
 
 
 def traffic_from_message(msg: m.AdsbVehicle, *, time_s: float, frame: LocalFrame,
-                         home_alt_amsl_m: float) -> TrafficHeard | AdsbDropped:
-    """``msg``, received at ``time_s`` (our clock), in the world's local frame (module notes).
+                         home_alt_amsl_m: float, sent_boot_s: float | None = None
+                         ) -> TrafficHeard | AdsbDropped:
+    """``msg``, received at ``time_s`` (our clock; sent at vehicle time ``sent_boot_s`` if
+    known), in the world's local frame (module notes).
 
     >>> from mission.world import GeoOrigin
     >>> frame = LocalFrame.from_origin(GeoOrigin(47.0, 8.0, 400.0))
@@ -83,4 +85,4 @@ def traffic_from_message(msg: m.AdsbVehicle, *, time_s: float, frame: LocalFrame
     return TrafficHeard(time_s=time_s, icao=icao, position_m=position_m,
                         velocity_mps=velocity_mps, rel_alt_m=rel_alt_m,
                         age_s=max(0.0, float(msg.tslc) - 1.0),
-                        callsign=msg.callsign.strip("\x00 "))
+                        callsign=msg.callsign.strip("\x00 "), sent_boot_s=sent_boot_s)

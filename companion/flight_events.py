@@ -149,9 +149,11 @@ class ObstaclesSensed:
 @dataclass(frozen=True, slots=True, kw_only=True)
 class TrafficHeard:
     """One ADS-B traffic report (ADSB_VEHICLE, decoded by :mod:`companion.adsb`): where the
-    aircraft was ``age_s`` (its ``tslc``) before ``time_s``; ``velocity_mps`` (east, north)
-    None when heading or speed are not valid, ``rel_alt_m`` (above home) None when the
-    altitude is not. The controller places it in vehicle time itself."""
+    aircraft was ``age_s`` (from its ``tslc``) before it was sent; ``velocity_mps`` (east,
+    north) None when heading or speed are not valid, ``rel_alt_m`` (above home) None when
+    the altitude is not. ``sent_boot_s``: the vehicle time it was sent at, as far as the
+    shell knows it (the ``time_boot`` of the position report just before it on the link);
+    None: the controller places it by its arrival ``time_s``."""
 
     time_s: float
     icao: int
@@ -160,6 +162,7 @@ class TrafficHeard:
     rel_alt_m: float | None
     age_s: float = 0.0
     callsign: str = ""
+    sent_boot_s: float | None = None
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)

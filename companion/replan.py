@@ -379,9 +379,13 @@ class Flight:
     async def _traffic_feed(self) -> None:
         """ADSB_VEHICLE from the vehicle (its ADS-B receiver), as :class:`TrafficHeard`;
         reports whose flags make them unusable are dropped and counted
-        (:mod:`companion.adsb`)."""
+        (:mod:`companion.adsb`). Each is stamped with the ``time_boot`` of the position
+        report just before it on the link (one subscription keeps their order): the
+        vehicle time it was sent at, within a position period."""
         link = self.link
-        with link.subscribe(m.AdsbVehicle, source=(link.vehicle_source()[0], None)) as sub:
+        sent_boot_s: float | None = None
+        with link.subscribe(m.AdsbVehicle, m.GlobalPositionInt,
+                            source=(link.vehicle_source()[0], None)) as sub:
             # ArduPilot forwards its receiver's list only when asked (PX4 and the stub as
             # heard); a vehicle without a receiver may refuse: logged (INFO), not waited for
             try:
@@ -395,10 +399,14 @@ class Flight:
                 log.info("%s", exc)
             while True:
                 packet = await sub.get(None)
+                if isinstance(packet.message, m.GlobalPositionInt):
+                    sent_boot_s = packet.message.time_boot_ms / 1000.0
+                    continue
                 if not isinstance(packet.message, m.AdsbVehicle):
                     continue
                 heard = traffic_from_message(packet.message, time_s=packet.time_s,
-                                             frame=self.frame, home_alt_amsl_m=self._home_alt_m)
+                                             frame=self.frame, home_alt_amsl_m=self._home_alt_m,
+                                             sent_boot_s=sent_boot_s)
                 if isinstance(heard, AdsbDropped):
                     self.adsb_dropped += 1
                     if self.adsb_dropped == 1:

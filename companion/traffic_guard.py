@@ -73,10 +73,15 @@ class TrafficGuard:
 
     def hear(self, ev: TrafficHeard, *, boot_s: float, state_time_s: float,
              scale: float) -> str | None:
-        """Place ``ev`` in vehicle time, from the last position report (``boot_s`` at
-        ``state_time_s`` on our clock) and the vehicle's time scale; the text to log when
-        it starts a track."""
-        at_boot_s = boot_s + scale * (ev.time_s - state_time_s) - ev.age_s
+        """Place ``ev`` in vehicle time — when it was sent (``sent_boot_s``), or else by
+        its arrival from the last position report (``boot_s`` at ``state_time_s`` on our
+        clock) and the vehicle's time scale —; the text to log when it starts a track.
+        (ADSB_VEHICLE has no time stamp. By arrival, at a SITL speed-up of 10 on a busy
+        machine, 0.1-0.3 s of our event loop's lag became 1-3 s of vehicle time: a fast
+        aircraft misplaced by up to 300 m, and a closest approach judged 67 m off.)"""
+        sent_s = (ev.sent_boot_s if ev.sent_boot_s is not None
+                  else boot_s + scale * (ev.time_s - state_time_s))
+        at_boot_s = sent_s - ev.age_s
         report = TrafficReport(icao=ev.icao, time_s=at_boot_s, position_m=ev.position_m,
                                velocity_mps=ev.velocity_mps, rel_alt_m=ev.rel_alt_m,
                                callsign=ev.callsign)

@@ -661,15 +661,16 @@ class _Shell:
             if delay is None:
                 continue
             heard = (a.icao, (x + float(nx), y + float(ny)), a.velocity_at(t), a.rel_alt_m,
-                     a.callsign)
+                     a.callsign, now)
             self.q.after(delay, self._traffic_heard(*heard))
 
     def _traffic_heard(self, icao: int, position_m: tuple[float, float],
                        velocity_mps: tuple[float, float], rel_alt_m: float,
-                       callsign: str) -> Callable[[], None]:
+                       callsign: str, sent_s: float) -> Callable[[], None]:
+        # stamped with its send time, as the shell stamps it (the position just before it)
         return lambda: self.deliver(fe.TrafficHeard(
             time_s=self.wall(), icao=icao, position_m=position_m, velocity_mps=velocity_mps,
-            rel_alt_m=rel_alt_m, age_s=0.0, callsign=callsign))
+            rel_alt_m=rel_alt_m, age_s=0.0, callsign=callsign, sent_boot_s=sent_s))
 
     def notices(self) -> None:
         for n in self.v.ap.drain():
