@@ -945,11 +945,11 @@ class FlightController:
         return out
 
     def _on_traffic(self, ev: TrafficHeard) -> list[Command]:
-        """An ADS-B report: placed in vehicle time by the last position report (none yet:
-        it cannot be placed, and is counted); acted on at the next position report."""
+        """An ADS-B report, kept as a track; acted on at the next position report. Before
+        the first position report none is kept (a report stamped by arrival cannot be
+        placed in vehicle time yet; the aircraft's next one, half a second later, is)."""
         st = self._last
         if st is None:
-            self.traffic.dropped += 1
             return []
         text = self.traffic.hear(ev, boot_s=st.boot_s, state_time_s=st.time_s,
                                  scale=self.clock.scale)
@@ -980,15 +980,8 @@ class FlightController:
             st.position_m, st.velocity_mps, st.boot_s, st.rel_alt_m,
             known=self.keeper.known_array,
             lead_s=2.0 * self.clock.peak * self._hold_lat.estimate_s, goal_m=self.world.goal_m)
-        self._resumed = None
-        op = HoldAt(op_id=self._op_id(), method=HoldMethod.REPOSITION, center_m=place.center_m,
-                    radius_m=self.vehicle.loiter_radius_m, clockwise=True,
-                    rel_alt_m=st.rel_alt_m, reason=f"traffic {enc.icao:06X}",
-                    final=self._interrupted)
-        self._hold_op = op
-        self._last_hold = op
-        self._hold_op_started_s = st.time_s
-        self._hold_budget = (0.0, 0.0)
+        op = self._hold_at(st, place.center_m, self.vehicle.loiter_radius_m, clockwise=True,
+                           reason=f"traffic {enc.icao:06X}", budget=(0.0, 0.0))
         self.report.traffic_holds += 1
         c = place.center_m
         self.traffic.logs[enc.icao].conflicts.append(TrafficConflict(
@@ -2078,19 +2071,27 @@ class FlightController:
         self._hold_deferred = False
         # the hold replaces what the resume set going (not before: whether flying on is
         # clear is judged on the item the vehicle may fly after a resume not confirmed)
-        self._resumed = None
-        op = HoldAt(op_id=self._op_id(), method=HoldMethod.REPOSITION, center_m=place.center_m,
-                    radius_m=place.radius_m, clockwise=place.clockwise, rel_alt_m=st.rel_alt_m,
-                    reason=reason, final=self._interrupted)
-        self._hold_op = op
-        self._last_hold = op
-        self._hold_op_started_s = st.time_s
-        self._hold_budget = budget
+        op = self._hold_at(st, place.center_m, place.radius_m, clockwise=place.clockwise,
+                           reason=reason, budget=budget)
         center = place.center_m
         return [Notify(text=f"holding: {reason} ({d:.0f} m to the conflict, budget "
                             f"{budget[0]:.0f} + {budget[1]:.0f} m); {place.note} at "
                             f"({center[0]:.0f}, {center[1]:.0f}) m, radius "
                             f"{place.radius_m:.0f} m", warning=True), op]
+
+    def _hold_at(self, st: VehicleState, center_m: Point, radius_m: float, *, clockwise: bool,
+                 reason: str, budget: tuple[float, float]) -> HoldAt:
+        """The hold command (DO_REPOSITION) at ``center_m``, as the outstanding hold; it
+        replaces what a resume set going."""
+        self._resumed = None
+        op = HoldAt(op_id=self._op_id(), method=HoldMethod.REPOSITION, center_m=center_m,
+                    radius_m=radius_m, clockwise=clockwise, rel_alt_m=st.rel_alt_m,
+                    reason=reason, final=self._interrupted)
+        self._hold_op = op
+        self._last_hold = op
+        self._hold_op_started_s = st.time_s
+        self._hold_budget = budget
+        return op
 
     def _held_clear_of_real(self, st: VehicleState) -> bool:
         """Whether the path the vehicle flies on the mission it holds (legs and turns)

@@ -61,7 +61,6 @@ class TrafficGuard:
         self.map = TrackMap(self.params)
         self.bounds_m = bounds_m
         self.logs: dict[int, TrafficLog] = {}
-        self.dropped = 0  # reports that could not be placed in vehicle time
 
     @property
     def stay_radius_m(self) -> float:
