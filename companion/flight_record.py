@@ -153,6 +153,8 @@ class FlightReport:
     traffic: list[TrafficLog] = field(default_factory=list)
     #: holds the companion stepped aside to for traffic
     traffic_holds: int = 0
+    #: ADS-B reports not used (their flags: companion.adsb)
+    traffic_unused: int = 0
 
     @property
     def flown_m(self) -> float:

@@ -300,7 +300,6 @@ class Flight:
         self._holding: set[asyncio.Task[None]] = set()
         self._finish: Finish | None = None
         self._home_alt_m = 0.0  # home's altitude (AMSL), known once the vehicle is ready
-        self.adsb_dropped = 0  # ADS-B reports not used (flags: companion.adsb)
 
     def say(self, text: str) -> None:
         log.info("%s", text.lstrip("\r\n"))
@@ -408,8 +407,8 @@ class Flight:
                                              frame=self.frame, home_alt_amsl_m=self._home_alt_m,
                                              sent_boot_s=sent_boot_s)
                 if isinstance(heard, AdsbDropped):
-                    self.adsb_dropped += 1
-                    if self.adsb_dropped == 1:
+                    self.report.traffic_unused += 1
+                    if self.report.traffic_unused == 1:
                         self.say(f"\nwarning: ADS-B report of {heard.icao:06X} not used: "
                                  f"{heard.why} (further ones are counted)")
                     continue

@@ -33,11 +33,13 @@ def separation_lost(report: FlightReport, vehicle: VehicleProfile) -> list[Traff
 
 def traffic_lines(report: FlightReport, vehicle: VehicleProfile) -> list[str]:
     """One line for the traffic heard, one per aircraft; nothing when none was heard."""
-    if not report.traffic:
+    if not report.traffic and not report.traffic_unused:
         return []
+    unused = (f", {report.traffic_unused} reports not used (their flags)"
+              if report.traffic_unused else "")
     lines = [f"traffic: {len(report.traffic)} aircraft heard, {report.traffic_holds} steps "
              f"aside; protection {vehicle.traffic_protection_m:.0f} m within "
-             f"+-{vehicle.traffic_band_m:.0f} m of our altitude"]
+             f"+-{vehicle.traffic_band_m:.0f} m of our altitude{unused}"]
     for s in _separations(report, vehicle):
         name = f" {s.callsign}" if s.callsign else ""
         vert = "altitude unknown" if s.vertical_m is None else f"{s.vertical_m:+.0f} m vertically"
@@ -76,6 +78,6 @@ def traffic_json(report: FlightReport, vehicle: VehicleProfile) -> dict[str, Any
                                              num(c.hold_center_m[1])]}
                           for c in log.conflicts]})
     return {"protection_m": vehicle.traffic_protection_m, "band_m": vehicle.traffic_band_m,
-            "steps_aside": report.traffic_holds,
+            "steps_aside": report.traffic_holds, "reports_not_used": report.traffic_unused,
             "report_columns": ["vehicle_time_s", "x_m", "y_m", "rel_alt_m", "velocity_mps"],
             "aircraft": aircraft}

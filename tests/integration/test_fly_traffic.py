@@ -147,6 +147,7 @@ async def test_stale_out_of_band_and_untrustworthy_traffic(processes: Starter,  
     assert "ADS-B report of B00002 not used: its position is not valid" in text
     heard = {a["icao"]: a for a in track["traffic"]["aircraft"]}
     assert 0xB00002 not in heard and 0xB00001 in heard and 0xB00003 in heard
+    assert track["traffic"]["reports_not_used"] > 10  # every one of B00002's, at 2 Hz
     assert not heard[0xB00001]["conflicts"], heard[0xB00001]["conflicts"]
     assert heard[0xB00003]["conflicts"], text
     # the silent one was not heard after it went silent; the one above kept transmitting
