@@ -47,12 +47,13 @@ def aircraft(icao: int, at_m: tuple[float, float], at_s: float, course_deg: floa
 
 
 def world(tmp: Path, name: str, traffic: list[dict[str, Any]], *,
-          bounds: tuple[float, float, float, float] = (0, 0, 3000, 2000)) -> Path:
+          bounds: tuple[float, float, float, float] = (0, 0, 3000, 2000),
+          start: tuple[float, float] = START, goal: tuple[float, float] = GOAL) -> Path:
     path = tmp / f"{name}.yaml"
     path.write_text(yaml.safe_dump({
         "name": name, "units": "m", "bounds": list(bounds), "r_safe": 50,
         "origin": {"lat_deg": 47.3977, "lon_deg": 8.5456, "alt_m": 488},
-        "start": list(START), "goal": list(GOAL), "obstacles": [], "traffic": traffic}))
+        "start": list(start), "goal": list(goal), "obstacles": [], "traffic": traffic}))
     return path
 
 
@@ -117,10 +118,10 @@ async def test_a_fixed_wing_orbits_clear_of_crossing_traffic(processes: Starter,
     """A plane cannot stop: its hold is an orbit, which must keep the separation too."""
     at = (2500.0, 2000.0)
     w = world(tmp_path, "plane_crossing",
-              [aircraft(0xA00002, at, meeting_s(at[0] + 300.0, 20.0), 0.0, 50.0, 100.0)],
-              bounds=(0, 0, 6000, 4000))
-    w.write_text(w.read_text().replace("- 200.0\n- 1000.0", "- 400.0\n- 2000.0")
-                 .replace("- 2800.0\n- 1000.0", "- 5600.0\n- 2000.0"))
+              # the plane is at x = 2500 about 150 s after arming: 2100 m at 20 m/s after a
+              # climb-out of ~45 s
+              [aircraft(0xA00002, at, 150.0, 0.0, 50.0, 100.0)],
+              bounds=(0, 0, 6000, 4000), start=(400.0, 2000.0), goal=(5600.0, 2000.0))
     rc, text, stub, track = await fly(processes, tmp_path, w, "px4", PLANE)
     assert_separated(rc, text, stub, icaos={0xA00002})
     assert track["traffic"]["steps_aside"] >= 1, text
