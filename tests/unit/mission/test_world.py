@@ -32,7 +32,7 @@ def _with(**changes: Any) -> dict[str, Any]:
         (_with(goal=None), "goal", "goal: missing (required)"),
         (_with(colour="red"), "world",
          "world: unknown key 'colour' (allowed: bounds, goal, name, obstacles, origin, r_safe, "
-         "start, units, unknown_obstacles)"),
+         "start, traffic, units, unknown_obstacles)"),
         (_with(obstacles=[{"center": [500, 500], "a": 100, "b": 50, "c": 1}]), "obstacles[0]",
          "obstacles[0]: unknown key 'c' (allowed: a, b, center, theta_deg)"),
         (_with(obstacles=[{"center": [500, 500], "a": 100}]), "obstacles[0].b",
