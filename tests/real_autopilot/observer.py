@@ -38,7 +38,9 @@ class TrackSample:
 @dataclass(frozen=True, slots=True)
 class TrafficSample:
     """One ADSB_VEHICLE the autopilot forwarded: ICAO address, degrees, metres AMSL, its
-    ``tslc`` and when it arrived (wall s, on the same link as the positions)."""
+    ``tslc``, when it arrived (wall s) and the boot time of the position just before it on
+    the link (``after_boot_s``: when it was sent, within a position period, however late
+    a loaded machine parses the link)."""
 
     icao: int
     lat_deg: float
@@ -47,6 +49,7 @@ class TrafficSample:
     tslc_s: float
     flags: int
     wall_s: float
+    after_boot_s: float
 
 
 class Observer:
@@ -70,6 +73,7 @@ class Observer:
         self.texts: list[tuple[float, str]] = []
         self.mission_current: list[tuple[float, int]] = []
         self.traffic: list[TrafficSample] = []
+        self._last_boot_s = 0.0
         self.mav_type: int | None = None
         self._lock = threading.Lock()
         self._stop = threading.Event()
@@ -132,6 +136,7 @@ class Observer:
         kind = msg.get_type()
         with self._lock:
             if kind == "GLOBAL_POSITION_INT":
+                self._last_boot_s = msg.time_boot_ms / 1000.0
                 if abs(msg.lat) < _NO_ORIGIN_E7 and abs(msg.lon) < _NO_ORIGIN_E7:
                     # before its EKF has an origin ArduPlane reports positions *near* 0/0
                     # (7.7e-5, 2.7e-4 deg seen), not exactly 0/0
@@ -146,7 +151,8 @@ class Observer:
             elif kind == "ADSB_VEHICLE":
                 self.traffic.append(TrafficSample(msg.ICAO_address, msg.lat / 1e7,
                                                   msg.lon / 1e7, msg.altitude / 1000.0,
-                                                  float(msg.tslc), msg.flags, wall_s))
+                                                  float(msg.tslc), msg.flags, wall_s,
+                                                  self._last_boot_s))
             elif kind == "STATUSTEXT":
                 self.texts.append((wall_s, msg.text))
             elif kind == "MISSION_CURRENT" and (not self.mission_current
