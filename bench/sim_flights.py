@@ -33,11 +33,8 @@ from __future__ import annotations
 
 import argparse
 import functools
-import json
 import math
-import multiprocessing
 import random
-import signal
 import statistics
 import time
 import traceback
@@ -45,6 +42,7 @@ from collections import Counter
 from pathlib import Path
 from typing import Any
 
+from bench.flight_pool import fly_all, write_summary
 from sitl_stub.flavour import Flavour
 from tests.sim.channel import LinkFaults
 from tests.sim.flight import Airframe, Scenario, fly_scenario
@@ -208,23 +206,12 @@ def markdown(s: dict[str, Any], command: str) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _worker_init() -> None:
-    signal.signal(signal.SIGTERM, signal.SIG_DFL)  # Pool.terminate() must end a worker
-
-
 def _write(out: Path, rows: list[dict[str, Any]], wall_s: float, jobs: int, requested: int,
            command: str) -> str:
     rows = sorted(rows, key=lambda r: r["i"])
     s = summarise(rows, wall_s, jobs)
     s["requested"] = requested
-    md = markdown(s, command)
-    if len(rows) < requested:
-        md = (f"**Partial: {len(rows)} of the {requested} flights requested were flown when "
-              f"the run was stopped or this snapshot was written.**\n\n") + md
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "sim_flights.json").write_text(json.dumps({"summary": s, "flights": rows}, indent=1))
-    (out / "sim_flights.md").write_text(md)
-    return md
+    return write_summary(out, "sim_flights", s, rows, markdown(s, command), requested)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -249,30 +236,10 @@ def main(argv: list[str] | None = None) -> int:
     run = functools.partial(fly_one, range_sensing=args.sensor == "range",
                             airframe_only=None if args.airframe == "any"
                             else Airframe(args.airframe))
-    stop = {"now": False}
-
-    def on_term(signum: int, frame: object) -> None:
-        stop["now"] = True
-
-    signal.signal(signal.SIGTERM, on_term)
-    t0 = time.monotonic()
-    rows: list[dict[str, Any]] = []
-    with multiprocessing.get_context("fork").Pool(args.jobs, initializer=_worker_init) as pool:
-        results = pool.imap_unordered(run, idx, chunksize=1)
-        while len(rows) < args.flights and not stop["now"]:
-            try:
-                row = results.next(timeout=1.0)
-            except multiprocessing.TimeoutError:
-                continue
-            rows.append(row)
-            k = len(rows)
-            if k % args.write_every == 0:
-                _write(args.out, rows, time.monotonic() - t0, args.jobs, args.flights, command)
-                print(f"{k}/{args.flights} flights, {time.monotonic() - t0:.0f} s", flush=True)
-        if stop["now"]:
-            print(f"stopped after {len(rows)} flights", flush=True)
-            pool.terminate()
-    md = _write(args.out, rows, time.monotonic() - t0, args.jobs, args.flights, command)
+    rows, wall_s = fly_all(run, idx, jobs=args.jobs, write_every=args.write_every,
+                           snapshot=lambda rows, wall_s: _write(
+                               args.out, rows, wall_s, args.jobs, args.flights, command))
+    md = _write(args.out, rows, wall_s, args.jobs, args.flights, command)
     print(md)
     print(f"wrote {args.out / 'sim_flights.json'} and {args.out / 'sim_flights.md'}")
     return 0

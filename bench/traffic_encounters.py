@@ -48,11 +48,8 @@ from __future__ import annotations
 
 import argparse
 import functools
-import json
 import math
-import multiprocessing
 import random
-import signal
 import statistics
 import time
 import traceback
@@ -61,6 +58,7 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
+from bench.flight_pool import fly_all, write_summary
 from mission.world import World
 from sitl_stub.flavour import Flavour
 from tests.sim.channel import LinkFaults
@@ -369,24 +367,13 @@ def markdown(s: dict[str, Any], command: str, family: str) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _worker_init() -> None:
-    signal.signal(signal.SIGTERM, signal.SIG_DFL)  # Pool.terminate() must end a worker
-
-
 def _write(out: Path, family: str, rows: list[dict[str, Any]], wall_s: float, jobs: int,
            requested: int, command: str) -> str:
     rows = sorted(rows, key=lambda r: r["i"])
     s = summarise(rows, wall_s, jobs)
     s["requested"] = requested
-    md = markdown(s, command, family)
-    if len(rows) < requested:
-        md = (f"**Partial: {len(rows)} of the {requested} flights requested were flown when "
-              f"the run was stopped or this snapshot was written.**\n\n") + md
-    out.mkdir(parents=True, exist_ok=True)
-    (out / f"traffic_{family}.json").write_text(json.dumps({"summary": s, "flights": rows},
-                                                           indent=1))
-    (out / f"traffic_{family}.md").write_text(md)
-    return md
+    return write_summary(out, f"traffic_{family}", s, rows, markdown(s, command, family),
+                         requested)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -407,32 +394,11 @@ def main(argv: list[str] | None = None) -> int:
     command = (f"python -m bench.traffic_encounters --first {args.first} --flights "
                f"{args.flights} --jobs {args.jobs} --family {args.family} --out {args.out}")
     run = functools.partial(fly_one, family=args.family)
-    stop = {"now": False}
-
-    def on_term(signum: int, frame: object) -> None:
-        stop["now"] = True
-
-    signal.signal(signal.SIGTERM, on_term)
-    t0 = time.monotonic()
-    rows: list[dict[str, Any]] = []
-    with multiprocessing.get_context("fork").Pool(args.jobs, initializer=_worker_init) as pool:
-        results = pool.imap_unordered(run, idx, chunksize=1)
-        while len(rows) < args.flights and not stop["now"]:
-            try:
-                row = results.next(timeout=1.0)
-            except multiprocessing.TimeoutError:
-                continue
-            rows.append(row)
-            k = len(rows)
-            if k % args.write_every == 0:
-                _write(args.out, args.family, rows, time.monotonic() - t0, args.jobs,
-                       args.flights, command)
-                print(f"{k}/{args.flights} flights, {time.monotonic() - t0:.0f} s", flush=True)
-        if stop["now"]:
-            print(f"stopped after {len(rows)} flights", flush=True)
-            pool.terminate()
-    md = _write(args.out, args.family, rows, time.monotonic() - t0, args.jobs, args.flights,
-                command)
+    rows, wall_s = fly_all(run, idx, jobs=args.jobs, write_every=args.write_every,
+                           snapshot=lambda rows, wall_s: _write(
+                               args.out, args.family, rows, wall_s, args.jobs, args.flights,
+                               command))
+    md = _write(args.out, args.family, rows, wall_s, args.jobs, args.flights, command)
     print(md)
     print(f"wrote {args.out / f'traffic_{args.family}.json'} and "
           f"{args.out / f'traffic_{args.family}.md'}")
