@@ -2,10 +2,13 @@
 its separation from the traffic, and what does stepping aside cost?
 
 ``python -m bench.traffic_encounters --first 0 --flights 200 --jobs 2 --out out/traffic``
-(``--family heldout`` for the held-out generator)
+(``--family manoeuvre`` for turning encounters, ``--family heldout`` for the held-out
+generator)
 
-Flight ``i`` draws its scenario from ``random.Random(i)`` (same ``i`` and family, same
-flight), flown by :mod:`tests.sim.flight` with the traffic of :mod:`tests.sim.traffic`:
+Flight ``i`` draws its scenario from ``random.Random(i)`` (encounter family),
+``random.Random(2_000_003 (i + 1) + 7)`` (manoeuvre) or ``random.Random(1_000_003 (i + 1))``
+(held-out): same ``i`` and family, same flight. It is flown by :mod:`tests.sim.flight` with
+the traffic of :mod:`tests.sim.traffic`:
 
 * airframe fixed wing or multirotor, flavour PX4 or ArduPilot, half each; world: pop-up
   world ``i`` of the airframe's scale (:mod:`tests.sim.worlds`) with its unknown obstacles
@@ -22,6 +25,13 @@ flight), flown by :mod:`tests.sim.flight` with the traffic of :mod:`tests.sim.tr
   ADS-B receiver's range; timed "60-120 s before" instead, an aircraft could first be heard
   a few hundred metres from a vehicle its holds had delayed); 20 % of them fall silent
   early, between 20 s before and 20 s after that moment (stale);
+* **manoeuvre family** (``--family manoeuvre``; a tuning family like the encounter one):
+  the encounter family's aircraft (1-5; the same geometries, speeds, meeting points and
+  times, altitudes, range and stale share), the geometry being the one at the meeting
+  point, but 75 % of them fly a turn there: a standard-rate-like 1.5-3.5 deg/s, either
+  way, of 30-180 deg in all, begun 5-50 s before the meeting moment (so the aircraft meets
+  the route mid-turn or just out of it, straight before and after the turn); the other
+  25 % never turn;
 * **held-out family** (``--family heldout``; not tuned on): 1-8 aircraft turning at 1-3
   deg/s (either way) through a point 0.1-0.9 of the way along, on a course at a uniformly
   random bearing to ours there, at 20-120 m/s, passing that point up to 30 s before or
@@ -58,6 +68,8 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from bench.flight_pool import fly_all, write_summary
 from mission.world import World
 from sitl_stub.flavour import Flavour
@@ -66,7 +78,7 @@ from tests.sim.flight import Airframe, FlightInputs, FlightOutcome, Scenario, fl
 from tests.sim.traffic import Aircraft, closest_approach, initial_route, route_point
 from tests.sim.worlds import WorldKind, draw_world
 
-FAMILIES = ("encounter", "heldout")
+FAMILIES = ("encounter", "manoeuvre", "heldout")
 MAX_BURST = 3
 #: an aircraft is heard from this much flight before the point it meets the route at
 HEARD_M = 10_000.0
@@ -81,27 +93,37 @@ def _faults(rng: random.Random) -> LinkFaults:
                       max_burst=MAX_BURST)
 
 
+def _geometry(rng: random.Random, cruise_mps: float) -> tuple[str, float, float, float]:
+    """An encounter's kind (crossing, head-on or overtaking, a third each), the fraction of
+    the route it meets the vehicle at, its course relative to the route's there (deg) and
+    its speed (m/s), as the encounter and manoeuvre families draw them (module notes)."""
+    kind = rng.choice(("crossing", "head-on", "overtaking"))
+    frac = rng.uniform(0.25, 0.75)
+    if kind == "crossing":
+        rel = rng.uniform(60.0, 120.0) * rng.choice((-1.0, 1.0))
+        speed = rng.uniform(30.0, 90.0)
+    elif kind == "head-on":
+        rel = rng.uniform(170.0, 190.0)
+        speed = rng.uniform(30.0, 90.0)
+    else:
+        rel = 0.0
+        speed = max(30.0, rng.uniform(1.5, 4.0) * cruise_mps)
+    return kind, frac, rel, speed
+
+
 def _aircraft(rng: random.Random, k: int, world: World, airframe: Airframe, family: str
               ) -> tuple[Aircraft, dict[str, Any]]:
     """Aircraft ``k`` of a flight, and what it was drawn as."""
     v = airframe.profile
     route = initial_route(world)
     if family == "encounter":
-        kind = rng.choice(("crossing", "head-on", "overtaking"))
-        frac = rng.uniform(0.25, 0.75)
-        if kind == "crossing":
-            rel = rng.uniform(60.0, 120.0) * rng.choice((-1.0, 1.0))
-            speed = rng.uniform(30.0, 90.0)
-        elif kind == "head-on":
-            rel = rng.uniform(170.0, 190.0)
-            speed = rng.uniform(30.0, 90.0)
-        else:
-            rel = 0.0
-            speed = max(30.0, rng.uniform(1.5, 4.0) * v.cruise_speed_mps)
+        kind, frac, rel, speed = _geometry(rng, v.cruise_speed_mps)
         turn, offset = 0.0, 0.0
         dalt = rng.uniform(-30.0, 30.0)
         stale = rng.random() < 0.2
         silent = rng.uniform(-20.0, 20.0)
+    elif family == "manoeuvre":
+        return _manoeuvre(rng, k, route, v.cruise_speed_mps, v.altitude_m)
     else:
         kind = "turning"
         frac = rng.uniform(0.1, 0.9)
@@ -125,20 +147,61 @@ def _aircraft(rng: random.Random, k: int, world: World, airframe: Airframe, fami
     return a, meta
 
 
+def _manoeuvre(rng: random.Random, k: int, route: np.ndarray, cruise_mps: float, altitude_m: float
+               ) -> tuple[Aircraft, dict[str, Any]]:
+    """Aircraft ``k`` of a manoeuvre flight over ``route`` (module notes); every draw is made
+    whether it turns or not."""
+    kind, frac, rel, speed = _geometry(rng, cruise_mps)
+    dalt = rng.uniform(-30.0, 30.0)
+    turns = rng.random() >= 0.25
+    angle = rng.uniform(30.0, 180.0)
+    rate = rng.uniform(1.5, 3.5) * rng.choice((-1.0, 1.0))
+    lead = rng.uniform(5.0, 50.0)
+    stale = rng.random() < 0.2
+    silent = rng.uniform(-20.0, 20.0)
+    p, course, along = route_point(route, frac)
+    at = along / cruise_mps
+    turn, t_from, t_until = 0.0, -math.inf, math.inf
+    if turns:
+        turn, t_from = rate, at - lead
+        t_until = t_from + angle / abs(rate)
+    a = Aircraft(_ICAO0 + k, p, at, (course + rel) % 360.0, speed, altitude_m + dalt,
+                 turn_deg_s=turn, appear_s=at - HEARD_M / speed,
+                 silent_after_s=at + silent if stale else math.inf,
+                 turn_from_s=t_from, turn_until_s=t_until)
+    meta = {"kind": kind, "frac": round(frac, 3), "relative_deg": round(rel, 1),
+            "speed_mps": round(speed, 1), "turn_deg_s": round(turn, 2),
+            "turn_from_s": round(t_from, 1) if turns else None,
+            "turn_until_s": round(t_until, 1) if turns else None,
+            "turn_angle_deg": round(angle, 1) if turns else 0.0,
+            "at_s": round(at, 1), "dalt_m": round(dalt, 1), "stale": stale,
+            "silent_after_s": round(at + silent, 1) if stale else None}
+    return a, meta
+
+
+def _seed(i: int, family: str) -> int:
+    """The seed of flight ``i`` of ``family`` (module notes)."""
+    if family == "encounter":
+        return i
+    if family == "manoeuvre":
+        return 2_000_003 * (i + 1) + 7
+    return 1_000_003 * (i + 1)
+
+
 def scenario(i: int, family: str = "encounter"
              ) -> tuple[Scenario, World, list[dict[str, Any]]]:
     """Flight ``i`` of ``family`` (module notes): its scenario, world and what each
     aircraft was drawn as."""
     if family not in FAMILIES:
         raise ValueError(f"family must be one of {', '.join(FAMILIES)}, got {family!r}")
-    rng = random.Random(i if family == "encounter" else 1_000_003 * (i + 1))
+    rng = random.Random(_seed(i, family))
     airframe = Airframe.FIXED_WING if rng.random() < 0.5 else Airframe.MULTIROTOR
     flavour = Flavour.PX4 if rng.random() < 0.5 else Flavour.ARDUPILOT
     open_world = rng.random() < 0.5
     faults = _faults(rng)
     w = draw_world(i, WorldKind.POPUP, airframe.profile)
     world = replace(w, unknown_obstacles=(), obstacles=() if open_world else w.obstacles)
-    n = rng.randint(1, 5) if family == "encounter" else rng.randint(1, 8)
+    n = rng.randint(1, 8) if family == "heldout" else rng.randint(1, 5)
     drawn = [_aircraft(rng, k, world, airframe, family) for k in range(n)]
     sc = Scenario(seed=i, kind=WorldKind.POPUP, airframe=airframe, flavour=flavour,
                   faults=faults, traffic=tuple(a for a, _m in drawn))
@@ -383,7 +446,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--jobs", type=int, default=1)
     ap.add_argument("--family", choices=FAMILIES, default="encounter",
                     help="encounter (default): timed crossing, head-on and overtaking "
-                         "traffic; heldout: turning traffic at random bearings and timings")
+                         "traffic; manoeuvre (tuning too): the same, 75 %% of it turning "
+                         "30-180 deg through the meeting; heldout: turning traffic at "
+                         "random bearings and timings")
     ap.add_argument("--out", type=Path, default=Path("out/traffic"))
     ap.add_argument("--write-every", type=int, default=50,
                     help="write the figures so far every this many flights")

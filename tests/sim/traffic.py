@@ -1,7 +1,11 @@
 """Ground truth of ADS-B traffic in a simulated flight: aircraft on straight lines or turns.
 
 An :class:`Aircraft` flies at a constant speed and altitude (above home) on a straight line
-or a constant-rate turn (an exact circular arc), from where it is at ``t0_s``; its clock is
+or a constant-rate turn (an exact circular arc), from where it is at ``t0_s``. The turn may
+be limited to a window, ``turn_from_s`` to ``turn_until_s`` (default: all the time): it
+flies straight on its course before the window and straight on the course the turn left it
+on after it (a manoeuvre: straight, arc, straight; position and course continuous), and
+``t0_s`` may be before, inside or after the window. Its clock is
 the **flight clock**: vehicle seconds since the launch (the harness shifts it by the moment
 the controller's ``Launch`` put the vehicle in the air, so that an encounter timed from the
 route's length meets the vehicle whatever the initial upload cost). It transmits from
@@ -16,7 +20,8 @@ track (piecewise linear between the harness's steps) to one aircraft: between tw
 vehicle moves linearly and so does a straight-flying aircraft, so the relative motion is
 linear and its minimum is solved in closed form per step. A turning aircraft's arc is
 replaced by its chords on pieces short enough that the chord's sagitta (``v w dt^2 / 8``
-for a piece of ``dt`` s at ``v`` m/s turning ``w`` rad/s) is below ``chord_tol_m``.
+for a piece of ``dt`` s at ``v`` m/s turning ``w`` rad/s) is below ``chord_tol_m`` (a bound
+for a windowed turn too: a piece that is partly straight bends less than the full arc).
 
 Encounters are placed on the route the companion plans first (:func:`initial_route`, the
 planner it uses over the known obstacles): :func:`route_point` is where the vehicle is a
@@ -44,7 +49,10 @@ _STRAIGHT_RAD_S = 1e-12
 
 @dataclass(frozen=True, slots=True)
 class Aircraft:
-    """One aircraft of the truth (module notes for the clock and the angles).
+    """One aircraft of the truth (module notes for the clock and the angles): it turns at
+    ``turn_deg_s`` for ``turn_from_s <= t <= turn_until_s`` (flight clock; the default
+    window is all time) and flies straight outside that window; ``start_m`` and
+    ``course_deg`` are its state at ``t0_s``, wherever ``t0_s`` lies.
 
     >>> a = Aircraft(0xA00001, (0.0, 0.0), 0.0, 90.0, 50.0, 40.0)
     >>> [round(c, 6) for c in a.position_at(2.0)], [round(c, 6) for c in a.velocity_at(2.0)]
@@ -52,6 +60,15 @@ class Aircraft:
     >>> q = Aircraft(0xA00002, (0.0, 0.0), 0.0, 0.0, 50.0, 40.0, turn_deg_s=3.0)
     >>> round(math.hypot(*q.position_at(60.0)), 6)  # a half circle: twice its radius
     1909.859317
+
+    North, a right turn of 90 deg from 0 to 30 s (radius 954.93 m), then east:
+
+    >>> m = Aircraft(0xA00003, (0.0, 0.0), 0.0, 0.0, 50.0, 40.0, turn_deg_s=3.0,
+    ...              turn_from_s=0.0, turn_until_s=30.0)
+    >>> [[round(c, 2) + 0.0 for c in m.position_at(t)] for t in (-10.0, 30.0, 40.0)]
+    [[0.0, -500.0], [954.93, 954.93], [1454.93, 954.93]]
+    >>> [round(c, 6) + 0.0 for c in m.velocity_at(40.0)]
+    [50.0, 0.0]
     """
 
     icao: int
@@ -71,6 +88,10 @@ class Aircraft:
     #: last transmission (flight clock); inf: never silent
     silent_after_s: float = math.inf
     callsign: str = ""
+    #: the turn starts (flight clock); -inf: it always turned
+    turn_from_s: float = -math.inf
+    #: the turn ends (flight clock); inf: it never stops
+    turn_until_s: float = math.inf
 
     def __post_init__(self) -> None:
         if not (0 < self.icao < 1 << 24):
@@ -85,6 +106,13 @@ class Aircraft:
         if not self.appear_s <= self.silent_after_s:
             raise ValueError(f"silent_after_s must be >= appear_s={self.appear_s!r}, "
                              f"got {self.silent_after_s!r}")
+        for name in ("turn_from_s", "turn_until_s"):
+            if math.isnan(getattr(self, name)):
+                raise ValueError(f"{name} must be a number or +-inf (flight clock), "
+                                 f"got {getattr(self, name)!r}")
+        if not self.turn_from_s <= self.turn_until_s:
+            raise ValueError(f"turn_until_s must be >= turn_from_s={self.turn_from_s!r}, "
+                             f"got {self.turn_until_s!r}")
 
     @property
     def _theta0(self) -> float:
@@ -100,17 +128,46 @@ class Aircraft:
         """Whether it transmits at ``t_s`` (flight clock)."""
         return self.appear_s <= t_s <= self.silent_after_s
 
+    @property
+    def _windowed(self) -> bool:
+        """Whether the turn is limited in time (else it turns for all time)."""
+        return self.turn_from_s > -math.inf or self.turn_until_s < math.inf
+
+    @property
+    def _straight(self) -> bool:
+        """Whether it never turns (no rate, or an empty window)."""
+        return abs(self._omega) < _STRAIGHT_RAD_S or self.turn_from_s == self.turn_until_s
+
+    def _clip(self, t_s: float) -> float:
+        """``t_s`` clipped to the turn window."""
+        return min(max(t_s, self.turn_from_s), self.turn_until_s)
+
     def positions_at(self, t_s: np.ndarray) -> np.ndarray:
         """True positions at the flight times ``t_s`` (shape (n,)), shape (n, 2)."""
-        dt = np.asarray(t_s, dtype=float) - self.t0_s
+        t = np.asarray(t_s, dtype=float)
+        dt = t - self.t0_s
         th0, w, v = self._theta0, self._omega, self.speed_mps
         x0, y0 = self.start_m
-        if abs(w) < _STRAIGHT_RAD_S:
+        if self._straight:
             return np.column_stack((x0 + v * math.cos(th0) * dt, y0 + v * math.sin(th0) * dt))
-        th = th0 + w * dt
+        if not self._windowed:
+            th = th0 + w * dt
+            r = v / w
+            return np.column_stack((x0 + r * (np.sin(th) - math.sin(th0)),
+                                    y0 - r * (np.cos(th) - math.cos(th0))))
+        # straight / arc / straight: an antiderivative of the velocity is the arc's at the
+        # clipped time plus the straight line from there, S(t) = r (sin th(c), -cos th(c))
+        # + v (t - c) (cos th(c), sin th(c)) with c = clip(t) and th(c) = th0 + w (c - c0);
+        # the position is p0 + S(t) - S(t0)
+        c0 = self._clip(self.t0_s)
+        c = np.clip(t, self.turn_from_s, self.turn_until_s)
+        th = th0 + w * (c - c0)
         r = v / w
-        return np.column_stack((x0 + r * (np.sin(th) - math.sin(th0)),
-                                y0 - r * (np.cos(th) - math.cos(th0))))
+        run, run0 = v * (t - c), v * (self.t0_s - c0)
+        cth, sth = np.cos(th), np.sin(th)
+        return np.column_stack(
+            (x0 + (r * (sth - math.sin(th0)) + (run * cth - run0 * math.cos(th0))),
+             y0 + ((run * sth - run0 * math.sin(th0)) - r * (cth - math.cos(th0)))))
 
     def position_at(self, t_s: float) -> Point:
         """The true position at ``t_s`` (flight clock)."""
@@ -119,7 +176,12 @@ class Aircraft:
 
     def velocity_at(self, t_s: float) -> Point:
         """The true velocity (east, north) at ``t_s`` (flight clock)."""
-        th = self._theta0 + self._omega * (t_s - self.t0_s)
+        if not self._windowed:  # as positions_at's straight line for a rate below 1e-12
+            th = self._theta0 + self._omega * (t_s - self.t0_s)
+        elif self._straight:
+            th = self._theta0
+        else:
+            th = self._theta0 + self._omega * (self._clip(t_s) - self._clip(self.t0_s))
         return (self.speed_mps * math.cos(th), self.speed_mps * math.sin(th))
 
 
