@@ -13,6 +13,15 @@ Pure: the companion turns ADS-B messages into :class:`TrafficReport` values in l
   where it was heard). The disc it must be kept out of has the protection radius plus a
   growth per second since the report: ``speed_sigma_mps`` when the velocity is valid (how
   wrong it may be), ``max_speed_mps`` when it is not (it could fly anywhere at that speed).
+* **Turns.** The turn rate is measured from the reported courses: the latest against the
+  oldest of the last 4 s (at least 2 s before it), straight below a 2 deg change, and not
+  at all under 10 m/s (a slow aircraft's course is noise). A turning track has **two
+  futures**, and separation must be kept from both: it rolls out now (the straight line
+  above), or it goes on turning at that rate (a circular arc from the report, followed by
+  chords whose sagitta, at most 5 m, is added to the radius: a check on the arc is early by
+  up to 10 m). A turn that stops part-way lies between the two; the next report, half a
+  second later, says which. A course a degree off moves the measured rate by 0.25-0.5
+  deg/s.
 * **Separation.** The vehicle flies a polyline at a constant speed and then holds at its
   end, possibly anywhere within ``stay_radius_m`` of it (a fixed wing's orbit). On each
   piece of that motion (a leg, or the hold, split where a track's report time falls, so that
@@ -162,6 +171,11 @@ class Track:
     observed_mps: Point | None = None
     #: the report :attr:`observed_mps` was measured from (kept while it is recent)
     anchor: TrafficReport | None = None
+    #: the turn its reported courses show (rad/s, positive counter-clockwise: to the left);
+    #: 0: flying straight (:meth:`TrackMap.update`)
+    turn_rad_s: float = 0.0
+    #: its reports of the last few seconds, oldest first (the turn is measured over them)
+    recent: tuple[TrafficReport, ...] = ()
 
     @property
     def velocity_mps(self) -> Point | None:
@@ -195,6 +209,26 @@ class Track:
         """Seconds since the latest report at ``now_s``."""
         return now_s - self.report.time_s
 
+    def arc_position_at(self, time_s: float) -> Point:
+        """Where it is at ``time_s`` if it goes on turning at :attr:`turn_rad_s` from the
+        report (the straight line when it flies straight).
+
+        >>> r = TrafficReport(1, 0.0, (0.0, 0.0), (0.0, 50.0), None)
+        >>> t = Track(r, 0.0, 1, turn_rad_s=math.pi / 60.0)  # a half circle in 60 s
+        >>> [round(c, 6) for c in t.arc_position_at(60.0)]
+        [-1909.859317, 0.0]
+        """
+        v = self.velocity_mps
+        w = self.turn_rad_s
+        if v is None or w == 0.0:
+            return self.position_at(time_s)
+        x, y = self.report.position_m
+        th = w * (time_s - self.report.time_s)
+        c, s = math.cos(th), math.sin(th)
+        # the integral of the velocity rotated by w t: (sin th, 1 - cos th) / w terms
+        a, b = s / w, (1.0 - c) / w
+        return (x + v[0] * a - v[1] * b, y + v[1] * a + v[0] * b)
+
 
 #: a velocity is measured from positions this far apart in time at least (vehicle s) ...
 _ANCHOR_MIN_S = 2.0
@@ -217,10 +251,51 @@ def _contradicted(anchor: TrafficReport, report: TrafficReport) -> Point | None:
         return None
     seen = ((report.position_m[0] - anchor.position_m[0]) / dt,
             (report.position_m[1] - anchor.position_m[1]) / dt)
+    if anchor.velocity_mps is not None:
+        # a turning aircraft's chord runs along the mean of its two velocities (a 30 deg
+        # turn between them: 2 % of the speed off it), not along the latest one
+        v = ((v[0] + anchor.velocity_mps[0]) / 2.0, (v[1] + anchor.velocity_mps[1]) / 2.0)
     off = math.hypot(seen[0] - v[0], seen[1] - v[1])
     if off <= max(_CONTRADICTION_MPS, _CONTRADICTION_SHARE * math.hypot(*seen)):
         return None
     return seen
+
+
+#: the turn is measured between the latest report and the oldest of those at most this
+#: old (vehicle s) ...
+_TURN_BASE_MAX_S = 4.0
+#: ... when it is at least this old (else the turn measured before is kept)
+_TURN_BASE_MIN_S = 2.0
+#: below this change of course over the baseline a track flies straight (deg): ADS-B
+#: courses are reported to 0.01 deg, real receivers' to about a degree
+_TURN_MIN_DEG = 2.0
+#: a turn is measured only when both velocities are at least this fast (m/s): the course
+#: of a slow or hovering aircraft is noise
+_TURN_MIN_SPEED_MPS = 10.0
+#: turns faster than this are taken as this (rad/s; 10 deg/s, over three times a
+#: standard-rate turn)
+_TURN_MAX_RAD_S = math.radians(10.0)
+
+
+def _turn_rate(base: TrafficReport, report: TrafficReport) -> float | None:
+    """The turn (rad/s, positive to the left) from ``base``'s reported course to
+    ``report``'s, 0 below :data:`_TURN_MIN_DEG`; None when either has no valid velocity
+    fast enough for its course to mean anything, or they are too close in time.
+
+    >>> a = TrafficReport(1, 0.0, (0.0, 0.0), (50.0, 0.0), None)
+    >>> b = TrafficReport(1, 3.0, (150.0, 0.0), (0.0, 50.0), None)
+    >>> round(math.degrees(_turn_rate(a, b)), 6)
+    30.0
+    """
+    dt = report.time_s - base.time_s
+    u, v = base.velocity_mps, report.velocity_mps
+    if u is None or v is None or dt < _TURN_BASE_MIN_S or min(
+            math.hypot(*u), math.hypot(*v)) < _TURN_MIN_SPEED_MPS:
+        return None
+    turned = wrap_angle_rad(math.atan2(v[1], v[0]) - math.atan2(u[1], u[0]))
+    if abs(turned) < math.radians(_TURN_MIN_DEG):
+        return 0.0
+    return turned / dt
 
 
 class TrackMap:
@@ -249,7 +324,8 @@ class TrackMap:
         old as) the track's latest is ignored (overtaken on the link)."""
         old = self._tracks.get(report.icao)
         if old is None:
-            self._tracks[report.icao] = Track(report, report.time_s, 1, anchor=report)
+            self._tracks[report.icao] = Track(report, report.time_s, 1, anchor=report,
+                                              recent=(report,))
             return True
         if report.time_s <= old.report.time_s:
             return False
@@ -257,8 +333,18 @@ class TrackMap:
         observed = _contradicted(anchor, report)
         if report.time_s - anchor.time_s > _ANCHOR_MAX_S:
             anchor = old.report  # measured over the last few seconds only
+        recent = (*(r for r in old.recent if report.time_s - r.time_s <= _TURN_BASE_MAX_S),
+                  report)
+        turn = _turn_rate(recent[0], report)
+        if turn is None:
+            # no baseline (a gap in the reports): the turn seen before; no velocity: none
+            turn = 0.0 if report.velocity_mps is None else old.turn_rad_s
+        if observed is not None:
+            turn = 0.0  # its positions contradict its reports: flown straight on theirs
+        turn = max(-_TURN_MAX_RAD_S, min(_TURN_MAX_RAD_S, turn))
         self._tracks[report.icao] = Track(report, old.first_s, old.reports + 1,
-                                          observed_mps=observed, anchor=anchor)
+                                          observed_mps=observed, anchor=anchor,
+                                          turn_rad_s=turn, recent=recent)
         return False
 
     def expire(self, now_s: float) -> tuple[int, ...]:
@@ -367,16 +453,72 @@ def _pieces(path_m: Sequence[Point], speed_mps: float, start_s: float, until_s: 
     return _Pieces(t0, np.minimum(t1, until_s), pts.copy(), v, extra, valid)
 
 
-def _track_arrays(tracks: Sequence[Track], params: TrafficParams
-                  ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
-    """``(report time (K,), position at it (K, 2), velocity (K, 2), growth (K,))``."""
-    k = len(tracks)
-    tr = np.fromiter((t.report.time_s for t in tracks), float, k)
-    tp = np.array([t.report.position_m for t in tracks], dtype=float).reshape(k, 2)
-    tv = np.array([t.velocity_mps or (0.0, 0.0) for t in tracks],
-                  dtype=float).reshape(k, 2)
-    g = np.fromiter((t.growth_mps(params) for t in tracks), float, k)
-    return tr, tp, tv, g
+#: a turning track's arc is followed by chords whose sagitta is at most this (m), added to
+#: the radius along them (so a check is early by up to twice this) ...
+_CHORD_SAG_M = 5.0
+#: ... and that last this long at most and at least (s)
+_CHORD_MAX_S = 10.0
+_CHORD_MIN_S = 1.0
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class _Motions:
+    """The predicted motions of the tracks as V linear segments: segment ``j`` (of track
+    ``owner[j]``) holds from ``lo[j]`` to ``hi[j]`` on the line through ``tp[j]`` at
+    ``tr[j]`` (the report time) at ``tv[j]``, with a radius ``base[j]`` grown by ``g[j]``
+    per second after ``tr[j]``."""
+
+    owner: NDArray[np.intp]  # (V,)
+    tr: FloatArray           # (V,)
+    tp: FloatArray           # (V, 2)
+    tv: FloatArray           # (V, 2)
+    g: FloatArray            # (V,)
+    base: FloatArray         # (V,)
+    lo: FloatArray           # (V,)
+    hi: FloatArray           # (V,)
+
+    def position(self, j: int, time_s: float) -> Point:
+        dt = time_s - float(self.tr[j])
+        return (float(self.tp[j, 0] + self.tv[j, 0] * dt),
+                float(self.tp[j, 1] + self.tv[j, 1] * dt))
+
+    def radius(self, j: int, time_s: float) -> float:
+        return float(self.base[j] + self.g[j] * max(0.0, time_s - float(self.tr[j])))
+
+
+def _motions(tracks: Sequence[Track], params: TrafficParams, start_s: float,
+             until_s: float) -> _Motions:
+    """Each track's straight line and, when it turns, its arc over ``[start_s, until_s]``
+    as chords (module notes): the traffic may go on turning or roll out now."""
+    rows: list[tuple[int, float, float, float, float, float, float, float, float, float]] = []
+    inf = math.inf
+    for k, t in enumerate(tracks):
+        tr = t.report.time_s
+        x, y = t.report.position_m
+        v = t.velocity_mps
+        vx, vy = v if v is not None else (0.0, 0.0)
+        g = t.growth_mps(params)
+        rows.append((k, tr, x, y, vx, vy, g, params.protection_m, -inf, inf))
+        w = abs(t.turn_rad_s)
+        speed = math.hypot(vx, vy)
+        if v is None or w == 0.0 or speed == 0.0:
+            continue
+        step = min(_CHORD_MAX_S, max(_CHORD_MIN_S, math.sqrt(8.0 * _CHORD_SAG_M
+                                                                 / (speed * w))))
+        sag = speed * w * step * step / 8.0
+        first = start_s  # the arc is followed from the window's start (also before tr)
+        n = max(1, math.ceil((until_s - first) / step))
+        for i in range(n):
+            a_s, b_s = first + i * step, first + (i + 1) * step
+            ax, ay = t.arc_position_at(a_s)
+            bx, by = t.arc_position_at(b_s)
+            cvx, cvy = (bx - ax) / step, (by - ay) / step
+            rows.append((k, tr, ax - cvx * (a_s - tr), ay - cvy * (a_s - tr), cvx, cvy, g,
+                         params.protection_m + sag, -inf if i == 0 else a_s,
+                         inf if i == n - 1 else b_s))
+    a = np.array(rows, dtype=float).reshape(-1, 10)
+    return _Motions(a[:, 0].astype(np.intp), a[:, 1], a[:, 2:4], a[:, 4:6], a[:, 6], a[:, 7],
+                    a[:, 8], a[:, 9])
 
 
 @dataclass(frozen=True, slots=True, eq=False)
@@ -397,14 +539,18 @@ class _Sub:
     valid: NDArray[np.bool_]
 
 
-def _subs(pc: _Pieces, tracks: tuple[FloatArray, FloatArray, FloatArray, FloatArray],
-          protection_m: float) -> _Sub:
-    tr, tp, tv, g = tracks
+def _subs(pc: _Pieces, mo: _Motions) -> _Sub:
+    tr, tp, tv, g = mo.tr, mo.tp, mo.tv, mo.g
     t0, t1 = pc.t0[..., None], pc.t1[..., None]           # (..., P, 1)
-    split = np.clip(tr, t0, t1)                            # (..., P, K)
-    s0 = np.stack(np.broadcast_arrays(t0, split), axis=-1)  # (..., P, K, 2)
-    span = np.stack(np.broadcast_arrays(split, t1), axis=-1) - s0
-    trs = tr[:, None]                                      # (K, 1)
+    split = np.clip(tr, t0, t1)                            # (..., P, V)
+    s0 = np.stack(np.broadcast_arrays(t0, split), axis=-1)  # (..., P, V, 2)
+    s1 = np.stack(np.broadcast_arrays(split, t1), axis=-1)
+    # each segment of a motion holds within its own window
+    lo, hi = mo.lo[:, None], mo.hi[:, None]                # (V, 1)
+    inside = (s0 <= hi) & (s1 >= lo)
+    s0 = np.maximum(s0, lo)
+    span = np.maximum(np.minimum(s1, hi) - s0, 0.0)
+    trs = tr[:, None]                                      # (V, 1)
     own_dt = s0 - pc.t0[..., None, None]
     traffic_dt = s0 - trs
     vx, vy = pc.v[..., 0, None, None], pc.v[..., 1, None, None]
@@ -415,8 +561,8 @@ def _subs(pc: _Pieces, tracks: tuple[FloatArray, FloatArray, FloatArray, FloatAr
     wy = np.broadcast_to(vy - tvy, s0.shape)
     gk = g[:, None]
     slope = np.where(traffic_dt >= 0.0, gk, 0.0)
-    r0 = protection_m + gk * np.maximum(0.0, traffic_dt) + pc.extra[..., None, None]
-    valid = np.broadcast_to(pc.valid[..., None, None], s0.shape)
+    r0 = mo.base[:, None] + gk * np.maximum(0.0, traffic_dt) + pc.extra[..., None, None]
+    valid = pc.valid[..., None, None] & inside
     return _Sub(s0, span, dx, dy, wx, wy, r0, slope, valid)
 
 
@@ -495,19 +641,20 @@ def first_loss(path_m: Sequence[Point], speed_mps: float, start_s: float,
     pc = _pieces(path_m, speed_mps, start_s, until, stay_radius_m, leg_durations_s)
     if not tracks:
         return None
-    sub = _subs(pc, _track_arrays(tracks, params), params.protection_m)
-    times = sub.s0 + _loss_tau(sub)                        # (P, K, 2)
+    mo = _motions(tracks, params, start_s, until)
+    sub = _subs(pc, mo)
+    times = sub.s0 + _loss_tau(sub)                        # (P, V, 2)
     k = int(np.argmin(times.min(axis=(0, 2))))             # the first of the earliest
     t = float(times[:, k].min())
     if not math.isfinite(t):
         return None
     j = int(np.argmin(times[:, k].min(axis=1)))
-    track = tracks[k]
+    track = tracks[int(mo.owner[k])]
     ox = float(pc.p0[j, 0] + pc.v[j, 0] * (t - pc.t0[j]))
     oy = float(pc.p0[j, 1] + pc.v[j, 1] * (t - pc.t0[j]))
-    tx, ty = track.position_at(t)
+    tx, ty = mo.position(k, t)
     return Encounter(track.report.icao, t, (ox, oy), (tx, ty), math.hypot(ox - tx, oy - ty),
-                     track.radius_at(t, params) + float(pc.extra[j]))
+                     mo.radius(k, t) + float(pc.extra[j]))
 
 
 def min_margin_m(path_m: Sequence[Point], speed_mps: float, start_s: float,
@@ -527,7 +674,7 @@ def min_margin_m(path_m: Sequence[Point], speed_mps: float, start_s: float,
     pc = _pieces(path_m, speed_mps, start_s, until, stay_radius_m, leg_durations_s)
     if not tracks:
         return math.inf
-    sub = _subs(pc, _track_arrays(tracks, params), params.protection_m)
+    sub = _subs(pc, _motions(tracks, params, start_s, until))
     return float(_min_margin(sub).min())
 
 
@@ -643,7 +790,7 @@ def escape_place(position_m: Point, velocity_mps: Point, now_s: float, tracks: S
     extra = np.column_stack((np.zeros(n), np.zeros(n), np.full(n, stay_radius_m)))
     pc = _Pieces(t0, np.minimum(t1, until), p0, v, extra, t0 <= until)
     if tracks:
-        sub = _subs(pc, _track_arrays(tracks, params), params.protection_m)
+        sub = _subs(pc, _motions(tracks, params, now_s, until))
         lost = np.asarray(np.isfinite(_loss_tau(sub)).any(axis=(-3, -2, -1)))
         margin = np.asarray(_min_margin(sub).min(axis=(-3, -2, -1)))
     else:

@@ -202,3 +202,76 @@ def test_an_escape_place_said_clear_is_clear_and_otherwise_no_better_one_was_cle
         ahead_inside = b is None or (b[0] <= ahead[0] - stay and ahead[0] + stay <= b[2]
                                      and b[1] <= ahead[1] - stay and ahead[1] + stay <= b[3])
         assert stays is not None or not ahead_clear or not ahead_inside
+
+
+#: what a turning track's chords may add to the required separation (mission.traffic's
+#: sagitta bound)
+CHORD_PAD_M = 10.0
+
+
+@st.composite
+def turning_cases(draw: st.DrawFn) -> dict:  # type: ignore[type-arg]
+    case = draw(cases())
+    tracks = []
+    for tr in case["tracks"]:
+        turn = draw(st.one_of(st.just(0.0), st.floats(-0.17, 0.17).filter(
+            lambda w: abs(w) > 1e-3)))
+        tracks.append(Track(tr.report, tr.first_s, 1, turn_rad_s=turn))
+    return {**case, "tracks": tracks}
+
+
+def turning_gap(case: dict, t: np.ndarray) -> np.ndarray:  # type: ignore[type-arg]
+    """separation - required at each time for each track and each of its two futures
+    (straight on, or turning on at its rate from the report: the arc written again from
+    the rotation of the velocity), shape (n, 2 K)."""
+    own, extra = own_and_extra(case["path"], case["speed"], case["start"], case["stay"], t)
+    out = []
+    for tr in case["tracks"]:
+        r = tr.report
+        vx, vy = r.velocity_mps or (0.0, 0.0)
+        dt = t - r.time_s
+        grow = case["params"].speed_sigma_mps if r.velocity_mps else case["params"].max_speed_mps
+        required = case["params"].protection_m + grow * np.maximum(0.0, dt) + extra
+        futures = [(r.position_m[0] + vx * dt, r.position_m[1] + vy * dt)]
+        w = tr.turn_rad_s
+        if w and r.velocity_mps:
+            # x(t) = x0 + int_0^dt R(w s) v ds, R the rotation by w s
+            sx, cx = np.sin(w * dt) / w, (1.0 - np.cos(w * dt)) / w
+            futures.append((r.position_m[0] + vx * sx - vy * cx,
+                            r.position_m[1] + vy * sx + vx * cx))
+        else:
+            futures.append(futures[0])
+        for tx, ty in futures:
+            out.append(np.hypot(own[:, 0] - tx, own[:, 1] - ty) - required)
+    return np.column_stack(out)
+
+
+@settings(max_examples=max(300, settings.default.max_examples), deadline=None)
+@given(turning_cases())
+def test_a_turning_track_is_kept_apart_from_both_on_its_arc_and_straight_on(
+        case: dict) -> None:  # type: ignore[type-arg]
+    """A turning track may go on turning or roll out at once: first_loss finds the first
+    moment dense sampling sees either future lose separation, and is early by no more
+    than its chords' pad; min_margin_m lies between the sampled minimum and that less the
+    pad."""
+    start = case["start"]
+    until = start + case["params"].horizon_s if case["until"] is None else case["until"]
+    t = np.append(np.arange(start, until, DT_S), until)
+    g = turning_gap(case, t)
+    kwargs = {"stay_radius_m": case["stay"], "until_s": case["until"]}
+    enc = first_loss(case["path"], case["speed"], start, case["tracks"], case["params"],
+                     **kwargs)
+    lost = np.nonzero((g < -TOL_M).any(axis=1))[0]
+    if len(lost):
+        assert enc is not None, f"sampling loses separation at {float(t[lost[0]])}"
+        assert enc.time_s <= float(t[lost[0]]) + DT_S
+    if enc is not None:
+        event("lost")
+        assert start <= enc.time_s <= until
+        assert turning_gap(case, np.array([enc.time_s])).min() < CHORD_PAD_M + 1e-6
+        assert enc.separation_m <= enc.required_m + 1e-6
+    margin = min_margin_m(case["path"], case["speed"], start, case["tracks"], case["params"],
+                          **kwargs)
+    sampled = float(g.min())
+    assert margin <= sampled + 1e-6
+    assert margin >= sampled - CHORD_PAD_M - 180.0 * DT_S - 1e-6

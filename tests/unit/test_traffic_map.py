@@ -377,3 +377,93 @@ def test_a_reported_velocity_the_positions_contradict_is_replaced_by_theirs() ->
         m2.update(TrafficReport(2, float(k), (50.0 * k, 0.0), (52.0, 0.0), 40.0))
     (t2,) = m2.tracks()
     assert t2.velocity_mps == (52.0, 0.0) and t2.observed_mps is None
+
+
+# -- turning traffic ------------------------------------------------------------------------
+def turning_reports(icao: int, rate_deg_s: float, *, speed_mps: float = 60.0,
+                    hz: float = 2.0, until_s: float = 10.0,
+                    course_noise_deg: tuple[float, ...] = (0.0,)) -> list[TrafficReport]:
+    """An aircraft turning at ``rate_deg_s`` (positive: left) from heading east at the
+    origin, reported exactly (positions on the arc, velocity along it) ``hz`` times a
+    second; the course of report k off by ``course_noise_deg[k % len]``."""
+    w = math.radians(rate_deg_s)
+    out = []
+    for k in range(int(until_s * hz) + 1):
+        t = k / hz
+        if w:
+            p = (speed_mps * math.sin(w * t) / w, speed_mps * (1.0 - math.cos(w * t)) / w)
+        else:
+            p = (speed_mps * t, 0.0)
+        th = w * t + math.radians(course_noise_deg[k % len(course_noise_deg)])
+        out.append(TrafficReport(icao, t, p, (speed_mps * math.cos(th),
+                                              speed_mps * math.sin(th)), 40.0))
+    return out
+
+
+@pytest.mark.parametrize("rate_deg_s", [3.0, -1.5, 8.0])
+def test_a_turn_is_measured_from_the_reported_courses(rate_deg_s: float) -> None:
+    m = TrackMap(PARAMS)
+    for r in turning_reports(1, rate_deg_s):
+        m.update(r)
+    (t,) = m.tracks()
+    assert t.observed_mps is None  # the chords agree with the mean of the velocities
+    assert math.degrees(t.turn_rad_s) == pytest.approx(rate_deg_s, rel=1e-9)
+    # going on turning: exactly on the arc (10 s more at the same rate)
+    w = math.radians(rate_deg_s)
+    want = (60.0 * math.sin(w * 20.0) / w, 60.0 * (1.0 - math.cos(w * 20.0)) / w)
+    assert t.arc_position_at(20.0) == pytest.approx(want, abs=1e-9)
+
+
+def test_straight_noisy_and_slow_traffic_flies_straight() -> None:
+    # course noise of +-0.8 deg: under the 2 deg floor over the 4 s baseline
+    for reports in (turning_reports(1, 0.0), turning_reports(2, 0.0, course_noise_deg=(
+            0.8, -0.8, 0.3, -0.5)), turning_reports(3, 5.0, speed_mps=8.0)):
+        m = TrackMap(PARAMS)
+        for r in reports:
+            m.update(r)
+        (t,) = m.tracks()
+        assert t.turn_rad_s == 0.0
+        assert t.arc_position_at(30.0) == t.position_at(30.0)
+
+
+def test_a_turn_needs_two_seconds_of_reports_and_is_kept_over_a_gap() -> None:
+    reports = turning_reports(1, 3.0, until_s=20.0)
+    m = TrackMap(PARAMS)
+    for r in reports[:4]:  # 0-1.5 s: too short a baseline
+        m.update(r)
+    assert m.tracks()[0].turn_rad_s == 0.0
+    for r in reports[4:20]:  # to 9.5 s
+        m.update(r)
+    assert math.degrees(m.tracks()[0].turn_rad_s) == pytest.approx(3.0)
+    m.update(reports[-1])  # 20 s: 10.5 s after the last report, no baseline
+    assert math.degrees(m.tracks()[0].turn_rad_s) == pytest.approx(3.0)
+    m.update(TrafficReport(1, 21.0, (0.0, 0.0), None, 40.0))  # velocity not valid
+    assert m.tracks()[0].turn_rad_s == 0.0
+
+
+def test_a_turning_track_is_kept_apart_from_both_on_its_arc_and_rolled_out() -> None:
+    """A track two turn radii north of a hovering copter, flying west and turning left at
+    4 deg/s: straight on it passes 1.7 km away; turning on, its half circle comes round
+    through the copter's place after 45 s. Rolled out now (the straight future) a
+    south-west track crosses it; both futures are checked."""
+    hover = [(0.0, 0.0)]
+    w = math.radians(4.0)
+    radius = 60.0 / w
+    r = TrafficReport(1, 0.0, (0.0, 2.0 * radius), (-60.0, 0.0), 40.0)
+    straight = Track(r, 0.0, 1)
+    turning = Track(r, 0.0, 1, turn_rad_s=w)
+    assert turning.arc_position_at(45.0) == pytest.approx((0.0, 0.0), abs=1e-6)
+    assert first_loss(hover, 0.0, 0.0, [straight], PARAMS) is None
+    enc = first_loss(hover, 0.0, 0.0, [turning], PARAMS)
+    assert enc is not None and enc.icao == 1 and enc.time_s < 45.0
+    # where the arc enters the protection radius grown by 1 m/s (chords: up to 2 x 5 m
+    # early)
+    on_arc = turning.arc_position_at(enc.time_s)
+    assert math.dist(on_arc, (0.0, 0.0)) - (PARAMS.protection_m + enc.time_s) \
+        == pytest.approx(5.0, abs=5.0)
+    assert math.dist(enc.traffic_m, on_arc) <= 5.0 + 1e-9
+    south = Track(TrafficReport(2, 0.0, (600.0, 600.0), (-30.0, -30.0), 40.0), 0.0, 1,
+                  turn_rad_s=-w)
+    enc = first_loss(hover, 0.0, 0.0, [south], PARAMS)
+    assert enc is not None and enc.traffic_m == pytest.approx(
+        south.position_at(enc.time_s), abs=1e-6)
