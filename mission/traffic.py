@@ -72,6 +72,9 @@ __all__ = [
 _RINGS = (0.5, 1.0, 1.5, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0)
 #: directions on each ring, the first along the vehicle's course
 _DIRECTIONS = 16
+#: a place to step aside to is preferred when it is clear of the traffic by this share of
+#: the protection radius
+_ESCAPE_MARGIN_SHARE = 0.5
 
 
 def _check_finite(name: str, value: float) -> None:
@@ -741,8 +744,11 @@ def escape_place(position_m: Point, velocity_mps: Point, now_s: float, tracks: S
     the plane's way onto that orbit (``clockwise`` or not) from ``ahead`` on its course
     there (:func:`mission.orbit_capture.orbit_capture_m`: a loiter controller swings out
     past the circle when it meets it off its tangent) —, and the stop point or the whole
-    circle inside ``bounds_m``. Of the clear candidates the one with the shortest path,
-    ties broken by nearness to ``goal_m`` (without one: the larger margin). None clear: the
+    circle inside ``bounds_m``. Of the clear candidates, those clear of the traffic by
+    half the protection radius come first (the next reports move the prediction); among
+    them the one with the shortest way, ties broken by nearness to ``goal_m`` (without
+    one: the larger margin). A fixed wing's way counts the arc of its turn off its course
+    at ``turn_radius_m``. None clear: the
     largest :func:`min_margin_m` of those whose own leg and hold are clear of ``known`` and
     in the bounds (the leg flown on meanwhile cannot be chosen), with ``clear`` False;
     failing that, ``ahead``, said as such. The plane's way onto its orbit is not modelled:
@@ -754,7 +760,7 @@ def escape_place(position_m: Point, velocity_mps: Point, now_s: float, tracks: S
     ...                  known=EllipseArray([]), bounds_m=None, speed_mps=10.0, lead_s=2.0,
     ...                  stay_radius_m=0.0)
     >>> p.clear, p.note, [round(c, 3) for c in p.center_m]
-    (True, 'clear: 150 m (1.5 x protection) 90 deg left', [20.0, 150.0])
+    (True, 'clear: 200 m (2 x protection) 90 deg left', [20.0, 200.0])
     """
     _check_point("position_m", position_m)
     _check_point("velocity_mps", velocity_mps)
@@ -837,9 +843,17 @@ def escape_place(position_m: Point, velocity_mps: Point, now_s: float, tracks: S
         tie = np.hypot(centres[:, 0] - goal_m[0], centres[:, 1] - goal_m[1])
     else:
         tie = -margin
-    order = np.lexsort((tie, rings))
+    # a fixed wing turns onto a place off its course first: the way there is longer by the
+    # arc of that turn
+    way_m = dist + turn_radius_m * np.abs(np.asarray([wrap_angle_rad(float(b))
+                                                      for b in bearings])) * (dist > 0.0)
+    order = np.lexsort((tie, way_m))
     if lead_ok:
-        for i in order[~lost[order] & leg_ok[order]]:
+        clear = order[~lost[order] & leg_ok[order]]
+        # a place clear by a margin first: the traffic's next reports move the prediction
+        # (a turn seen, a course's noise), and a place clear by a metre is lost at once
+        roomy = margin[clear] >= _ESCAPE_MARGIN_SHARE * params.protection_m
+        for i in (*clear[roomy], *clear[~roomy]):
             if hold_ok(int(i)):
                 return place(int(i), True, "clear: where it is after the lead"
                              if rings[i] == 0.0 else

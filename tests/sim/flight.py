@@ -23,8 +23,10 @@ What is simulated where:
   seconds since the launch): every ``TRAFFIC_PERIOD_S`` of vehicle time each aircraft
   transmitting then is heard as a :class:`companion.flight_events.TrafficHeard` through the
   channel's telemetry delay and loss (a stream of its own), its true position then with
-  ``TRAFFIC_NOISE_M`` of seeded Gaussian noise per axis, its true velocity and altitude,
-  ``age_s`` 0; the outcome has each aircraft's true closest approach to the true track;
+  ``TRAFFIC_NOISE_M`` of seeded Gaussian noise per axis, its true velocity with
+  ``TRAFFIC_VELOCITY_NOISE_MPS`` per axis (so its course too: about a degree at 40 m/s),
+  its true altitude, ``age_s`` 0; the outcome has each aircraft's true closest approach
+  to the true track;
 * sensor: onboard, wired to the companion (not through the autopilot's link): every
   ``sense_period_s`` the world's unknown obstacles whose real outline is within ``R`` of
   the vehicle's *true* position are reported at once (:class:`companion.sensor.
@@ -100,6 +102,11 @@ _CONFIRM_WAIT_S = 2.5
 #: (m, per axis, one standard deviation)
 TRAFFIC_PERIOD_S = 0.5
 TRAFFIC_NOISE_M = 3.0
+#: ... and on its velocity (m/s, per axis, one standard deviation: ADS-B's velocity
+#: accuracy category NACv 2 is 95 % within 3 m/s, airliners' GNSS velocity within 1)
+TRAFFIC_VELOCITY_NOISE_MPS = 0.5
+_TRAFFIC_SIGMAS = np.array([TRAFFIC_NOISE_M, TRAFFIC_NOISE_M, TRAFFIC_VELOCITY_NOISE_MPS,
+                            TRAFFIC_VELOCITY_NOISE_MPS])
 
 
 class Airframe(Enum):
@@ -656,12 +663,13 @@ class _Shell:
             if not a.transmits(t):
                 continue
             x, y = a.position_at(t)
-            nx, ny = self.traffic_noise.normal(0.0, TRAFFIC_NOISE_M, 2)
+            nx, ny, nvx, nvy = self.traffic_noise.normal(0.0, _TRAFFIC_SIGMAS)
             delay = telemetry_delay_s(self.traffic_rng, self.faults)
             if delay is None:
                 continue
-            heard = (a.icao, (x + float(nx), y + float(ny)), a.velocity_at(t), a.rel_alt_m,
-                     a.callsign, now)
+            vx, vy = a.velocity_at(t)
+            heard = (a.icao, (x + float(nx), y + float(ny)), (vx + float(nvx), vy + float(nvy)),
+                     a.rel_alt_m, a.callsign, now)
             self.q.after(delay, self._traffic_heard(*heard))
 
     def _traffic_heard(self, icao: int, position_m: tuple[float, float],
