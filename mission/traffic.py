@@ -264,41 +264,62 @@ def _contradicted(anchor: TrafficReport, report: TrafficReport) -> Point | None:
     return seen
 
 
-#: the turn is measured between the latest report and the oldest of those at most this
-#: old (vehicle s) ...
+#: the turn is measured over the reports of this long before the latest (vehicle s) ...
 _TURN_BASE_MAX_S = 4.0
-#: ... when it is at least this old (else the turn measured before is kept)
+#: ... when they span at least this long (else the turn measured before is kept)
 _TURN_BASE_MIN_S = 2.0
-#: below this change of course over the baseline a track flies straight (deg): ADS-B
-#: courses are reported to 0.01 deg, real receivers' to about a degree
+#: below this change of course over them a track flies straight (deg): ADS-B courses are
+#: reported to 0.01 deg, real receivers' good to about a degree
 _TURN_MIN_DEG = 2.0
 #: a turn is measured only when both velocities are at least this fast (m/s): the course
 #: of a slow or hovering aircraft is noise
 _TURN_MIN_SPEED_MPS = 10.0
+#: a measured turn counts when it is more than this many of its standard errors from 0
+#: (with 8 reports, courses noisy and a straight flight, 0.7 % of the updates)
+_TURN_SIGNIFICANCE = 4.0
 #: turns faster than this are taken as this (rad/s; 10 deg/s, over three times a
 #: standard-rate turn)
 _TURN_MAX_RAD_S = math.radians(10.0)
 
 
-def _turn_rate(base: TrafficReport, report: TrafficReport) -> float | None:
-    """The turn (rad/s, positive to the left) from ``base``'s reported course to
-    ``report``'s, 0 below :data:`_TURN_MIN_DEG`; None when either has no valid velocity
-    fast enough for its course to mean anything, or they are too close in time.
+def _turn_rate(recent: Sequence[TrafficReport]) -> float | None:
+    """The turn (rad/s, positive to the left) the reported courses of ``recent`` (oldest
+    first, the latest last) show: the least-squares slope of course over time. 0 when the
+    course changed by less than :data:`_TURN_MIN_DEG` over them, or the slope is within
+    :data:`_TURN_SIGNIFICANCE` of its standard errors of 0 (the courses' noise: ADS-B
+    velocities are good to a metre a second or so, a degree of course at 60 m/s). None
+    without at least 4 reports
+    spanning :data:`_TURN_BASE_MIN_S` whose velocities are valid and fast enough for a
+    course to mean anything.
 
-    >>> a = TrafficReport(1, 0.0, (0.0, 0.0), (50.0, 0.0), None)
-    >>> b = TrafficReport(1, 3.0, (150.0, 0.0), (0.0, 50.0), None)
-    >>> round(math.degrees(_turn_rate(a, b)), 6)
-    30.0
+    >>> def r(t, deg):
+    ...     th = math.radians(deg)
+    ...     return TrafficReport(1, t, (0.0, 0.0), (50 * math.cos(th), 50 * math.sin(th)), None)
+    >>> round(math.degrees(_turn_rate([r(0.5 * k, 3.0 * 0.5 * k) for k in range(7)])), 6)
+    3.0
+    >>> _turn_rate([r(0.5 * k, (-1.0) ** k) for k in range(7)])  # noise: +-1 deg
+    0.0
     """
-    dt = report.time_s - base.time_s
-    u, v = base.velocity_mps, report.velocity_mps
-    if u is None or v is None or dt < _TURN_BASE_MIN_S or min(
-            math.hypot(*u), math.hypot(*v)) < _TURN_MIN_SPEED_MPS:
+    usable = [r for r in recent if r.velocity_mps is not None
+              and math.hypot(*r.velocity_mps) >= _TURN_MIN_SPEED_MPS]
+    if len(usable) < 4 or usable[-1] is not recent[-1] or \
+            usable[-1].time_s - usable[0].time_s < _TURN_BASE_MIN_S:
         return None
-    turned = wrap_angle_rad(math.atan2(v[1], v[0]) - math.atan2(u[1], u[0]))
-    if abs(turned) < math.radians(_TURN_MIN_DEG):
+    last = usable[-1].velocity_mps
+    assert last is not None
+    ref = math.atan2(last[1], last[0])
+    t = np.fromiter((r.time_s for r in usable), float, len(usable))
+    # each course relative to the latest, wrapped: within +-180 deg over a few seconds
+    th = np.fromiter((wrap_angle_rad(math.atan2(r.velocity_mps[1], r.velocity_mps[0]) - ref)
+                      for r in usable if r.velocity_mps is not None), float, len(usable))
+    if float(np.ptp(th)) < math.radians(_TURN_MIN_DEG):
         return 0.0
-    return turned / dt
+    tc = t - t.mean()
+    sxx = float(tc @ tc)
+    slope = float(tc @ (th - th.mean())) / sxx
+    res = th - th.mean() - slope * tc
+    se = math.sqrt(float(res @ res) / (len(t) - 2) / sxx)
+    return 0.0 if abs(slope) <= _TURN_SIGNIFICANCE * se else slope
 
 
 class TrackMap:
@@ -338,10 +359,12 @@ class TrackMap:
             anchor = old.report  # measured over the last few seconds only
         recent = (*(r for r in old.recent if report.time_s - r.time_s <= _TURN_BASE_MAX_S),
                   report)
-        turn = _turn_rate(recent[0], report)
+        turn = _turn_rate(recent)
         if turn is None:
-            # no baseline (a gap in the reports): the turn seen before; no velocity: none
-            turn = 0.0 if report.velocity_mps is None else old.turn_rad_s
+            # too few reports (a gap): the turn seen before; no velocity or a slow one: none
+            v = report.velocity_mps
+            turn = old.turn_rad_s if v is not None and math.hypot(*v) \
+                >= _TURN_MIN_SPEED_MPS else 0.0
         if observed is not None:
             turn = 0.0  # its positions contradict its reports: flown straight on theirs
         turn = max(-_TURN_MAX_RAD_S, min(_TURN_MAX_RAD_S, turn))

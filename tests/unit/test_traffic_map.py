@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
 
 from mission.geometry import Ellipse, EllipseArray
@@ -467,3 +468,41 @@ def test_a_turning_track_is_kept_apart_from_both_on_its_arc_and_rolled_out() -> 
     enc = first_loss(hover, 0.0, 0.0, [south], PARAMS)
     assert enc is not None and enc.traffic_m == pytest.approx(
         south.position_at(enc.time_s), abs=1e-6)
+
+
+def noisy_reports(rate_deg_s: float, seed: int, *, speed_mps: float = 30.0,
+                  sigma_mps: float = 0.5, until_s: float = 30.0) -> list[TrafficReport]:
+    """As :func:`turning_reports`, the velocities with ``sigma_mps`` of Gaussian noise per
+    axis (the simulated flights' ADS-B noise: about a degree of course at 30 m/s)."""
+    rng = np.random.default_rng(seed)
+    out = []
+    for r in turning_reports(1, rate_deg_s, speed_mps=speed_mps, until_s=until_s):
+        assert r.velocity_mps is not None
+        nx, ny = rng.normal(0.0, sigma_mps, 2)
+        out.append(TrafficReport(1, r.time_s, r.position_m, (r.velocity_mps[0] + nx,
+                                                              r.velocity_mps[1] + ny), 40.0))
+    return out
+
+
+def test_course_noise_is_rarely_taken_for_a_turn_and_a_real_turn_is_seen_through_it() -> None:
+    straight_turns = turning = 0
+    late = []
+    for seed in range(40):
+        m = TrackMap(PARAMS)
+        for r in noisy_reports(0.0, seed):
+            m.update(r)
+            straight_turns += m.tracks()[0].turn_rad_s != 0.0
+        m = TrackMap(PARAMS)
+        seen_s = math.inf
+        for r in noisy_reports(3.0, 1000 + seed):
+            m.update(r)
+            w = math.degrees(m.tracks()[0].turn_rad_s)
+            if r.time_s >= 4.0:  # a full window of the turn
+                turning += 1
+                assert 2.0 <= w <= 4.0, (seed, r.time_s, w)
+            if w and seen_s == math.inf:
+                seen_s = r.time_s
+        late.append(seen_s)
+    # 40 x 61 noisy straight updates: a spurious turn in under 1 % of them
+    assert straight_turns < 0.01 * 40 * 61, straight_turns
+    assert turning == 40 * 53 and max(late) <= 3.0, late
