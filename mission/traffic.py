@@ -38,6 +38,8 @@ Timings (``timeit``, best of 15, a shared 2-core machine, numpy 2.4, 6 known obs
 :func:`first_loss` and :func:`min_margin_m` on a 3-leg path against 5 tracks about 0.12 ms
 each; :func:`escape_place` (161 candidates) 0.44 ms for 1 track and 0.74 ms for 5 (a
 multirotor), 0.66 and 0.71 ms (a fixed wing, orbit circles checked near obstacles only).
+With the 5 tracks turning at 3 deg/s at 60-70 m/s (their arcs about 12 chords each):
+:func:`first_loss` 0.28 ms, :func:`escape_place` 1.7 ms for 1 track and 16 ms for 5.
 """
 
 from __future__ import annotations
