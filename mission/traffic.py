@@ -13,15 +13,15 @@ Pure: the companion turns ADS-B messages into :class:`TrafficReport` values in l
   where it was heard). The disc it must be kept out of has the protection radius plus a
   growth per second since the report: ``speed_sigma_mps`` when the velocity is valid (how
   wrong it may be), ``max_speed_mps`` when it is not (it could fly anywhere at that speed).
-* **Turns.** The turn rate is measured from the reported courses: the latest against the
-  oldest of the last 4 s (at least 2 s before it), straight below a 2 deg change, and not
-  at all under 10 m/s (a slow aircraft's course is noise). A turning track has **two
-  futures**, and separation must be kept from both: it rolls out now (the straight line
-  above), or it goes on turning at that rate (a circular arc from the report, followed by
-  chords whose sagitta, at most 5 m, is added to the radius: a check on the arc is early by
-  up to 10 m). A turn that stops part-way lies between the two; the next report, half a
-  second later, says which. A course a degree off moves the measured rate by 0.25-0.5
-  deg/s.
+* **Turns.** The turn rate is the least-squares slope of the reported courses of the last
+  4 s (at least 4 reports over at least 2 s), counted only when it is more than four of its
+  standard errors from 0 and the course changed by 2 deg or more; not at all under 10 m/s
+  (a slow aircraft's course is noise). A turning track has **two futures**, and separation
+  must be kept from both: it rolls out now (the straight line above), or it goes on
+  turning at that rate (a circular arc from the report, followed by chords whose sagitta,
+  at most 5 m, is added to the radius: a check on the arc is early by up to 10 m). A turn
+  that stops part-way lies between the two; the next report, half a second later, says
+  which.
 * **Separation.** The vehicle flies a polyline at a constant speed and then holds at its
   end, possibly anywhere within ``stay_radius_m`` of it (a fixed wing's orbit). On each
   piece of that motion (a leg, or the hold, split where a track's report time falls, so that
@@ -273,8 +273,8 @@ _TURN_BASE_MIN_S = 2.0
 #: below this change of course over them a track flies straight (deg): ADS-B courses are
 #: reported to 0.01 deg, real receivers' good to about a degree
 _TURN_MIN_DEG = 2.0
-#: a turn is measured only when both velocities are at least this fast (m/s): the course
-#: of a slow or hovering aircraft is noise
+#: a turn is measured only from velocities at least this fast (m/s): the course of a slow
+#: or hovering aircraft is noise
 _TURN_MIN_SPEED_MPS = 10.0
 #: a measured turn counts when it is more than this many of its standard errors from 0
 #: (with 8 reports, courses noisy and a straight flight, 0.7 % of the updates)
@@ -290,9 +290,8 @@ def _turn_rate(recent: Sequence[TrafficReport]) -> float | None:
     course changed by less than :data:`_TURN_MIN_DEG` over them, or the slope is within
     :data:`_TURN_SIGNIFICANCE` of its standard errors of 0 (the courses' noise: ADS-B
     velocities are good to a metre a second or so, a degree of course at 60 m/s). None
-    without at least 4 reports
-    spanning :data:`_TURN_BASE_MIN_S` whose velocities are valid and fast enough for a
-    course to mean anything.
+    without at least 4 reports, the latest among them, spanning :data:`_TURN_BASE_MIN_S`
+    whose velocities are valid and fast enough for a course to mean anything.
 
     >>> def r(t, deg):
     ...     th = math.radians(deg)
