@@ -18,8 +18,8 @@ for what must always hold:
 * the companion never claims separation the observer says was lost (an aircraft in the
   band within the protection radius, less a tolerance, is marked lost), and its exit
   status is 9 exactly when it says separation was lost. How far the two closest
-  approaches differ is printed, not asserted: idle they agreed within 30 m, beside two
-  CPU burners they differed by 38-805 m (an open gap: docs/traffic.md).
+  approaches differ is printed, not asserted: idle they agreed within 30 m (106 m once),
+  beside two CPU burners they differed by 4-805 m (an open gap: docs/traffic.md).
 """
 
 from __future__ import annotations
