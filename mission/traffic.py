@@ -301,18 +301,17 @@ def _turn_rate(recent: Sequence[TrafficReport]) -> float | None:
     >>> _turn_rate([r(0.5 * k, (-1.0) ** k) for k in range(7)])  # noise: +-1 deg
     0.0
     """
-    usable = [r for r in recent if r.velocity_mps is not None
+    usable = [(r.time_s, r.velocity_mps) for r in recent if r.velocity_mps is not None
               and math.hypot(*r.velocity_mps) >= _TURN_MIN_SPEED_MPS]
-    if len(usable) < 4 or usable[-1] is not recent[-1] or \
-            usable[-1].time_s - usable[0].time_s < _TURN_BASE_MIN_S:
+    if len(usable) < 4 or usable[-1][0] != recent[-1].time_s or \
+            usable[-1][0] - usable[0][0] < _TURN_BASE_MIN_S:
         return None
-    last = usable[-1].velocity_mps
-    assert last is not None
+    last = usable[-1][1]
     ref = math.atan2(last[1], last[0])
-    t = np.fromiter((r.time_s for r in usable), float, len(usable))
+    t = np.fromiter((time_s for time_s, _v in usable), float, len(usable))
     # each course relative to the latest, wrapped: within +-180 deg over a few seconds
-    th = np.fromiter((wrap_angle_rad(math.atan2(r.velocity_mps[1], r.velocity_mps[0]) - ref)
-                      for r in usable if r.velocity_mps is not None), float, len(usable))
+    th = np.fromiter((wrap_angle_rad(math.atan2(v[1], v[0]) - ref) for _t, v in usable),
+                     float, len(usable))
     if float(np.ptp(th)) < math.radians(_TURN_MIN_DEG):
         return 0.0
     tc = t - t.mean()

@@ -9,6 +9,7 @@ again from scratch."""
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 import pytest
@@ -18,6 +19,7 @@ from hypothesis import strategies as st
 from mission.geometry import Ellipse, EllipseArray
 from mission.loiter import circle_enters
 from mission.traffic import (
+    Encounter,
     Track,
     TrafficParams,
     TrafficReport,
@@ -73,19 +75,55 @@ def own_and_extra(path: list[tuple[float, float]], speed: float, start: float, s
     return np.column_stack((x, y)), np.where(s >= cum[-1], stay, 0.0)
 
 
-def gap(case: dict, t: np.ndarray) -> np.ndarray:  # type: ignore[type-arg]
-    """separation - required at each time, for each track, shape (n, K)."""
+def futures_gap(case: dict, t: np.ndarray) -> np.ndarray:  # type: ignore[type-arg]
+    """separation - required at each time for each track and each of its two futures
+    (straight on, or turning on at its ``turn_rad_s`` from the report: the arc written
+    again from the rotation of the velocity; a straight track's second is its first),
+    shape (n, 2 K), the two of track k in columns 2k and 2k + 1."""
     own, extra = own_and_extra(case["path"], case["speed"], case["start"], case["stay"], t)
     out = []
     for tr in case["tracks"]:
         r = tr.report
         vx, vy = r.velocity_mps or (0.0, 0.0)
-        tx = r.position_m[0] + vx * (t - r.time_s)
-        ty = r.position_m[1] + vy * (t - r.time_s)
+        dt = t - r.time_s
         grow = case["params"].speed_sigma_mps if r.velocity_mps else case["params"].max_speed_mps
-        required = case["params"].protection_m + grow * np.maximum(0.0, t - r.time_s) + extra
-        out.append(np.hypot(own[:, 0] - tx, own[:, 1] - ty) - required)
+        required = case["params"].protection_m + grow * np.maximum(0.0, dt) + extra
+        futures = [(r.position_m[0] + vx * dt, r.position_m[1] + vy * dt)]
+        w = tr.turn_rad_s
+        if w and r.velocity_mps:
+            # x(t) = x0 + int_0^dt R(w s) v ds, R the rotation by w s
+            sx, cx = np.sin(w * dt) / w, (1.0 - np.cos(w * dt)) / w
+            futures.append((r.position_m[0] + vx * sx - vy * cx,
+                            r.position_m[1] + vy * sx + vx * cx))
+        else:
+            futures.append(futures[0])
+        for tx, ty in futures:
+            out.append(np.hypot(own[:, 0] - tx, own[:, 1] - ty) - required)
     return np.column_stack(out)
+
+
+def gap(case: dict, t: np.ndarray) -> np.ndarray:  # type: ignore[type-arg]
+    """separation - required at each time, for each track (straight on), shape (n, K)."""
+    return futures_gap(case, t)[:, ::2]
+
+
+def sampled_first_loss(case: dict, gap_of: Callable[[dict, np.ndarray], np.ndarray]  # type: ignore[type-arg]
+                       ) -> tuple[np.ndarray, np.ndarray, Encounter | None]:
+    """The case sampled every ``DT_S`` over its window, ``gap_of`` at those times, and
+    first_loss of it, which must find a loss no later than the first sample that loses
+    separation."""
+    start = case["start"]
+    until = start + case["params"].horizon_s if case["until"] is None else case["until"]
+    t = np.append(np.arange(start, until, DT_S), until)
+    g = gap_of(case, t)
+    enc = first_loss(case["path"], case["speed"], start, case["tracks"], case["params"],
+                     stay_radius_m=case["stay"], until_s=case["until"])
+    lost = np.nonzero((g < -TOL_M).any(axis=1))[0]
+    if len(lost):
+        t_b = float(t[lost[0]])
+        assert enc is not None, f"sampling loses separation at {t_b}"
+        assert enc.time_s <= t_b + DT_S
+    return t, g, enc
 
 
 #: 300 examples (2 s), or the profile's when it asks for more (``thorough``: 3000)
@@ -94,16 +132,8 @@ def gap(case: dict, t: np.ndarray) -> np.ndarray:  # type: ignore[type-arg]
 def test_first_loss_and_min_margin_agree_with_dense_sampling(case: dict) -> None:  # type: ignore[type-arg]
     start = case["start"]
     until = start + case["params"].horizon_s if case["until"] is None else case["until"]
-    t = np.append(np.arange(start, until, DT_S), until)
-    g = gap(case, t)
+    t, g, enc = sampled_first_loss(case, gap)
     kwargs = {"stay_radius_m": case["stay"], "until_s": case["until"]}
-    enc = first_loss(case["path"], case["speed"], start, case["tracks"], case["params"],
-                     **kwargs)
-    lost = np.nonzero((g < -TOL_M).any(axis=1))[0]
-    if len(lost):
-        t_b = float(t[lost[0]])
-        assert enc is not None, f"sampling loses separation at {t_b}"
-        assert enc.time_s <= t_b + DT_S
     if enc is None:
         event("clear")
     else:
@@ -220,32 +250,6 @@ def turning_cases(draw: st.DrawFn) -> dict:  # type: ignore[type-arg]
     return {**case, "tracks": tracks}
 
 
-def turning_gap(case: dict, t: np.ndarray) -> np.ndarray:  # type: ignore[type-arg]
-    """separation - required at each time for each track and each of its two futures
-    (straight on, or turning on at its rate from the report: the arc written again from
-    the rotation of the velocity), shape (n, 2 K)."""
-    own, extra = own_and_extra(case["path"], case["speed"], case["start"], case["stay"], t)
-    out = []
-    for tr in case["tracks"]:
-        r = tr.report
-        vx, vy = r.velocity_mps or (0.0, 0.0)
-        dt = t - r.time_s
-        grow = case["params"].speed_sigma_mps if r.velocity_mps else case["params"].max_speed_mps
-        required = case["params"].protection_m + grow * np.maximum(0.0, dt) + extra
-        futures = [(r.position_m[0] + vx * dt, r.position_m[1] + vy * dt)]
-        w = tr.turn_rad_s
-        if w and r.velocity_mps:
-            # x(t) = x0 + int_0^dt R(w s) v ds, R the rotation by w s
-            sx, cx = np.sin(w * dt) / w, (1.0 - np.cos(w * dt)) / w
-            futures.append((r.position_m[0] + vx * sx - vy * cx,
-                            r.position_m[1] + vy * sx + vx * cx))
-        else:
-            futures.append(futures[0])
-        for tx, ty in futures:
-            out.append(np.hypot(own[:, 0] - tx, own[:, 1] - ty) - required)
-    return np.column_stack(out)
-
-
 @settings(max_examples=max(300, settings.default.max_examples), deadline=None)
 @given(turning_cases())
 def test_a_turning_track_is_kept_apart_from_both_on_its_arc_and_straight_on(
@@ -256,19 +260,12 @@ def test_a_turning_track_is_kept_apart_from_both_on_its_arc_and_straight_on(
     pad."""
     start = case["start"]
     until = start + case["params"].horizon_s if case["until"] is None else case["until"]
-    t = np.append(np.arange(start, until, DT_S), until)
-    g = turning_gap(case, t)
+    _t, g, enc = sampled_first_loss(case, futures_gap)
     kwargs = {"stay_radius_m": case["stay"], "until_s": case["until"]}
-    enc = first_loss(case["path"], case["speed"], start, case["tracks"], case["params"],
-                     **kwargs)
-    lost = np.nonzero((g < -TOL_M).any(axis=1))[0]
-    if len(lost):
-        assert enc is not None, f"sampling loses separation at {float(t[lost[0]])}"
-        assert enc.time_s <= float(t[lost[0]]) + DT_S
     if enc is not None:
         event("lost")
         assert start <= enc.time_s <= until
-        assert turning_gap(case, np.array([enc.time_s])).min() < CHORD_PAD_M + 1e-6
+        assert futures_gap(case, np.array([enc.time_s])).min() < CHORD_PAD_M + 1e-6
         assert enc.separation_m <= enc.required_m + 1e-6
     margin = min_margin_m(case["path"], case["speed"], start, case["tracks"], case["params"],
                           **kwargs)
