@@ -39,7 +39,7 @@ __all__ = ["DECISIONS", "main"]
 DECISIONS: dict[str, object] = {
     "REFRESH_CANDIDATES": False, "GROW_TOUCHING": False, "APEX_CLIP": 0.0,
     "RULE1_SKIPS_OWNER": False, "RULE2_SKIPS_OWNER": False, "RULE3_SKIPS_OWNER": False,
-    "REWIND_LOOPS": False,
+    "REWIND_LOOPS": False, "SEARCH_BUDGET": 0.0,
 }
 
 World = tuple[str, tuple[float, float], tuple[float, float], tuple[Ellipse, ...],
@@ -126,10 +126,17 @@ def main(argv: Sequence[str] | None = None) -> int:
                         help="only the planner-benchmark worlds of this many obstacles")
     parser.add_argument("--repeats", type=int, default=1,
                         help="timed calls per world and configuration, median kept (1)")
+    parser.add_argument("--only", default="",
+                        help="comma-separated decisions to switch off one at a time "
+                             "(default: every one of DECISIONS)")
     args = parser.parse_args(argv)
+    only = [k for k in args.only.split(",") if k] or list(DECISIONS)
+    unknown = [k for k in only if k not in DECISIONS]
+    if unknown:
+        parser.error(f"--only: {', '.join(unknown)} is not one of {', '.join(DECISIONS)}")
     worlds = _worlds(args.seeds, args.obstacles)
     configs: list[tuple[str, dict[str, object]]] = [("all decisions on", {})]
-    configs += [(f"without {k}", {k: v}) for k, v in DECISIONS.items()]
+    configs += [(f"without {k}", {k: DECISIONS[k]}) for k in only]
     configs.append(("all off (before issue 13)", dict(DECISIONS)))
     results = _run_all(worlds, configs, args.repeats)
     which = (f"planner benchmark, {args.obstacles} obstacles, seeds 0-{args.seeds - 1}"

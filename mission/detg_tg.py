@@ -124,6 +124,7 @@ from mission.setg_tg import (
 __all__ = [
     "ARC_STEP_RAD",
     "DEFAULT_DETOUR_LIMIT",
+    "FLIGHT_DECISION_SEARCH",
     "FLIGHT_DETOUR_LIMIT",
     "FLIGHT_REJOIN_CHOICE",
     "REJOIN_CANDIDATES",
@@ -157,6 +158,11 @@ DEFAULT_DETOUR_LIMIT = 1.05
 #: 55 m; not yet understood), so flight keeps the old rules until it is.
 FLIGHT_REJOIN_CHOICE = False
 FLIGHT_DETOUR_LIMIT = 1.3
+#: Whether ``companion fly``'s first route runs SETG-TG's decision search
+#: (:mod:`mission.setg_tg`). Not yet: over the 1,200 tuning flights of ``bench.sim_flights``
+#: the pop-up fixed wings reached the goal less often with it (docs/benchmarks.md). DETG-TG's
+#: sub-paths (:func:`replan`) always take SETG-TG's first pass.
+FLIGHT_DECISION_SEARCH = False
 
 
 def _as_points(route: FloatArray | Sequence[Point]) -> list[Point]:
@@ -180,7 +186,7 @@ def _plan_sub(o: Point, d: Point, obstacles: Sequence[Ellipse],
     from mission import optimal
     from mission.planner import plan_route
 
-    sub = plan_route(o, d, obstacles, bounds_m=bounds_m)
+    sub = plan_route(o, d, obstacles, bounds_m=bounds_m, search=False)
     if detour_limit is None or not sub.ok or sub.planner != "setg-tg":
         return sub
     best = optimal.plan(o, d, obstacles, bounds_m=bounds_m)

@@ -21,6 +21,7 @@ from enum import Enum
 import numpy as np
 
 from mission.detg_tg import (
+    FLIGHT_DECISION_SEARCH,
     FLIGHT_REJOIN_CHOICE,
     UnknownWorldPlanner,
     departure_turn,
@@ -278,7 +279,7 @@ class RouteKeeper:
         self._planned_with = len(self._known)
         if self._planner is None:
             res = plan_route(self.start_m, self.world.goal_m, self._known,
-                             bounds_m=self.world.bounds_m)
+                             bounds_m=self.world.bounds_m, search=FLIGHT_DECISION_SEARCH)
             found = res.ok
             if found:
                 res = self._within_range(res)

@@ -23,6 +23,7 @@ def plan_route(
     planner: PlannerKind = PlannerKind.SETG_TG,
     shorten: bool = False,
     arc_leg_m: float = 0.0,
+    search: bool = True,
 ) -> PlanResult:
     """Plan a verified collision-free polyline from ``start_m`` to ``goal_m``.
 
@@ -34,10 +35,11 @@ def plan_route(
     nearer than its acceptance radius): the optimal planner's arcs are stepped no finer
     (:class:`mission.optimal.ArcSpacing`), and any route's shorter legs are removed where
     the geometry allows (:func:`mission.short_legs.lengthen_short_legs`; the rest are in
-    ``short_legs``). 0 keeps the planners' own waypoints.
+    ``short_legs``). 0 keeps the planners' own waypoints. ``search`` is SETG-TG's decision
+    search (:func:`mission.setg_tg.plan`).
     """
     result = _plan(start_m, goal_m, obstacles, bounds_m=bounds_m, planner=planner,
-                   shorten=shorten, arc_leg_m=arc_leg_m)
+                   shorten=shorten, arc_leg_m=arc_leg_m, search=search)
     if arc_leg_m <= 0.0 or not result.ok:
         return result
     route, short = lengthen_short_legs(result.waypoints_m, EllipseArray(obstacles), arc_leg_m,
@@ -47,10 +49,10 @@ def plan_route(
 
 def _plan(start_m: Point, goal_m: Point, obstacles: Sequence[Ellipse], *,
           bounds_m: tuple[float, float, float, float] | None, planner: PlannerKind,
-          shorten: bool, arc_leg_m: float) -> PlanResult:
+          shorten: bool, arc_leg_m: float, search: bool) -> PlanResult:
     if planner is PlannerKind.OPTIMAL:
         return optimal.plan(start_m, goal_m, obstacles, bounds_m=bounds_m, arc_leg_m=arc_leg_m)
-    result = setg_tg.plan(start_m, goal_m, obstacles, bounds_m=bounds_m)
+    result = setg_tg.plan(start_m, goal_m, obstacles, bounds_m=bounds_m, search=search)
     if not result.ok:
         fallback = optimal.plan(start_m, goal_m, obstacles, bounds_m=bounds_m,
                                 arc_leg_m=arc_leg_m)

@@ -72,6 +72,19 @@ the module constants below switch them, for those tests and for ablation only):
   the rules have looped: ``Pa``, ``Ca`` and ``Ba`` are set back to that decision and the
   other side is taken there, once. A second loop to the same decision stops SETG-TG
   (cycle).
+* **Decision search** (*issue 14*, :data:`SEARCH_BUDGET`). The rules choose a side from
+  what O sees. In mazes the two sides are often mirror images (rule 4 decides by metres),
+  and the wrong one leads into a pocket the route must leave the long way: C23 and C26
+  (cups nested round the start) gave 1.18-1.29x the optimum. After the first pass the
+  search takes the other side of an earlier decision, runs Algorithm 1 on from there
+  and keeps the shortest verified route. Branches are tried in order of promise (length
+  walked to the decision, plus the other side's waypoint, plus the straight line from it
+  to the goal), their own decisions are offered too, and a branch stops as soon as its
+  length so far plus the straight line to the goal cannot beat the best route. The
+  search ends after :data:`SEARCH_BUDGET` times the first pass's iterations (counting at
+  most :data:`MAX_ITER_BASE` of those) or :data:`SEARCH_BRANCHES` branches. Where the
+  first pass stops (cycle, dead end, cap), a branch may still reach the goal. With a
+  budget of 0 the result is the first pass's, bit for bit.
 * **Cycling.** A state ``(O, D, first-collided obstacle)`` seen before means the rules loop;
   SETG-TG stops and reports it. So does the iteration cap
   (:data:`MAX_ITER_BASE` + :data:`MAX_ITER_PER_OBSTACLE` per obstacle).
@@ -82,10 +95,13 @@ an unverified route is never returned.
 
 from __future__ import annotations
 
+import heapq
+import itertools
 import logging
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
+from enum import Enum
 
 import numpy as np
 
@@ -108,6 +124,8 @@ __all__ = [
     "RULE1_SKIPS_OWNER",
     "RULE2_SKIPS_OWNER",
     "RULE3_SKIPS_OWNER",
+    "SEARCH_BRANCHES",
+    "SEARCH_BUDGET",
     "Touching",
     "choose_side",
     "plan",
@@ -135,6 +153,11 @@ RULE2_SKIPS_OWNER = True
 RULE3_SKIPS_OWNER = True
 #: On a loop back to an earlier decision, rewind and take its other side once.
 REWIND_LOOPS = True
+#: Decision search: extra iterations allowed, as a multiple of the first pass's (at most
+#: :data:`MAX_ITER_BASE` of them); 0 is Algorithm 1's single pass.
+SEARCH_BUDGET = 4.0
+#: ... and at most this many branches.
+SEARCH_BRANCHES = 32
 #: A loop: back within this fraction of ``|OD|`` of the decision's origin ...
 REVISIT_FRACTION = 0.05
 #: ... after walking more than this many times that distance.
@@ -452,7 +475,9 @@ def _refresh(exact: EllipseArray, padded: EllipseArray, ca: list[_Candidate], o:
 @dataclass(slots=True)
 class _Decision:
     """A side chosen at origin ``o`` (``Pa[n_pa - 1]``) for the candidate ``key`` (depth of
-    ``Ca``, its obstacle, its side): what is needed to come back and take the other side."""
+    ``Ca``, its obstacle, its side): what is needed to come back and take the other side
+    (``n_seen`` cycle states had been seen and ``it`` iterations run when it was taken;
+    ``queued``: offered to the decision search)."""
 
     o: Point
     n_pa: int
@@ -462,7 +487,10 @@ class _Decision:
     other_side: int
     ca: list[_Candidate]
     n_ba: int
+    n_seen: int = 0
+    it: int = 0
     flipped: bool = False
+    queued: bool = False
 
 
 def _revisited(history: Sequence[_Decision], key: tuple[int, int, int], o: Point, d: Point,
@@ -481,6 +509,190 @@ def _revisited(history: Sequence[_Decision], key: tuple[int, int, int], o: Point
     return None
 
 
+@dataclass(slots=True)
+class _Run:
+    """The state of one pass of Algorithm 1: ``Pa`` (with the obstacle each point was
+    generated round and the length walked up to it), ``Ca``, ``Ba``, the decisions taken
+    and the cycle states seen (in the order seen)."""
+
+    pa: list[Point]
+    owner: list[int]
+    walked: list[float]
+    ca: list[_Candidate]
+    ba: list[int]
+    history: list[_Decision]
+    seen: dict[tuple[Point, Point, int], None]
+    iterations: int = 0
+
+    def add_waypoint(self, p: Point, k: int) -> None:
+        self.walked.append(self.walked[-1] + math.dist(self.pa[-1], p))
+        self.pa.append(p)
+        self.owner.append(k)
+
+
+class _Outcome(Enum):
+    ROUTE = "route"  # Ca is empty: Pa reaches the goal
+    FAILED = "failed"  # the run stopped (message says why)
+    PRUNED = "pruned"  # it cannot beat the best route found (decision search)
+    SPENT = "spent"  # the decision search's budget ran out
+
+
+class _Algorithm:
+    """Algorithm 1 over one world: passes (:class:`_Run`) advanced to their end, and the
+    branches of the decision search (module notes)."""
+
+    def __init__(self, exact: EllipseArray, padded: EllipseArray, goal: Point,
+                 bounds_m: Bounds | None, cap: int) -> None:
+        self.exact, self.padded, self.goal = exact, padded, goal
+        self.bounds_m, self.cap = bounds_m, cap
+        self.touching = Touching(exact) if GROW_TOUCHING else None
+
+    def first_run(self, start: Point) -> _Run:
+        return _Run([start], [-1], [0.0], [_Candidate(self.goal, -1, 0, start)], [], [], {})
+
+    def _place(self, run: _Run, t: Point, idx: int, k: int, free: bool) -> None:
+        """The chosen waypoint ``t`` (side ``idx`` of obstacle ``k``) to Pa or Ca."""
+        if free:
+            run.add_waypoint(t, k)
+        else:
+            run.ca.append(_Candidate(t, k, idx, run.pa[-1]))
+        run.ba.append(k)
+
+    def _flip(self, run: _Run, r: _Decision) -> None:
+        """Take the other side of ``r``; ``run`` is already set back to it."""
+        assert r.other is not None
+        r.flipped = True
+        self._place(run, r.other, r.other_side, r.k, self.exact.first_hit(r.o, r.other) < 0)
+
+    def branch(self, run: _Run, i: int) -> _Run:
+        """A new pass: ``run`` set back to its decision ``i``, with the other side taken."""
+        r = run.history[i]
+        history = [replace(h) for h in run.history[:i + 1]]
+        new = _Run(run.pa[:r.n_pa], run.owner[:r.n_pa], run.walked[:r.n_pa],
+                   [replace(c) for c in r.ca], run.ba[:r.n_ba], history,
+                   dict.fromkeys(list(run.seen)[:r.n_seen]), r.it)
+        self._flip(new, history[-1])
+        return new
+
+    def advance(self, run: _Run, best_m: float = math.inf,
+                limit: float = math.inf) -> tuple[_Outcome, str]:
+        """Advance ``run`` until Ca is empty or it stops; with a best length ``best_m``,
+        stop as soon as it cannot be beaten (length so far + the straight line to the goal),
+        and after ``limit`` iterations of this call."""
+        exact, ca, pa = self.exact, run.ca, run.pa
+        stop_at = run.iterations + limit
+        while ca:
+            if run.iterations >= self.cap:
+                return _Outcome.FAILED, f"SETG-TG reached its iteration cap ({self.cap})"
+            if run.iterations >= stop_at:
+                return _Outcome.SPENT, ""
+            if run.walked[-1] + math.dist(pa[-1], self.goal) >= best_m * (1.0 - 1e-12):
+                return _Outcome.PRUNED, ""
+            run.iterations += 1
+            o = pa[-1]
+            if (REFRESH_CANDIDATES and len(ca) > 1 and ca[-1].origin != o
+                    and _refresh(exact, self.padded, ca, o, self.bounds_m, self.touching)):
+                continue
+            d = ca[-1].point
+            k = exact.first_hit(o, d)
+            if k < 0:
+                reached = ca.pop()
+                run.add_waypoint(reached.point, reached.k)
+                continue
+            state = (o, d, k)
+            if state in run.seen:
+                return _Outcome.FAILED, f"SETG-TG cycles at obstacle {k}"
+            run.seen[state] = None
+            key = (len(ca), ca[-1].k, ca[-1].side)
+            back = (_revisited(run.history, key, o, d, len(pa), run.walked)
+                    if REWIND_LOOPS else None)
+            if back is not None:
+                r = run.history[back]
+                if r.flipped or r.other is None:
+                    return _Outcome.FAILED, f"SETG-TG cycles at obstacle {k}"
+                # Back where an earlier decision was taken: undo the loop, take the other
+                # side.
+                del pa[r.n_pa:], run.owner[r.n_pa:], run.walked[r.n_pa:], run.ba[r.n_ba:]
+                del run.history[back + 1:]
+                ca[:] = [replace(c) for c in r.ca]
+                log.debug("it %d revisit near %s: rewound, other side T=%s", run.iterations,
+                          _fmt_point(r.o), _fmt_point(r.other))
+                self._flip(run, r)
+                continue
+            memo: TangentCache = {}
+            sides = [side_candidate(exact, self.padded, k, o, d, side, self.bounds_m, memo,
+                                    self.touching) for side in (0, 1)]
+            ok = [p is not None for p in sides]
+            if not any(ok):
+                return (_Outcome.FAILED,
+                        f"SETG-TG dead end at obstacle {k}: both sub-paths infeasible")
+            if all(ok):
+                cands = [p for p in sides if p is not None]
+                idx, free = choose_side(exact, o, d, cands, run.ba[-1] if run.ba else None,
+                                        ca[-1].k, run.owner[-1])
+            else:
+                idx = 0 if ok[0] else 1
+                free = False
+            t = sides[idx]
+            assert t is not None
+            if not all(ok):
+                free = exact.first_hit(o, t) < 0
+            run.history.append(_Decision(o, len(pa), key, k, sides[1 - idx], 1 - idx,
+                                         [replace(c) for c in ca], len(run.ba),
+                                         len(run.seen), run.iterations))
+            if log.isEnabledFor(logging.DEBUG):
+                log.debug("it %d O=%s D=%s k=%d sides=%s -> T=%s free=%s", run.iterations,
+                          _fmt_point(o), _fmt_point(d), k, [_fmt_point(p) for p in sides],
+                          _fmt_point(t), free)
+            self._place(run, t, idx, k, free)
+        return _Outcome.ROUTE, ""
+
+    def route_of(self, run: _Run) -> np.ndarray | None:
+        """The verified polyline of a finished pass, or None (never returned unverified)."""
+        route = np.array(run.pa, dtype=float)
+        return route if verify_route(self.exact, route, self.bounds_m) else None
+
+    def search(self, first: _Run, best: np.ndarray | None
+               ) -> tuple[np.ndarray | None, int, int]:
+        """The decision search of the module notes, from a finished first pass and its
+        route (None when it failed). Returns the best route, the branches tried and the
+        iterations they took."""
+        budget = SEARCH_BUDGET * min(first.iterations, MAX_ITER_BASE)
+        best_m = math.inf if best is None else float(np.hypot(*np.diff(best, axis=0).T).sum())
+        heap: list[tuple[float, int, float, _Run, int]] = []
+        order = itertools.count()
+
+        def offer(run: _Run) -> None:
+            for i, r in enumerate(run.history):
+                if r.queued or r.flipped or r.other is None:
+                    continue
+                r.queued = True
+                walked = run.walked[r.n_pa - 1]
+                promise = walked + math.dist(r.o, r.other) + math.dist(r.other, self.goal)
+                bound = walked + math.dist(r.o, self.goal)
+                heapq.heappush(heap, (promise, next(order), bound, run, i))
+
+        offer(first)
+        spent = branches = 0
+        while heap and spent < budget and branches < SEARCH_BRANCHES:
+            _promise, _, bound, run, i = heapq.heappop(heap)
+            if bound >= best_m * (1.0 - 1e-12):
+                continue
+            new = self.branch(run, i)
+            branches += 1
+            before = new.iterations
+            outcome, _ = self.advance(new, best_m, budget - spent)
+            spent += new.iterations - before
+            if outcome is _Outcome.ROUTE:
+                route = self.route_of(new)
+                if route is not None:
+                    length = new.walked[-1]
+                    if length < best_m * (1.0 - 1e-12):
+                        best, best_m = route, length
+            offer(new)
+        return best, branches, spent
+
+
 def plan(
     start_m: Point,
     goal_m: Point,
@@ -488,8 +700,12 @@ def plan(
     *,
     bounds_m: Bounds | None = None,
     max_iterations: int | None = None,
+    search: bool = True,
 ) -> PlanResult:
     """Run Algorithm 1 from ``start_m`` to ``goal_m`` around the inflated ``obstacles``.
+
+    ``search`` runs the decision search of the module notes after the first pass (when
+    :data:`SEARCH_BUDGET` is positive); False keeps the first pass's result.
 
     >>> from mission.geometry import Ellipse
     >>> r = plan((0.0, 0.0), (10.0, 0.0), [Ellipse(5.0, 0.0, 2.0, 1.0)])
@@ -506,89 +722,20 @@ def plan(
     padded = EllipseArray([e.inflated(pad) for e in obstacles])
     cap = max_iterations if max_iterations is not None else (
         MAX_ITER_BASE + MAX_ITER_PER_OBSTACLE * len(obstacles))
-
-    touching = Touching(exact) if GROW_TOUCHING else None
-    pa: list[Point] = [start]
-    owner: list[int] = [-1]  # the obstacle each point of Pa was generated round
-    walked = [0.0]  # length of Pa up to each of its points
-    ca: list[_Candidate] = [_Candidate(goal, -1, 0, start)]
-    ba: list[int] = []
-    history: list[_Decision] = []
-    seen: set[tuple[Point, Point, int]] = set()
-    iterations = 0
-
-    def add_waypoint(p: Point, k: int) -> None:
-        walked.append(walked[-1] + math.dist(pa[-1], p))
-        pa.append(p)
-        owner.append(k)
-
-    while ca:
-        if iterations >= cap:
-            return _no_path(f"SETG-TG reached its iteration cap ({cap})", iterations)
-        iterations += 1
-        o = pa[-1]
-        if (REFRESH_CANDIDATES and len(ca) > 1 and ca[-1].origin != o
-                and _refresh(exact, padded, ca, o, bounds_m, touching)):
-            continue
-        d = ca[-1].point
-        k = exact.first_hit(o, d)
-        if k < 0:
-            reached = ca.pop()
-            add_waypoint(reached.point, reached.k)
-            continue
-        state = (o, d, k)
-        if state in seen:
-            return _no_path(f"SETG-TG cycles at obstacle {k}", iterations)
-        seen.add(state)
-        key = (len(ca), ca[-1].k, ca[-1].side)
-        back = _revisited(history, key, o, d, len(pa), walked) if REWIND_LOOPS else None
-        if back is not None:
-            r = history[back]
-            if r.flipped or r.other is None:
-                return _no_path(f"SETG-TG cycles at obstacle {k}", iterations)
-            # Back where an earlier decision was taken: undo the loop, take the other side.
-            del pa[r.n_pa:], owner[r.n_pa:], walked[r.n_pa:], ba[r.n_ba:], history[back + 1:]
-            ca[:] = [replace(c) for c in r.ca]
-            r.flipped = True
-            t, idx, k = r.other, r.other_side, r.k
-            free = exact.first_hit(r.o, t) < 0
-            log.debug("it %d revisit near %s: rewound, other side T=%s", iterations,
-                      _fmt_point(r.o), _fmt_point(t))
-        else:
-            memo: TangentCache = {}
-            sides = [side_candidate(exact, padded, k, o, d, side, bounds_m, memo, touching)
-                     for side in (0, 1)]
-            ok = [p is not None for p in sides]
-            if not any(ok):
-                return _no_path(
-                    f"SETG-TG dead end at obstacle {k}: both sub-paths infeasible", iterations)
-            if all(ok):
-                cands = [p for p in sides if p is not None]
-                idx, free = choose_side(exact, o, d, cands, ba[-1] if ba else None,
-                                        ca[-1].k, owner[-1])
-            else:
-                idx = 0 if ok[0] else 1
-                free = False
-            t_opt = sides[idx]
-            assert t_opt is not None
-            t = t_opt
-            if not all(ok):
-                free = exact.first_hit(o, t) < 0
-            history.append(_Decision(o, len(pa), key, k, sides[1 - idx], 1 - idx,
-                                     [replace(c) for c in ca], len(ba)))
-            if log.isEnabledFor(logging.DEBUG):
-                log.debug("it %d O=%s D=%s k=%d sides=%s -> T=%s free=%s", iterations,
-                          _fmt_point(o), _fmt_point(d), k, [_fmt_point(p) for p in sides],
-                          _fmt_point(t), free)
-        if free:
-            add_waypoint(t, k)
-        else:
-            ca.append(_Candidate(t, k, idx, pa[-1]))
-        ba.append(k)
-
-    route = np.array(pa, dtype=float)
-    if not verify_route(exact, route, bounds_m):
-        return _no_path("SETG-TG route failed verification against eq. (2)", iterations)
+    algorithm = _Algorithm(exact, padded, goal, bounds_m, cap)
+    first = algorithm.first_run(start)
+    outcome, message = algorithm.advance(first)
+    route = algorithm.route_of(first) if outcome is _Outcome.ROUTE else None
+    if outcome is _Outcome.ROUTE and route is None:
+        message = "SETG-TG route failed verification against eq. (2)"
+    iterations = first.iterations
+    if search and SEARCH_BUDGET > 0.0:
+        route, branches, spent = algorithm.search(first, route)
+        iterations += spent
+        if branches:
+            log.debug("decision search: %d branches, %d iterations", branches, spent)
+    if route is None:
+        return _no_path(message, iterations)
     length = float(np.hypot(*np.diff(route, axis=0).T).sum())
     return PlanResult(PlanStatus.OK, "setg-tg", route, length, iterations=iterations,
                       raw_waypoints_m=route.copy())

@@ -26,7 +26,7 @@ SIZE_M = 10_000.0
 _PAPER_RULES: dict[str, object] = {
     "GROW_TOUCHING": False, "APEX_CLIP": 0.0, "REFRESH_CANDIDATES": False,
     "RULE1_SKIPS_OWNER": False, "RULE2_SKIPS_OWNER": False, "RULE3_SKIPS_OWNER": False,
-    "REWIND_LOOPS": False,
+    "REWIND_LOOPS": False, "SEARCH_BUDGET": 0.0,
 }
 
 

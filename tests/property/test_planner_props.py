@@ -82,6 +82,27 @@ def test_setg_tg_alone_never_emits_an_unverified_route(obs: list[Ellipse]) -> No
         assert r.waypoints_m.shape == (0, 2) and r.message
 
 
+@settings(deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(worlds())
+def test_the_decision_search_keeps_the_first_pass_or_a_shorter_verified_route(
+        obs: list[Ellipse]) -> None:
+    assume(_free(obs))
+    one = setg_plan(START, GOAL, obs, bounds_m=BOUNDS, search=False)
+    searched = setg_plan(START, GOAL, obs, bounds_m=BOUNDS)
+    if one.ok:
+        assert searched.ok and searched.length_m <= one.length_m * (1 + 1e-12)
+    if searched.ok:
+        route = searched.waypoints_m
+        assert tuple(route[0]) == START and tuple(route[-1]) == GOAL
+        assert EllipseArray(obs).polyline_min_value(route) >= 1.0
+        assert dense_check(route, obs, samples=200) >= 1.0
+        assert (route >= 0.0).all() and (route <= SIZE_M).all()
+        best = shortest_path(START, GOAL, obs, bounds_m=BOUNDS)
+        assert best is not None and searched.length_m >= best.arc_length_m * (1 - 1e-6)
+    else:
+        assert not one.ok and searched.waypoints_m.shape == (0, 2) and searched.message
+
+
 def test_many_obstacles_do_not_hang() -> None:
     rng = np.random.default_rng(7)
     obs = [Ellipse(float(x), float(y), 20.0, 8.0, float(t))

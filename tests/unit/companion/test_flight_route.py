@@ -552,3 +552,22 @@ def test_the_first_route_over_the_range_falls_back_to_the_optimal_one(
     assert isinstance(fail, ReplanFailure)
     assert fail.message.startswith("no route within the range: the shortest route is 2.7 km, "
                                    "over the vehicle's 2.0 km (max_range_m)")
+
+
+def test_the_first_route_in_flight_is_setg_tgs_first_pass() -> None:
+    # FLIGHT_DECISION_SEARCH is off: on the C23 maze (cups nested round the start) the
+    # decision search shortens the route by 17 %, but ``fly`` flies the first pass until the
+    # simulated flights say otherwise (mission.detg_tg.FLIGHT_DECISION_SEARCH).
+    from bench.worlds import MAZE_INSTANCES, generate
+    from mission.detg_tg import FLIGHT_DECISION_SEARCH
+    from mission.planner import plan_route
+
+    world = generate(MAZE_INSTANCES[2], 0).world()
+    first = RouteKeeper(world, DEFAULT_VEHICLE, strategy=Strategy.POPUP,
+                        start_m=world.start_m).initial_route()
+    assert isinstance(first, Decision) and not FLIGHT_DECISION_SEARCH
+    args = (world.start_m, world.goal_m, world.inflated())
+    one = plan_route(*args, bounds_m=world.bounds_m, search=False)
+    searched = plan_route(*args, bounds_m=world.bounds_m)
+    assert searched.length_m < 0.85 * one.length_m
+    np.testing.assert_array_equal(np.array(first.route_m), one.waypoints_m)

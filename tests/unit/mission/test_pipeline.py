@@ -7,6 +7,7 @@ from pathlib import Path
 import pytest
 import yaml
 
+from mission import setg_tg
 from mission.geometry import EllipseArray
 from mission.pipeline import RouteStatus, check_or_fallback, check_route, plan_and_check
 from mission.planner import plan_world
@@ -26,9 +27,10 @@ def _bench_world(name: str) -> World:
     return world_from_mapping(yaml.safe_load((BENCH / name).read_text(encoding="utf-8")))
 
 
-#: C14: SETG-TG's own route is about 269.5 km, the optimum about 251.2 km; a range between
+#: C14: SETG-TG's first pass is about 269.5 km, the optimum about 251.2 km; a range between
 #: the two fails the first and passes the second. (C20 served here until SETG-TG's issue-13
-#: decisions: it now cycles there and the planner's own fallback takes over.)
+#: decisions: it now cycles there and the planner's own fallback takes over. With its
+#: decision search SETG-TG itself finds a route under 260 km, so the test takes one pass.)
 C14_BETWEEN = VehicleProfile(max_range_m=260_000.0)
 
 
@@ -38,7 +40,9 @@ def c14() -> World:
     return _bench_world("C14-E4-s0.yaml")
 
 
-def test_setg_route_over_range_falls_back_to_the_optimal_route(c14: World) -> None:
+def test_setg_route_over_range_falls_back_to_the_optimal_route(
+        c14: World, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(setg_tg, "SEARCH_BUDGET", 0.0)
     setg = plan_world(c14)
     assert setg.planner == "setg-tg"
     alone = check_route(c14, C14_BETWEEN, setg)

@@ -9,6 +9,7 @@ import pytest
 
 from mission import setg_tg
 from mission.geometry import Ellipse, EllipseArray
+from mission.optimal import shortest_path
 from mission.planner import plan_route
 from mission.result import PlannerKind, PlanStatus
 from mission.setg_tg import choose_side, plan, side_candidate
@@ -127,6 +128,8 @@ def test_start_inside_an_obstacle_names_it() -> None:
 )
 def test_stops_are_reported_and_the_complete_planner_takes_over(
         monkeypatch: pytest.MonkeyPatch, seed: int, n: int, kind: str) -> None:
+    # One pass of Algorithm 1: the decision search finds a route on the first (below).
+    monkeypatch.setattr(setg_tg, "SEARCH_BUDGET", 0.0)
     obs = random_ellipses(seed, n, keep_free=(S100, G100))
     if kind == "iteration cap":  # no random world reaches the cap any more: lower it
         monkeypatch.setattr(setg_tg, "MAX_ITER_BASE", 2)
@@ -138,6 +141,29 @@ def test_stops_are_reported_and_the_complete_planner_takes_over(
     assert r.planner.startswith("optimal (fallback: SETG-TG")
     assert kind in r.planner
     _assert_valid(r.waypoints_m, S100, G100, obs)
+
+
+def test_the_decision_search_finds_a_route_where_one_pass_cycles(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    # Seed 33's first pass cycles (above); taking the other side of one of its decisions
+    # reaches the goal, within 0.1 % of the optimum.
+    obs = random_ellipses(33, 150, keep_free=(S100, G100))
+    optimum = shortest_path(S100, G100, obs, bounds_m=B100)
+    assert optimum is not None
+    r = plan(S100, G100, obs, bounds_m=B100)
+    assert r.ok and r.length_m <= 1.001 * optimum.arc_length_m
+    _assert_valid(r.waypoints_m, S100, G100, obs)
+    # search=False (DETG-TG's sub-paths, ``fly``'s first route) is the first pass, as are
+    # no branches at all.
+    assert "cycles" in plan(S100, G100, obs, bounds_m=B100, search=False).message
+    monkeypatch.setattr(setg_tg, "SEARCH_BRANCHES", 0)
+    assert "cycles" in plan(S100, G100, obs, bounds_m=B100).message
+    # Through the pipeline: SETG-TG's own route, not the complete planner's.
+    assert plan_route(S100, G100, obs, bounds_m=B100).planner.startswith("optimal (fallback")
+    monkeypatch.undo()
+    assert plan_route(S100, G100, obs, bounds_m=B100).planner == "setg-tg"
+    assert plan_route(S100, G100, obs, bounds_m=B100, search=False).planner.startswith(
+        "optimal (fallback: SETG-TG cycles")
 
 
 def test_iteration_cap_is_honoured() -> None:

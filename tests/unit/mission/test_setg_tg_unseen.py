@@ -61,6 +61,8 @@ CASES = [
     ("P41", 1, "RULE2_SKIPS_OWNER", False, 1.03, 1.4),
     ("P42", 1, "REWIND_LOOPS", False, 1.05, math.inf),
     ("P15", 2, "RULE1_SKIPS_OWNER", False, 1.02, 1.5),
+    ("C26", 0, "SEARCH_BUDGET", 0.0, 1.07, 1.15),
+    ("C23", 0, "SEARCH_BUDGET", 0.0, 1.07, 1.25),
 ]
 
 
@@ -69,6 +71,10 @@ CASES = [
 def test_each_decision_fixes_a_failing_world(monkeypatch: pytest.MonkeyPatch, name: str,
                                              seed: int, flag: str, off: object,
                                              with_fix: float, without: float) -> None:
+    if flag != "SEARCH_BUDGET":
+        # One pass: the decision search would take the other side where the decision
+        # switched off goes wrong, and hide what that decision does.
+        monkeypatch.setattr(setg_tg, "SEARCH_BUDGET", 0.0)
     ratio, route = _ratio(name, seed)
     assert ratio <= with_fix
     assert _revisits(route) == 0
@@ -122,8 +128,8 @@ def test_ablation_switches_a_decision_off_and_restores_it() -> None:
 
     start, goal, obstacles, bounds, optimum = _world("P15", 2)
     worlds = [("P15 s2", start, goal, tuple(obstacles), bounds, optimum)]
-    on = bench_ablation._run(worlds, {})
-    off = bench_ablation._run(worlds, {"RULE1_SKIPS_OWNER": False})
-    assert setg_tg.RULE1_SKIPS_OWNER is True
+    on = bench_ablation._run(worlds, {"SEARCH_BUDGET": 0.0})
+    off = bench_ablation._run(worlds, {"RULE1_SKIPS_OWNER": False, "SEARCH_BUDGET": 0.0})
+    assert setg_tg.RULE1_SKIPS_OWNER is True and setg_tg.SEARCH_BUDGET > 0.0
     assert on["found"] == off["found"] == 1
     assert on["max"] <= 1.02 < 1.5 <= off["max"]
