@@ -148,7 +148,7 @@ def test_fully_known_leg_limited_detg_tg_is_setg_tg_subdivided(obs: list[Ellipse
 @given(ellipses())
 def test_popup_replan_of_the_straight_route_equals_setg_tg(obs: list[Ellipse]) -> None:
     assume(_free(obs))
-    ref = setg_plan(START, GOAL, obs, bounds_m=BOUNDS)
+    ref = setg_plan(START, GOAL, obs, bounds_m=BOUNDS, search=False)  # sub-paths: one pass
     assume(ref.ok)
     r = replan(START, [GOAL], obs, bounds_m=BOUNDS)
     assert np.array_equal(r.route_m, ref.waypoints_m)

@@ -531,7 +531,7 @@ def test_the_first_route_over_the_range_falls_back_to_the_optimal_one(
 
     w = _range_world()
 
-    def detour(start, goal, obstacles, *, bounds_m=None):  # type: ignore[no-untyped-def]
+    def detour(start, goal, obstacles, *, bounds_m=None, search=True):  # type: ignore[no-untyped-def]
         pts = np.array([start, [200.0, 2500.0], [2800.0, 2500.0], goal])
         return PlanResult(PlanStatus.OK, "setg-tg", pts, 0.0)
 

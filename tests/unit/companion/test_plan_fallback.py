@@ -10,9 +10,11 @@ from companion.cli import main
 
 ROOT = Path(__file__).resolve().parents[3]
 BENCH = ROOT / "configs" / "bench"
-#: C14: SETG-TG's own route about 269.5 km, the optimum about 251.2 km (see
-#: tests/unit/mission/test_pipeline.py).
+#: C14: the optimum about 251.2 km (see tests/unit/mission/test_pipeline.py).
 C14 = BENCH / "C14-E4-s0.yaml"
+#: C20: SETG-TG's route (with its decision search) about 237.9 km, the optimum about 207.4 km.
+#: (C14 served until the decision search brought SETG-TG's route there to 251.5 km.)
+C20 = BENCH / "C20-E5-s0.yaml"
 
 
 def _fixed_wing_with_range(tmp_path: Path, range_m: float) -> Path:
@@ -27,8 +29,8 @@ def _fixed_wing_with_range(tmp_path: Path, range_m: float) -> Path:
 
 def test_setg_route_over_range_exits_0_with_the_optimal_route(
         tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    vehicle = _fixed_wing_with_range(tmp_path, 260_000.0)
-    assert main(["plan", str(C14), "--vehicle", str(vehicle)]) == 0
+    vehicle = _fixed_wing_with_range(tmp_path, 220_000.0)
+    assert main(["plan", str(C20), "--vehicle", str(vehicle)]) == 0
     out = capsys.readouterr().out
     assert "planner: optimal (fallback: SETG-TG route failed route_length_m" in out
     assert "status: ok" in out

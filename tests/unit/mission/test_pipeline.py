@@ -29,7 +29,7 @@ def _bench_world(name: str) -> World:
 
 #: C14: SETG-TG's first pass is about 269.5 km, the optimum about 251.2 km; a range between
 #: the two fails the first and passes the second. (C20 served here until SETG-TG's issue-13
-#: decisions: it now cycles there and the planner's own fallback takes over. With its
+#: decisions made it cycle there; its decision search now finds a route. With its
 #: decision search SETG-TG itself finds a route under 260 km, so the test takes one pass.)
 C14_BETWEEN = VehicleProfile(max_range_m=260_000.0)
 
