@@ -56,6 +56,7 @@ from typing import Any
 
 import numpy as np
 
+from bench.paper_figures import comparison
 from bench.worlds import BenchInstance, InstanceSpec, generate, instances, to_yaml
 from mission.result import PlannerKind, PlanResult
 from mission.world import World
@@ -425,6 +426,9 @@ def paper_tables(rows: Sequence[dict[str, Any]], title: str) -> str:
             for s in overall]
     parts.append("\n**All instances**\n\n" + _md_table(
         ["planner", "success", "median ratio", "median ms", "p95 ms", "fallbacks"], body))
+    beside = comparison(str(rows[0]["suite"]), summ) if rows else ""
+    if beside:
+        parts.append(beside)
     parts.extend(_fallback_notes(rows))
     parts.extend(_anomaly_notes(rows))
     return "\n".join(parts) + "\n"

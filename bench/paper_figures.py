@@ -1,0 +1,156 @@
+"""The paper's own figures (Tables II-IV of APPATT) beside ours (issue 14 point 4).
+
+The paper's instances are its own maps; ours are look-alikes drawn by :mod:`bench.worlds`
+(same environments, obstacle counts and map sizes, not the same obstacles). So the
+kilometres of the two cannot be compared one by one. What can be compared is how each
+method ranks on an instance: the paper's SETG-TG (DETG-TG in Table IV) against the best of
+its baselines there, and ours against the best of the same baselines on our worlds, both as
+the ratio *method / best baseline* (below 1: the method is the shorter).
+:func:`comparison` renders that per instance, with both sets of times, and one sentence on
+where we are better and where not.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+__all__ = ["PAPER", "comparison"]
+
+#: Per suite: the paper's planners (our names), then per instance (length km, CPU s) each.
+#: Table II (general environments), Table III (mazes: SETG-TG only) and Table IV
+#: (completely unknown environments), transcribed from the paper.
+PAPER: Mapping[str, tuple[tuple[str, ...], Mapping[str, tuple[tuple[float, float], ...]]]] = {
+    "static": (("a*", "prm", "rrt", "vfh", "setg-tg"), {
+        "C1": ((165, 0.093), (139.92, 6.173), (184.19, 0.069), (138.67, 0.600), (126.89, 0.016)),
+        "C2": ((165, 0.063), (136.82, 4.746), (169.85, 0.044), (138.40, 1.017), (131.87, 0.002)),
+        "C3": ((165, 0.054), (184.42, 8.823), (137.77, 0.121), (153.23, 1.017), (125.34, 0.011)),
+        "C4": ((173, 0.051), (180.35, 9.188), (159.30, 0.113), (162.72, 1.269), (126.47, 0.019)),
+        "C5": ((165, 0.063), (189.73, 8.367), (157.01, 0.075), (128.79, 1.081), (131.55, 0.039)),
+        "C6": ((167, 0.056), (185.69, 9.008), (165.58, 0.287), (155.65, 1.052), (125.24, 0.033)),
+        "C7": ((217, 0.084), (197.38, 5.770), (283.66, 0.487), (203.81, 1.340), (178.34, 0.015)),
+        "C8": ((217, 0.063), (198.69, 5.434), (211.37, 0.240), (199.61, 1.651), (175.82, 0.014)),
+        "C9": ((154, 0.047), (251.03, 4.872), (119.93, 0.227), (149.50, 1.293), (133.45, 0.014)),
+        "C10": ((194, 0.061), (186.38, 5.155), (211.85, 0.447), (237.55, 1.836),
+                (177.39, 0.010)),
+        "C11": ((365, 0.639), (296.98, 4.881), (366.49, 0.074), (362.31, 1.655),
+                (286.83, 0.002)),
+        "C12": ((365, 0.495), (309.70, 4.394), (403.21, 0.102), (340.75, 1.880),
+                (310.79, 0.004)),
+        "C13": ((367, 0.343), (370.28, 8.963), (302.13, 0.161), (350.64, 1.858),
+                (274.88, 0.022)),
+        "C14": ((365, 0.390), (331.37, 9.013), (412.21, 0.457), (350.11, 1.782),
+                (301.10, 0.034)),
+        "C15": ((365, 0.481), (365.53, 10.477), (341.43, 0.838), (386.55, 2.234),
+                (275.02, 0.050)),
+        "C16": ((365, 0.409), (350.89, 8.623), (332.69, 0.406), (426.19, 2.503),
+                (303.50, 0.054)),
+        "C17": ((365, 0.464), (294.12, 5.886), (420.76, 0.857), (618.52, 2.478),
+                (278.84, 0.018)),
+        "C18": ((365, 0.459), (292.65, 5.932), (368.02, 0.694), (305.08, 1.507),
+                (277.39, 0.008)),
+        "C19": ((344, 0.460), (326.74, 5.908), (466.63, 0.463), (390.58, 1.949),
+                (313.53, 0.018)),
+        "C20": ((190, 0.173), (166.80, 6.614), (359.33, 0.827), (416.23, 2.054),
+                (155.90, 0.012)),
+    }),
+    "maze": (("setg-tg",), {
+        "C21": ((154.50, 0.026),), "C22": ((168.81, 0.041),), "C23": ((106.26, 0.014),),
+        "C24": ((271.02, 0.022),), "C25": ((235.18, 0.061),), "C26": ((275.10, 0.108),),
+    }),
+    "unknown": (("rrtrw", "vfh", "detg-tg"), {
+        "C30": ((177.47, 2.79), (154.36, 6.24), (132.98, 6.22)),
+        "C31": ((222.63, 4.40), (147.11, 10.72), (135.04, 7.13)),
+        "C32": ((278.82, 3.48), (147.06, 7.59), (114.02, 1.68)),
+    }),
+}
+
+#: Which of our planners stands for the paper's method in each suite (the paper's method
+#: has no fallback, so ours is SETG-TG alone; Table IV's is DETG-TG).
+_OURS = {"static": "setg-tg alone", "maze": "setg-tg alone", "unknown": "detg-tg"}
+_PAPERS = {"static": "setg-tg", "maze": "setg-tg", "unknown": "detg-tg"}
+
+
+def _fmt(v: float, digits: int) -> str:
+    return "-" if not math.isfinite(v) else f"{v:.{digits}f}"
+
+
+def _best_other(lengths: Mapping[str, float], method: str) -> tuple[str, float]:
+    others = {p: v for p, v in lengths.items() if p != method and math.isfinite(v)}
+    if not others:
+        return "-", math.nan
+    name = min(others, key=lambda p: others[p])
+    return name, others[name]
+
+
+def comparison(suite: str, summary: Sequence[Mapping[str, Any]]) -> str:
+    """The paper's figures beside ours for ``suite`` (``static``, ``maze`` or ``unknown``).
+
+    ``summary`` holds :func:`bench.tables.summarise` rows grouped by instance (medians over
+    seeds): ``instance``, ``planner``, ``length_km``, ``time_ms``, ``ratio`` and ``success``.
+    Returns '' for a suite the paper has no table for (its pop-up results are prose).
+    """
+    if suite not in PAPER:
+        return ""
+    names, table = PAPER[suite]
+    ours_name, paper_name = _OURS[suite], _PAPERS[suite]
+    mine: dict[str, dict[str, Mapping[str, Any]]] = {}
+    for s in summary:
+        mine.setdefault(str(s["instance"]), {})[str(s["planner"])] = s
+    insts = [i for i in table if i in mine]
+    if not insts:
+        return ""
+    baselines = [n for n in names if n != paper_name]
+    rows: list[list[str]] = []
+    paper_wins, our_wins, our_losses = 0, 0, []
+    for inst in insts:
+        paper = dict(zip(names, table[inst], strict=True))
+        ours = mine[inst]
+        ours_len = {p: float(ours[p]["length_km"]) if p in ours and ours[p]["success"] > 0
+                    else math.nan for p in (*baselines, ours_name)}
+        p_len, p_s = paper[paper_name]
+        o_len = ours_len[ours_name]
+        o_ms = float(ours[ours_name]["time_ms"]) if ours_name in ours else math.nan
+        o_opt = float(ours[ours_name]["ratio"]) if ours_name in ours else math.nan
+        cells = [inst, _fmt(p_len, 2), _fmt(p_s * 1000.0, 0)]
+        if baselines:
+            pb, pv = _best_other({n: paper[n][0] for n in baselines}, "")
+            ob, ov = _best_other({n: ours_len[n] for n in baselines}, "")
+            p_rel, o_rel = p_len / pv, o_len / ov
+            paper_wins += p_rel <= 1.0
+            if o_rel <= 1.0:
+                our_wins += 1
+            else:
+                our_losses.append(f"{inst} ({ob} {o_rel:.3f})")
+            cells += [f"{pb} {_fmt(pv, 2)}", _fmt(p_rel, 3)]
+            cells += [_fmt(o_len, 2), f"{ob} {_fmt(ov, 2)}", _fmt(o_rel, 3)]
+        else:
+            cells += [_fmt(o_len, 2)]
+        cells += [_fmt(o_opt, 3), _fmt(o_ms, 1)]
+        rows.append(cells)
+    method = "DETG-TG" if suite == "unknown" else "SETG-TG"
+    header = ["Instance", f"paper {method} km", f"paper {method} ms"]
+    if baselines:
+        header += ["paper best baseline km", f"paper {method} / best",
+                   f"ours {method} km", "ours best baseline km", f"ours {method} / best"]
+    else:
+        header += [f"ours {method} km"]
+    header += [f"ours {method} / optimum", f"ours {method} ms"]
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    lines += ["| " + " | ".join(r) + " |" for r in rows]
+    alone = " (no fallback)" if method == "SETG-TG" else ""
+    if baselines:
+        where = ("; longer on " + ", ".join(our_losses)) if our_losses else ""
+        sentence = (f"The paper's {method} is the shortest of its planners on {paper_wins} of "
+                    f"{len(insts)} instances; ours{alone} is on {our_wins} of {len(insts)} "
+                    f"(medians over seeds, against {', '.join(baselines)}{where}).")
+    else:
+        sentence = (f"The paper gives its {method} alone here. Ours{alone} stays within "
+                    f"{max(float(mine[i][ours_name]['ratio']) for i in insts):.3f} of the "
+                    f"optimum on every instance; its kilometres are on our look-alike maps, "
+                    f"not the paper's.")
+    title = {"static": "Table II", "maze": "Table III", "unknown": "Table IV"}[suite]
+    return (f"\n**{title}: the paper's figures beside ours** (the paper's maps are its own, "
+            f"ours look-alikes: compare the ratios, not the kilometres)\n\n"
+            + "\n".join(lines) + "\n\n" + sentence + "\n")
