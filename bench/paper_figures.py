@@ -84,72 +84,98 @@ def _best_other(lengths: Mapping[str, float], method: str) -> tuple[str, float]:
     return name, others[name]
 
 
-def comparison(suite: str, summary: Sequence[Mapping[str, Any]]) -> str:
+def _median(values: Sequence[float]) -> float:
+    got = sorted(v for v in values if math.isfinite(v))
+    if not got:
+        return math.nan
+    mid = len(got) // 2
+    return got[mid] if len(got) % 2 else 0.5 * (got[mid - 1] + got[mid])
+
+
+def comparison(suite: str, rows: Sequence[Mapping[str, Any]]) -> str:
     """The paper's figures beside ours for ``suite`` (``static``, ``maze`` or ``unknown``).
 
-    ``summary`` holds :func:`bench.tables.summarise` rows grouped by instance (medians over
-    seeds): ``instance``, ``planner``, ``length_km``, ``time_ms``, ``ratio`` and ``success``.
-    Returns '' for a suite the paper has no table for (its pop-up results are prose).
+    ``rows`` are :func:`bench.tables.run_task` rows (one per instance, seed and planner:
+    ``instance``, ``seed``, ``planner``, ``ok``, ``length_km``, ``time_ms``, ``ratio``).
+    Our method's ratio to the best baseline is taken seed by seed, over the baselines that
+    found a route on that seed, and its median is shown (a median of lengths would mix
+    seeds where a baseline failed). Returns '' for a suite the paper has no table for (its
+    pop-up results are prose).
     """
     if suite not in PAPER:
         return ""
     names, table = PAPER[suite]
     ours_name, paper_name = _OURS[suite], _PAPERS[suite]
-    mine: dict[str, dict[str, Mapping[str, Any]]] = {}
-    for s in summary:
-        mine.setdefault(str(s["instance"]), {})[str(s["planner"])] = s
+    mine: dict[str, dict[int, dict[str, Mapping[str, Any]]]] = {}
+    for r in rows:
+        mine.setdefault(str(r["instance"]), {}).setdefault(int(r["seed"]), {})[
+            str(r["planner"])] = r
     insts = [i for i in table if i in mine]
     if not insts:
         return ""
     baselines = [n for n in names if n != paper_name]
-    rows: list[list[str]] = []
+    body: list[list[str]] = []
     paper_wins, our_wins, our_losses = 0, 0, []
     for inst in insts:
         paper = dict(zip(names, table[inst], strict=True))
-        ours = mine[inst]
-        ours_len = {p: float(ours[p]["length_km"]) if p in ours and ours[p]["success"] > 0
-                    else math.nan for p in (*baselines, ours_name)}
+        seeds = mine[inst]
+        runs = [by[ours_name] for by in seeds.values() if ours_name in by]
+        found = [r for r in runs if r["ok"]]
+        o_len = _median([float(r["length_km"]) for r in found])
+        o_ms = _median([float(r["time_ms"]) for r in runs])
+        o_opt = _median([float(r["ratio"]) for r in found])
         p_len, p_s = paper[paper_name]
-        o_len = ours_len[ours_name]
-        o_ms = float(ours[ours_name]["time_ms"]) if ours_name in ours else math.nan
-        o_opt = float(ours[ours_name]["ratio"]) if ours_name in ours else math.nan
         cells = [inst, _fmt(p_len, 2), _fmt(p_s * 1000.0, 0)]
         if baselines:
             pb, pv = _best_other({n: paper[n][0] for n in baselines}, "")
-            ob, ov = _best_other({n: ours_len[n] for n in baselines}, "")
-            p_rel, o_rel = p_len / pv, o_len / ov
+            p_rel = p_len / pv
+            rel, best_by = [], []
+            for by in seeds.values():
+                mine_run = by.get(ours_name)
+                others = {n: float(by[n]["length_km"]) for n in baselines
+                          if n in by and by[n]["ok"]}
+                if mine_run is None or not mine_run["ok"] or not others:
+                    continue
+                name, length = _best_other(others, "")
+                rel.append(float(mine_run["length_km"]) / length)
+                best_by.append(name)
+            o_rel = _median(rel)
+            ob = max(best_by, key=best_by.count) if best_by else "-"  # first of the most
             paper_wins += p_rel <= 1.0
             if o_rel <= 1.0:
                 our_wins += 1
             else:
-                our_losses.append(f"{inst} ({ob} {o_rel:.3f})")
-            cells += [f"{pb} {_fmt(pv, 2)}", _fmt(p_rel, 3)]
-            cells += [_fmt(o_len, 2), f"{ob} {_fmt(ov, 2)}", _fmt(o_rel, 3)]
+                our_losses.append(f"{inst} ({o_rel:.3f}, mostly {ob})")
+            cells += [f"{pb} {_fmt(pv, 2)}", _fmt(p_rel, 3), _fmt(o_len, 2),
+                      f"{ob} ({len(rel)} seed{'' if len(rel) == 1 else 's'})", _fmt(o_rel, 3)]
         else:
             cells += [_fmt(o_len, 2)]
         cells += [_fmt(o_opt, 3), _fmt(o_ms, 1)]
-        rows.append(cells)
+        body.append(cells)
     method = "DETG-TG" if suite == "unknown" else "SETG-TG"
     header = ["Instance", f"paper {method} km", f"paper {method} ms"]
     if baselines:
         header += ["paper best baseline km", f"paper {method} / best",
-                   f"ours {method} km", "ours best baseline km", f"ours {method} / best"]
+                   f"ours {method} km", "ours best baseline", f"ours {method} / best"]
     else:
         header += [f"ours {method} km"]
     header += [f"ours {method} / optimum", f"ours {method} ms"]
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    lines += ["| " + " | ".join(r) + " |" for r in rows]
+    lines += ["| " + " | ".join(r) + " |" for r in body]
     alone = " (no fallback)" if method == "SETG-TG" else ""
     if baselines:
         where = ("; longer on " + ", ".join(our_losses)) if our_losses else ""
         sentence = (f"The paper's {method} is the shortest of its planners on {paper_wins} of "
                     f"{len(insts)} instances; ours{alone} is on {our_wins} of {len(insts)} "
-                    f"(medians over seeds, against {', '.join(baselines)}{where}).")
+                    f"(median over the seeds where a baseline found a route, against "
+                    f"{', '.join(baselines)}{where}).")
     else:
+        worst = max(_median([float(r["ratio"]) for by in mine[i].values()
+                             for p, r in by.items() if p == ours_name and r["ok"]])
+                    for i in insts)
         sentence = (f"The paper gives its {method} alone here. Ours{alone} stays within "
-                    f"{max(float(mine[i][ours_name]['ratio']) for i in insts):.3f} of the "
-                    f"optimum on every instance; its kilometres are on our look-alike maps, "
-                    f"not the paper's.")
+                    f"{worst:.3f} of the optimum on every instance (median over seeds); its "
+                    f"kilometres are on our look-alike maps, not the paper's.")
     title = {"static": "Table II", "maze": "Table III", "unknown": "Table IV"}[suite]
     return (f"\n**{title}: the paper's figures beside ours** (the paper's maps are its own, "
             f"ours look-alikes: compare the ratios, not the kilometres)\n\n"

@@ -426,7 +426,7 @@ def paper_tables(rows: Sequence[dict[str, Any]], title: str) -> str:
             for s in overall]
     parts.append("\n**All instances**\n\n" + _md_table(
         ["planner", "success", "median ratio", "median ms", "p95 ms", "fallbacks"], body))
-    beside = comparison(str(rows[0]["suite"]), summ) if rows else ""
+    beside = comparison(str(rows[0]["suite"]), rows) if rows else ""
     if beside:
         parts.append(beside)
     parts.extend(_fallback_notes(rows))

@@ -8,9 +8,9 @@ from bench.paper_figures import PAPER, comparison
 
 
 def _row(instance: str, planner: str, km: float, ms: float = 1.0, ratio: float = 1.0,
-         success: float = 1.0) -> dict[str, object]:
-    return {"instance": instance, "planner": planner, "length_km": km, "time_ms": ms,
-            "ratio": ratio, "success": success}
+         seed: int = 0) -> dict[str, object]:
+    return {"instance": instance, "seed": seed, "planner": planner, "ok": math.isfinite(km),
+            "length_km": km, "time_ms": ms, "ratio": ratio}
 
 
 def test_the_paper_tables_are_complete() -> None:
@@ -30,21 +30,27 @@ def test_static_comparison_ranks_ours_against_the_best_baseline() -> None:
     rows = []
     for inst, ours in (("C1", 100.0), ("C2", 120.0)):
         rows += [_row(inst, "a*", 110.0), _row(inst, "prm", 115.0), _row(inst, "rrt", 130.0),
-                 _row(inst, "vfh", math.nan, success=0.0), _row(inst, "setg-tg alone", ours)]
+                 _row(inst, "vfh", math.nan), _row(inst, "setg-tg alone", ours)]
+    # A second seed of C1 where VFH finds the shortest route: ours / best is 100 / 90 there,
+    # and the median of the two seeds' ratios (0.909 and 1.111) is 1.010, though the
+    # median lengths alone (A* 110, VFH 90 on one seed) would say otherwise.
+    rows += [_row("C1", "a*", 110.0, seed=1), _row("C1", "vfh", 90.0, seed=1),
+             _row("C1", "setg-tg alone", 100.0, seed=1)]
     text = comparison("static", rows)
-    # C1: the paper's SETG-TG 126.89 / VFH 138.67; ours 100 / A* 110.
-    assert "| C1 | 126.89 | 16 | vfh 138.67 | 0.915 | 100.00 | a* 110.00 | 0.909 |" in text
-    assert "| C2 | 131.87 | 2 | prm 136.82 | 0.964 | 120.00 | a* 110.00 | 1.091 |" in text
+    # C1: the paper's SETG-TG 126.89 / VFH 138.67.
+    assert "| C1 | 126.89 | 16 | vfh 138.67 | 0.915 | 100.00 | " in text
+    assert "(2 seeds) | 1.010 |" in text
+    assert "| C2 | 131.87 | 2 | prm 136.82 | 0.964 | 120.00 | a* (1 seed) | 1.091 |" in text
     assert ("The paper's SETG-TG is the shortest of its planners on 2 of 2 instances; ours "
-            "(no fallback) is on 1 of 2") in text
-    assert "longer on C2 (a* 1.091)" in text
+            "(no fallback) is on 0 of 2") in text
+    assert "longer on C1 (1.010, mostly a*), C2 (1.091, mostly a*)" in text
 
 
 def test_unknown_and_maze_comparisons_and_no_table_for_pop_ups() -> None:
     rows = [_row("C30", "rrtrw", 150.0), _row("C30", "vfh", 121.9),
             _row("C30", "setg-tg replan", 119.4), _row("C30", "detg-tg", 119.3)]
     text = comparison("unknown", rows)
-    assert "| C30 | 132.98 | 6220 | vfh 154.36 | 0.861 | 119.30 | vfh 121.90 | 0.979 |" in text
+    assert "| C30 | 132.98 | 6220 | vfh 154.36 | 0.861 | 119.30 | vfh (1 seed) | 0.979 |" in text
     maze = comparison("maze", [_row("C21", "setg-tg alone", 102.1, ratio=1.031)])
     assert "| C21 | 154.50 | 26 | 102.10 | 1.031 | 1.0 |" in maze
     assert "within 1.031 of the optimum" in maze
