@@ -146,8 +146,9 @@ def comparison(suite: str, rows: Sequence[Mapping[str, Any]]) -> str:
                 our_wins += 1
             else:
                 our_losses.append(f"{inst} ({o_rel:.3f}, mostly {ob})")
+            seeds_text = f"{len(rel)} seed{'' if len(rel) == 1 else 's'}"
             cells += [f"{pb} {_fmt(pv, 2)}", _fmt(p_rel, 3), _fmt(o_len, 2),
-                      f"{ob} (best on most of {len(rel)} seed{'' if len(rel) == 1 else 's'})", _fmt(o_rel, 3)]
+                      f"{ob} (best on most of {seeds_text})", _fmt(o_rel, 3)]
         else:
             cells += [_fmt(o_len, 2)]
         cells += [_fmt(o_opt, 3), _fmt(o_ms, 1)]

@@ -40,7 +40,8 @@ def test_static_comparison_ranks_ours_against_the_best_baseline() -> None:
     # C1: the paper's SETG-TG 126.89 / VFH 138.67.
     assert "| C1 | 126.89 | 16 | vfh 138.67 | 0.915 | 100.00 | " in text
     assert "(best on most of 2 seeds) | 1.010 |" in text
-    assert "| C2 | 131.87 | 2 | prm 136.82 | 0.964 | 120.00 | a* (best on most of 1 seed) | 1.091 |" in text
+    assert ("| C2 | 131.87 | 2 | prm 136.82 | 0.964 | 120.00 | a* (best on most of 1 seed) "
+            "| 1.091 |") in text
     assert ("The paper's SETG-TG is the shortest of its planners on 2 of 2 instances; ours "
             "(no fallback) is on 0 of 2") in text
     assert "longer on C1 (1.010, mostly a*), C2 (1.091, mostly a*)" in text
@@ -50,7 +51,8 @@ def test_unknown_and_maze_comparisons_and_no_table_for_pop_ups() -> None:
     rows = [_row("C30", "rrtrw", 150.0), _row("C30", "vfh", 121.9),
             _row("C30", "setg-tg replan", 119.4), _row("C30", "detg-tg", 119.3)]
     text = comparison("unknown", rows)
-    assert "| C30 | 132.98 | 6220 | vfh 154.36 | 0.861 | 119.30 | vfh (best on most of 1 seed) | 0.979 |" in text
+    assert ("| C30 | 132.98 | 6220 | vfh 154.36 | 0.861 | 119.30 | vfh (best on most of 1 seed) "
+            "| 0.979 |") in text
     maze = comparison("maze", [_row("C21", "setg-tg alone", 102.1, ratio=1.031)])
     assert "| C21 | 154.50 | 26 | 102.10 | 1.031 | 1.0 |" in maze
     assert "within 1.031 of the optimum" in maze
