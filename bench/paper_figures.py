@@ -16,6 +16,8 @@ import math
 from collections.abc import Mapping, Sequence
 from typing import Any
 
+from bench.table_text import fmt, md_table, median
+
 __all__ = ["PAPER", "comparison"]
 
 #: Per suite: the paper's planners (our names), then per instance (length km, CPU s) each.
@@ -66,30 +68,15 @@ PAPER: Mapping[str, tuple[tuple[str, ...], Mapping[str, tuple[tuple[float, float
     }),
 }
 
-#: Which of our planners stands for the paper's method in each suite (the paper's method
-#: has no fallback, so ours is SETG-TG alone; Table IV's is DETG-TG).
+#: Which of our planners stands for the paper's method (the last of its planners) in each
+#: suite: the paper's method has no fallback, so ours is SETG-TG alone; Table IV's is DETG-TG.
 _OURS = {"static": "setg-tg alone", "maze": "setg-tg alone", "unknown": "detg-tg"}
-_PAPERS = {"static": "setg-tg", "maze": "setg-tg", "unknown": "detg-tg"}
 
 
-def _fmt(v: float, digits: int) -> str:
-    return "-" if not math.isfinite(v) else f"{v:.{digits}f}"
-
-
-def _best_other(lengths: Mapping[str, float], method: str) -> tuple[str, float]:
-    others = {p: v for p, v in lengths.items() if p != method and math.isfinite(v)}
-    if not others:
-        return "-", math.nan
-    name = min(others, key=lambda p: others[p])
-    return name, others[name]
-
-
-def _median(values: Sequence[float]) -> float:
-    got = sorted(v for v in values if math.isfinite(v))
-    if not got:
-        return math.nan
-    mid = len(got) // 2
-    return got[mid] if len(got) % 2 else 0.5 * (got[mid - 1] + got[mid])
+def _shortest(lengths: Mapping[str, float]) -> tuple[str, float]:
+    """The planner with the shortest finite length, and that length."""
+    name = min(lengths, key=lambda p: lengths[p])
+    return name, lengths[name]
 
 
 def comparison(suite: str, rows: Sequence[Mapping[str, Any]]) -> str:
@@ -105,7 +92,7 @@ def comparison(suite: str, rows: Sequence[Mapping[str, Any]]) -> str:
     if suite not in PAPER:
         return ""
     names, table = PAPER[suite]
-    ours_name, paper_name = _OURS[suite], _PAPERS[suite]
+    ours_name, paper_name = _OURS[suite], names[-1]
     mine: dict[str, dict[int, dict[str, Mapping[str, Any]]]] = {}
     for r in rows:
         mine.setdefault(str(r["instance"]), {}).setdefault(int(r["seed"]), {})[
@@ -113,21 +100,22 @@ def comparison(suite: str, rows: Sequence[Mapping[str, Any]]) -> str:
     insts = [i for i in table if i in mine]
     if not insts:
         return ""
-    baselines = [n for n in names if n != paper_name]
+    baselines = list(names[:-1])
     body: list[list[str]] = []
-    paper_wins, our_wins, our_losses = 0, 0, []
+    paper_wins, our_wins, our_losses, worst_opt = 0, 0, [], -math.inf
     for inst in insts:
         paper = dict(zip(names, table[inst], strict=True))
         seeds = mine[inst]
         runs = [by[ours_name] for by in seeds.values() if ours_name in by]
         found = [r for r in runs if r["ok"]]
-        o_len = _median([float(r["length_km"]) for r in found])
-        o_ms = _median([float(r["time_ms"]) for r in runs])
-        o_opt = _median([float(r["ratio"]) for r in found])
+        o_len = median(float(r["length_km"]) for r in found)
+        o_ms = median(float(r["time_ms"]) for r in runs)
+        o_opt = median(float(r["ratio"]) for r in found)
+        worst_opt = max(worst_opt, o_opt)
         p_len, p_s = paper[paper_name]
-        cells = [inst, _fmt(p_len, 2), _fmt(p_s * 1000.0, 0)]
+        cells = [inst, fmt(p_len, 2), fmt(p_s * 1000.0, 0)]
         if baselines:
-            pb, pv = _best_other({n: paper[n][0] for n in baselines}, "")
+            pb, pv = _shortest({n: paper[n][0] for n in baselines})
             p_rel = p_len / pv
             rel, best_by = [], []
             for by in seeds.values():
@@ -136,10 +124,10 @@ def comparison(suite: str, rows: Sequence[Mapping[str, Any]]) -> str:
                           if n in by and by[n]["ok"]}
                 if mine_run is None or not mine_run["ok"] or not others:
                     continue
-                name, length = _best_other(others, "")
+                name, length = _shortest(others)
                 rel.append(float(mine_run["length_km"]) / length)
                 best_by.append(name)
-            o_rel = _median(rel)
+            o_rel = median(rel)
             ob = max(best_by, key=best_by.count) if best_by else "-"  # first of the most
             paper_wins += p_rel <= 1.0
             if o_rel <= 1.0:
@@ -147,11 +135,11 @@ def comparison(suite: str, rows: Sequence[Mapping[str, Any]]) -> str:
             else:
                 our_losses.append(f"{inst} ({o_rel:.3f}, mostly {ob})")
             seeds_text = f"{len(rel)} seed{'' if len(rel) == 1 else 's'}"
-            cells += [f"{pb} {_fmt(pv, 2)}", _fmt(p_rel, 3), _fmt(o_len, 2),
-                      f"{ob} (best on most of {seeds_text})", _fmt(o_rel, 3)]
+            cells += [f"{pb} {fmt(pv, 2)}", fmt(p_rel, 3), fmt(o_len, 2),
+                      f"{ob} (best on most of {seeds_text})", fmt(o_rel, 3)]
         else:
-            cells += [_fmt(o_len, 2)]
-        cells += [_fmt(o_opt, 3), _fmt(o_ms, 1)]
+            cells += [fmt(o_len, 2)]
+        cells += [fmt(o_opt, 3), fmt(o_ms, 1)]
         body.append(cells)
     method = "DETG-TG" if suite == "unknown" else "SETG-TG"
     header = ["Instance", f"paper {method} km", f"paper {method} ms"]
@@ -161,8 +149,6 @@ def comparison(suite: str, rows: Sequence[Mapping[str, Any]]) -> str:
     else:
         header += [f"ours {method} km"]
     header += [f"ours {method} / optimum", f"ours {method} ms"]
-    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    lines += ["| " + " | ".join(r) + " |" for r in body]
     alone = " (no fallback)" if method == "SETG-TG" else ""
     if baselines:
         where = ("; longer on " + ", ".join(our_losses)) if our_losses else ""
@@ -171,13 +157,10 @@ def comparison(suite: str, rows: Sequence[Mapping[str, Any]]) -> str:
                     f"(median over the seeds where a baseline found a route, against "
                     f"{', '.join(baselines)}{where}).")
     else:
-        worst = max(_median([float(r["ratio"]) for by in mine[i].values()
-                             for p, r in by.items() if p == ours_name and r["ok"]])
-                    for i in insts)
         sentence = (f"The paper gives its {method} alone here. Ours{alone} stays within "
-                    f"{worst:.3f} of the optimum on every instance (median over seeds); its "
+                    f"{worst_opt:.3f} of the optimum on every instance (median over seeds); its "
                     f"kilometres are on our look-alike maps, not the paper's.")
     title = {"static": "Table II", "maze": "Table III", "unknown": "Table IV"}[suite]
     return (f"\n**{title}: the paper's figures beside ours** (the paper's maps are its own, "
             f"ours look-alikes: compare the ratios, not the kilometres)\n\n"
-            + "\n".join(lines) + "\n\n" + sentence + "\n")
+            + md_table(header, body) + "\n\n" + sentence + "\n")

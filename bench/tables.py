@@ -57,6 +57,9 @@ from typing import Any
 import numpy as np
 
 from bench.paper_figures import comparison
+from bench.table_text import fmt as _fmt
+from bench.table_text import md_table as _md_table
+from bench.table_text import median as _median
 from bench.worlds import BenchInstance, InstanceSpec, generate, instances, to_yaml
 from mission.result import PlannerKind, PlanResult
 from mission.world import World
@@ -332,11 +335,6 @@ def run_tasks(tasks: Sequence[Task], *, jobs: int, progress: bool = True
 
 
 # -- summaries -------------------------------------------------------------------------------
-def _median(values: Iterable[float]) -> float:
-    vals = [v for v in values if math.isfinite(v)]
-    return statistics.median(vals) if vals else math.nan
-
-
 def _p95(values: Iterable[float]) -> float:
     vals = [v for v in values if math.isfinite(v)]
     return float(np.percentile(vals, 95)) if vals else math.nan
@@ -360,16 +358,6 @@ def summarise(rows: Sequence[dict[str, Any]], keys: Sequence[str]) -> list[dict[
             "optimum_km": _median(r["optimum_km"] for r in rs),
         })
     return out
-
-
-def _fmt(v: float, digits: int = 2) -> str:
-    return "-" if not math.isfinite(v) else f"{v:.{digits}f}"
-
-
-def _md_table(header: Sequence[str], body: Sequence[Sequence[str]]) -> str:
-    lines = ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
-    lines += ["| " + " | ".join(row) + " |" for row in body]
-    return "\n".join(lines)
 
 
 def paper_tables(rows: Sequence[dict[str, Any]], title: str) -> str:
